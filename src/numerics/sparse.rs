@@ -72,19 +72,28 @@
 //! block of the columns that reach it; ≈ 10³ values per column at 36k unknowns
 //! instead of n), which also makes the new rows of G one small dense product
 //! D_s⁻¹ W_s[:, new]ᵀ W_s per supernode.  An iteration with p new columns costs
-//! ≈ half a solve + the p sparse forward solves + O(nnz(W) + m³) dense work.
+//! ≈ half a solve + the p sparse forward solves + O(nnz(W) + m²p) dense work.
 //!
-//! C is factored by a dense LU with partial pivoting (faer's blocked kernel) after row
+//! # Terms and the bordered capacitance LU
+//!
+//! A truss damaged again adds δ' b_j b_jᵀ with the b_j already held.  W and G
+//! keep one column per *distinct* b_j; the capacitance matrix has one row and
+//! column per *term* (j, δ) in the order the terms arrived:
+//! B S Bᵀ = B_d E S Eᵀ B_dᵀ with E selecting the distinct column of each term,
+//! so C = I + S Eᵀ G E, and the weights of W t are the t of each column's
+//! terms summed.  C therefore only ever grows: old rows and columns never
+//! change, and its LU is extended by bordering ([`CapLu::extend`], O(m²p) for
+//! p new terms) instead of being refactored (O(m³)) whenever a δ changes.
+//! C's LU uses partial pivoting inside each new block, after row
 //! equilibration; a pivot below [`CAPACITANCE_RTOL`] means the low-rank path
 //! is unreliable (the updated matrix is singular or nearly so).  By the matrix
 //! determinant lemma det(A₀ + B S Bᵀ) = det(A₀)·det(C); when a sign pattern was
 //! given (so A₀'s inertia is verified), det(C) < 0 reveals an odd number of
 //! eigenvalues that crossed zero (lost quasi-definiteness) and also sends the
-//! solve to the refactorization, which reports the wrong pivot.  A repeated key
-//! (same truss damaged again) only changes δ_j, i.e. one row of C: no new
-//! column of W.  Every solution is checked by its normwise backward error
-//! η = ‖r − A x‖∞ / (‖A‖∞‖x‖∞ + ‖r‖∞) (A applied as A₀x + B S Bᵀx, ‖A‖∞
-//! bounded by ‖A₀‖∞ + Σ|δ_j|‖b_j‖∞‖b_j‖₁) and improved by up to two steps of
+//! solve to the refactorization, which reports the wrong pivot.  Every solution is checked by its normwise backward error
+//! η = ‖r − A x‖∞ / (‖A‖∞‖x‖∞ + ‖r‖∞) (A applied as A₀x + Σ_j δ_j b_j b_jᵀx
+//! with δ_j the summed weight of column j, ‖A‖∞ bounded by
+//! ‖A₀‖∞ + Σ|δ_j|‖b_j‖∞‖b_j‖₁) and improved by up to two steps of
 //! iterative refinement when η > 10⁻¹⁴.  When the low-rank path fails (C
 //! singular, or η still above 10⁻¹⁰) the solver folds the updates into the
 //! matrix and refactors; the refactorization's pivot checks then decide
@@ -94,12 +103,13 @@
 //! # When to refactor
 //!
 //! [`RefactorPolicy::LowRank`] uses a deterministic flop model (never a
-//! clock).  Before a solve with m held columns, p of them new, it estimates
+//! clock).  Before a solve with p new columns and m terms, m₀ of them already
+//! in C's LU, it estimates
 //!
 //! ```text
 //!     low-rank  = [r new]·solve_flops + Σ_s (1 + w_b·(p_s − 1))·(nc_s² + 2·nc_s·|pat_s|)
 //!                 + w_b·Σ_s 2·nc_s·p_s·m_s + 2·nnz(L) + 4n + 2·nnz(W)
-//!                 + [C changed]·(w_d·2m³/3 + 24m²)
+//!                 + [m > m₀]·(w_d·(2m₀²q + 2m₀q² + 2q³/3) + 4m₀² + 4mq) + 2m² + 8m
 //!     refactor  = w_f·factor_flops + w_s·solve_flops        (then one direct solve)
 //! ```
 //!
@@ -111,7 +121,9 @@
 //! columns, |pat_s| off-diagonal rows; its block is read from memory once,
 //! further columns are in-cache dense-kernel flops), the third the new rows of
 //! G (m_s columns held at s after the update), then the backward solve with
-//! D⁻¹ and W t.  All of it is known from the structure before any arithmetic.
+//! D⁻¹ and W t, then the bordering of C with its q = m − m₀ new terms (the
+//! flops of the blocked kernels, plus reading the old LU once, measured
+//! memory-bound like a solve) and the solve with C.  All of it is known from the structure before any arithmetic.
 //! The weights are fixed constants (so the decisions are reproducible),
 //! fitted on this machine's release build for lattices of 300 to 40k
 //! unknowns, where a numeric refactorization took 10–14 solves while
@@ -119,9 +131,12 @@
 //! supernodal factorization and the dense LU run blocked kernels, and all
 //! have per-entry overheads.
 //!
-//! The *rent* of a low-rank solve is max(0, low-rank − solve_flops): what it
-//! costs beyond a direct solve on an up-to-date factor (a cascade iteration
-//! with the cached y is usually cheaper than a solve: rent 0).  With R =
+//! The *rent* of a low-rank solve is what the columns and terms held from
+//! earlier solves add to its cost: low-rank minus the same estimate with only
+//! this solve's new columns and terms (W empty, C bordered from nothing).
+//! That is the part a refactorization would have saved; the rest (the
+//! backward solve, a new r, the new columns' forward solves) is paid on a
+//! fresh factor too, as soon as a cascade damages a truss.  With R =
 //! refactor − solve_flops, k low-rank solves and accumulated rent E since the
 //! last refactorization, the solver refactors (folding all updates into the
 //! matrix and clearing them) when
@@ -133,7 +148,7 @@
 //! ```
 //!
 //! The second rule ends a cycle where its average cost per solve, (R + E)/k,
-//! is lowest when the rent grows with m (the m³ LU of C, W t, G); a single
+//! is lowest when the rent grows with m (bordering C, W t, G); a single
 //! cheap burst of new columns does not force a refactorization.
 //! [`RefactorPolicy::Always`] refactors whenever an update is pending (the
 //! naive baseline).
@@ -160,9 +175,10 @@ use faer::linalg::cholesky::ldlt::factor::{LdltError, LdltRegularization};
 use faer::linalg::lu::partial_pivoting;
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{
-    solve_unit_lower_triangular_in_place, solve_unit_upper_triangular_in_place,
+    solve_lower_triangular_in_place, solve_unit_lower_triangular_in_place,
+    solve_unit_upper_triangular_in_place, solve_upper_triangular_in_place,
 };
-use faer::reborrow::ReborrowMut;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
@@ -1269,96 +1285,166 @@ impl LdltFactor {
 // Dense LU of the capacitance matrix
 // ---------------------------------------------------------------------------
 
-/// LU with partial pivoting of a row-equilibrated small dense matrix (faer's blocked kernel).
+/// LU of the row-equilibrated capacitance matrix, grown by bordering.
+///
+/// With Ĉ = diag(scale)⁻¹ C (each row scaled by its largest entry when it is
+/// added), P Ĉ = L U, where P permutes rows only inside the block of rows
+/// added together.  Adding p rows and columns to an m × m factorization,
+///
+/// ```text
+///     [ Ĉ11 Ĉ12 ]   U12 = L11⁻¹ P1 Ĉ12,   X21 = Ĉ21 U11⁻¹,
+///     [ Ĉ21 Ĉ22 ]   P2 (Ĉ22 − X21 U12) = L22 U22,   L21 = P2 X21,
+/// ```
+///
+/// costs O(m² p) (faer's blocked triangular solves and product, and its
+/// partial-pivoting LU of the p × p Schur complement) instead of the O(m³)
+/// of a new LU.  The old pivots are not revisited, so this is a block LU
+/// with pivoting inside blocks.  C = I + S Eᵀ G E stays close to I for the
+/// lattice's damage steps (each removes 10 % of a truss's stiffness), every
+/// pivot is checked against [`CAPACITANCE_RTOL`], and the backward error of
+/// every solution guards the rest (a failure refactors).
 #[derive(Debug, Clone)]
 struct CapLu {
-    /// L (unit lower) and U of P·diag(scale)⁻¹·C, column-major.
+    /// L (unit lower, below the diagonal) and U (on and above it) of P Ĉ.
     lu: Mat<f64>,
-    /// Row k of P·C is row perm[k] of C.
+    /// Row k of P Ĉ is row perm[k] of Ĉ.
     perm: Vec<usize>,
+    /// Row scales of C.
     scale: Vec<f64>,
     /// Sign of det(C).
     det_sign: f64,
+    /// Rows and columns reserved in `lu`.
+    capacity: usize,
 }
 
 impl CapLu {
-    /// Factor the m×m row-major `c`; `None` when a pivot is below [`CAPACITANCE_RTOL`] or not finite.
-    fn factor(c: Vec<f64>, m: usize) -> Option<Self> {
-        let mut scale = vec![0.0; m];
-        for i in 0..m {
-            let s = c[i * m..(i + 1) * m]
-                .iter()
-                .fold(0.0f64, |a, v| a.max(v.abs()));
-            if !(s > 0.0 && s.is_finite()) {
-                return None;
-            }
-            scale[i] = s;
+    /// The factorization of a 0 × 0 matrix.
+    fn empty() -> Self {
+        Self {
+            lu: Mat::zeros(0, 0),
+            perm: Vec::new(),
+            scale: Vec::new(),
+            det_sign: 1.0,
+            capacity: 0,
         }
-        let mut lu = Mat::<f64>::from_fn(m, m, |i, j| c[i * m + j] / scale[i]);
-        let mut perm = vec![0usize; m];
-        let mut perm_inv = vec![0usize; m];
+    }
+
+    /// Dimension m.
+    fn m(&self) -> usize {
+        self.perm.len()
+    }
+
+    /// Factor the m×m row-major `c`; `None` when a pivot is below [`CAPACITANCE_RTOL`] or not finite.
+    #[cfg(test)]
+    fn factor(c: Vec<f64>, m: usize) -> Option<Self> {
+        let mut lu = Self::empty();
+        lu.extend(m, |i, j| c[i * m + j]).then_some(lu)
+    }
+
+    /// Border with `p` new rows and columns, `c(i, j)` giving the entries C_ij
+    /// of the grown matrix for i or j ≥ m; false (and the factorization is
+    /// invalid) when a new pivot is below [`CAPACITANCE_RTOL`] or not finite.
+    fn extend(&mut self, p: usize, c: impl Fn(usize, usize) -> f64) -> bool {
+        let m0 = self.m();
+        let m1 = m0 + p;
+        if p == 0 {
+            return true;
+        }
+        let mut new_scale = Vec::with_capacity(p);
+        for a in m0..m1 {
+            let s = (0..m1).fold(0.0f64, |acc, j| acc.max(c(a, j).abs()));
+            if !(s > 0.0 && s.is_finite()) {
+                return false;
+            }
+            new_scale.push(s);
+        }
+        // Grow the storage geometrically, then the matrix (new entries zero).
+        if m1 > self.capacity {
+            self.capacity = m1.max(2 * self.capacity);
+            self.lu.reserve(self.capacity, self.capacity);
+        }
+        self.lu.resize_with(m1, m1, |_, _| 0.0);
+        // U12 = L11⁻¹ P1 Ĉ12.
+        for k in 0..m0 {
+            let i = self.perm[k];
+            for b in 0..p {
+                self.lu[(k, m0 + b)] = c(i, m0 + b) / self.scale[i];
+            }
+        }
+        let (left, mut right) = self.lu.as_mut().split_at_col_mut(m0);
+        let l11 = left.rb().subrows(0, m0);
+        solve_unit_lower_triangular_in_place(l11, right.rb_mut().subrows_mut(0, m0), Par::Seq);
+        // X21ᵀ (m0 × p) from U11ᵀ X21ᵀ = Ĉ21ᵀ.
+        let mut xt = Mat::<f64>::from_fn(m0, p, |j, a| c(m0 + a, j) / new_scale[a]);
+        solve_lower_triangular_in_place(l11.transpose(), xt.as_mut(), Par::Seq);
+        // Schur complement Ĉ22 − X21 U12, and its LU with partial pivoting.
+        let mut schur = Mat::<f64>::from_fn(p, p, |a, b| c(m0 + a, m0 + b) / new_scale[a]);
+        if m0 > 0 {
+            matmul(
+                schur.as_mut(),
+                Accum::Add,
+                xt.transpose(),
+                right.rb().subrows(0, m0),
+                -1.0,
+                Par::Seq,
+            );
+        }
+        let mut perm2 = vec![0usize; p];
+        let mut perm2_inv = vec![0usize; p];
         let mut mem = MemBuffer::new(partial_pivoting::factor::lu_in_place_scratch::<usize, f64>(
-            m,
-            m,
+            p,
+            p,
             Par::Seq,
             Default::default(),
         ));
         let (info, _) = partial_pivoting::factor::lu_in_place(
-            lu.as_mut(),
-            &mut perm,
-            &mut perm_inv,
+            schur.as_mut(),
+            &mut perm2,
+            &mut perm2_inv,
             Par::Seq,
             MemStack::new(&mut mem),
             Default::default(),
         );
-        let mut det_sign = if info.transposition_count % 2 == 0 {
-            1.0
-        } else {
-            -1.0
-        };
-        for k in 0..m {
-            let piv = lu[(k, k)];
+        if info.transposition_count % 2 == 1 {
+            self.det_sign = -self.det_sign;
+        }
+        for k in 0..p {
+            let piv = schur[(k, k)];
             if !(piv.abs() > CAPACITANCE_RTOL && piv.is_finite()) {
-                return None;
+                return false;
             }
             if piv < 0.0 {
-                det_sign = -det_sign;
+                self.det_sign = -self.det_sign;
             }
         }
-        Some(Self {
-            lu,
-            perm,
-            scale,
-            det_sign,
-        })
+        // New rows: L21 = P2 X21, then L22 \ U22.
+        for k in 0..p {
+            let a = perm2[k];
+            for j in 0..m0 {
+                self.lu[(m0 + k, j)] = xt[(j, a)];
+            }
+            for b in 0..p {
+                self.lu[(m0 + k, m0 + b)] = schur[(k, b)];
+            }
+        }
+        self.perm.extend(perm2.iter().map(|&a| m0 + a));
+        self.scale.extend(new_scale);
+        true
     }
 
     /// Solve C w = b.
     fn solve(&self, b: &[f64]) -> Vec<f64> {
-        let m = self.perm.len();
+        let m = self.m();
         let mut y: Vec<f64> = (0..m)
             .map(|k| b[self.perm[k]] / self.scale[self.perm[k]])
             .collect();
-        let lu = &self.lu;
-        for j in 0..m {
-            let yj = y[j];
-            if yj != 0.0 {
-                let col = lu.col_as_slice(j);
-                for i in j + 1..m {
-                    y[i] -= col[i] * yj;
-                }
-            }
+        if m == 0 {
+            return y;
         }
-        for j in (0..m).rev() {
-            let col = lu.col_as_slice(j);
-            y[j] /= col[j];
-            let yj = y[j];
-            if yj != 0.0 {
-                for i in 0..j {
-                    y[i] -= col[i] * yj;
-                }
-            }
-        }
+        let lu = self.lu.as_ref();
+        let mut v = MatMut::from_column_major_slice_mut(&mut y, m, 1);
+        solve_unit_lower_triangular_in_place(lu, v.rb_mut(), Par::Seq);
+        solve_upper_triangular_in_place(lu, v, Par::Seq);
         y
     }
 }
@@ -1403,7 +1489,12 @@ pub struct LowRankSolver {
     base_norm: f64,
     factor: LdltFactor,
     policy: RefactorPolicy,
+    /// Distinct update columns b_j with their accumulated weights.
     updates: Vec<Update>,
+    /// The terms δ b_j b_jᵀ in the order they were added, as (j, δ): the
+    /// columns of the capacitance matrix (a truss damaged again adds a term,
+    /// not a column of W).
+    terms: Vec<(usize, f64)>,
     by_key: HashMap<u64, usize>,
     /// w_j = L⁻¹ Pᵀ b_j for j < `ready`, stored by supernodes.
     w: WStore,
@@ -1464,6 +1555,7 @@ impl LowRankSolver {
             factor,
             policy,
             updates: Vec::new(),
+            terms: Vec::new(),
             by_key: HashMap::new(),
             w: WStore::default(),
             ws: Vec::new(),
@@ -1493,7 +1585,7 @@ impl LowRankSolver {
         &self.factor
     }
 
-    /// Add δ·b bᵀ; `key` identifies b (same key ⇒ same b: the weights add up, no new column).
+    /// Add δ·b bᵀ; `key` identifies b (same key ⇒ same b: no new column of W, one new term of C).
     ///
     /// `b` may list an index more than once (values are summed).  Invalid input
     /// (index ≥ n, non-finite value or δ, a known key with a different b) is
@@ -1552,8 +1644,9 @@ impl LowRankSolver {
                 return;
             }
             if delta != 0.0 {
+                // Same column b, a new term of C: C grows by bordering, its old rows stay.
                 self.updates[j].delta += delta;
-                self.cap = None;
+                self.terms.push((j, delta));
             }
             return;
         }
@@ -1561,11 +1654,11 @@ impl LowRankSolver {
             return;
         }
         self.by_key.insert(key, self.updates.len());
+        self.terms.push((self.updates.len(), delta));
         self.updates.push(Update { idx, val, delta });
-        self.cap = None;
     }
 
-    /// Solve the current matrix exactly; brings pending columns up to date with ONE multi-RHS solve; may refactor per policy (folding all updates into the matrix and clearing them). Errors when the updated matrix is singular (capacitance matrix singular, or refactor fails), never returns NaN/inf.
+    /// Solve the current matrix exactly; brings new columns up to date (sparse forward solves, bordering C); may refactor per policy (folding all updates into the matrix and clearing them). Errors when the updated matrix is singular (capacitance matrix singular, or refactor fails), never returns NaN/inf.
     pub fn solve(&mut self, r: &[f64]) -> Result<Vec<f64>, FactorError> {
         if let Some(e) = self.pending_error.take() {
             return Err(e);
@@ -1588,7 +1681,7 @@ impl LowRankSolver {
                     let rent = self.low_rank_rent(cached).max(0.0);
                     let buy = refactor_cost(&self.factor) - self.factor.solve_flops();
                     let k = self.low_rank_solves as f64;
-                    let refactor = self.updates.len() > max_rank
+                    let refactor = self.terms.len() > max_rank
                         || self.excess + rent > buy
                         || (k >= 1.0 && rent * k > buy + self.excess);
                     if !refactor {
@@ -1607,7 +1700,12 @@ impl LowRankSolver {
                 }
             }
         }
-        self.solve_direct(r)
+        let x = self.solve_direct(r)?;
+        if matches!(self.policy, RefactorPolicy::LowRank { .. }) {
+            // With no updates held x = A₀⁻¹ r: the next iteration's y.
+            self.y_cache = Some((r.to_vec(), x.clone()));
+        }
+        Ok(x)
     }
 
     /// The current matrix A₀ + Σ δ b bᵀ assembled explicitly (for tests, and for refactoring).
@@ -1636,16 +1734,22 @@ impl LowRankSolver {
         }
     }
 
-    /// Flop model: estimated low-rank solve cost minus one direct solve (see the module docs).
+    /// Flop model: what the held columns add to the cost of this solve, i.e.
+    /// its estimated cost minus the same solve with only its new columns (see the module docs).
     fn low_rank_rent(&self, y_cached: bool) -> f64 {
-        low_rank_cost(
+        let new = &self.updates[self.ready..];
+        let bordered = self.cap.as_ref().map_or(0, CapLu::m);
+        let m = self.terms.len();
+        let low = low_rank_cost(&self.factor, new, &self.w, m, bordered, y_cached);
+        let fresh = low_rank_cost(
             &self.factor,
-            &self.updates[self.ready..],
-            &self.w,
-            self.updates.len(),
+            new,
+            &WStore::default(),
+            m - bordered,
+            0,
             y_cached,
-            self.cap.is_some(),
-        ) - self.factor.solve_flops()
+        );
+        low - fresh
     }
 
     /// A₀⁻¹ r from the cache when r is bit-for-bit the last right-hand side.
@@ -1668,6 +1772,7 @@ impl LowRankSolver {
         self.base_norm = a.norm_inf();
         self.base = a;
         self.updates.clear();
+        self.terms.clear();
         self.by_key.clear();
         self.w.clear();
         self.excess = 0.0;
@@ -1884,18 +1989,16 @@ impl LowRankSolver {
             }
             self.g.extend(rows);
             self.ready = m;
-            self.cap = None;
         }
-        if self.cap.is_none() {
-            let mut c = vec![0.0; m * m];
-            for i in 0..m {
-                let d = self.updates[i].delta;
-                for j in 0..m {
-                    c[i * m + j] = d * self.g[i][j];
-                }
-                c[i * m + i] += 1.0;
-            }
-            self.cap = CapLu::factor(c, m);
+        let mut cap = self.cap.take().unwrap_or_else(CapLu::empty);
+        let (terms, g) = (&self.terms, &self.g);
+        // C = I + S Eᵀ G E, E selecting the distinct column of each term.
+        let c = |i: usize, k: usize| {
+            let ((a, d), (b, _)) = (terms[i], terms[k]);
+            d * g[a][b] + if i == k { 1.0 } else { 0.0 }
+        };
+        if cap.extend(terms.len() - cap.m(), c) {
+            self.cap = Some(cap);
         }
         // det(A₀ + B S Bᵀ) = det(A₀)·det(C) (matrix determinant lemma): with a
         // verified sign pattern, det(C) < 0 means an odd number of eigenvalues
@@ -1912,8 +2015,13 @@ impl LowRankSolver {
     /// is one backward solve (requires `prepare_low_rank` to have succeeded).
     fn woodbury_finish(&self, mut y: Vec<f64>) -> Vec<f64> {
         if let Some(cap) = &self.cap {
-            let rhs: Vec<f64> = self.updates.iter().map(|u| u.delta * u.dot(&y)).collect();
-            let t = cap.solve(&rhs);
+            let by: Vec<f64> = self.updates.iter().map(|u| u.dot(&y)).collect();
+            let rhs: Vec<f64> = self.terms.iter().map(|&(j, d)| d * by[j]).collect();
+            // Weights of the distinct columns: the terms of each column summed.
+            let mut t = vec![0.0; self.updates.len()];
+            for (&(j, _), tk) in self.terms.iter().zip(cap.solve(&rhs)) {
+                t[j] += tk;
+            }
             let corr = self.factor.solve_from_forward(&self.w, &t);
             for (yi, ci) in y.iter_mut().zip(&corr) {
                 *yi -= ci;
@@ -1947,15 +2055,16 @@ impl LowRankSolver {
 
 /// Cost-model estimate of a low-rank solve, in flops: [y not cached]·solve,
 /// the sparse forward solves of the new columns and their rows of G (from the
-/// supernodes they reach), the backward solve with D⁻¹, W t and, if C
-/// changed, its LU (weighted by [`DENSE_FLOP_WEIGHT`]).
+/// supernodes they reach), the backward solve with D⁻¹, W t, the bordering
+/// of C's LU from `bordered` to `m` terms (flops weighted by
+/// [`DENSE_FLOP_WEIGHT`]) and the solve with C.
 fn low_rank_cost(
     f: &LdltFactor,
     new: &[Update],
     w: &WStore,
     m: usize,
+    bordered: usize,
     y_cached: bool,
-    cap_valid: bool,
 ) -> f64 {
     let n = f.n() as f64;
     let idx: Vec<&[usize]> = new.iter().map(|u| &u.idx[..]).collect();
@@ -1981,10 +2090,16 @@ fn low_rank_cost(
     if !y_cached {
         low += f.solve_flops();
     }
-    if !cap_valid || !new.is_empty() {
-        low += DENSE_FLOP_WEIGHT * (2.0 * mf * mf * mf / 3.0) + 24.0 * mf * mf;
+    // C (one row and column per term) grown by bordering from its `bordered`
+    // terms with the p new ones, then solved.
+    let m0 = bordered as f64;
+    let p = mf - m0;
+    if p > 0.0 {
+        low += DENSE_FLOP_WEIGHT * (2.0 * m0 * m0 * p + 2.0 * m0 * p * p + 2.0 * p * p * p / 3.0)
+            + 4.0 * m0 * m0
+            + 4.0 * mf * p;
     }
-    low
+    low + 2.0 * mf * mf + 8.0 * mf
 }
 
 /// Cost-model estimate of a refactorization followed by one solve, in solve flops.
@@ -2748,6 +2863,48 @@ mod tests {
             c[15 + j] = c[5 + j];
         }
         assert!(CapLu::factor(c, 5).is_none());
+        // Grown by bordering, block by block (the old rows never change): after
+        // each extension the solution and det(C)'s sign match a dense LU of the
+        // leading block, for a near-identity C (the lattice's) and a general one.
+        for spread in [0.1, 1.0] {
+            let m = 1 + 3 + 40 + 1 + 130;
+            let c: Vec<f64> = (0..m * m)
+                .map(|k| {
+                    spread * rng.random_range(-1.0..1.0) + if k % (m + 1) == 0 { 1.0 } else { 0.0 }
+                })
+                .collect();
+            let mut lu = CapLu::empty();
+            let mut size = 0;
+            for p in [1usize, 3, 40, 1, 130] {
+                assert!(lu.extend(p, |i, j| c[i * m + j]));
+                size += p;
+                assert_eq!(lu.m(), size);
+                let b = random_vec(&mut rng, size);
+                let x = lu.solve(&b);
+                let cm = Mat::<f64>::from_fn(size, size, |i, j| c[i * m + j]);
+                let xd = cm
+                    .partial_piv_lu()
+                    .solve(&Mat::<f64>::from_fn(size, 1, |i, _| b[i]));
+                let xd: Vec<f64> = (0..size).map(|i| xd[(i, 0)]).collect();
+                assert!(rel_diff(&x, &xd) <= 1e-10, "spread {spread}, m={size}");
+                let det = cm.as_ref().determinant();
+                assert_eq!(
+                    lu.det_sign > 0.0,
+                    det > 0.0,
+                    "spread {spread}, m={size}: det {det}"
+                );
+            }
+        }
+        // A new row equal to an old one: the bordering reports the singular pivot.
+        // Rows 0 and 3 are (cos j)_j, the others 2·e_i.
+        let c = |i: usize, j: usize| match i {
+            0 | 3 => (j as f64).cos(),
+            _ if i == j => 2.0,
+            _ => 0.0,
+        };
+        let mut lu = CapLu::empty();
+        assert!(lu.extend(3, c));
+        assert!(!lu.extend(2, c));
     }
 
     #[test]

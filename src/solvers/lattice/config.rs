@@ -276,7 +276,8 @@ pub struct LatticeConfig {
     /// Linear solver inside cascades.
     #[serde(default)]
     pub solver: LinearSolver,
-    /// Incremental solver: largest number of low-rank update columns kept
+    /// Incremental solver: largest number of low-rank update terms (damages of
+    /// trusses since the last factorization: the size of the capacitance matrix) kept
     /// before the updates are folded into a fresh factorization (the flop
     /// cost model usually refactors earlier). Default 1024.
     #[serde(default = "d_max_rank")]
