@@ -406,6 +406,46 @@ impl SymMatrix {
     }
 }
 
+/// The pattern of a [`SymMatrix`] with 32-bit indices: the residual
+/// mat-vec of every low-rank solve reads 12 instead of 16 bytes per entry.
+#[derive(Debug, Clone)]
+struct Pattern32 {
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+}
+
+impl Pattern32 {
+    /// `None` when the matrix is too large for 32-bit indices.
+    fn new(a: &SymMatrix) -> Option<Self> {
+        let narrow = |v: &[usize]| {
+            v.iter()
+                .map(|&i| u32::try_from(i).ok())
+                .collect::<Option<Vec<u32>>>()
+        };
+        Some(Self {
+            col_ptr: narrow(&a.col_ptr)?,
+            row_idx: narrow(&a.row_idx)?,
+        })
+    }
+
+    /// y = A x with the full symmetric matrix of this pattern and `values`
+    /// (each column's diagonal is its last stored entry).
+    fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for (j, w) in self.col_ptr.windows(2).enumerate() {
+            let (start, diag) = (w[0] as usize, w[1] as usize - 1);
+            let xj = x[j];
+            let mut acc = values[diag] * xj;
+            for (&i, &v) in self.row_idx[start..diag].iter().zip(&values[start..diag]) {
+                let i = i as usize;
+                y[i] += v * xj;
+                acc += v * x[i];
+            }
+            y[j] += acc;
+        }
+    }
+}
+
 /// Accumulates triplets of a symmetric matrix and builds a [`SymMatrix`].
 ///
 /// Convention: the caller gives entries of the FULL symmetric matrix.  For
@@ -1218,12 +1258,13 @@ impl LdltFactor {
             let plen = pat.len();
             let vals = bl.values(s, &self.values);
             if nc * nc + 2 * nc * plen <= SMALL_BLOCK_FLOPS {
+                // Gather the pattern's values once; each column is then a
+                // contiguous dot product.
+                tmp.clear();
+                tmp.extend(pat.iter().map(|&i| v[i]));
                 for q in (0..nc).rev() {
                     let lq = &vals[q * (nc + plen)..(q + 1) * (nc + plen)];
-                    let mut acc = 0.0;
-                    for (&i, &l) in pat.iter().zip(&lq[nc..]) {
-                        acc += l * v[i];
-                    }
+                    let mut acc = dot(&lq[nc..], &tmp);
                     for r in q + 1..nc {
                         acc += lq[r] * v[b0 + r];
                     }
@@ -1486,6 +1527,8 @@ impl Update {
 /// Exact solves of (A₀ + Σ δ_j b_j b_jᵀ) x = r on the factor of A₀ (Woodbury), refactoring when the accumulated rank makes that cheaper.
 pub struct LowRankSolver {
     base: SymMatrix,
+    /// `base`'s pattern with 32-bit indices, for the residual mat-vec.
+    base32: Option<Pattern32>,
     base_norm: f64,
     factor: LdltFactor,
     policy: RefactorPolicy,
@@ -1551,6 +1594,7 @@ impl LowRankSolver {
     fn from_factor(a0: SymMatrix, factor: LdltFactor, policy: RefactorPolicy) -> Self {
         Self {
             base_norm: a0.norm_inf(),
+            base32: Pattern32::new(&a0),
             base: a0,
             factor,
             policy,
@@ -1770,6 +1814,9 @@ impl LowRankSolver {
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
         }
         self.base_norm = a.norm_inf();
+        if !a.same_pattern(&self.base) {
+            self.base32 = Pattern32::new(&a);
+        }
         self.base = a;
         self.updates.clear();
         self.terms.clear();
@@ -1874,7 +1921,10 @@ impl LowRankSolver {
 
     /// y = A x for the current matrix, A₀x + Σ δ_j b_j (b_jᵀ x).
     fn apply_current(&self, x: &[f64], y: &mut [f64]) {
-        self.base.mul_vec(x, y);
+        match &self.base32 {
+            Some(p) => p.mul_vec(&self.base.values, x, y),
+            None => self.base.mul_vec(x, y),
+        }
         for u in &self.updates {
             if u.delta == 0.0 {
                 continue;
@@ -2112,6 +2162,24 @@ fn accepted(eta: f64) -> bool {
     eta.is_finite() && eta <= ACCEPT_ETA
 }
 
+/// Σ a_k b_k with four independent partial sums (no serial dependency chain).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
 fn max_abs(x: &[f64]) -> f64 {
     x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
@@ -2271,6 +2339,18 @@ mod tests {
 
     fn random_vec(rng: &mut Pcg64, n: usize) -> Vec<f64> {
         (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()
+    }
+
+    #[test]
+    fn mul_vec_with_32_bit_pattern() {
+        let signs: Vec<i8> = (0..300).map(|i| if i % 5 == 0 { -1 } else { 1 }).collect();
+        let a = random_sym(300, 6, &signs, 7);
+        let mut rng = Pcg64::seed_from_u64(8);
+        let x = random_vec(&mut rng, 300);
+        let (mut y, mut y32) = (vec![0.0; 300], vec![1.0; 300]);
+        a.mul_vec(&x, &mut y);
+        Pattern32::new(&a).unwrap().mul_vec(&a.values, &x, &mut y32);
+        assert!(rel_diff(&y32, &y) <= 1e-14, "{:e}", rel_diff(&y32, &y));
     }
 
     #[test]
