@@ -1081,8 +1081,21 @@ impl LdltFactor {
                 }
             }
         }
-        pairs.sort_unstable();
-        pairs
+        // Counting sort by supernode (stable: j ascends within each s), so the
+        // result is the lexicographic order in O(pairs + supernodes).
+        let mut start = vec![0usize; bl.len() + 1];
+        for &(s, _) in &pairs {
+            start[s + 1] += 1;
+        }
+        for s in 0..bl.len() {
+            start[s + 1] += start[s];
+        }
+        let mut sorted = vec![(0, 0); pairs.len()];
+        for &(s, j) in &pairs {
+            sorted[start[s]] = (s, j);
+            start[s] += 1;
+        }
+        sorted
     }
 
     /// Append the columns L⁻¹ Pᵀ b_j of sparse b_j = (`idx`, `val`) to `w`: only
@@ -1257,6 +1270,11 @@ impl LdltFactor {
             let pat = bl.pattern(s);
             let plen = pat.len();
             let vals = bl.values(s, &self.values);
+            if nc == 1 {
+                // A single column (simplicial part): one indexed dot product.
+                v[b0] -= dot_gather(&vals[1..], pat, v);
+                continue;
+            }
             if nc * nc + 2 * nc * plen <= SMALL_BLOCK_FLOPS {
                 // Gather the pattern's values once; each column is then a
                 // contiguous dot product.
@@ -1722,10 +1740,12 @@ impl LowRankSolver {
                 RefactorPolicy::Always => true,
                 RefactorPolicy::LowRank { max_rank } => {
                     let cached = self.cached_y(r).is_some();
-                    let rent = self.low_rank_rent(cached).max(0.0);
+                    let (low, rent) = self.low_rank_estimate(cached);
+                    let rent = rent.max(0.0);
                     let buy = refactor_cost(&self.factor) - self.factor.solve_flops();
                     let k = self.low_rank_solves as f64;
                     let refactor = self.terms.len() > max_rank
+                        || low > buy + self.factor.solve_flops()
                         || self.excess + rent > buy
                         || (k >= 1.0 && rent * k > buy + self.excess);
                     if !refactor {
@@ -1778,22 +1798,14 @@ impl LowRankSolver {
         }
     }
 
-    /// Flop model: what the held columns add to the cost of this solve, i.e.
-    /// its estimated cost minus the same solve with only its new columns (see the module docs).
-    fn low_rank_rent(&self, y_cached: bool) -> f64 {
+    /// Flop model: the estimated cost of this low-rank solve, and its rent (what the held
+    /// columns add to it: the cost minus the same solve with only its new columns; see the module docs).
+    fn low_rank_estimate(&self, y_cached: bool) -> (f64, f64) {
         let new = &self.updates[self.ready..];
         let bordered = self.cap.as_ref().map_or(0, CapLu::m);
         let m = self.terms.len();
-        let low = low_rank_cost(&self.factor, new, &self.w, m, bordered, y_cached);
-        let fresh = low_rank_cost(
-            &self.factor,
-            new,
-            &WStore::default(),
-            m - bordered,
-            0,
-            y_cached,
-        );
-        low - fresh
+        let (low, fresh) = low_rank_costs(&self.factor, new, &self.w, m, bordered, y_cached);
+        (low, low - fresh)
     }
 
     /// A₀⁻¹ r from the cache when r is bit-for-bit the last right-hand side.
@@ -2103,23 +2115,26 @@ impl LowRankSolver {
     }
 }
 
-/// Cost-model estimate of a low-rank solve, in flops: [y not cached]·solve,
+/// Cost-model estimates of a low-rank solve, in flops: [y not cached]·solve,
 /// the sparse forward solves of the new columns and their rows of G (from the
 /// supernodes they reach), the backward solve with D⁻¹, W t, the bordering
 /// of C's LU from `bordered` to `m` terms (flops weighted by
-/// [`DENSE_FLOP_WEIGHT`]) and the solve with C.
-fn low_rank_cost(
+/// [`DENSE_FLOP_WEIGHT`]) and the solve with C.  Returns the estimate with
+/// the held columns `w`, and the same solve *fresh*: W empty and C bordered
+/// from nothing with only the `m − bordered` new terms (one pass over the
+/// supernodes serves both).
+fn low_rank_costs(
     f: &LdltFactor,
     new: &[Update],
     w: &WStore,
     m: usize,
     bordered: usize,
     y_cached: bool,
-) -> f64 {
+) -> (f64, f64) {
     let n = f.n() as f64;
     let idx: Vec<&[usize]> = new.iter().map(|u| &u.idx[..]).collect();
     let pairs = f.reach(&idx);
-    let (mut fwd, mut gram, mut nnz_new) = (0.0, 0.0, 0usize);
+    let (mut fwd, mut gram, mut gram_fresh, mut nnz_new) = (0.0, 0.0, 0.0, 0usize);
     let mut g = 0;
     while g < pairs.len() {
         let s = pairs[g].0;
@@ -2132,24 +2147,31 @@ fn low_rank_cost(
         let held = w.cols.get(s).map_or(0, Vec::len) as f64;
         fwd += f.blocks.forward_flops(s) * (1.0 + BLOCK_COLUMN_WEIGHT * (ps - 1.0));
         gram += BLOCK_COLUMN_WEIGHT * 2.0 * nc as f64 * ps * (held + ps);
+        gram_fresh += BLOCK_COLUMN_WEIGHT * 2.0 * nc as f64 * ps * ps;
         nnz_new += nc * (g - start);
     }
-    let nnz_w = (w.nnz + nnz_new) as f64;
-    let mf = m as f64;
-    let mut low = fwd + gram + 2.0 * f.factor_nnz() as f64 + 4.0 * n + 2.0 * nnz_w;
+    let mut common = fwd + 2.0 * f.factor_nnz() as f64 + 4.0 * n;
     if !y_cached {
-        low += f.solve_flops();
+        common += f.solve_flops();
     }
-    // C (one row and column per term) grown by bordering from its `bordered`
-    // terms with the p new ones, then solved.
-    let m0 = bordered as f64;
+    let low = common + gram + 2.0 * (w.nnz + nnz_new) as f64 + capacitance_cost(m, bordered);
+    let fresh = common + gram_fresh + 2.0 * nnz_new as f64 + capacitance_cost(m - bordered, 0);
+    (low, fresh)
+}
+
+/// Cost-model estimate of growing C's LU by bordering from `bordered` to `m`
+/// terms (blocked-kernel flops weighted by [`DENSE_FLOP_WEIGHT`], plus reading
+/// the old LU once) and of the solve with C.
+fn capacitance_cost(m: usize, bordered: usize) -> f64 {
+    let (mf, m0) = (m as f64, bordered as f64);
     let p = mf - m0;
+    let mut c = 2.0 * mf * mf + 8.0 * mf;
     if p > 0.0 {
-        low += DENSE_FLOP_WEIGHT * (2.0 * m0 * m0 * p + 2.0 * m0 * p * p + 2.0 * p * p * p / 3.0)
+        c += DENSE_FLOP_WEIGHT * (2.0 * m0 * m0 * p + 2.0 * m0 * p * p + 2.0 * p * p * p / 3.0)
             + 4.0 * m0 * m0
             + 4.0 * mf * p;
     }
-    low + 2.0 * mf * mf + 8.0 * mf
+    c
 }
 
 /// Cost-model estimate of a refactorization followed by one solve, in solve flops.
@@ -2160,6 +2182,24 @@ fn refactor_cost(f: &LdltFactor) -> f64 {
 /// True when a backward error is acceptable (false for NaN).
 fn accepted(eta: f64) -> bool {
     eta.is_finite() && eta <= ACCEPT_ETA
+}
+
+/// Σ a_k x[idx_k] with four independent partial sums (no serial dependency chain).
+fn dot_gather(a: &[f64], idx: &[usize], x: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (ca, ci) = (a.chunks_exact(4), idx.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(ci.remainder())
+        .map(|(&ak, &i)| ak * x[i])
+        .sum();
+    for (a4, i4) in ca.zip(ci) {
+        for l in 0..4 {
+            s[l] += a4[l] * x[i4[l]];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// Σ a_k b_k with four independent partial sums (no serial dependency chain).
