@@ -142,14 +142,18 @@
 //! matrix and clearing them) when
 //!
 //! ```text
-//!     E + rent > R                (ski rental: a burst, or rent paid for long, costs at most ~2× the best)
+//!     low-rank > refactor         (this one solve costs more than refactoring and solving directly)
+//!     or  E + rent > R            (ski rental: a burst, or rent paid for long, costs at most ~2× the best)
 //!     or  k·rent > R + E          (this solve costs more than the cycle's average so far: the rent grows with m)
 //!     or  m > max_rank
 //! ```
 //!
-//! The second rule ends a cycle where its average cost per solve, (R + E)/k,
-//! is lowest when the rent grows with m (bordering C, W t, G); a single
-//! cheap burst of new columns does not force a refactorization.
+//! The first rule catches a large burst of new columns at once (a big
+//! avalanche iteration: its own forward solves and C's LU cost more than a
+//! refactorization, whatever is held).  The third ends a cycle where its
+//! average cost per solve, (R + E)/k, is lowest when the rent grows with m
+//! (bordering C, W t, G); a single cheap burst of new columns does not force
+//! a refactorization.
 //! [`RefactorPolicy::Always`] refactors whenever an update is pending (the
 //! naive baseline).
 //!
