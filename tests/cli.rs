@@ -4,13 +4,10 @@ use std::path::{Path, PathBuf};
 
 #[path = "common/binary.rs"]
 mod binary;
-use binary::{rupture, text};
+use binary::{Scratch, rupture, text};
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rupture-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(tag: &str) -> Scratch {
+    Scratch::new("cli", tag)
 }
 
 fn s(p: &Path) -> &str {
@@ -119,7 +116,6 @@ fn default_run_writes_every_output_and_refuses_to_overwrite() {
     let o = rupture(&["run", "fbm_local", "--out", s(&other), "--force", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(other.join("notes.txt").exists());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn bad_scenario(tag: &str, body: &str) -> (String, PathBuf) {
@@ -358,7 +354,6 @@ fn replay_verify_and_trace_one_avalanche() {
     let o = rupture(&["replay", s(&run.join("scenario.toml"))]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("not a rupture event log"), "{}", text(&o));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -395,7 +390,6 @@ fn stats_writes_json_and_figure() {
     );
     let png = std::fs::read(dir.join("run/size_distribution.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -426,7 +420,6 @@ fn json_logs_carry_avalanche_spans_with_simulation_time() {
         first["span"]["time"].is_number() && first["span"]["tick"].is_number(),
         "{first}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -459,5 +452,4 @@ fn plot_crack_overlays_beam_runs() {
     // A directory without crack.csv is bad input.
     let o = rupture(&["plot", "crack", s(&dir)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    let _ = std::fs::remove_dir_all(&dir);
 }

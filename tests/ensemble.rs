@@ -1,12 +1,12 @@
 //! Ensembles: seeds, parallel determinism, resumption, shards and merge,
 //! the Slurm script, bad input, and the global fiber bundle's 5/2 law.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 #[path = "common/binary.rs"]
 mod binary;
-use binary::{rupture, text};
+use binary::{Scratch, rupture, text};
 
 use rupture::ensemble::{
     EnsembleOptions, EnsembleSpec, Shard, merge, realization_dir_name, realization_seed,
@@ -14,11 +14,8 @@ use rupture::ensemble::{
 };
 use rupture::scenario::Scenario;
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rupture-ens-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(tag: &str) -> Scratch {
+    Scratch::new("ens", tag)
 }
 
 /// A small local-load-sharing bundle: a few ms per realization.

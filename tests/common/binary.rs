@@ -21,3 +21,31 @@ pub fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// A fresh scratch directory `<temp>/rupture-<prefix>-<pid>-<tag>`, removed on drop unless the test is failing (kept for inspection).
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// Create it empty (removing what an earlier run with the same pid left).
+    pub fn new(prefix: &str, tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("rupture-{prefix}-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}

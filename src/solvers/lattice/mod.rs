@@ -43,8 +43,14 @@
 //! fragment; it only fixes its position. A mechanism spanning several nodes
 //! (two rigid clusters joined at one hinge node) escapes these checks; the
 //! LDLᵀ pivot check then names a singular displacement unknown, whose node
-//! is grounded the same way before the solve is repeated (at most 64 times
-//! per solve; after that the run stops with an error, never a NaN). In
+//! is grounded the same way before the solve is repeated. In the
+//! indefinite coupled factorization a mechanism's zero pivot can also
+//! surface, amplified by rounding, as a wrong-sign pivot at another unknown
+//! (one already grounded, or a pressure): then the displacement block
+//! K̃ = K + grounding springs, which is positive semidefinite and factors
+//! stably without pivoting, is factored alone, and the node of each zero
+//! pivot it shows is grounded until it factors. At most 64 such rounds per
+//! solve; after that the run stops with an error, never a NaN. In
 //! dynamic runs the mass keeps the system definite and nothing is added.
 
 pub mod assembly;
@@ -61,7 +67,7 @@ use crate::kernel::{
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
-    FactorError, LowRankSolver, RefactorPolicy, SymMatrix, TripletBuilder,
+    FactorError, LdltFactor, LowRankSolver, RefactorPolicy, SymMatrix, TripletBuilder,
 };
 
 use assembly::Entries;
@@ -69,7 +75,7 @@ pub use config::LatticeConfig;
 use config::{Analysis, Criterion, LinearSolver, Source};
 use mesh::Mesh;
 
-/// Mechanism nodes grounded after singular pivots in one solve before giving up.
+/// Grounding rounds after singular or wrong-sign pivots in one solve before giving up.
 const MAX_GROUNDING_RETRIES: usize = 64;
 
 /// A point source resolved to a pressure node.
@@ -337,10 +343,21 @@ impl Lattice {
                 {
                     attempts += 1;
                     let node = self.mesh.u_raw[pivot] / 2;
-                    if !self.ground_node(node) {
+                    if self.ground_node(node) {
+                        tracing::debug!(node, "grounded a mechanism node found by the pivot check");
+                    } else if self.ground_mechanisms()? == 0 {
                         return Err(factor_error(FactorError::Singular { pivot, value: 0.0 }));
                     }
-                    tracing::debug!(node, "grounded a mechanism node found by the pivot check");
+                }
+                // A wrong-sign or zero pivot elsewhere: K itself may hide a
+                // mechanism whose zero pivot rounding moved to another unknown.
+                Err(e @ (FactorError::Singular { .. } | FactorError::WrongInertia { .. }))
+                    if self.gn22.is_none() && attempts < MAX_GROUNDING_RETRIES =>
+                {
+                    attempts += 1;
+                    if self.ground_mechanisms()? == 0 {
+                        return Err(factor_error(e));
+                    }
                 }
                 Err(e) => return Err(factor_error(e)),
             }
@@ -562,6 +579,50 @@ impl Lattice {
         }
     }
 
+    /// Find the mechanisms of the displacement block alone and ground them
+    /// (quasi-static); returns the number of nodes grounded.
+    ///
+    /// K̃ = K + grounding springs is positive semidefinite, so its LDLᵀ needs
+    /// no pivoting and is stable: a zero (or, by rounding, slightly negative)
+    /// pivot on unknown i means a zero-energy mode with a component at i, and
+    /// grounding i's node removes it.  Used when the coupled system's pivot
+    /// check names a node that is already grounded, or a pressure unknown:
+    /// in the indefinite coupled factorization a mechanism's zero pivot can
+    /// surface, amplified, at another unknown.  Each round grounds one new
+    /// node, so the search ends.
+    fn ground_mechanisms(&mut self) -> Result<usize, HandlerError> {
+        let n_u = self.mesh.n_u;
+        let k_g = self.cfg.floating_stiffness * self.cfg.modulus * self.area / (0.5 * self.mesh.h);
+        let mut grounded = 0;
+        loop {
+            let mut b = TripletBuilder::new(n_u);
+            add_truss_stiffness(&mut b, &self.mesh, &self.stiffness, self.area);
+            for (node, _) in self.grounded.iter().enumerate().filter(|(_, g)| **g) {
+                for d in 0..2 {
+                    if let Some(i) = self.mesh.u_index[2 * node + d] {
+                        b.add(i, i, k_g);
+                    }
+                }
+            }
+            let k = b.try_build().map_err(factor_error)?;
+            match LdltFactor::new(&k, Some(vec![1; n_u])) {
+                Ok(_) => return Ok(grounded),
+                Err(
+                    FactorError::Singular { pivot, .. } | FactorError::WrongInertia { pivot, .. },
+                ) => {
+                    let node = self.mesh.u_raw[pivot] / 2;
+                    if !self.ground_node(node) {
+                        // Already grounded: K̃ is not semidefinite-singular there; give up.
+                        return Ok(grounded);
+                    }
+                    grounded += 1;
+                    tracing::debug!(node, "grounded a mechanism node of the stiffness matrix");
+                }
+                Err(e) => return Err(factor_error(e)),
+            }
+        }
+    }
+
     /// Tie a node to its rest position with grounding springs on its free
     /// DOFs; false when it is already grounded.
     fn ground_node(&mut self, node: usize) -> bool {
@@ -586,19 +647,8 @@ impl Lattice {
     }
 }
 
-/// Assemble [[αM + K, −Q], [−Qᵀ, −γH]] on the free unknowns.
-#[allow(clippy::too_many_arguments)]
-fn system_matrix(
-    mesh: &Mesh,
-    stiffness: &[f64],
-    area: f64,
-    m: &Entries,
-    alpha: f64,
-    q: &Entries,
-    h: &Entries,
-    gamma: f64,
-) -> SymMatrix {
-    let mut b = TripletBuilder::new(mesh.unknowns());
+/// Add K = Σ_e (E_e A / l_e) b_e b_eᵀ (the trusses' axial stiffness) on the free displacement unknowns.
+fn add_truss_stiffness(b: &mut TripletBuilder, mesh: &Mesh, stiffness: &[f64], area: f64) {
     for (e, t) in mesh.trusses.iter().enumerate() {
         let k = stiffness[e] * area / t.length;
         let raw = [
@@ -615,6 +665,22 @@ fn system_matrix(
             }
         }
     }
+}
+
+/// Assemble [[αM + K, −Q], [−Qᵀ, −γH]] on the free unknowns.
+#[allow(clippy::too_many_arguments)]
+fn system_matrix(
+    mesh: &Mesh,
+    stiffness: &[f64],
+    area: f64,
+    m: &Entries,
+    alpha: f64,
+    q: &Entries,
+    h: &Entries,
+    gamma: f64,
+) -> SymMatrix {
+    let mut b = TripletBuilder::new(mesh.unknowns());
+    add_truss_stiffness(&mut b, mesh, stiffness, area);
     for &(ri, rj, v) in m {
         if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.u_index[rj]) {
             b.add(i, j, alpha * v);
@@ -901,5 +967,46 @@ impl Handler for Lattice {
         }
         d.f64(self.time).f64(self.load);
         d.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{Scenario, builtin};
+
+    fn smoke_lattice() -> Lattice {
+        let s = Scenario::from_toml_with(builtin("lattice_flux_smoke").unwrap(), "t", &[]).unwrap();
+        let cfg = s.lattice.unwrap();
+        let n = Lattice::truss_count(cfg.nx, cfg.ny);
+        Lattice::new(&cfg, vec![0.5; n], 1.0).unwrap()
+    }
+
+    /// A free node left with only its two horizontal trusses slides
+    /// vertically at zero energy: the search on K̃ finds and grounds exactly
+    /// that node, after which K̃ factors (a second search grounds nothing).
+    #[test]
+    fn stiffness_search_grounds_a_mechanism_node() {
+        let mut lat = smoke_lattice();
+        let n = lat.mesh.nodes();
+        let node = (0..n)
+            .filter(|&k| lat.mesh.u_index[2 * k].is_some() && lat.mesh.u_index[2 * k + 1].is_some())
+            .nth(n / 3)
+            .unwrap();
+        let mut kept = 0;
+        for (e, t) in lat.mesh.trusses.iter().enumerate() {
+            if t.a == node || t.b == node {
+                if t.n[1].abs() < 1e-12 {
+                    kept += 1;
+                } else {
+                    lat.stiffness[e] = 0.0;
+                }
+            }
+        }
+        assert_eq!(kept, 2, "an interior node has two horizontal trusses");
+        assert_eq!(lat.grounded_nodes(), 0);
+        assert_eq!(lat.ground_mechanisms().unwrap(), 1);
+        assert!(lat.grounded[node], "the sliding node itself is grounded");
+        assert_eq!(lat.ground_mechanisms().unwrap(), 0);
     }
 }
