@@ -63,6 +63,8 @@ pub struct RatePanel {
     pub window: Window,
     /// Realizations pooled.
     pub realizations: u64,
+    /// Realizations the kernel stopped with an error (not pooled; see their `summary.json`).
+    pub failed: Vec<u64>,
     /// Avalanche sizes pooled.
     pub sizes: SizeSummary,
     /// Power-law fit.
@@ -113,7 +115,8 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             shard: None,
             progress: opts.progress,
         };
-        run_ensemble(&scenario, &ens)?;
+        let outcome = run_ensemble(&scenario, &ens)?;
+        let failed = outcome.merged.map(|r| r.failed).unwrap_or_default();
         let set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
         let [sizes, _, _] = analysis::quantities(&set, &window);
         if sizes.is_empty() {
@@ -133,7 +136,8 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             scenario: name.into(),
             increment,
             window,
-            realizations: set.realizations,
+            realizations: set.realizations - failed.len() as u64,
+            failed,
             sizes: q.summary,
             fit: q.fit,
             goodness_of_fit: q.goodness_of_fit,
@@ -161,6 +165,9 @@ fn notes(p: &RatePanel) -> Vec<String> {
         "{} realizations, {} avalanches",
         p.realizations, p.sizes.count
     )];
+    if !p.failed.is_empty() {
+        n.push(format!("{} failed realizations left out", p.failed.len()));
+    }
     if !p.window.is_everything() {
         n.push(format!("window: {}", analysis::describe_window(&p.window)));
     }

@@ -626,7 +626,23 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
                 out.join("injection_rate.png").display(),
                 out.join("injection_rate.json").display()
             );
-            Ok(ExitCode::SUCCESS)
+            let failed: Vec<String> = f
+                .panels
+                .iter()
+                .filter(|p| !p.failed.is_empty())
+                .map(|p| format!("{} {:?}", p.scenario, p.failed))
+                .collect();
+            if failed.is_empty() {
+                Ok(ExitCode::SUCCESS)
+            } else {
+                Err(Failure(
+                    1,
+                    format!(
+                        "the kernel stopped realizations {} with an error (see their summary.json); they are left out of the fits",
+                        failed.join(", ")
+                    ),
+                ))
+            }
         }
     }
 }
