@@ -49,8 +49,10 @@
 //! (one already grounded, or a pressure): then the displacement block
 //! K̃ = K + grounding springs, which is positive semidefinite and factors
 //! stably without pivoting, is factored alone, and the node of each zero
-//! pivot it shows is grounded until it factors. At most 64 such rounds per
-//! solve; after that the run stops with an error, never a NaN. In
+//! pivot it shows is grounded (one node per factorization of K̃) until it
+//! factors. At most 64 retries of the coupled solve; after that, or when
+//! neither check finds a node to ground, the run stops with an error, never
+//! a NaN. In
 //! dynamic runs the mass keeps the system definite and nothing is added.
 
 pub mod assembly;
@@ -592,7 +594,7 @@ impl Lattice {
     /// node, so the search ends.
     fn ground_mechanisms(&mut self) -> Result<usize, HandlerError> {
         let n_u = self.mesh.n_u;
-        let k_g = self.cfg.floating_stiffness * self.cfg.modulus * self.area / (0.5 * self.mesh.h);
+        let k_g = self.grounding_stiffness();
         let mut grounded = 0;
         loop {
             let mut b = TripletBuilder::new(n_u);
@@ -623,6 +625,11 @@ impl Lattice {
         }
     }
 
+    /// Stiffness of one grounding spring: `floating_stiffness`·E₀A/(h/2).
+    fn grounding_stiffness(&self) -> f64 {
+        self.cfg.floating_stiffness * self.cfg.modulus * self.area / (0.5 * self.mesh.h)
+    }
+
     /// Tie a node to its rest position with grounding springs on its free
     /// DOFs; false when it is already grounded.
     fn ground_node(&mut self, node: usize) -> bool {
@@ -630,7 +637,7 @@ impl Lattice {
             return false;
         }
         self.grounded[node] = true;
-        let k_g = self.cfg.floating_stiffness * self.cfg.modulus * self.area / (0.5 * self.mesh.h);
+        let k_g = self.grounding_stiffness();
         let base = self.mesh.trusses.len() as u64;
         for d in 0..2 {
             if let Some(i) = self.mesh.u_index[2 * node + d] {
