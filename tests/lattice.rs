@@ -449,3 +449,37 @@ ticks = 4
         );
     }
 }
+
+/// Regression, slow (about 15 s in release: run with `--ignored`):
+/// realization 46 of the Fig. 1 ensemble at 10⁻⁵ per tick (seed
+/// 5984736765014534238) reaches at tick 5022 a state where the coupled
+/// factorization shows a mechanism as a wrong-sign pivot at a node already
+/// grounded. Before the search on the displacement block K̃ the run stopped
+/// there with an error; now the hidden mechanisms are grounded and all 6000
+/// ticks complete with finite observables.
+#[test]
+#[ignore]
+fn fig1_realization_with_a_hidden_mechanism_completes() {
+    let s = Scenario::load(
+        "lattice_injection_qs_1e-5",
+        &["scenario.seed=5984736765014534238".into()],
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("rupture-lattice-hidden-{}", std::process::id()));
+    let o = RunOptions {
+        out: Some(dir.clone()),
+        force: true,
+        progress: false,
+        lean: true,
+    };
+    let summary = run_to_dir(s, &o).unwrap();
+    assert_eq!(summary.status, "completed", "{:?}", summary.error);
+    assert_eq!(summary.ticks, 6000);
+    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+    assert!(
+        log.ticks
+            .iter()
+            .all(|t| t.observables.iter().all(|x| x.is_finite()))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
