@@ -2,13 +2,40 @@
 
 mod common;
 
+use std::path::PathBuf;
+
+use rupture::kernel::log::{LogContents, read_log};
 use rupture::kernel::{RunEnd, TickRecord};
 use rupture::replay;
-use rupture::run::{RunOptions, run_to_dir};
+use rupture::run::{RunOptions, Summary, run_to_dir};
 use rupture::scenario::{Scenario, builtin};
 
 fn run(s: Scenario) -> (Vec<TickRecord>, RunEnd) {
     common::run_in_memory(s)
+}
+
+/// Run `s` into the fresh directory `<temp>/rupture-lattice-<tag>-<pid>` and
+/// read its log back; the caller removes the directory.
+fn run_logged(s: Scenario, tag: &str) -> (Summary, LogContents, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("rupture-lattice-{tag}-{}", std::process::id()));
+    let o = RunOptions {
+        out: Some(dir.clone()),
+        force: true,
+        progress: false,
+        ..Default::default()
+    };
+    let summary = run_to_dir(s, &o).unwrap();
+    let log = read_log(&dir.join("events.rlog")).unwrap();
+    (summary, log, dir)
+}
+
+/// Every logged observable of every tick is finite.
+fn assert_finite_observables(log: &LogContents) {
+    assert!(
+        log.ticks
+            .iter()
+            .all(|t| t.observables.iter().all(|x| x.is_finite()))
+    );
 }
 
 /// Constrained modulus of a column `nx` cells wide: M_c = (k₁ g/(g−1) + k₂)/t
@@ -169,7 +196,7 @@ fn lattice_logs_are_deterministic_and_verify() {
     };
     let (a, b) = (out("a"), out("b"));
     assert!(a == b, "byte-identical logs");
-    let log = rupture::kernel::log::read_log(&dir.join("a/events.rlog")).unwrap();
+    let log = read_log(&dir.join("a/events.rlog")).unwrap();
     assert!(log.ticks.iter().any(|t| !t.events.is_empty()));
     assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
@@ -213,15 +240,7 @@ fn extremal_drive_hits_thresholds_exactly() {
         );
     }
     assert!(ticks.iter().filter(|t| t.load > ticks[0].load).count() > 0);
-    let dir = std::env::temp_dir().join(format!("rupture-lattice-ext-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
-    run_to_dir(s, &o).unwrap();
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+    let (_, log, dir) = run_logged(s, "ext");
     assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
         replay::verify(&log).unwrap().verdict,
@@ -272,16 +291,8 @@ fn heavy_damage_stays_finite_and_replays() {
         &sets,
     )
     .unwrap();
-    let dir = std::env::temp_dir().join(format!("rupture-lattice-heavy-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
-    let summary = run_to_dir(s, &o).unwrap();
+    let (summary, log, dir) = run_logged(s, "heavy");
     assert_eq!(summary.status, "completed", "{:?}", summary.error);
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
     let broken = log
         .ticks
         .last()
@@ -291,11 +302,7 @@ fn heavy_damage_stays_finite_and_replays() {
         .copied()
         .unwrap();
     assert!(broken > 0.1, "the lattice is heavily broken ({broken})");
-    assert!(
-        log.ticks
-            .iter()
-            .all(|t| t.observables.iter().all(|x| x.is_finite()))
-    );
+    assert_finite_observables(&log);
     assert_eq!(
         replay::verify(&log).unwrap().verdict,
         replay::Verdict::Identical
@@ -465,21 +472,9 @@ fn fig1_realization_with_a_hidden_mechanism_completes() {
         &["scenario.seed=5984736765014534238".into()],
     )
     .unwrap();
-    let dir = std::env::temp_dir().join(format!("rupture-lattice-hidden-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        lean: true,
-    };
-    let summary = run_to_dir(s, &o).unwrap();
+    let (summary, log, dir) = run_logged(s, "hidden");
     assert_eq!(summary.status, "completed", "{:?}", summary.error);
     assert_eq!(summary.ticks, 6000);
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
-    assert!(
-        log.ticks
-            .iter()
-            .all(|t| t.observables.iter().all(|x| x.is_finite()))
-    );
+    assert_finite_observables(&log);
     let _ = std::fs::remove_dir_all(&dir);
 }

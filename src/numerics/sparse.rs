@@ -1276,7 +1276,8 @@ impl LdltFactor {
             let vals = bl.values(s, &self.values);
             if nc == 1 {
                 // A single column (simplicial part): one indexed dot product.
-                v[b0] -= dot_gather(&vals[1..], pat, v);
+                let d = dot4(&vals[1..], |k| v[pat[k]]);
+                v[b0] -= d;
                 continue;
             }
             if nc * nc + 2 * nc * plen <= SMALL_BLOCK_FLOPS {
@@ -1286,7 +1287,7 @@ impl LdltFactor {
                 tmp.extend(pat.iter().map(|&i| v[i]));
                 for q in (0..nc).rev() {
                     let lq = &vals[q * (nc + plen)..(q + 1) * (nc + plen)];
-                    let mut acc = dot(&lq[nc..], &tmp);
+                    let mut acc = dot4(&lq[nc..], |k| tmp[k]);
                     for r in q + 1..nc {
                         acc += lq[r] * v[b0 + r];
                     }
@@ -1746,10 +1747,11 @@ impl LowRankSolver {
                     let cached = self.cached_y(r).is_some();
                     let (low, rent) = self.low_rank_estimate(cached);
                     let rent = rent.max(0.0);
-                    let buy = refactor_cost(&self.factor) - self.factor.solve_flops();
+                    let refactor_then_solve = refactor_cost(&self.factor);
+                    let buy = refactor_then_solve - self.factor.solve_flops();
                     let k = self.low_rank_solves as f64;
                     let refactor = self.terms.len() > max_rank
-                        || low > buy + self.factor.solve_flops()
+                        || low > refactor_then_solve
                         || self.excess + rent > buy
                         || (k >= 1.0 && rent * k > buy + self.excess);
                     if !refactor {
@@ -2188,37 +2190,22 @@ fn accepted(eta: f64) -> bool {
     eta.is_finite() && eta <= ACCEPT_ETA
 }
 
-/// Σ a_k x[idx_k] with four independent partial sums (no serial dependency chain).
-fn dot_gather(a: &[f64], idx: &[usize], x: &[f64]) -> f64 {
+/// Σ a_k x_k with x_k = `x(k)`, in four independent partial sums (no serial
+/// dependency chain): a contiguous dot product or a gathered one.
+#[inline(always)]
+fn dot4(a: &[f64], x: impl Fn(usize) -> f64) -> f64 {
     let mut s = [0.0f64; 4];
-    let (ca, ci) = (a.chunks_exact(4), idx.chunks_exact(4));
-    let tail: f64 = ca
+    let chunks = a.chunks_exact(4);
+    let base = a.len() - chunks.remainder().len();
+    let tail: f64 = chunks
         .remainder()
         .iter()
-        .zip(ci.remainder())
-        .map(|(&ak, &i)| ak * x[i])
+        .enumerate()
+        .map(|(r, &ak)| ak * x(base + r))
         .sum();
-    for (a4, i4) in ca.zip(ci) {
+    for (c, a4) in chunks.enumerate() {
         for l in 0..4 {
-            s[l] += a4[l] * x[i4[l]];
-        }
-    }
-    (s[0] + s[1]) + (s[2] + s[3]) + tail
-}
-
-/// Σ a_k b_k with four independent partial sums (no serial dependency chain).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut s = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            s[k] += x[k] * y[k];
+            s[l] += a4[l] * x(4 * c + l);
         }
     }
     (s[0] + s[1]) + (s[2] + s[3]) + tail
