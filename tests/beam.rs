@@ -4,7 +4,7 @@ mod common;
 
 use rupture::kernel::TickRecord;
 use rupture::replay;
-use rupture::run::{RunOptions, Simulation, run_to_dir};
+use rupture::run::Simulation;
 use rupture::scenario::{Scenario, builtin};
 
 fn scenario(sets: &[&str]) -> Scenario {
@@ -61,14 +61,7 @@ fn static_mode_cascades_in_one_tick() {
 
 #[test]
 fn beam_logs_replay_and_verify() {
-    let dir = std::env::temp_dir().join(format!("rupture-beam-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
-    let summary = run_to_dir(scenario(&["time.end=0.01"]), &o).unwrap();
+    let (summary, log, dir) = common::run_logged(scenario(&["time.end=0.01"]), "beam");
     assert_eq!(summary.status, "completed");
     for f in ["crack.csv", "profiles.csv", "events.rlog"] {
         assert!(dir.join(f).is_file(), "missing {f}");
@@ -79,7 +72,6 @@ fn beam_logs_replay_and_verify() {
     assert!(profiles.starts_with("time,x,v\n"));
     // Stations 0.005 and the end (0.01): 401 nodes each.
     assert_eq!(profiles.lines().count(), 1 + 2 * 401);
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
     assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
         replay::verify(&log).unwrap().verdict,
@@ -91,15 +83,7 @@ fn beam_logs_replay_and_verify() {
 /// Trace-level replay of one beam avalanche reproduces the logged one.
 #[test]
 fn beam_avalanche_replays_live() {
-    let dir = std::env::temp_dir().join(format!("rupture-beam-trace-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
-    run_to_dir(scenario(&["time.end=0.009"]), &o).unwrap();
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+    let (_, log, dir) = common::run_logged(scenario(&["time.end=0.009"]), "beam-trace");
     let n = log.ticks.iter().filter(|t| !t.events.is_empty()).count() as u64;
     assert!(n >= 3);
     for k in [1, n / 2, n] {
@@ -221,15 +205,7 @@ fn multi_branch_laws_run_through_their_branches() {
             .replace("[beam.cohesive]\nlaw = \"brittle\"\nthreshold = 1.0e-4          # opening at release (m)\n", "")
             .replace("elements = 400\n", &format!("elements = 400\ncohesive = {law}\n"));
         let s = Scenario::from_toml_with(&text, name, &["time.end=0.02".to_string()]).unwrap();
-        let dir = std::env::temp_dir().join(format!("rupture-beam-{name}-{}", std::process::id()));
-        let o = RunOptions {
-            out: Some(dir.clone()),
-            force: true,
-            progress: false,
-            ..Default::default()
-        };
-        run_to_dir(s, &o).unwrap();
-        let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+        let (_, log, dir) = common::run_logged(s, &format!("beam-{name}"));
         let mut seen = std::collections::HashMap::new();
         for t in &log.ticks {
             for e in &t.events {

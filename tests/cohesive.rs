@@ -165,16 +165,9 @@ fn bad_input_names_the_key() {
 /// spectrum.csv.
 #[test]
 fn dynamic_hydraulic_smoke_advances_and_verifies() {
-    let dir = std::env::temp_dir().join(format!("rupture-cohesive-dyn-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
     let s = Scenario::from_toml(builtin("fem_dynamic_hydraulic_smoke").unwrap(), "dyn").unwrap();
-    assert_eq!(run_to_dir(s, &o).unwrap().status, "completed");
-    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+    let (summary, log, dir) = common::run_logged(s, "cohesive-dyn");
+    assert_eq!(summary.status, "completed");
     let quiet = log.ticks.iter().filter(|t| t.events.is_empty()).count();
     let advancing = log.ticks.len() - quiet;
     assert!(

@@ -2,31 +2,14 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use rupture::kernel::log::{LogContents, read_log};
 use rupture::kernel::{RunEnd, TickRecord};
 use rupture::replay;
-use rupture::run::{RunOptions, Summary, run_to_dir};
+use rupture::run::{RunOptions, run_to_dir};
 use rupture::scenario::{Scenario, builtin};
 
 fn run(s: Scenario) -> (Vec<TickRecord>, RunEnd) {
     common::run_in_memory(s)
-}
-
-/// Run `s` into the fresh directory `<temp>/rupture-lattice-<tag>-<pid>` and
-/// read its log back; the caller removes the directory.
-fn run_logged(s: Scenario, tag: &str) -> (Summary, LogContents, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("rupture-lattice-{tag}-{}", std::process::id()));
-    let o = RunOptions {
-        out: Some(dir.clone()),
-        force: true,
-        progress: false,
-        ..Default::default()
-    };
-    let summary = run_to_dir(s, &o).unwrap();
-    let log = read_log(&dir.join("events.rlog")).unwrap();
-    (summary, log, dir)
 }
 
 /// Every logged observable of every tick is finite.
@@ -240,7 +223,7 @@ fn extremal_drive_hits_thresholds_exactly() {
         );
     }
     assert!(ticks.iter().filter(|t| t.load > ticks[0].load).count() > 0);
-    let (_, log, dir) = run_logged(s, "ext");
+    let (_, log, dir) = common::run_logged(s, "lattice-ext");
     assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
         replay::verify(&log).unwrap().verdict,
@@ -291,7 +274,7 @@ fn heavy_damage_stays_finite_and_replays() {
         &sets,
     )
     .unwrap();
-    let (summary, log, dir) = run_logged(s, "heavy");
+    let (summary, log, dir) = common::run_logged(s, "lattice-heavy");
     assert_eq!(summary.status, "completed", "{:?}", summary.error);
     let broken = log
         .ticks
@@ -472,7 +455,7 @@ fn fig1_realization_with_a_hidden_mechanism_completes() {
         &["scenario.seed=5984736765014534238".into()],
     )
     .unwrap();
-    let (summary, log, dir) = run_logged(s, "hidden");
+    let (summary, log, dir) = common::run_logged(s, "lattice-hidden");
     assert_eq!(summary.status, "completed", "{:?}", summary.error);
     assert_eq!(summary.ticks, 6000);
     assert_finite_observables(&log);

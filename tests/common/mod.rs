@@ -26,3 +26,26 @@ pub fn run_in_memory(
     let end = sim.run(&mut ticks).unwrap();
     (ticks, end)
 }
+
+/// Run `s` into the fresh directory `<temp>/rupture-<tag>-<pid>` and read its
+/// log back; the caller removes the directory.
+#[allow(dead_code)]
+pub fn run_logged(
+    s: rupture::scenario::Scenario,
+    tag: &str,
+) -> (
+    rupture::run::Summary,
+    rupture::kernel::log::LogContents,
+    std::path::PathBuf,
+) {
+    let dir = std::env::temp_dir().join(format!("rupture-{tag}-{}", std::process::id()));
+    let o = rupture::run::RunOptions {
+        out: Some(dir.clone()),
+        force: true,
+        progress: false,
+        ..Default::default()
+    };
+    let summary = rupture::run::run_to_dir(s, &o).unwrap();
+    let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
+    (summary, log, dir)
+}
