@@ -65,8 +65,10 @@ pub struct AvalancheSet {
     pub model: String,
     /// The resolved scenario (for exact references), when known.
     pub scenario_toml: Option<String>,
-    /// Number of realizations.
+    /// Number of realizations pooled (an ensemble's failed ones excluded).
     pub realizations: u64,
+    /// Realizations of an ensemble that the kernel stopped with an error: their avalanches are not pooled.
+    pub failed: Vec<u64>,
     /// Every avalanche, ordered by realization then tick.
     pub avalanches: Vec<Avalanche>,
     /// True when a log is damaged or unfinished (its readable part is used).
@@ -94,6 +96,7 @@ impl AvalancheSet {
             model: contents.header.model.clone(),
             scenario_toml: Some(contents.header.scenario_toml.clone()),
             realizations: 1,
+            failed: Vec::new(),
             avalanches,
             partial: !contents.is_complete(),
         }
@@ -165,11 +168,13 @@ impl AvalancheSet {
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
             .and_then(|v| v["solver"].as_str().map(String::from))
             .unwrap_or_default();
+        let failed = failed_realizations(dir)?;
         Ok(AvalancheSet {
             scenario: spec.scenario.clone(),
             model,
             scenario_toml: Some(spec.scenario_toml.clone()),
-            realizations: spec.realizations,
+            realizations: spec.realizations - failed.len() as u64,
+            failed,
             avalanches,
             partial: false,
         })
@@ -188,6 +193,29 @@ impl AvalancheSet {
         let contents = crate::kernel::log::read_log(&log).map_err(|e| e.to_string())?;
         Ok(Self::from_log(&contents))
     }
+}
+
+/// The `failed` list of an ensemble's merged `ensemble.json` (written with
+/// avalanches.csv): the realizations whose rows avalanches.csv does not hold.
+fn failed_realizations(dir: &Path) -> Result<Vec<u64>, String> {
+    let path = dir.join("ensemble.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        format!(
+            "{}: {e} (an ensemble directory is read after its merge, which writes it)",
+            path.display()
+        )
+    })?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    v["failed"]
+        .as_array()
+        .and_then(|a| a.iter().map(|x| x.as_u64()).collect::<Option<Vec<u64>>>())
+        .ok_or_else(|| {
+            format!(
+                "{}: no 'failed' list of realization indices",
+                path.display()
+            )
+        })
 }
 
 /// An inclusive tick range and/or load range; open ends are unbounded.
@@ -320,8 +348,10 @@ pub struct StatsReport {
     pub scenario: String,
     /// Model name.
     pub model: String,
-    /// Realizations analysed (1 for a single run).
+    /// Realizations analysed (1 for a single run; an ensemble's failed ones excluded).
     pub realizations: u64,
+    /// Realizations of an ensemble the kernel stopped with an error (not analysed).
+    pub failed: Vec<u64>,
     /// The window applied.
     pub window: Window,
     /// Avalanches in the input.
@@ -427,6 +457,7 @@ pub fn statistics(set: &AvalancheSet, options: &StatsOptions) -> Result<StatsRep
         scenario: set.scenario.clone(),
         model: set.model.clone(),
         realizations: set.realizations,
+        failed: set.failed.clone(),
         window: options.window,
         avalanches_total: set.avalanches.len(),
         avalanches_in_window: sizes.len(),
@@ -573,7 +604,7 @@ impl StatsReport {
     /// Human-readable report.
     pub fn text(&self) -> String {
         let mut t = format!(
-            "{}: {} realization(s), {} avalanches, {} in the window ({}){}\n",
+            "{}: {} realization(s), {} avalanches, {} in the window ({}){}{}\n",
             self.scenario,
             self.realizations,
             self.avalanches_total,
@@ -583,6 +614,15 @@ impl StatsReport {
                 " (readable part of an incomplete log)"
             } else {
                 ""
+            },
+            if self.failed.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} failed realization(s) left out: {:?}",
+                    self.failed.len(),
+                    self.failed
+                )
             }
         );
         for q in [&self.sizes, &self.durations, &self.waiting_times] {
@@ -651,6 +691,7 @@ mod tests {
             model: "m".into(),
             scenario_toml: None,
             realizations: 2,
+            failed: Vec::new(),
             avalanches: vec![
                 avalanche(0, 2, 0.1, 3),
                 avalanche(0, 5, 0.2, 1),

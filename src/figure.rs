@@ -115,8 +115,7 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             shard: None,
             progress: opts.progress,
         };
-        let outcome = run_ensemble(&scenario, &ens)?;
-        let failed = outcome.merged.map(|r| r.failed).unwrap_or_default();
+        run_ensemble(&scenario, &ens)?;
         let set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
         let [sizes, _, _] = analysis::quantities(&set, &window);
         if sizes.is_empty() {
@@ -136,8 +135,8 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             scenario: name.into(),
             increment,
             window,
-            realizations: set.realizations - failed.len() as u64,
-            failed,
+            realizations: set.realizations,
+            failed: set.failed.clone(),
             sizes: q.summary,
             fit: q.fit,
             goodness_of_fit: q.goodness_of_fit,

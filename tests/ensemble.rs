@@ -532,3 +532,46 @@ fn sbatch_array_tasks_merge_to_the_local_ensemble() {
         assert_eq!(read(&local, f), read(&merged, f), "{f}");
     }
 }
+
+#[test]
+fn failed_realizations_are_left_out_of_the_pooled_statistics() {
+    // A kernel failure leaves a realization's summary.json with status
+    // "failed" and an error (its avalanches are not merged).  No cheap
+    // scenario fails deterministically mid-run, so this test writes that
+    // state into a completed realization and checks the bookkeeping after it:
+    // the merge, `AvalancheSet::from_ensemble` and `rupture stats`.
+    let dir = tmp("failed");
+    let s = bundle();
+    let out = dir.join("e");
+    run_ensemble(&s, &options(&out, 4, 2, None)).unwrap();
+    let summary = out.join(realization_dir_name(1)).join("summary.json");
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&summary).unwrap()).unwrap();
+    v["status"] = "failed".into();
+    v["end_reason"] = "error".into();
+    v["error"] = "matrix is singular (written by the test)".into();
+    std::fs::write(&summary, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+    std::fs::remove_file(out.join("ensemble.json")).unwrap();
+
+    let again = run_ensemble(&s, &options(&out, 4, 1, None)).unwrap();
+    assert_eq!(
+        again.timing.ran, 0,
+        "a failed realization is complete, not rerun"
+    );
+    let report = again.merged.unwrap();
+    assert_eq!((report.completed, report.failed.clone()), (3, vec![1]));
+    assert_eq!(report.events, 3 * 500);
+
+    let set = rupture::analysis::AvalancheSet::from_ensemble(&out).unwrap();
+    assert_eq!((set.realizations, set.failed.clone()), (3, vec![1]));
+    assert!(set.avalanches.iter().all(|a| a.realization != 1));
+    assert_eq!(set.avalanches.iter().map(|a| a.size).sum::<u64>(), 3 * 500);
+
+    let o = rupture(&["stats", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("3 realization(s)") && t.contains("1 failed realization(s) left out: [1]"),
+        "{t}"
+    );
+}
