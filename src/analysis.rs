@@ -106,12 +106,10 @@ impl AvalancheSet {
     pub fn from_ensemble(dir: &Path) -> Result<Self, String> {
         let spec = EnsembleSpec::read(dir).map_err(|e| e.to_string())?;
         let path = dir.join("avalanches.csv");
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            format!(
-                "{}: {e} (the merged file exists once every realization is complete: rerun `rupture ensemble` or `rupture merge`)",
-                path.display()
-            )
-        })?;
+        let text = read_merged(
+            &path,
+            "the merged file exists once every realization is complete: rerun `rupture ensemble` or `rupture merge`",
+        )?;
         let mut lines = text.lines();
         let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
         let column = |name: &str| {
@@ -195,16 +193,19 @@ impl AvalancheSet {
     }
 }
 
+/// A merged file of an ensemble directory, or an error naming it and `hint`.
+fn read_merged(path: &Path, hint: &str) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("{}: {e} ({hint})", path.display()))
+}
+
 /// The `failed` list of an ensemble's merged `ensemble.json` (written with
 /// avalanches.csv): the realizations whose rows avalanches.csv does not hold.
 fn failed_realizations(dir: &Path) -> Result<Vec<u64>, String> {
     let path = dir.join("ensemble.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        format!(
-            "{}: {e} (an ensemble directory is read after its merge, which writes it)",
-            path.display()
-        )
-    })?;
+    let text = read_merged(
+        &path,
+        "an ensemble directory is read after its merge, which writes it",
+    )?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     v["failed"]
