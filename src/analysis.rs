@@ -167,6 +167,17 @@ impl AvalancheSet {
             .and_then(|v| v["solver"].as_str().map(String::from))
             .unwrap_or_default();
         let failed = failed_realizations(dir)?;
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(&bad) = failed
+            .iter()
+            .find(|&&i| i >= spec.realizations || !seen.insert(i))
+        {
+            return Err(format!(
+                "{}: 'failed' lists realization {bad}, which is out of range (0..{}) or repeated",
+                dir.join("ensemble.json").display(),
+                spec.realizations
+            ));
+        }
         Ok(AvalancheSet {
             scenario: spec.scenario.clone(),
             model,

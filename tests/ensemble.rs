@@ -574,4 +574,18 @@ fn failed_realizations_are_left_out_of_the_pooled_statistics() {
         t.contains("3 realization(s)") && t.contains("1 failed realization(s) left out: [1]"),
         "{t}"
     );
+
+    // A damaged ensemble.json naming a realization that does not exist is a
+    // clear error, not an underflow.
+    let json = out.join("ensemble.json");
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    v["failed"] = serde_json::json!([1, 7]);
+    std::fs::write(&json, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+    let o = rupture(&["stats", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("ensemble.json") && t.contains("realization 7") && !t.contains("panicked"),
+        "{t}"
+    );
 }
