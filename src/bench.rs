@@ -6,7 +6,10 @@
 //! ratios are against baselines measured in the same run.  Besides wall
 //! time it reports the process CPU time of the same spans (Linux
 //! `/proc/self/task/*/schedstat`), which other processes on a shared machine
-//! disturb much less.
+//! disturb much less.  With `--repeat N` the two runs alternate N times and
+//! the solve is timed N times; every timing reported is the best of its N
+//! (noise on a shared machine only ever adds time), so the ratios compare
+//! like with like.
 
 use std::time::Instant;
 
@@ -26,6 +29,8 @@ pub struct LatticeBench {
     pub dofs: usize,
     /// Ticks run.
     pub ticks: u64,
+    /// Repetitions: every timing below is the best of this many.
+    pub repeat: u32,
     /// Equilibrium solves per run (one per drive tick plus one per rupture iteration).
     pub iterations: u64,
     /// Rupture events per run.
@@ -34,7 +39,7 @@ pub struct LatticeBench {
     pub iteration_ms_incremental: f64,
     /// Wall time per solve, refactor every iteration (ms).
     pub iteration_ms_refactor: f64,
-    /// One triangular solve on the factor of the initial matrix (ms, median of 21).
+    /// One triangular solve on the factor of the initial matrix (ms, median of 21 solves; best of the repetitions).
     pub solve_ms: f64,
     /// iteration_ms_refactor / iteration_ms_incremental.
     pub speedup: f64,
@@ -94,24 +99,47 @@ fn timed_run(s: Scenario) -> Result<(f64, Option<f64>, Vec<TickRecord>), String>
 }
 
 /// Run the lattice benchmark on an L × L flux case for `ticks` ticks, with
-/// optional `key=value` scenario overrides (e.g. the cascade policy).
-pub fn bench_lattice(size: usize, ticks: u64, extra: &[String]) -> Result<LatticeBench, String> {
-    if size == 0 || ticks == 0 {
-        return Err("--size and --ticks must be ≥ 1".into());
+/// optional `key=value` scenario overrides (e.g. the cascade policy); every
+/// timing is the best of `repeat` repetitions.
+pub fn bench_lattice(
+    size: usize,
+    ticks: u64,
+    repeat: u32,
+    extra: &[String],
+) -> Result<LatticeBench, String> {
+    if size == 0 || ticks == 0 || repeat == 0 {
+        return Err("--size, --ticks and --repeat must be ≥ 1".into());
     }
     let inc = scenario(size, ticks, "incremental", extra)?;
     let cfg = inc.lattice.clone().ok_or("no [lattice] section")?;
-    let (ms_inc, cpu_inc, run_inc) = timed_run(inc)?;
-    let (ms_ref, cpu_ref, run_ref) = timed_run(scenario(size, ticks, "refactor", extra)?)?;
+    let best = |a: f64, b: f64| a.min(b);
+    let best_opt = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        _ => None,
+    };
+    let (mut ms_inc, mut cpu_inc, mut ms_ref, mut cpu_ref) =
+        (f64::INFINITY, None, f64::INFINITY, None);
+    let mut same_events = true;
+    let mut reference: Option<Vec<TickRecord>> = None;
+    for r in 0..repeat {
+        let (w_inc, c_inc, run_inc) = timed_run(scenario(size, ticks, "incremental", extra)?)?;
+        let (w_ref, c_ref, run_ref) = timed_run(scenario(size, ticks, "refactor", extra)?)?;
+        same_events &= same_ruptures(&run_inc, &run_ref);
+        if let Some(first) = &reference {
+            same_events &= same_ruptures(first, &run_inc);
+        }
+        (ms_inc, ms_ref) = (best(ms_inc, w_inc), best(ms_ref, w_ref));
+        (cpu_inc, cpu_ref) = if r == 0 {
+            (c_inc, c_ref)
+        } else {
+            (best_opt(cpu_inc, c_inc), best_opt(cpu_ref, c_ref))
+        };
+        if reference.is_none() {
+            reference = Some(run_inc);
+        }
+    }
+    let run_inc = reference.unwrap_or_default();
     let solves: u64 = run_inc.iter().map(|t| u64::from(t.iterations) + 1).sum();
-    let same_events = run_inc.len() == run_ref.len()
-        && run_inc.iter().zip(&run_ref).all(|(a, b)| {
-            a.events.len() == b.events.len()
-                && a.events
-                    .iter()
-                    .zip(&b.events)
-                    .all(|(x, y)| (x.iteration, x.element) == (y.iteration, y.element))
-        });
 
     // One triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
@@ -121,24 +149,29 @@ pub fn bench_lattice(size: usize, ticks: u64, extra: &[String]) -> Result<Lattic
     let rhs: Vec<f64> = (0..dofs)
         .map(|i| ((i * 7919) % 101) as f64 / 101.0)
         .collect();
-    let mut samples: Vec<f64> = (0..21)
-        .map(|_| {
+    let (mut solve_ms, mut cpu_solve_ms) = (f64::INFINITY, None);
+    for r in 0..repeat {
+        let mut samples: Vec<f64> = (0..21)
+            .map(|_| {
+                let mut x = rhs.clone();
+                let start = Instant::now();
+                factor.solve_in_place(&mut x);
+                start.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        samples.sort_by(f64::total_cmp);
+        let median = samples[samples.len() / 2];
+        solve_ms = best(solve_ms, median);
+        // CPU time is accounted at scheduler ticks: time a loop of ≥ 0.5 s.
+        let reps = ((500.0 / median.max(1e-3)).ceil() as usize).clamp(21, 100_000);
+        let cpu0 = process_cpu_ns();
+        for _ in 0..reps {
             let mut x = rhs.clone();
-            let start = Instant::now();
             factor.solve_in_place(&mut x);
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    let solve_ms = samples[samples.len() / 2];
-    // CPU time is accounted at scheduler ticks: time a loop of ≥ 0.5 s.
-    let reps = ((500.0 / solve_ms.max(1e-3)).ceil() as usize).clamp(21, 100_000);
-    let cpu0 = process_cpu_ns();
-    for _ in 0..reps {
-        let mut x = rhs.clone();
-        factor.solve_in_place(&mut x);
+        }
+        let c = cpu_ms(cpu0, process_cpu_ns()).map(|ms| ms / reps as f64);
+        cpu_solve_ms = if r == 0 { c } else { best_opt(cpu_solve_ms, c) };
     }
-    let cpu_solve_ms = cpu_ms(cpu0, process_cpu_ns()).map(|ms| ms / reps as f64);
     let per = |ms: Option<f64>| ms.map(|v| v / solves as f64);
     let (cpu_it_inc, cpu_it_ref) = (per(cpu_inc), per(cpu_ref));
 
@@ -148,6 +181,7 @@ pub fn bench_lattice(size: usize, ticks: u64, extra: &[String]) -> Result<Lattic
         size,
         dofs,
         ticks,
+        repeat,
         iterations: solves,
         events: run_inc.iter().map(|t| t.events.len() as u64).sum(),
         iteration_ms_incremental: it_inc,
@@ -162,6 +196,18 @@ pub fn bench_lattice(size: usize, ticks: u64, extra: &[String]) -> Result<Lattic
         cpu_speedup: cpu_it_ref.zip(cpu_it_inc).map(|(r, i)| r / i),
         cpu_iteration_over_solve: cpu_it_inc.zip(cpu_solve_ms).map(|(i, s)| i / s),
     })
+}
+
+/// True when two runs ruptured the same elements in the same order, iteration by iteration.
+fn same_ruptures(a: &[TickRecord], b: &[TickRecord]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.events.len() == y.events.len()
+                && x.events
+                    .iter()
+                    .zip(&y.events)
+                    .all(|(p, q)| (p.iteration, p.element) == (q.iteration, q.element))
+        })
 }
 
 /// Result of `rupture bench ensemble`.

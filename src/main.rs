@@ -92,6 +92,9 @@ enum Command {
         /// Override a value of the benchmark scenario, e.g. --set cascade.policy="extremal".
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         sets: Vec<String>,
+        /// `bench lattice`: repetitions; every timing is the best of them.
+        #[arg(long, default_value_t = 1)]
+        repeat: u32,
         /// `bench ensemble`: the scenario.
         #[arg(long, default_value = "lattice_injection_qs_1e-4")]
         scenario: String,
@@ -352,9 +355,11 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             size,
             ticks,
             sets,
+            repeat,
             ..
         } => {
-            let b = rupture::bench::bench_lattice(size, ticks, &sets).map_err(|e| Failure(1, e))?;
+            let b = rupture::bench::bench_lattice(size, ticks, repeat, &sets)
+                .map_err(|e| Failure(1, e))?;
             say!(
                 "lattice {0}×{0}: {1} unknowns, {2} solves, {3} events; per solve: incremental {4:.3} ms, refactor {5:.3} ms (speedup {6:.2}); one triangular solve {7:.3} ms (incremental/solve {8:.2}); same events: {9}",
                 b.size,

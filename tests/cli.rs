@@ -453,3 +453,38 @@ fn plot_crack_overlays_beam_runs() {
     let o = rupture(&["plot", "crack", s(&dir)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
+
+#[test]
+fn bench_lattice_reports_its_json_and_checks_its_arguments() {
+    // A tiny lattice: this checks what the benchmark reports, not how fast
+    // anything is (timings are never asserted).
+    let o = rupture(&[
+        "bench", "lattice", "--size", "4", "--ticks", "3", "--repeat", "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let last = out.lines().last().unwrap_or_default();
+    let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["size"], 4);
+    assert_eq!(v["repeat"], 2);
+    assert_eq!(
+        v["same_events"], true,
+        "incremental and refactor ruptured the same trusses"
+    );
+    assert!(
+        v["iterations"].as_u64().unwrap() >= 3,
+        "one solve per tick at least"
+    );
+    for k in [
+        "iteration_ms_incremental",
+        "iteration_ms_refactor",
+        "solve_ms",
+        "speedup",
+    ] {
+        let x = v[k].as_f64().unwrap_or(f64::NAN);
+        assert!(x.is_finite() && x > 0.0, "{k} = {x}");
+    }
+    let o = rupture(&["bench", "lattice", "--size", "4", "--repeat", "0"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--repeat"), "{}", text(&o));
+}
