@@ -47,7 +47,7 @@ pub struct LatticeBench {
     pub iteration_over_solve: f64,
     /// True when both runs ruptured the same elements in the same order.
     pub same_events: bool,
-    /// CPU time per solve, incremental solver (ms; `None` without /proc).
+    /// CPU time per solve, incremental solver (ms; `None` without /proc, or for a run shorter than 0.1 s).
     pub cpu_iteration_ms_incremental: Option<f64>,
     /// CPU time per solve, refactor every iteration (ms).
     pub cpu_iteration_ms_refactor: Option<f64>,
@@ -87,7 +87,11 @@ fn scenario(size: usize, ticks: u64, solver: &str, extra: &[String]) -> Result<S
     Scenario::from_toml_with(text, "bench", &sets).map_err(|e| e.to_string())
 }
 
-/// Wall and CPU milliseconds of a run, and its ticks.
+/// Shortest span whose CPU time is reported: the per-thread counters advance
+/// at scheduler events (a tick is 1–4 ms), so a much shorter span can read as zero.
+const MIN_CPU_SPAN_MS: f64 = 100.0;
+
+/// Wall and CPU milliseconds of a run (CPU `None` below [`MIN_CPU_SPAN_MS`]), and its ticks.
 fn timed_run(s: Scenario) -> Result<(f64, Option<f64>, Vec<TickRecord>), String> {
     let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
     let mut ticks = Vec::new();
@@ -95,7 +99,8 @@ fn timed_run(s: Scenario) -> Result<(f64, Option<f64>, Vec<TickRecord>), String>
     let start = Instant::now();
     sim.run(&mut ticks).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64() * 1e3;
-    Ok((wall, cpu_ms(cpu0, process_cpu_ns()), ticks))
+    let cpu = cpu_ms(cpu0, process_cpu_ns()).filter(|_| wall >= MIN_CPU_SPAN_MS);
+    Ok((wall, cpu, ticks))
 }
 
 /// Run the lattice benchmark on an L × L flux case for `ticks` ticks, with

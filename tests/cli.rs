@@ -475,6 +475,8 @@ fn bench_lattice_reports_its_json_and_checks_its_arguments() {
         v["iterations"].as_u64().unwrap() >= 3,
         "one solve per tick at least"
     );
+    // Runs of a few ms are too short for the CPU counters: null, not a zero.
+    assert!(v["cpu_speedup"].is_null(), "{last}");
     for k in [
         "iteration_ms_incremental",
         "iteration_ms_refactor",
