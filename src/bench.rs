@@ -116,34 +116,26 @@ pub fn bench_lattice(
         return Err("--size, --ticks and --repeat must be ≥ 1".into());
     }
     let inc = scenario(size, ticks, "incremental", extra)?;
+    let refactor = scenario(size, ticks, "refactor", extra)?;
     let cfg = inc.lattice.clone().ok_or("no [lattice] section")?;
-    let best = |a: f64, b: f64| a.min(b);
-    let best_opt = |a: Option<f64>, b: Option<f64>| match (a, b) {
-        (Some(x), Some(y)) => Some(x.min(y)),
-        _ => None,
-    };
-    let (mut ms_inc, mut cpu_inc, mut ms_ref, mut cpu_ref) =
-        (f64::INFINITY, None, f64::INFINITY, None);
+    // Best of the repetitions; a CPU time missing in any of them stays missing.
+    let best_opt = |a: Option<f64>, b: Option<f64>| Some(a?.min(b?));
+    let (mut ms_inc, mut ms_ref) = (f64::INFINITY, f64::INFINITY);
+    let (mut cpu_inc, mut cpu_ref) = (Some(f64::INFINITY), Some(f64::INFINITY));
     let mut same_events = true;
-    let mut reference: Option<Vec<TickRecord>> = None;
+    let mut run_inc: Vec<TickRecord> = Vec::new();
     for r in 0..repeat {
-        let (w_inc, c_inc, run_inc) = timed_run(scenario(size, ticks, "incremental", extra)?)?;
-        let (w_ref, c_ref, run_ref) = timed_run(scenario(size, ticks, "refactor", extra)?)?;
-        same_events &= same_ruptures(&run_inc, &run_ref);
-        if let Some(first) = &reference {
-            same_events &= same_ruptures(first, &run_inc);
-        }
-        (ms_inc, ms_ref) = (best(ms_inc, w_inc), best(ms_ref, w_ref));
-        (cpu_inc, cpu_ref) = if r == 0 {
-            (c_inc, c_ref)
+        let (w_inc, c_inc, this_inc) = timed_run(inc.clone())?;
+        let (w_ref, c_ref, this_ref) = timed_run(refactor.clone())?;
+        same_events &= same_ruptures(&this_inc, &this_ref);
+        if r == 0 {
+            run_inc = this_inc;
         } else {
-            (best_opt(cpu_inc, c_inc), best_opt(cpu_ref, c_ref))
-        };
-        if reference.is_none() {
-            reference = Some(run_inc);
+            same_events &= same_ruptures(&run_inc, &this_inc);
         }
+        (ms_inc, ms_ref) = (ms_inc.min(w_inc), ms_ref.min(w_ref));
+        (cpu_inc, cpu_ref) = (best_opt(cpu_inc, c_inc), best_opt(cpu_ref, c_ref));
     }
-    let run_inc = reference.unwrap_or_default();
     let solves: u64 = run_inc.iter().map(|t| u64::from(t.iterations) + 1).sum();
 
     // One triangular solve on the factor of the initial matrix.
@@ -154,8 +146,8 @@ pub fn bench_lattice(
     let rhs: Vec<f64> = (0..dofs)
         .map(|i| ((i * 7919) % 101) as f64 / 101.0)
         .collect();
-    let (mut solve_ms, mut cpu_solve_ms) = (f64::INFINITY, None);
-    for r in 0..repeat {
+    let (mut solve_ms, mut cpu_solve_ms) = (f64::INFINITY, Some(f64::INFINITY));
+    for _ in 0..repeat {
         let mut samples: Vec<f64> = (0..21)
             .map(|_| {
                 let mut x = rhs.clone();
@@ -166,7 +158,7 @@ pub fn bench_lattice(
             .collect();
         samples.sort_by(f64::total_cmp);
         let median = samples[samples.len() / 2];
-        solve_ms = best(solve_ms, median);
+        solve_ms = solve_ms.min(median);
         // CPU time is accounted at scheduler ticks: time a loop of ≥ 0.5 s.
         let reps = ((500.0 / median.max(1e-3)).ceil() as usize).clamp(21, 100_000);
         let cpu0 = process_cpu_ns();
@@ -175,7 +167,7 @@ pub fn bench_lattice(
             factor.solve_in_place(&mut x);
         }
         let c = cpu_ms(cpu0, process_cpu_ns()).map(|ms| ms / reps as f64);
-        cpu_solve_ms = if r == 0 { c } else { best_opt(cpu_solve_ms, c) };
+        cpu_solve_ms = best_opt(cpu_solve_ms, c);
     }
     let per = |ms: Option<f64>| ms.map(|v| v / solves as f64);
     let (cpu_it_inc, cpu_it_ref) = (per(cpu_inc), per(cpu_ref));
