@@ -44,7 +44,7 @@
 //! so that a solve A x = r is
 //!
 //! ```text
-//!     y = A₀⁻¹ r,    C t = S (Bᵀ y),    x = y − A₀⁻¹ B t .
+//!     y = A₀⁻¹ r,    C t = S (Bᵀ y),    x = y − A₀⁻¹ B t = A₀⁻¹ (r − B t) .
 //! ```
 //!
 //! # Sparse forward solves: W = L⁻¹ Pᵀ B
@@ -55,12 +55,14 @@
 //!
 //! ```text
 //!     W = L⁻¹ Pᵀ B,        G = Bᵀ A₀⁻¹ B = Wᵀ D⁻¹ W,
-//!     A₀⁻¹ B t = P L⁻ᵀ D⁻¹ (W t),
+//!     f = L⁻¹ Pᵀ r,        Bᵀ y = Wᵀ D⁻¹ f,        x = P L⁻ᵀ D⁻¹ (f − W t),
 //! ```
 //!
-//! so the correction of an iteration is ONE backward solve with the dense
-//! vector D⁻¹ W t (no forward solve), and y = A₀⁻¹ r is cached: inside a
-//! cascade the right-hand side repeats.  A column b_j has 4 nonzeros, and
+//! so y itself is never formed: the forward half f of the solve with r is
+//! cached (inside a cascade the right-hand side repeats; a new r costs one
+//! forward solve, not a full one), Bᵀ y is one short dot product per column
+//! of W and supernode, computed once per column and right-hand side, and an
+//! iteration ends with ONE backward solve with the dense vector D⁻¹ (f − W t).  A column b_j has 4 nonzeros, and
 //! L⁻¹ Pᵀ b_j is nonzero only on the supernodes of the elimination-tree paths
 //! from those rows to the root (Gilbert–Peierls reach), so a new column costs
 //! a few of L's supernodes instead of a full solve.  The new columns of an
@@ -73,6 +75,8 @@
 //! instead of n), which also makes the new rows of G one small dense product
 //! D_s⁻¹ W_s[:, new]ᵀ W_s per supernode.  An iteration with p new columns costs
 //! ≈ half a solve + the p sparse forward solves + O(nnz(W) + m²p) dense work.
+//! The forward and backward halves run this module's own kernels on faer's
+//! supernodal storage (faer's sparse LDLᵀ exposes only the full solve).
 //!
 //! # Terms and the bordered capacitance LU
 //!
@@ -107,8 +111,8 @@
 //! in C's LU, it estimates
 //!
 //! ```text
-//!     low-rank  = [r new]·solve_flops + Σ_s (1 + w_b·(p_s − 1))·(nc_s² + 2·nc_s·|pat_s|)
-//!                 + w_b·Σ_s 2·nc_s·p_s·m_s + 2·nnz(L) + 4n + 2·nnz(W)
+//!     low-rank  = [r new]·(2·nnz(L) + n + 2·nnz(W₀)) + Σ_s (1 + w_b·(p_s − 1))·(nc_s² + 2·nc_s·|pat_s|)
+//!                 + w_b·Σ_s 2·nc_s·p_s·m_s + 2·nnz(L) + 4n + 2·nnz(W) + 2·nnz(W_new)
 //!                 + [m > m₀]·(w_d·(2m₀²q + 2m₀q² + 2q³/3) + 4m₀² + 4mq) + 2m² + 8m
 //!     refactor  = w_f·factor_flops + w_s·solve_flops        (then one direct solve)
 //! ```
@@ -121,7 +125,8 @@
 //! columns, |pat_s| off-diagonal rows; its block is read from memory once,
 //! further columns are in-cache dense-kernel flops), the third the new rows of
 //! G (m_s columns held at s after the update), then the backward solve with
-//! D⁻¹ and W t, then the bordering of C with its q = m − m₀ new terms (the
+//! D⁻¹ and W t (W₀ the columns held before, W_new this solve's, W both), Wᵀ D⁻¹ f
+//! for the new columns (and the held ones when r is new), then the bordering of C with its q = m − m₀ new terms (the
 //! flops of the blocked kernels, plus reading the old LU once, measured
 //! memory-bound like a solve) and the solve with C.  All of it is known from the structure before any arithmetic.
 //! The weights are fixed constants (so the decisions are reproducible),
@@ -433,19 +438,32 @@ impl Pattern32 {
     }
 
     /// y = A x with the full symmetric matrix of this pattern and `values`
-    /// (each column's diagonal is its last stored entry).
+    /// (each column's diagonal is its last stored entry).  Column j adds
+    /// A_ij x_j to every y_i above the diagonal and takes Σ_i A_ij x_i into
+    /// y_j; that sum runs in four independent partial sums, since a single
+    /// chain of dependent additions would bound the loop by their latency.
     fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         y.fill(0.0);
         for (j, w) in self.col_ptr.windows(2).enumerate() {
             let (start, diag) = (w[0] as usize, w[1] as usize - 1);
             let xj = x[j];
-            let mut acc = values[diag] * xj;
-            for (&i, &v) in self.row_idx[start..diag].iter().zip(&values[start..diag]) {
+            let (idx, val) = (&self.row_idx[start..diag], &values[start..diag]);
+            let mut acc = [0.0f64; 4];
+            let (idx4, val4) = (idx.chunks_exact(4), val.chunks_exact(4));
+            let mut tail = values[diag] * xj;
+            for (&i, &v) in idx4.remainder().iter().zip(val4.remainder()) {
                 let i = i as usize;
                 y[i] += v * xj;
-                acc += v * x[i];
+                tail += v * x[i];
             }
-            y[j] += acc;
+            for (i4, v4) in idx4.zip(val4) {
+                for l in 0..4 {
+                    let i = i4[l] as usize;
+                    y[i] += v4[l] * xj;
+                    acc[l] += v4[l] * x[i];
+                }
+            }
+            y[j] += (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
         }
     }
 }
@@ -1315,11 +1333,106 @@ impl LdltFactor {
         }
     }
 
-    /// A₀⁻¹ B t = P L⁻ᵀ D⁻¹ (W t) for the columns held in `w` and weights t: one
-    /// backward solve with a dense vector (no forward solve); original order.
-    fn solve_from_forward(&self, w: &WStore, t: &[f64]) -> Vec<f64> {
-        let n = self.n;
-        let mut v = vec![0.0; n];
+    /// v ← L⁻¹ v in place (v dense, in pivot order): the forward half of a solve.
+    fn forward_in_place(&self, v: &mut [f64]) {
+        let bl = &self.blocks;
+        let mut tmp: Vec<f64> = Vec::new();
+        for s in 0..bl.len() {
+            let b0 = bl.begin[s];
+            let nc = bl.ncols(s);
+            let pat = bl.pattern(s);
+            let plen = pat.len();
+            let vals = bl.values(s, &self.values);
+            if nc == 1 {
+                // A single column (simplicial part): one indexed axpy.
+                let x = v[b0];
+                if x != 0.0 {
+                    for (&i, &l) in pat.iter().zip(&vals[1..]) {
+                        v[i] -= l * x;
+                    }
+                }
+                continue;
+            }
+            tmp.clear();
+            tmp.resize(plen, 0.0);
+            if nc * nc + 2 * nc * plen <= SMALL_BLOCK_FLOPS {
+                // Column by column; the off-diagonal products gathered in tmp
+                // are scattered to the ancestors once.
+                for q in 0..nc {
+                    let xq = v[b0 + q];
+                    if xq == 0.0 {
+                        continue;
+                    }
+                    let lq = &vals[q * (nc + plen)..(q + 1) * (nc + plen)];
+                    for r in q + 1..nc {
+                        v[b0 + r] -= lq[r] * xq;
+                    }
+                    for (t, &l) in tmp.iter_mut().zip(&lq[nc..]) {
+                        *t += l * xq;
+                    }
+                }
+            } else {
+                let blk = MatRef::from_column_major_slice(vals, nc + plen, nc);
+                let top = MatMut::from_column_major_slice_mut(&mut v[b0..b0 + nc], nc, 1);
+                solve_unit_lower_triangular_in_place(blk.subrows(0, nc), top, Par::Seq);
+                if plen > 0 {
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut tmp, plen, 1),
+                        Accum::Replace,
+                        blk.subrows(nc, plen),
+                        MatRef::from_column_major_slice(&v[b0..b0 + nc], nc, 1),
+                        1.0,
+                        Par::Seq,
+                    );
+                }
+            }
+            for (&i, &t) in pat.iter().zip(&tmp) {
+                v[i] -= t;
+            }
+        }
+    }
+
+    /// f = L⁻¹ Pᵀ r (pivot order): the forward half of a solve of A₀ x = r.
+    fn forward(&self, r: &[f64]) -> Vec<f64> {
+        let mut f: Vec<f64> = self.fwd.iter().map(|&i| r[i]).collect();
+        self.forward_in_place(&mut f);
+        f
+    }
+
+    /// b_jᵀ A₀⁻¹ r = w_jᵀ D⁻¹ f for f = L⁻¹ Pᵀ r and the columns j ≥ `first`
+    /// held in `w`: one short dot product per column and supernode it reaches
+    /// (summed over the supernodes in ascending order, whatever `first` is).
+    fn w_dots(&self, w: &WStore, f: &[f64], first: usize) -> Vec<f64> {
+        let mut out = vec![0.0; w.ncols.saturating_sub(first)];
+        let mut g: Vec<f64> = Vec::new();
+        for &s in &w.touched {
+            let cols = &w.cols[s];
+            // Columns ascend: most supernodes hold no column ≥ first.
+            if cols.last().is_none_or(|&j| j < first) {
+                continue;
+            }
+            let q = cols.partition_point(|&j| j < first);
+            let b0 = self.blocks.begin[s];
+            let nc = self.blocks.ncols(s);
+            g.clear();
+            g.extend(
+                f[b0..b0 + nc]
+                    .iter()
+                    .zip(&self.dinv[b0..b0 + nc])
+                    .map(|(a, d)| a * d),
+            );
+            for (c, &j) in cols.iter().enumerate().skip(q) {
+                out[j - first] += dot4(&w.val[s][c * nc..(c + 1) * nc], |k| g[k]);
+            }
+        }
+        out
+    }
+
+    /// A₀⁻¹ (r − B t) = P L⁻ᵀ D⁻¹ (f − W t) for f = L⁻¹ Pᵀ r, the columns held
+    /// in `w` and weights t: one backward solve with a dense vector (no forward
+    /// solve); original order.
+    fn solve_from_forward(&self, w: &WStore, t: &[f64], f: &[f64]) -> Vec<f64> {
+        let mut v = f.to_vec();
         for &s in &w.touched {
             let b0 = self.blocks.begin[s];
             let nc = self.blocks.ncols(s);
@@ -1328,7 +1441,7 @@ impl LdltFactor {
                 let tj = t[j];
                 if tj != 0.0 {
                     for (d, &x) in dst.iter_mut().zip(&w.val[s][c * nc..(c + 1) * nc]) {
-                        *d += tj * x;
+                        *d -= tj * x;
                     }
                 }
             }
@@ -1337,9 +1450,9 @@ impl LdltFactor {
             *vk *= di;
         }
         self.backward_in_place(&mut v);
-        let mut out = vec![0.0; n];
-        for (k, &i) in self.fwd.iter().enumerate() {
-            out[i] = v[k];
+        let mut out = vec![0.0; self.n];
+        for (&i, &vk) in self.fwd.iter().zip(&v) {
+            out[i] = vk;
         }
         out
     }
@@ -1578,9 +1691,13 @@ pub struct LowRankSolver {
     excess: f64,
     /// Low-rank solves since the last refactorization.
     low_rank_solves: u64,
-    /// (r, A₀⁻¹ r) of the last low-rank solve: inside a cascade the right-hand
-    /// side repeats, so only the new update columns need a triangular solve.
-    y_cache: Option<(Vec<f64>, Vec<f64>)>,
+    /// (r, L⁻¹ Pᵀ r) of the last low-rank solve: inside a cascade the
+    /// right-hand side repeats, so only the new update columns need a
+    /// forward solve.
+    f_cache: Option<(Vec<f64>, Vec<f64>)>,
+    /// Bᵀ A₀⁻¹ r for the cached r, for the first `by_cache.len()` columns:
+    /// a column's entry does not change while r and the factor do not.
+    by_cache: Vec<f64>,
 }
 
 impl fmt::Debug for LowRankSolver {
@@ -1633,7 +1750,8 @@ impl LowRankSolver {
             refactorizations: 0,
             excess: 0.0,
             low_rank_solves: 0,
-            y_cache: None,
+            f_cache: None,
+            by_cache: Vec::new(),
         }
     }
 
@@ -1744,7 +1862,7 @@ impl LowRankSolver {
             let refactor = match self.policy {
                 RefactorPolicy::Always => true,
                 RefactorPolicy::LowRank { max_rank } => {
-                    let cached = self.cached_y(r).is_some();
+                    let cached = self.cached_f(r).is_some();
                     let (low, rent) = self.low_rank_estimate(cached);
                     let rent = rent.max(0.0);
                     let refactor_then_solve = refactor_cost(&self.factor);
@@ -1770,12 +1888,7 @@ impl LowRankSolver {
                 }
             }
         }
-        let x = self.solve_direct(r)?;
-        if matches!(self.policy, RefactorPolicy::LowRank { .. }) {
-            // With no updates held x = A₀⁻¹ r: the next iteration's y.
-            self.y_cache = Some((r.to_vec(), x.clone()));
-        }
-        Ok(x)
+        self.solve_direct(r)
     }
 
     /// The current matrix A₀ + Σ δ b bᵀ assembled explicitly (for tests, and for refactoring).
@@ -1806,19 +1919,19 @@ impl LowRankSolver {
 
     /// Flop model: the estimated cost of this low-rank solve, and its rent (what the held
     /// columns add to it: the cost minus the same solve with only its new columns; see the module docs).
-    fn low_rank_estimate(&self, y_cached: bool) -> (f64, f64) {
+    fn low_rank_estimate(&self, f_cached: bool) -> (f64, f64) {
         let new = &self.updates[self.ready..];
         let bordered = self.cap.as_ref().map_or(0, CapLu::m);
         let m = self.terms.len();
-        let (low, fresh) = low_rank_costs(&self.factor, new, &self.w, m, bordered, y_cached);
+        let (low, fresh) = low_rank_costs(&self.factor, new, &self.w, m, bordered, f_cached);
         (low, low - fresh)
     }
 
-    /// A₀⁻¹ r from the cache when r is bit-for-bit the last right-hand side.
-    fn cached_y(&self, r: &[f64]) -> Option<&Vec<f64>> {
-        self.y_cache.as_ref().and_then(|(cr, cy)| {
+    /// L⁻¹ Pᵀ r from the cache when r is bit-for-bit the last right-hand side.
+    fn cached_f(&self, r: &[f64]) -> Option<&Vec<f64>> {
+        self.f_cache.as_ref().and_then(|(cr, cf)| {
             (cr.len() == r.len() && cr.iter().zip(r).all(|(a, b)| a.to_bits() == b.to_bits()))
-                .then_some(cy)
+                .then_some(cf)
         })
     }
 
@@ -1845,7 +1958,8 @@ impl LowRankSolver {
         self.ready = 0;
         self.g.clear();
         self.cap = None;
-        self.y_cache = None;
+        self.f_cache = None;
+        self.by_cache.clear();
         Ok(())
     }
 
@@ -1965,15 +2079,24 @@ impl LowRankSolver {
         a
     }
 
-    /// Normwise backward error of x, and the residual r − A x.
+    /// Normwise backward error of x (NaN when x or its residual is not
+    /// finite), and the residual r − A x.
     fn backward_error(&self, r: &[f64], x: &[f64], anorm: f64) -> (f64, Vec<f64>) {
         let mut res = vec![0.0; r.len()];
         self.apply_current(x, &mut res);
-        for (ri, &bi) in res.iter_mut().zip(r) {
+        // ‖r − A x‖∞, ‖x‖∞ and ‖r‖∞ in one pass.
+        let mut norms = MaxAbs4::default();
+        let mut finite = true;
+        for ((ri, &bi), &xi) in res.iter_mut().zip(r).zip(x) {
             *ri = bi - *ri;
+            finite &= ri.is_finite() && xi.is_finite();
+            norms.add([*ri, xi, bi]);
         }
-        let rn = max_abs(&res);
-        let denom = anorm * max_abs(x) + max_abs(r);
+        if !finite {
+            return (f64::NAN, res);
+        }
+        let [rn, xn, bn] = norms.finish();
+        let denom = anorm * xn + bn;
         let eta = if denom > 0.0 { rn / denom } else { rn };
         (eta, res)
     }
@@ -2031,20 +2154,15 @@ impl LowRankSolver {
         Ok(x)
     }
 
-    /// Bring W, G and the LU of C up to date and return y = A₀⁻¹ r (cached
-    /// across a cascade); `None` when C is (numerically) singular.
-    fn prepare_low_rank(&mut self, r: &[f64]) -> Option<Vec<f64>> {
+    /// Bring W, G, the LU of C and the cached f = L⁻¹ Pᵀ r (kept across a
+    /// cascade) up to date; false when C is (numerically) singular.
+    fn prepare_low_rank(&mut self, r: &[f64]) -> bool {
         let m = self.updates.len();
         let old = self.ready;
-        let y = match self.cached_y(r) {
-            Some(y) => y.clone(),
-            None => {
-                let mut y = r.to_vec();
-                self.factor.solve_in_place(&mut y);
-                self.y_cache = Some((r.to_vec(), y.clone()));
-                y
-            }
-        };
+        if self.cached_f(r).is_none() {
+            self.f_cache = Some((r.to_vec(), self.factor.forward(r)));
+            self.by_cache.clear();
+        }
         if m > old {
             let cols: Vec<(&[usize], &[f64])> = self.updates[old..]
                 .iter()
@@ -2057,6 +2175,10 @@ impl LowRankSolver {
             }
             self.g.extend(rows);
             self.ready = m;
+        }
+        if let Some((_, f)) = &self.f_cache {
+            let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
+            self.by_cache.extend(more);
         }
         let mut cap = self.cap.take().unwrap_or_else(CapLu::empty);
         let (terms, g) = (&self.terms, &self.g);
@@ -2074,56 +2196,52 @@ impl LowRankSolver {
         let inertia_lost =
             self.factor.signs.is_some() && self.cap.as_ref().is_some_and(|c| c.det_sign < 0.0);
         if inertia_lost {
-            return None;
+            return false;
         }
-        self.cap.as_ref().map(|_| y)
+        self.cap.is_some()
     }
 
-    /// x = y − A₀⁻¹ B t with C t = S Bᵀ y, for y = A₀⁻¹ b; A₀⁻¹ B t = P L⁻ᵀ D⁻¹ (W t)
-    /// is one backward solve (requires `prepare_low_rank` to have succeeded).
-    fn woodbury_finish(&self, mut y: Vec<f64>) -> Vec<f64> {
+    /// x = A₀⁻¹ (r − B t) with C t = S Bᵀ A₀⁻¹ r, for f = L⁻¹ Pᵀ r and
+    /// `by` = Bᵀ A₀⁻¹ r = Wᵀ D⁻¹ f: x = P L⁻ᵀ D⁻¹ (f − W t) is one backward
+    /// solve (requires `prepare_low_rank` to have succeeded).
+    fn woodbury_finish(&self, f: &[f64], by: &[f64]) -> Vec<f64> {
+        let mut t = vec![0.0; self.updates.len()];
         if let Some(cap) = &self.cap {
-            let by: Vec<f64> = self.updates.iter().map(|u| u.dot(&y)).collect();
             let rhs: Vec<f64> = self.terms.iter().map(|&(j, d)| d * by[j]).collect();
             // Weights of the distinct columns: the terms of each column summed.
-            let mut t = vec![0.0; self.updates.len()];
             for (&(j, _), tk) in self.terms.iter().zip(cap.solve(&rhs)) {
                 t[j] += tk;
             }
-            let corr = self.factor.solve_from_forward(&self.w, &t);
-            for (yi, ci) in y.iter_mut().zip(&corr) {
-                *yi -= ci;
-            }
         }
-        y
+        self.factor.solve_from_forward(&self.w, &t, f)
     }
 
     /// x = A⁻¹ b by Woodbury (requires `prepare_low_rank` to have succeeded).
     fn woodbury_apply(&self, b: &[f64]) -> Vec<f64> {
-        let mut y = b.to_vec();
-        self.factor.solve_in_place(&mut y);
-        self.woodbury_finish(y)
+        let f = self.factor.forward(b);
+        self.woodbury_finish(&f, &self.factor.w_dots(&self.w, &f, 0))
     }
 
     fn solve_low_rank(&mut self, r: &[f64]) -> LowRankOutcome {
-        let Some(y) = self.prepare_low_rank(r) else {
-            return LowRankOutcome::Fallback;
-        };
-        let mut x = self.woodbury_finish(y);
-        if x.iter().any(|v| !v.is_finite()) {
+        if !self.prepare_low_rank(r) {
             return LowRankOutcome::Fallback;
         }
+        let mut x = match &self.f_cache {
+            Some((_, f)) => self.woodbury_finish(f, &self.by_cache),
+            None => return LowRankOutcome::Fallback,
+        };
+        // A non-finite x has a NaN backward error, which is never accepted.
         let eta = self.refine(r, &mut x, |s, b| s.woodbury_apply(b));
-        if !accepted(eta) || x.iter().any(|v| !v.is_finite()) {
+        if !accepted(eta) {
             return LowRankOutcome::Fallback;
         }
         LowRankOutcome::Solved(x)
     }
 }
 
-/// Cost-model estimates of a low-rank solve, in flops: [y not cached]·solve,
+/// Cost-model estimates of a low-rank solve, in flops: [f not cached]·(forward solve + Wᵀ D⁻¹ f of the held columns),
 /// the sparse forward solves of the new columns and their rows of G (from the
-/// supernodes they reach), the backward solve with D⁻¹, W t, the bordering
+/// supernodes they reach), the backward solve with D⁻¹, W t, Wᵀ D⁻¹ f of the new columns, the bordering
 /// of C's LU from `bordered` to `m` terms (flops weighted by
 /// [`DENSE_FLOP_WEIGHT`]) and the solve with C.  Returns the estimate with
 /// the held columns `w`, and the same solve *fresh*: W empty and C bordered
@@ -2135,7 +2253,7 @@ fn low_rank_costs(
     w: &WStore,
     m: usize,
     bordered: usize,
-    y_cached: bool,
+    f_cached: bool,
 ) -> (f64, f64) {
     let n = f.n() as f64;
     let idx: Vec<&[usize]> = new.iter().map(|u| &u.idx[..]).collect();
@@ -2157,11 +2275,14 @@ fn low_rank_costs(
         nnz_new += nc * (g - start);
     }
     let mut common = fwd + 2.0 * f.factor_nnz() as f64 + 4.0 * n;
-    if !y_cached {
-        common += f.solve_flops();
+    // W t over all columns, Wᵀ D⁻¹ f over the new ones (the held ones too for a new r).
+    let (mut w_flops, w_fresh) = (2.0 * (w.nnz + 2 * nnz_new) as f64, 4.0 * nnz_new as f64);
+    if !f_cached {
+        common += 2.0 * f.factor_nnz() as f64 + n;
+        w_flops += 2.0 * w.nnz as f64;
     }
-    let low = common + gram + 2.0 * (w.nnz + nnz_new) as f64 + capacitance_cost(m, bordered);
-    let fresh = common + gram_fresh + 2.0 * nnz_new as f64 + capacitance_cost(m - bordered, 0);
+    let low = common + gram + w_flops + capacitance_cost(m, bordered);
+    let fresh = common + gram_fresh + w_fresh + capacitance_cost(m - bordered, 0);
     (low, fresh)
 }
 
@@ -2211,8 +2332,34 @@ fn dot4(a: &[f64], x: impl Fn(usize) -> f64) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
-fn max_abs(x: &[f64]) -> f64 {
-    x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+/// Running maxima of |a|, |b|, |c| over a stream of triples, in four lanes
+/// (a single running maximum is a chain of dependent comparisons).
+/// NaNs are skipped (`f64::max` returns the other operand).
+#[derive(Default)]
+struct MaxAbs4 {
+    lanes: [[f64; 3]; 4],
+    k: usize,
+}
+
+impl MaxAbs4 {
+    #[inline(always)]
+    fn add(&mut self, v: [f64; 3]) {
+        let lane = &mut self.lanes[self.k & 3];
+        for (m, x) in lane.iter_mut().zip(v) {
+            *m = m.max(x.abs());
+        }
+        self.k += 1;
+    }
+
+    fn finish(&self) -> [f64; 3] {
+        let mut out = [0.0f64; 3];
+        for lane in &self.lanes {
+            for (o, m) in out.iter_mut().zip(lane) {
+                *o = o.max(*m);
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -2365,7 +2512,7 @@ mod tests {
             .iter()
             .zip(y)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        num / max_abs(y)
+        num / y.iter().fold(0.0f64, |m, v| m.max(v.abs()))
     }
 
     fn random_vec(rng: &mut Pcg64, n: usize) -> Vec<f64> {
@@ -2921,24 +3068,48 @@ mod tests {
                     }
                 }
                 assert!(worst_g <= 1e-12, "{name} {kernel}: G error {worst_g:e}");
-                // A⁻¹ B t from one backward solve, against faer and a dense LU.
-                let t: Vec<f64> = (0..w.ncols).map(|_| rng.random_range(-1.0..1.0)).collect();
-                let x = f.solve_from_forward(&w, &t);
-                let mut xf = vec![0.0; n];
-                for (zj, &tj) in z.iter().zip(&t) {
-                    for (a, b) in xf.iter_mut().zip(zj) {
-                        *a += tj * b;
-                    }
+                // The forward half: L f = Pᵀ r.
+                let r = random_vec(&mut rng, n);
+                let fr = f.forward(&r);
+                let pr: Vec<f64> = f.fwd.iter().map(|&i| r[i]).collect();
+                let worst_f = rel_diff(&apply_l(&f, &fr), &pr);
+                assert!(
+                    worst_f <= 1e-12,
+                    "{name} {kernel}: |L f − Pᵀ r| = {worst_f:e}"
+                );
+                // Bᵀ A⁻¹ r = Wᵀ D⁻¹ f, relative to Σ|b_j|·‖A⁻¹ r‖∞.
+                let mut y = r.clone();
+                f.solve_in_place(&mut y);
+                let ymax = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let by = f.w_dots(&w, &fr, 0);
+                // Column by column from any first column: the same sums, bit for bit.
+                for first in [1, 4, w.ncols] {
+                    assert_eq!(f.w_dots(&w, &fr, first), by[first..], "{name} {kernel}");
                 }
-                let bt = Mat::<f64>::from_fn(n, 1, |i, _| {
-                    b_full.iter().zip(&t).map(|(b, &tj)| tj * b[i]).sum()
-                });
-                let xd = dense_lu.solve(&bt);
+                let mut worst_by = 0.0f64;
+                for (bj, &byj) in b_full.iter().zip(&by) {
+                    let reference: f64 = bj.iter().zip(&y).map(|(a, b)| a * b).sum();
+                    let scale = bj.iter().map(|v| v.abs()).sum::<f64>() * ymax;
+                    worst_by = worst_by.max((byj - reference).abs() / scale);
+                }
+                assert!(
+                    worst_by <= 1e-12,
+                    "{name} {kernel}: Wᵀ D⁻¹ f error {worst_by:e}"
+                );
+                // A⁻¹ (r − B t) from f and one backward solve, against faer and a dense LU.
+                let t: Vec<f64> = (0..w.ncols).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let x = f.solve_from_forward(&w, &t, &fr);
+                let rbt: Vec<f64> = (0..n)
+                    .map(|i| r[i] - b_full.iter().zip(&t).map(|(b, &tj)| tj * b[i]).sum::<f64>())
+                    .collect();
+                let mut xf = rbt.clone();
+                f.solve_in_place(&mut xf);
+                let xd = dense_lu.solve(Mat::<f64>::from_fn(n, 1, |i, _| rbt[i]));
                 let xd: Vec<f64> = (0..n).map(|i| xd[(i, 0)]).collect();
                 let (d1, d2) = (rel_diff(&x, &xf), rel_diff(&x, &xd));
                 eprintln!(
                     "{name} {kernel}: n={n} nnz(W)={} (dense {}) L-check {worst_l:e} \
-                     G {worst_g:e} vs faer {d1:e} vs dense {d2:e}",
+                     G {worst_g:e} f {worst_f:e} Wᵀ D⁻¹ f {worst_by:e} vs faer {d1:e} vs dense {d2:e}",
                     w.nnz,
                     n * w.ncols
                 );
@@ -3024,7 +3195,7 @@ mod tests {
         // solve) against a fresh factorization of the updated matrix, on every
         // iteration of a cascade with several new columns per iteration, repeated
         // keys, removals and groundings, for both faer kernels, with the right-hand
-        // side repeated within a "tick" (the cached A₀⁻¹ r) and changed between.
+        // side repeated within a "tick" (the cached L⁻¹ Pᵀ r) and changed between.
         let lat = lattice(16, 16, 24, None);
         let n = lat.a.n();
         for th in [
@@ -3345,6 +3516,10 @@ mod tests {
             let mut x = r.clone();
             f.backward_in_place(&mut x);
         });
+        time("forward_in_place", &mut || {
+            let mut x = r.clone();
+            f.forward_in_place(&mut x);
+        });
         eprintln!(
             "supernodes {} n {n} nnz(L) {}",
             f.blocks.len(),
@@ -3401,7 +3576,7 @@ mod tests {
             time(
                 &format!("solve_from_forward {k} (nnz(W) {})", w.nnz),
                 &mut || {
-                    let _ = f.solve_from_forward(&w, &t);
+                    let _ = f.solve_from_forward(&w, &t, &r);
                 },
             );
         }

@@ -31,6 +31,16 @@ pub enum Criterion {
     Tension,
 }
 
+impl Criterion {
+    /// The measure of the axial stress σ compared with the threshold.
+    pub fn measure(self, stress: f64) -> f64 {
+        match self {
+            Criterion::Absolute => stress.abs(),
+            Criterion::Tension => stress,
+        }
+    }
+}
+
 /// Lumped (default) or consistent mass matrix. Both carry the exact mixture
 /// mass ρ·t·(area of the domain).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

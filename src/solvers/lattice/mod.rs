@@ -65,7 +65,6 @@ use rand_pcg::Pcg64;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
     ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger, exceedance_from,
-    scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
@@ -75,7 +74,7 @@ use crate::numerics::sparse::{
 use assembly::Entries;
 pub use config::LatticeConfig;
 use config::{Analysis, Criterion, LinearSolver, Source};
-use mesh::Mesh;
+use mesh::{Mesh, Truss};
 
 /// Grounding rounds after singular or wrong-sign pivots in one solve before giving up.
 const MAX_GROUNDING_RETRIES: usize = 64;
@@ -288,11 +287,7 @@ impl Lattice {
 
     /// The stress measure compared with the threshold.
     fn measure(&self, e: usize) -> f64 {
-        let s = self.truss_stress(e);
-        match self.cfg.criterion {
-            Criterion::Absolute => s.abs(),
-            Criterion::Tension => s,
-        }
+        self.cfg.criterion.measure(self.truss_stress(e))
     }
 
     /// (stress measure, threshold) of an intact truss; `None` when broken.
@@ -399,9 +394,7 @@ impl Lattice {
 
     /// Axial stress of truss e for raw displacements `u`.
     fn stress_of(&self, e: usize, u: &[f64]) -> f64 {
-        let t = &self.mesh.trusses[e];
-        let du = [u[2 * t.b] - u[2 * t.a], u[2 * t.b + 1] - u[2 * t.a + 1]];
-        self.stiffness[e] * (t.n[0] * du[0] + t.n[1] * du[1]) / t.length
+        axial_stress(&self.mesh.trusses[e], self.stiffness[e], u)
     }
 
     /// Move the prescribed displacements u_p = v·t to the right-hand side:
@@ -654,6 +647,13 @@ impl Lattice {
     }
 }
 
+/// Axial stress σ = E n·(u_b − u_a) / l of truss `t` with modulus E = `modulus`
+/// for raw displacements `u` (2 per node).
+fn axial_stress(t: &Truss, modulus: f64, u: &[f64]) -> f64 {
+    let du = [u[2 * t.b] - u[2 * t.a], u[2 * t.b + 1] - u[2 * t.a + 1]];
+    modulus * (t.n[0] * du[0] + t.n[1] * du[1]) / t.length
+}
+
 /// Add K = Σ_e (E_e A / l_e) b_e b_eᵀ (the trusses' axial stiffness) on the free displacement unknowns.
 fn add_truss_stiffness(b: &mut TripletBuilder, mesh: &Mesh, stiffness: &[f64], area: f64) {
     for (e, t) in mesh.trusses.iter().enumerate() {
@@ -834,7 +834,25 @@ impl Handler for Lattice {
 
     fn exceedances(&self, out: &mut Vec<Exceedance>) {
         if self.cfg.damage_enabled {
-            scan_exceedances(self.stiffness.len(), out, |e| self.truss_state(e));
+            // The scan of `truss_state` over all trusses, written as one pass
+            // over the truss arrays (no per-truss bounds checks): it runs once
+            // per cascade iteration.
+            let trusses = self.mesh.trusses.iter().zip(&self.stiffness);
+            for (e, ((t, &k), &threshold)) in trusses.zip(&self.thresholds).enumerate() {
+                if k > 0.0 {
+                    let stress = self
+                        .cfg
+                        .criterion
+                        .measure(axial_stress(t, k, &self.trial_u));
+                    if stress > threshold {
+                        out.push(Exceedance {
+                            element: e as ElementId,
+                            stress,
+                            threshold,
+                        });
+                    }
+                }
+            }
         }
     }
 
@@ -987,6 +1005,35 @@ mod tests {
         let cfg = s.lattice.unwrap();
         let n = Lattice::truss_count(cfg.nx, cfg.ny);
         Lattice::new(&cfg, vec![0.5; n], 1.0).unwrap()
+    }
+
+    /// The one-pass scan of `exceedances` finds exactly what the kernel's
+    /// generic scan over `truss_state` finds, bit for bit, for both criteria
+    /// and with broken trusses skipped.
+    #[test]
+    fn exceedance_scan_matches_truss_state() {
+        let mut lat = smoke_lattice();
+        let n = lat.stiffness.len();
+        for (k, u) in lat.trial_u.iter_mut().enumerate() {
+            *u = 1e-3 * (((k * 7919) % 211) as f64 / 211.0 - 0.5);
+        }
+        for e in 0..n {
+            lat.thresholds[e] = 0.1 * ((e * 104_729) % 97) as f64 / 97.0;
+            if e % 13 == 0 {
+                lat.stiffness[e] = 0.0;
+            }
+        }
+        for criterion in [Criterion::Absolute, Criterion::Tension] {
+            lat.cfg.criterion = criterion;
+            let (mut fast, mut generic) = (Vec::new(), Vec::new());
+            lat.exceedances(&mut fast);
+            crate::kernel::scan_exceedances(n, &mut generic, |e| lat.truss_state(e));
+            assert!(
+                !fast.is_empty() && fast.len() < n - n / 13,
+                "{criterion:?}: a real mix"
+            );
+            assert_eq!(fast, generic, "{criterion:?}");
+        }
     }
 
     /// A free node left with only its two horizontal trusses slides
