@@ -1044,6 +1044,20 @@ impl Blocks {
         &values[self.val_off[s]..self.val_off[s] + len]
     }
 
+    /// Supernode s as (first column, ncols, pattern, column-major values).
+    fn supernode<'a>(
+        &'a self,
+        s: usize,
+        values: &'a [f64],
+    ) -> (usize, usize, &'a [usize], &'a [f64]) {
+        (
+            self.begin[s],
+            self.ncols(s),
+            self.pattern(s),
+            self.values(s, values),
+        )
+    }
+
     /// Flops of the forward block operation of supernode s for one column (nc² + 2·nc·|pattern|).
     fn forward_flops(&self, s: usize) -> f64 {
         let nc = self.ncols(s) as f64;
@@ -1156,11 +1170,8 @@ impl LdltFactor {
                 js.push(pairs[g].1);
                 g += 1;
             }
-            let b0 = bl.begin[s];
-            let nc = bl.ncols(s);
-            let pat = bl.pattern(s);
+            let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
             let plen = pat.len();
-            let vals = bl.values(s, &self.values);
             let ks = js.len();
             if w.cols[s].is_empty() {
                 w.touched.push(s);
@@ -1287,11 +1298,8 @@ impl LdltFactor {
         let bl = &self.blocks;
         let mut tmp: Vec<f64> = Vec::new();
         for s in (0..bl.len()).rev() {
-            let b0 = bl.begin[s];
-            let nc = bl.ncols(s);
-            let pat = bl.pattern(s);
+            let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
             let plen = pat.len();
-            let vals = bl.values(s, &self.values);
             if nc == 1 {
                 // A single column (simplicial part): one indexed dot product.
                 let d = dot4(&vals[1..], |k| v[pat[k]]);
@@ -1338,11 +1346,8 @@ impl LdltFactor {
         let bl = &self.blocks;
         let mut tmp: Vec<f64> = Vec::new();
         for s in 0..bl.len() {
-            let b0 = bl.begin[s];
-            let nc = bl.ncols(s);
-            let pat = bl.pattern(s);
+            let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
             let plen = pat.len();
-            let vals = bl.values(s, &self.values);
             if nc == 1 {
                 // A single column (simplicial part): one indexed axpy.
                 let x = v[b0];
