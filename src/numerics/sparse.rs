@@ -62,10 +62,11 @@
 //! cached (inside a cascade the right-hand side repeats; a new r costs one
 //! forward solve, not a full one), Bᵀ y is one short dot product per column
 //! of W and supernode, computed once per column and right-hand side, and an
-//! iteration ends with ONE backward solve with the dense vector D⁻¹ (f − W t).  A column b_j has 4 nonzeros, and
-//! L⁻¹ Pᵀ b_j is nonzero only on the supernodes of the elimination-tree paths
-//! from those rows to the root (Gilbert–Peierls reach), so a new column costs
-//! a few of L's supernodes instead of a full solve.  The new columns of an
+//! iteration ends with ONE backward solve with the dense vector D⁻¹ (f − W t).
+//! A column b_j has 4 nonzeros, and L⁻¹ Pᵀ b_j is nonzero only on the
+//! supernodes of the elimination-tree paths from those rows to the root
+//! (Gilbert–Peierls reach), so a new column costs a few of L's supernodes
+//! instead of a full solve.  The new columns of an
 //! iteration are solved together: a supernode reached by several of them
 //! (the top separators are reached by all) is processed once as a dense
 //! block, a unit triangular solve and a product with its off-diagonal rows.
@@ -125,10 +126,11 @@
 //! columns, |pat_s| off-diagonal rows; its block is read from memory once,
 //! further columns are in-cache dense-kernel flops), the third the new rows of
 //! G (m_s columns held at s after the update), then the backward solve with
-//! D⁻¹ and W t (W₀ the columns held before, W_new this solve's, W both), Wᵀ D⁻¹ f
-//! for the new columns (and the held ones when r is new), then the bordering of C with its q = m − m₀ new terms (the
-//! flops of the blocked kernels, plus reading the old LU once, measured
-//! memory-bound like a solve) and the solve with C.  All of it is known from the structure before any arithmetic.
+//! D⁻¹ and W t (W₀ the columns held before, W_new this solve's, W both),
+//! Wᵀ D⁻¹ f for the new columns (and the held ones when r is new), then the
+//! bordering of C with its q = m − m₀ new terms (the flops of the blocked
+//! kernels, plus reading the old LU once, measured memory-bound like a
+//! solve) and the solve with C.  All of it is known from the structure before any arithmetic.
 //! The weights are fixed constants (so the decisions are reproducible),
 //! fitted on this machine's release build for lattices of 300 to 40k
 //! unknowns, where a numeric refactorization took 10–14 solves while
