@@ -2,20 +2,25 @@
 //!
 //! `bench lattice` runs the same flux-driven lattice cascade twice, with the
 //! incremental (low-rank) solver and with a refactorization after every
-//! rupture iteration, and times one triangular solve on the same factor;
-//! ratios are against baselines measured in the same run.  Besides wall
-//! time it reports the process CPU time of the same spans (Linux
-//! `/proc/self/task/*/schedstat`), which other processes on a shared machine
-//! disturb much less.  With `--repeat N` the two runs alternate N times and
-//! the solve is timed N times; every timing reported is the best of its N
-//! (noise on a shared machine only ever adds time), so the ratios compare
-//! like with like.
+//! rupture iteration, and times one triangular solve on the same factor
+//! (faer's full solve, and the same solve by this crate's own forward and
+//! backward kernels, which the low-rank path uses); ratios are against
+//! baselines measured in the same run. Besides wall time it reports the
+//! process CPU time of the same spans (Linux `/proc/self/task/*/schedstat`),
+//! which other processes on a shared machine disturb much less. With
+//! `--repeat N` the two runs alternate N times and the solve is timed N
+//! times, each time right after the incremental run; every timing reported is
+//! the best of its N (noise on a shared machine only ever adds time), so the
+//! ratios compare like with like. The machine's speed also drifts from minute
+//! to minute, so each repetition's incremental time over the solve timed
+//! right after it is reported too (paired ratios).
 
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::kernel::TickRecord;
+use crate::numerics::sparse::LdltFactor;
 use crate::run::Simulation;
 use crate::scenario::{Scenario, builtin};
 use crate::solvers::lattice::Lattice;
@@ -39,12 +44,18 @@ pub struct LatticeBench {
     pub iteration_ms_incremental: f64,
     /// Wall time per solve, refactor every iteration (ms).
     pub iteration_ms_refactor: f64,
-    /// One triangular solve on the factor of the initial matrix (ms, median of 21 solves; best of the repetitions).
+    /// One triangular solve on the factor of the initial matrix, faer's full solve (ms, median of 21 solves; best of the repetitions).
     pub solve_ms: f64,
     /// iteration_ms_refactor / iteration_ms_incremental.
     pub speedup: f64,
     /// iteration_ms_incremental / solve_ms.
     pub iteration_over_solve: f64,
+    /// The same solve by the crate's own forward and backward kernels, whose halves the low-rank path uses (ms, median of 21; best of the repetitions).
+    pub own_solve_ms: f64,
+    /// iteration_ms_incremental / own_solve_ms.
+    pub iteration_over_own_solve: f64,
+    /// Per repetition: its incremental wall time per solve over the solve timed right after it (same minute of the machine).
+    pub iteration_over_solve_paired: Vec<f64>,
     /// True when both runs ruptured the same elements in the same order.
     pub same_events: bool,
     /// CPU time per solve, incremental solver (ms; `None` without /proc, or for a run shorter than 0.1 s).
@@ -124,21 +135,8 @@ pub fn bench_lattice(
     let (mut cpu_inc, mut cpu_ref) = (Some(f64::INFINITY), Some(f64::INFINITY));
     let mut same_events = true;
     let mut run_inc: Vec<TickRecord> = Vec::new();
-    for r in 0..repeat {
-        let (w_inc, c_inc, this_inc) = timed_run(inc.clone())?;
-        let (w_ref, c_ref, this_ref) = timed_run(refactor.clone())?;
-        same_events &= same_ruptures(&this_inc, &this_ref);
-        if r == 0 {
-            run_inc = this_inc;
-        } else {
-            same_events &= same_ruptures(&run_inc, &this_inc);
-        }
-        (ms_inc, ms_ref) = (ms_inc.min(w_inc), ms_ref.min(w_ref));
-        (cpu_inc, cpu_ref) = (best_opt(cpu_inc, c_inc), best_opt(cpu_ref, c_ref));
-    }
-    let solves: u64 = run_inc.iter().map(|t| u64::from(t.iterations) + 1).sum();
 
-    // One triangular solve on the factor of the initial matrix.
+    // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
     let lattice = Lattice::new(&cfg, vec![0.5; n_trusses], 1.0).map_err(|e| e.to_string())?;
     let factor = lattice.solver().factor();
@@ -147,28 +145,30 @@ pub fn bench_lattice(
         .map(|i| ((i * 7919) % 101) as f64 / 101.0)
         .collect();
     let (mut solve_ms, mut cpu_solve_ms) = (f64::INFINITY, Some(f64::INFINITY));
-    for _ in 0..repeat {
-        let mut samples: Vec<f64> = (0..21)
-            .map(|_| {
-                let mut x = rhs.clone();
-                let start = Instant::now();
-                factor.solve_in_place(&mut x);
-                start.elapsed().as_secs_f64() * 1e3
-            })
-            .collect();
-        samples.sort_by(f64::total_cmp);
-        let median = samples[samples.len() / 2];
-        solve_ms = solve_ms.min(median);
-        // CPU time is accounted at scheduler ticks: time a loop of ≥ 0.5 s.
-        let reps = ((500.0 / median.max(1e-3)).ceil() as usize).clamp(21, 100_000);
-        let cpu0 = process_cpu_ns();
-        for _ in 0..reps {
-            let mut x = rhs.clone();
-            factor.solve_in_place(&mut x);
+    let mut own_solve_ms = f64::INFINITY;
+    // Each repetition's incremental wall time, and its solve timed right after it.
+    let mut pairs: Vec<(f64, f64)> = Vec::new();
+    for r in 0..repeat {
+        let (w_inc, c_inc, this_inc) = timed_run(inc.clone())?;
+        let (median, c_solve) = time_solve(factor, &rhs);
+        own_solve_ms = own_solve_ms.min(median_ms(|| {
+            std::hint::black_box(factor.solve_by_halves(&rhs));
+        }));
+        let (w_ref, c_ref, this_ref) = timed_run(refactor.clone())?;
+        same_events &= same_ruptures(&this_inc, &this_ref);
+        if r == 0 {
+            run_inc = this_inc;
+        } else {
+            same_events &= same_ruptures(&run_inc, &this_inc);
         }
-        let c = cpu_ms(cpu0, process_cpu_ns()).map(|ms| ms / reps as f64);
-        cpu_solve_ms = best_opt(cpu_solve_ms, c);
+        pairs.push((w_inc, median));
+        (ms_inc, ms_ref) = (ms_inc.min(w_inc), ms_ref.min(w_ref));
+        (cpu_inc, cpu_ref) = (best_opt(cpu_inc, c_inc), best_opt(cpu_ref, c_ref));
+        solve_ms = solve_ms.min(median);
+        cpu_solve_ms = best_opt(cpu_solve_ms, c_solve);
     }
+    let solves: u64 = run_inc.iter().map(|t| u64::from(t.iterations) + 1).sum();
+    let paired: Vec<f64> = pairs.iter().map(|&(w, s)| w / solves as f64 / s).collect();
     let per = |ms: Option<f64>| ms.map(|v| v / solves as f64);
     let (cpu_it_inc, cpu_it_ref) = (per(cpu_inc), per(cpu_ref));
 
@@ -186,6 +186,9 @@ pub fn bench_lattice(
         solve_ms,
         speedup: it_ref / it_inc,
         iteration_over_solve: it_inc / solve_ms,
+        iteration_over_solve_paired: paired,
+        own_solve_ms,
+        iteration_over_own_solve: it_inc / own_solve_ms,
         same_events,
         cpu_iteration_ms_incremental: cpu_it_inc,
         cpu_iteration_ms_refactor: cpu_it_ref,
@@ -193,6 +196,36 @@ pub fn bench_lattice(
         cpu_speedup: cpu_it_ref.zip(cpu_it_inc).map(|(r, i)| r / i),
         cpu_iteration_over_solve: cpu_it_inc.zip(cpu_solve_ms).map(|(i, s)| i / s),
     })
+}
+
+/// Wall time of one solve with `factor` (ms, median of 21) and its CPU time
+/// (ms, mean over a loop of ≥ 0.5 s: CPU time is accounted at scheduler ticks).
+fn time_solve(factor: &LdltFactor, rhs: &[f64]) -> (f64, Option<f64>) {
+    let median = median_ms(|| {
+        let mut x = rhs.to_vec();
+        factor.solve_in_place(&mut x);
+    });
+    let reps = ((500.0 / median.max(1e-3)).ceil() as usize).clamp(21, 100_000);
+    let cpu0 = process_cpu_ns();
+    for _ in 0..reps {
+        let mut x = rhs.to_vec();
+        factor.solve_in_place(&mut x);
+    }
+    let cpu = cpu_ms(cpu0, process_cpu_ns()).map(|ms| ms / reps as f64);
+    (median, cpu)
+}
+
+/// Median wall time of 21 calls (ms).
+fn median_ms(mut call: impl FnMut()) -> f64 {
+    let mut samples: Vec<f64> = (0..21)
+        .map(|_| {
+            let start = Instant::now();
+            call();
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
 }
 
 /// True when two runs ruptured the same elements in the same order, iteration by iteration.

@@ -373,6 +373,20 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
                 b.iteration_over_solve,
                 b.same_events
             );
+            let paired: Vec<String> = b
+                .iteration_over_solve_paired
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect();
+            say!(
+                "incremental/solve per repetition (the solve timed right after the run): {}",
+                paired.join(", ")
+            );
+            say!(
+                "the same solve by this crate's own forward and backward kernels: {:.3} ms (incremental/own solve {:.2})",
+                b.own_solve_ms,
+                b.iteration_over_own_solve
+            );
             if let (Some(sp), Some(ios)) = (b.cpu_speedup, b.cpu_iteration_over_solve) {
                 say!("CPU time: speedup {sp:.2}, incremental/solve {ios:.2}");
             }

@@ -481,11 +481,22 @@ fn bench_lattice_reports_its_json_and_checks_its_arguments() {
         "iteration_ms_incremental",
         "iteration_ms_refactor",
         "solve_ms",
+        "own_solve_ms",
+        "iteration_over_own_solve",
         "speedup",
     ] {
         let x = v[k].as_f64().unwrap_or(f64::NAN);
         assert!(x.is_finite() && x > 0.0, "{k} = {x}");
     }
+    // One paired ratio per repetition, each positive and finite.
+    let paired = v["iteration_over_solve_paired"].as_array().expect(last);
+    assert_eq!(paired.len(), 2, "{last}");
+    assert!(
+        paired
+            .iter()
+            .all(|r| r.as_f64().is_some_and(|x| x.is_finite() && x > 0.0)),
+        "{last}"
+    );
     let o = rupture(&["bench", "lattice", "--size", "4", "--repeat", "0"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("--repeat"), "{}", text(&o));

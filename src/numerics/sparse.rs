@@ -1406,6 +1406,14 @@ impl LdltFactor {
         f
     }
 
+    /// A₀⁻¹ r by this module's forward and backward kernels (original order):
+    /// the full solve of [`LdltFactor::solve_in_place`] as the low-rank path
+    /// computes its halves (rounded differently from faer's solve; the bench
+    /// times both).
+    pub(crate) fn solve_by_halves(&self, r: &[f64]) -> Vec<f64> {
+        self.solve_from_forward(&WStore::default(), &[], &self.forward(r))
+    }
+
     /// b_jᵀ A₀⁻¹ r = w_jᵀ D⁻¹ f for f = L⁻¹ Pᵀ r and the columns j ≥ `first`
     /// held in `w`: one short dot product per column and supernode it reaches
     /// (summed over the supernodes in ascending order, whatever `first` is).
@@ -3122,6 +3130,16 @@ mod tests {
                 );
                 assert!(d1 <= 1e-12, "{name} {kernel}: vs faer solve {d1:e}");
                 assert!(d2 <= 1e-10, "{name} {kernel}: vs dense LU {d2:e}");
+                // The direct solve by the two halves (no columns), against faer and a dense LU.
+                let x = f.solve_by_halves(&r);
+                let mut xf = r.clone();
+                f.solve_in_place(&mut xf);
+                let xd = dense_lu.solve(Mat::<f64>::from_fn(n, 1, |i, _| r[i]));
+                let xd: Vec<f64> = (0..n).map(|i| xd[(i, 0)]).collect();
+                let (d1, d2) = (rel_diff(&x, &xf), rel_diff(&x, &xd));
+                eprintln!("{name} {kernel}: by halves vs faer {d1:e} vs dense {d2:e}");
+                assert!(d1 <= 1e-12, "{name} {kernel}: halves vs faer solve {d1:e}");
+                assert!(d2 <= 1e-10, "{name} {kernel}: halves vs dense LU {d2:e}");
             }
         }
     }
