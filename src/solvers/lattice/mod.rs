@@ -835,8 +835,8 @@ impl Handler for Lattice {
     fn exceedances(&self, out: &mut Vec<Exceedance>) {
         if self.cfg.damage_enabled {
             // The scan of `truss_state` over all trusses, written as one pass
-            // over the truss arrays (no per-truss bounds checks): it runs once
-            // per cascade iteration.
+            // over the truss, stiffness and threshold arrays (no per-truss
+            // indexing of them): it runs once per cascade iteration.
             let trusses = self.mesh.trusses.iter().zip(&self.stiffness);
             for (e, ((t, &k), &threshold)) in trusses.zip(&self.thresholds).enumerate() {
                 if k > 0.0 {
