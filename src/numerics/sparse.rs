@@ -356,50 +356,36 @@ impl SymMatrix {
         self.n == other.n && self.col_ptr == other.col_ptr && self.row_idx == other.row_idx
     }
 
-    /// max_j |A_kj| for every row k of the full symmetric matrix.
-    fn row_abs_max(&self) -> Vec<f64> {
-        let mut s = vec![0.0f64; self.n];
-        for j in 0..self.n {
-            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let i = self.row_idx[p];
-                let v = self.values[p].abs();
-                s[i] = s[i].max(v);
-                s[j] = s[j].max(v);
+    /// One pass over the stored entries: max_j |A_kj| for every row k of the
+    /// full symmetric matrix and ‖A‖∞; an error names the first non-finite entry.
+    fn row_scan(&self) -> Result<RowScan, FactorError> {
+        let n = self.n;
+        let (mut abs_max, mut abs_sum) = (vec![0.0f64; n], vec![0.0f64; n]);
+        for j in 0..n {
+            let (start, end) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let (rows, vals) = (&self.row_idx[start..end], &self.values[start..end]);
+            if let Some(p) = vals.iter().position(|v| !v.is_finite()) {
+                return Err(FactorError::NonFinite(format!(
+                    "matrix entry ({}, {j}) is {}",
+                    rows[p], vals[p]
+                )));
             }
-        }
-        s
-    }
-
-    /// ‖A‖∞ of the full symmetric matrix.
-    fn norm_inf(&self) -> f64 {
-        let mut s = vec![0.0f64; self.n];
-        for j in 0..self.n {
-            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let i = self.row_idx[p];
-                let v = self.values[p].abs();
-                s[i] += v;
+            // Column j above the diagonal is row j left of it: its part of
+            // row j is summed here, its part of the rows i < j scattered.
+            let (mut m, mut t) = (0.0f64, 0.0f64);
+            for (&i, &v) in rows.iter().zip(vals) {
+                let a = v.abs();
+                (m, t) = (m.max(a), t + a);
                 if i != j {
-                    s[j] += v;
+                    abs_max[i] = abs_max[i].max(a);
+                    abs_sum[i] += a;
                 }
             }
+            abs_max[j] = abs_max[j].max(m);
+            abs_sum[j] += t;
         }
-        s.into_iter().fold(0.0, f64::max)
-    }
-
-    /// Error if any stored value is not finite.
-    fn check_finite(&self) -> Result<(), FactorError> {
-        for j in 0..self.n {
-            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let v = self.values[p];
-                if !v.is_finite() {
-                    return Err(FactorError::NonFinite(format!(
-                        "matrix entry ({}, {j}) is {v}",
-                        self.row_idx[p]
-                    )));
-                }
-            }
-        }
-        Ok(())
+        let norm_inf = abs_sum.into_iter().fold(0.0, f64::max);
+        Ok(RowScan { abs_max, norm_inf })
     }
 
     /// Borrow as a faer sparse column matrix (upper triangle).
@@ -415,6 +401,15 @@ impl SymMatrix {
             &self.values,
         )
     }
+}
+
+/// What one pass over a matrix's entries gives a factorization: the pivot
+/// scale of every row and the norm the backward errors are measured with.
+struct RowScan {
+    /// max_j |A_kj| for every row k.
+    abs_max: Vec<f64>,
+    /// ‖A‖∞.
+    norm_inf: f64,
 }
 
 /// The pattern of a [`SymMatrix`] with 32-bit indices: the residual
@@ -647,6 +642,11 @@ pub struct LdltFactor {
     flops: f64,
     /// Relative pivot tolerance ([`PIVOT_RTOL`] unless set by [`LdltFactor::with_pivot_rtol`]).
     pivot_rtol: f64,
+    /// ‖A‖∞ of the matrix last factored.
+    norm_inf: f64,
+    /// faer's workspace for the numeric factorization, kept across
+    /// refactorizations (several MB, page-faulted afresh if reallocated).
+    scratch: MemBuffer,
 }
 
 impl fmt::Debug for LdltFactor {
@@ -713,7 +713,6 @@ impl LdltFactor {
                 )));
             }
         }
-        a.check_finite()?;
         let symbolic = factorize_symbolic_cholesky(
             a.faer_ref().symbolic(),
             Side::Upper,
@@ -736,6 +735,9 @@ impl LdltFactor {
         let col_counts = column_counts(&symbolic);
         let nnz_l = col_counts.iter().sum();
         let flops = col_counts.iter().map(|&c| (c as f64) * (c as f64)).sum();
+        let scratch = MemBuffer::new(
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+        );
         let mut f = Self {
             n,
             col_ptr: a.col_ptr.clone(),
@@ -751,8 +753,10 @@ impl LdltFactor {
             nnz_l,
             flops,
             pivot_rtol,
+            norm_inf: 0.0,
+            scratch,
         };
-        f.dinv = f.numeric_into_spare(a)?;
+        (f.dinv, f.norm_inf) = f.numeric_into_spare(a)?;
         std::mem::swap(&mut f.values, &mut f.spare);
         Ok(f)
     }
@@ -764,9 +768,8 @@ impl LdltFactor {
                 "refactor: matrix pattern differs from the analysed one".into(),
             ));
         }
-        a.check_finite()?;
         self.spare.resize(self.symbolic.len_val(), 0.0);
-        self.dinv = self.numeric_into_spare(a)?;
+        (self.dinv, self.norm_inf) = self.numeric_into_spare(a)?;
         std::mem::swap(&mut self.values, &mut self.spare);
         Ok(())
     }
@@ -840,17 +843,20 @@ impl LdltFactor {
         );
     }
 
-    /// Numeric factorization of `a` into `self.spare`, followed by the pivot checks; returns 1/D in pivot order.
-    fn numeric_into_spare(&mut self, a: &SymMatrix) -> Result<Vec<f64>, FactorError> {
+    /// ‖A‖∞ of the matrix last factored (the scale of backward errors).
+    pub fn matrix_norm_inf(&self) -> f64 {
+        self.norm_inf
+    }
+
+    /// Numeric factorization of `a` into `self.spare`, followed by the pivot
+    /// checks; returns 1/D in pivot order and ‖A‖∞.
+    fn numeric_into_spare(&mut self, a: &SymMatrix) -> Result<(Vec<f64>, f64), FactorError> {
         let n = self.n;
         if n == 0 {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), 0.0));
         }
-        let mut mem = MemBuffer::new(
-            self.symbolic
-                .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-        );
-        let stack = MemStack::new(&mut mem);
+        let scan = a.row_scan()?;
+        let stack = MemStack::new(&mut self.scratch);
         let res = self
             .symbolic
             .factorize_numeric_ldlt(
@@ -876,7 +882,7 @@ impl LdltFactor {
             });
         }
         let d = pivots(&self.symbolic, &self.spare);
-        let scale = a.row_abs_max();
+        let scale = &scan.abs_max;
         for (k, &dk) in d.iter().enumerate() {
             let orig = self.fwd[k];
             if !dk.is_finite() {
@@ -901,7 +907,7 @@ impl LdltFactor {
                 }
             }
         }
-        Ok(d.iter().map(|&dk| 1.0 / dk).collect())
+        Ok((d.iter().map(|&dk| 1.0 / dk).collect(), scan.norm_inf))
     }
 }
 
@@ -1748,7 +1754,7 @@ impl LowRankSolver {
     /// Start from an existing factorization of `a0`.
     fn from_factor(a0: SymMatrix, factor: LdltFactor, policy: RefactorPolicy) -> Self {
         Self {
-            base_norm: a0.norm_inf(),
+            base_norm: factor.matrix_norm_inf(),
             base32: Pattern32::new(&a0),
             base: a0,
             factor,
@@ -1954,15 +1960,14 @@ impl LowRankSolver {
     fn refactor_now(&mut self) -> Result<(), FactorError> {
         let a = self.assemble();
         self.refactorizations += 1;
-        if a.same_pattern(&self.base) {
+        let same_pattern = a.same_pattern(&self.base);
+        if same_pattern {
             self.factor.refactor(&a)?;
         } else {
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
-        }
-        self.base_norm = a.norm_inf();
-        if !a.same_pattern(&self.base) {
             self.base32 = Pattern32::new(&a);
         }
+        self.base_norm = self.factor.matrix_norm_inf();
         self.base = a;
         self.updates.clear();
         self.terms.clear();
