@@ -117,6 +117,8 @@ pub struct Lattice {
     trial_u: Vec<f64>,
     trial_p: Vec<f64>,
     has_trial: bool,
+    /// The trusses as the exceedance scan reads them (see [`ScanTruss`]).
+    scan: Vec<ScanTruss>,
     /// Right-hand side of the current step (the same for every iteration of a cascade).
     step_rhs: Option<Vec<f64>>,
     time: f64,
@@ -246,6 +248,7 @@ impl Lattice {
             trial_u: vec![0.0; n_raw_u],
             trial_p: vec![0.0; n_p],
             has_trial: false,
+            scan: ScanTruss::of(&mesh.trusses)?,
             step_rhs: None,
             time: 0.0,
             load: 0.0,
@@ -394,7 +397,7 @@ impl Lattice {
 
     /// Axial stress of truss e for raw displacements `u`.
     fn stress_of(&self, e: usize, u: &[f64]) -> f64 {
-        axial_stress(&self.mesh.trusses[e], self.stiffness[e], u)
+        self.scan[e].axial_stress(self.stiffness[e], u)
     }
 
     /// Move the prescribed displacements u_p = v·t to the right-hand side:
@@ -647,11 +650,49 @@ impl Lattice {
     }
 }
 
-/// Axial stress σ = E n·(u_b − u_a) / l of truss `t` with modulus E = `modulus`
-/// for raw displacements `u` (2 per node).
-fn axial_stress(t: &Truss, modulus: f64, u: &[f64]) -> f64 {
-    let du = [u[2 * t.b] - u[2 * t.a], u[2 * t.b + 1] - u[2 * t.a + 1]];
-    modulus * (t.n[0] * du[0] + t.n[1] * du[1]) / t.length
+/// A truss as the stress evaluations read it (the exceedance scan reads every
+/// truss once per cascade iteration): 32 bytes (raw x-DOF of each node as
+/// `u32`, n, l) instead of [`Truss`]'s 48, the scan being bound by memory
+/// traffic.
+#[derive(Debug, Clone, Copy)]
+struct ScanTruss {
+    /// Raw x-DOF 2a of the first node, 2b of the second (y is the next one).
+    dof: [u32; 2],
+    n: [f64; 2],
+    length: f64,
+}
+
+impl ScanTruss {
+    /// The compact copies of `trusses`; an error when a raw DOF does not fit
+    /// in `u32` (a lattice far beyond `lattice.nx, ny ≤ 2048`).
+    fn of(trusses: &[Truss]) -> Result<Vec<Self>, HandlerError> {
+        let dof = |node: usize| {
+            u32::try_from(2 * node + 1).map(|_| (2 * node) as u32).map_err(|_| {
+                HandlerError::Drive(format!(
+                    "the lattice has more than 2^32 displacement unknowns (node {node})"
+                ))
+            })
+        };
+        trusses
+            .iter()
+            .map(|t| {
+                Ok(Self {
+                    dof: [dof(t.a)?, dof(t.b)?],
+                    n: t.n,
+                    length: t.length,
+                })
+            })
+            .collect()
+    }
+
+    /// Axial stress σ = E n·(u_b − u_a) / l with modulus E = `modulus` for raw
+    /// displacements `u` (2 per node).
+    #[inline(always)]
+    fn axial_stress(&self, modulus: f64, u: &[f64]) -> f64 {
+        let (a, b) = (self.dof[0] as usize, self.dof[1] as usize);
+        let du = [u[b] - u[a], u[b + 1] - u[a + 1]];
+        modulus * (self.n[0] * du[0] + self.n[1] * du[1]) / self.length
+    }
 }
 
 /// Add K = Σ_e (E_e A / l_e) b_e b_eᵀ (the trusses' axial stiffness) on the free displacement unknowns.
@@ -837,13 +878,10 @@ impl Handler for Lattice {
             // The scan of `truss_state` over all trusses, written as one pass
             // over the truss, stiffness and threshold arrays (no per-truss
             // indexing of them): it runs once per cascade iteration.
-            let trusses = self.mesh.trusses.iter().zip(&self.stiffness);
+            let trusses = self.scan.iter().zip(&self.stiffness);
             for (e, ((t, &k), &threshold)) in trusses.zip(&self.thresholds).enumerate() {
                 if k > 0.0 {
-                    let stress = self
-                        .cfg
-                        .criterion
-                        .measure(axial_stress(t, k, &self.trial_u));
+                    let stress = self.cfg.criterion.measure(t.axial_stress(k, &self.trial_u));
                     if stress > threshold {
                         out.push(Exceedance {
                             element: e as ElementId,
