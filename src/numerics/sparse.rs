@@ -1956,6 +1956,15 @@ impl LowRankSolver {
         })
     }
 
+    /// Make `f_cache` hold f = L⁻¹ Pᵀ r for this r (one forward solve when r
+    /// is new; Wᵀ D⁻¹ f of the held columns is then recomputed too).
+    fn cache_forward(&mut self, r: &[f64]) {
+        if self.cached_f(r).is_none() {
+            self.f_cache = Some((r.to_vec(), self.factor.forward(r)));
+            self.by_cache.clear();
+        }
+    }
+
     /// Fold the updates into the matrix and refactor; state unchanged on error.
     fn refactor_now(&mut self) -> Result<(), FactorError> {
         let a = self.assemble();
@@ -2142,21 +2151,22 @@ impl LowRankSolver {
         eta
     }
 
-    /// Solve with the factor only (no updates held).
-    fn solve_direct(&self, r: &[f64]) -> Result<Vec<f64>, FactorError> {
-        let inv = |s: &Self, b: &[f64]| {
-            let mut y = b.to_vec();
-            s.factor.solve_in_place(&mut y);
-            y
+    /// Solve with the factor only (no updates held), by this module's two
+    /// halves: the forward half f stays cached, so the cascade's next
+    /// iteration (same r, new columns) needs only its backward half.
+    fn solve_direct(&mut self, r: &[f64]) -> Result<Vec<f64>, FactorError> {
+        self.cache_forward(r);
+        let mut x = match &self.f_cache {
+            Some((_, f)) => self.factor.solve_from_forward(&WStore::default(), &[], f),
+            None => unreachable!("cache_forward fills the cache"),
         };
-        let mut x = inv(self, r);
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!(
                 "solution entry {i} is {}",
                 x[i]
             )));
         }
-        let eta = self.refine(r, &mut x, inv);
+        let eta = self.refine(r, &mut x, |s, b| s.factor.solve_by_halves(b));
         if !accepted(eta) {
             let (_, res) = self.backward_error(r, &x, self.current_norm_bound());
             let worst = res
@@ -2179,10 +2189,7 @@ impl LowRankSolver {
     fn prepare_low_rank(&mut self, r: &[f64]) -> bool {
         let m = self.updates.len();
         let old = self.ready;
-        if self.cached_f(r).is_none() {
-            self.f_cache = Some((r.to_vec(), self.factor.forward(r)));
-            self.by_cache.clear();
-        }
+        self.cache_forward(r);
         if m > old {
             let cols: Vec<(&[usize], &[f64])> = self.updates[old..]
                 .iter()

@@ -667,11 +667,13 @@ impl ScanTruss {
     /// in `u32` (a lattice far beyond `lattice.nx, ny ≤ 2048`).
     fn of(trusses: &[Truss]) -> Result<Vec<Self>, HandlerError> {
         let dof = |node: usize| {
-            u32::try_from(2 * node + 1).map(|_| (2 * node) as u32).map_err(|_| {
-                HandlerError::Drive(format!(
-                    "the lattice has more than 2^32 displacement unknowns (node {node})"
-                ))
-            })
+            u32::try_from(2 * node + 1)
+                .map(|_| (2 * node) as u32)
+                .map_err(|_| {
+                    HandlerError::Drive(format!(
+                        "the lattice has more than 2^32 displacement unknowns (node {node})"
+                    ))
+                })
         };
         trusses
             .iter()
