@@ -1301,13 +1301,18 @@ impl LdltFactor {
         rows
     }
 
-    /// v ← L⁻ᵀ v in place (v dense, in pivot order): the backward half of a solve.
+    /// v ← L⁻ᵀ D⁻¹ v in place (v dense, in pivot order): the backward half of
+    /// a solve.  Supernode s's entries are scaled by D⁻¹ just before s is
+    /// processed (nothing reads them earlier), which saves a separate pass.
     fn backward_in_place(&self, v: &mut [f64]) {
         let bl = &self.blocks;
         let mut tmp: Vec<f64> = Vec::new();
         for s in (0..bl.len()).rev() {
             let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
             let plen = pat.len();
+            for (vk, &di) in v[b0..b0 + nc].iter_mut().zip(&self.dinv[b0..b0 + nc]) {
+                *vk *= di;
+            }
             if nc == 1 {
                 // A single column (simplicial part): one indexed dot product.
                 let d = dot4(&vals[1..], |k| v[pat[k]]);
@@ -1467,15 +1472,9 @@ impl LdltFactor {
                 }
             }
         }
-        for (vk, &di) in v.iter_mut().zip(&self.dinv) {
-            *vk *= di;
-        }
         self.backward_in_place(&mut v);
-        let mut out = vec![0.0; self.n];
-        for (&i, &vk) in self.fwd.iter().zip(&v) {
-            out[i] = vk;
-        }
-        out
+        // Back to the original order, gathered (no zero-filled output).
+        self.inv.iter().map(|&k| v[k]).collect()
     }
 }
 
@@ -1700,6 +1699,9 @@ pub struct LowRankSolver {
     w: WStore,
     /// Zero workspace (n × new columns) of the sparse forward solves.
     ws: Vec<f64>,
+    /// Residual buffers of the backward-error checks, kept across solves
+    /// (fresh n-vectors each solve cost page faults once freed memory is trimmed).
+    res_bufs: [Vec<f64>; 2],
     /// Number of updates whose W column and G row/column are computed.
     ready: usize,
     /// g[i][j] = w_iᵀ D⁻¹ w_j = b_iᵀ A₀⁻¹ b_j for i, j < ready.
@@ -1764,6 +1766,7 @@ impl LowRankSolver {
             by_key: HashMap::new(),
             w: WStore::default(),
             ws: Vec::new(),
+            res_bufs: [Vec::new(), Vec::new()],
             ready: 0,
             g: Vec::new(),
             cap: None,
@@ -2109,10 +2112,10 @@ impl LowRankSolver {
     }
 
     /// Normwise backward error of x (NaN when x or its residual is not
-    /// finite), and the residual r − A x.
-    fn backward_error(&self, r: &[f64], x: &[f64], anorm: f64) -> (f64, Vec<f64>) {
-        let mut res = vec![0.0; r.len()];
-        self.apply_current(x, &mut res);
+    /// finite); `res` receives the residual r − A x.
+    fn backward_error(&self, r: &[f64], x: &[f64], anorm: f64, res: &mut Vec<f64>) -> f64 {
+        res.resize(r.len(), 0.0);
+        self.apply_current(x, res);
         // ‖r − A x‖∞, ‖x‖∞ and ‖r‖∞ in one pass.
         let mut norms = MaxAbs4::default();
         let mut finite = true;
@@ -2122,31 +2125,37 @@ impl LowRankSolver {
             norms.add([*ri, xi, bi]);
         }
         if !finite {
-            return (f64::NAN, res);
+            return f64::NAN;
         }
         let [rn, xn, bn] = norms.finish();
         let denom = anorm * xn + bn;
-        let eta = if denom > 0.0 { rn / denom } else { rn };
-        (eta, res)
+        if denom > 0.0 { rn / denom } else { rn }
     }
 
-    /// Iterative refinement with the approximate inverse `inv`; returns the final backward error.
-    fn refine(&self, r: &[f64], x: &mut [f64], inv: impl Fn(&Self, &[f64]) -> Vec<f64>) -> f64 {
+    /// Iterative refinement with the approximate inverse `inv`; returns the
+    /// final backward error, with the residual of the final x in `res[0]`.
+    fn refine(
+        &self,
+        r: &[f64],
+        x: &mut [f64],
+        inv: impl Fn(&Self, &[f64]) -> Vec<f64>,
+        res: &mut [Vec<f64>; 2],
+    ) -> f64 {
         let anorm = self.current_norm_bound();
-        let (mut eta, mut res) = self.backward_error(r, x, anorm);
+        let mut eta = self.backward_error(r, x, anorm, &mut res[0]);
         for _ in 0..MAX_REFINE {
             if eta <= REFINE_ETA || !eta.is_finite() {
                 break;
             }
-            let dx = inv(self, &res);
+            let dx = inv(self, &res[0]);
             let trial: Vec<f64> = x.iter().zip(&dx).map(|(a, d)| a + d).collect();
-            let (e2, r2) = self.backward_error(r, &trial, anorm);
+            let e2 = self.backward_error(r, &trial, anorm, &mut res[1]);
             if e2.partial_cmp(&eta) != Some(std::cmp::Ordering::Less) {
                 break;
             }
             x.copy_from_slice(&trial);
             eta = e2;
-            res = r2;
+            res.swap(0, 1);
         }
         eta
     }
@@ -2166,10 +2175,12 @@ impl LowRankSolver {
                 x[i]
             )));
         }
-        let eta = self.refine(r, &mut x, |s, b| s.factor.solve_by_halves(b));
+        let mut res = std::mem::take(&mut self.res_bufs);
+        let eta = self.refine(r, &mut x, |s, b| s.factor.solve_by_halves(b), &mut res);
+        self.res_bufs = res;
         if !accepted(eta) {
-            let (_, res) = self.backward_error(r, &x, self.current_norm_bound());
-            let worst = res
+            // The residual of this x, left by `refine`.
+            let worst = self.res_bufs[0]
                 .iter()
                 .enumerate()
                 .fold((0, 0.0f64), |(bi, bv), (i, v)| {
@@ -2258,7 +2269,9 @@ impl LowRankSolver {
             None => return LowRankOutcome::Fallback,
         };
         // A non-finite x has a NaN backward error, which is never accepted.
-        let eta = self.refine(r, &mut x, |s, b| s.woodbury_apply(b));
+        let mut res = std::mem::take(&mut self.res_bufs);
+        let eta = self.refine(r, &mut x, |s, b| s.woodbury_apply(b), &mut res);
+        self.res_bufs = res;
         if !accepted(eta) {
             return LowRankOutcome::Fallback;
         }
