@@ -1699,6 +1699,8 @@ pub struct LowRankSolver {
     w: WStore,
     /// Zero workspace (n × new columns) of the sparse forward solves.
     ws: Vec<f64>,
+    /// The previous base values, reused by the next same-pattern refactorization.
+    spare_values: Vec<f64>,
     /// Residual buffers of the backward-error checks, kept across solves
     /// (fresh n-vectors each solve cost page faults once freed memory is trimmed).
     res_bufs: [Vec<f64>; 2],
@@ -1766,6 +1768,7 @@ impl LowRankSolver {
             by_key: HashMap::new(),
             w: WStore::default(),
             ws: Vec::new(),
+            spare_values: Vec::new(),
             res_bufs: [Vec::new(), Vec::new()],
             ready: 0,
             g: Vec::new(),
@@ -1970,17 +1973,27 @@ impl LowRankSolver {
 
     /// Fold the updates into the matrix and refactor; state unchanged on error.
     fn refactor_now(&mut self) -> Result<(), FactorError> {
-        let a = self.assemble();
+        let mut vals = std::mem::take(&mut self.spare_values);
+        let extra = self.fold_values(&mut vals);
         self.refactorizations += 1;
-        let same_pattern = a.same_pattern(&self.base);
-        if same_pattern {
-            self.factor.refactor(&a)?;
+        if extra.is_empty() {
+            // Same pattern: the folded values replace the base's in place (the
+            // old ones become the next refactorization's buffer, so no n-sized
+            // allocation), and are swapped back if the factorization fails.
+            std::mem::swap(&mut self.base.values, &mut vals);
+            let res = self.factor.refactor(&self.base);
+            if res.is_err() {
+                std::mem::swap(&mut self.base.values, &mut vals);
+            }
+            self.spare_values = vals;
+            res?;
         } else {
+            let a = self.merge_extra(vals, extra);
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
             self.base32 = Pattern32::new(&a);
+            self.base = a;
         }
         self.base_norm = self.factor.matrix_norm_inf();
-        self.base = a;
         self.updates.clear();
         self.terms.clear();
         self.by_key.clear();
@@ -1997,8 +2010,18 @@ impl LowRankSolver {
 
     /// Current A₀ + Σ δ b bᵀ, flushing cancelled entries to exact zeros (pattern extended if needed).
     fn assemble(&self) -> SymMatrix {
+        let mut vals = Vec::new();
+        let extra = self.fold_values(&mut vals);
+        self.merge_extra(vals, extra)
+    }
+
+    /// The base values with the updates folded in, into `vals`; returns the
+    /// updated entries outside the base pattern, keyed (column, row), with
+    /// their sums and sums of absolute values (flushed when merged).
+    fn fold_values(&self, vals: &mut Vec<f64>) -> BTreeMap<(usize, usize), (f64, f64)> {
         let base = &self.base;
-        let mut vals = base.values.clone();
+        vals.clear();
+        vals.extend_from_slice(&base.values);
         let mut touched: BTreeMap<usize, f64> = BTreeMap::new();
         let mut extra: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
         for u in &self.updates {
@@ -2029,6 +2052,17 @@ impl LowRankSolver {
                 vals[p] = 0.0;
             }
         }
+        extra
+    }
+
+    /// The matrix with folded values `vals` on the base pattern plus the
+    /// out-of-pattern entries `extra` (from [`LowRankSolver::fold_values`]).
+    fn merge_extra(
+        &self,
+        vals: Vec<f64>,
+        extra: BTreeMap<(usize, usize), (f64, f64)>,
+    ) -> SymMatrix {
+        let base = &self.base;
         if extra.is_empty() {
             return SymMatrix {
                 n: base.n,
