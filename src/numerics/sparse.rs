@@ -1326,9 +1326,9 @@ impl LdltFactor {
                 tmp.extend(pat.iter().map(|&i| v[i]));
                 for q in (0..nc).rev() {
                     let lq = &vals[q * (nc + plen)..(q + 1) * (nc + plen)];
-                    let mut acc = dot4(&lq[nc..], |k| tmp[k]);
-                    for r in q + 1..nc {
-                        acc += lq[r] * v[b0 + r];
+                    let mut acc = dot4s(&lq[nc..], &tmp);
+                    for (l, x) in lq[q + 1..nc].iter().zip(&v[b0 + q + 1..b0 + nc]) {
+                        acc += l * x;
                     }
                     v[b0 + q] -= acc;
                 }
@@ -1448,7 +1448,7 @@ impl LdltFactor {
                     .map(|(a, d)| a * d),
             );
             for (c, &j) in cols.iter().enumerate().skip(q) {
-                out[j - first] += dot4(&w.val[s][c * nc..(c + 1) * nc], |k| g[k]);
+                out[j - first] += dot4s(&w.val[s][c * nc..(c + 1) * nc], &g);
             }
         }
         out
@@ -2401,6 +2401,22 @@ fn dot4(a: &[f64], x: impl Fn(usize) -> f64) -> f64 {
     for (c, a4) in chunks.enumerate() {
         for l in 0..4 {
             s[l] += a4[l] * x(4 * c + l);
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// [`dot4`] of two slices of equal length, summed exactly as [`dot4`] sums
+/// (bit-identical), without per-element bounds checks.
+#[inline(always)]
+fn dot4s(a: &[f64], x: &[f64]) -> f64 {
+    let x = &x[..a.len()];
+    let base = a.len() - a.len() % 4;
+    let tail: f64 = a[base..].iter().zip(&x[base..]).map(|(p, q)| p * q).sum();
+    let mut s = [0.0f64; 4];
+    for (a4, x4) in a.chunks_exact(4).zip(x.chunks_exact(4)) {
+        for l in 0..4 {
+            s[l] += a4[l] * x4[l];
         }
     }
     (s[0] + s[1]) + (s[2] + s[3]) + tail
