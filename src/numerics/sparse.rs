@@ -412,26 +412,61 @@ struct RowScan {
     norm_inf: f64,
 }
 
-/// The pattern of a [`SymMatrix`] with 32-bit indices: the residual
-/// mat-vec of every low-rank solve reads 12 instead of 16 bytes per entry.
+/// The pattern of a [`SymMatrix`] with narrow indices: the residual mat-vec
+/// of every low-rank solve reads 10 (n ≤ 2¹⁶, 16-bit row indices) or 12
+/// bytes per entry instead of 16.
 #[derive(Debug, Clone)]
-struct Pattern32 {
+struct NarrowPattern {
     col_ptr: Vec<u32>,
-    row_idx: Vec<u32>,
+    row_idx: RowIdx,
 }
 
-impl Pattern32 {
+/// Row indices of a [`NarrowPattern`], 16-bit when every one fits.
+#[derive(Debug, Clone)]
+enum RowIdx {
+    U16(Vec<u16>),
+    U32(Vec<u32>),
+}
+
+/// A row index stored narrow.
+trait NarrowIndex: Copy {
+    /// The index as `usize`.
+    fn at(self) -> usize;
+}
+
+impl NarrowIndex for u16 {
+    #[inline(always)]
+    fn at(self) -> usize {
+        usize::from(self)
+    }
+}
+
+impl NarrowIndex for u32 {
+    #[inline(always)]
+    fn at(self) -> usize {
+        self as usize
+    }
+}
+
+impl NarrowPattern {
     /// `None` when the matrix is too large for 32-bit indices.
     fn new(a: &SymMatrix) -> Option<Self> {
-        let narrow = |v: &[usize]| {
-            v.iter()
-                .map(|&i| u32::try_from(i).ok())
-                .collect::<Option<Vec<u32>>>()
+        let col_ptr = a
+            .col_ptr
+            .iter()
+            .map(|&i| u32::try_from(i).ok())
+            .collect::<Option<Vec<u32>>>()?;
+        let row_idx = if u16::try_from(a.n.saturating_sub(1)).is_ok() {
+            RowIdx::U16(a.row_idx.iter().map(|&i| i as u16).collect())
+        } else {
+            RowIdx::U32(
+                a.row_idx
+                    .iter()
+                    .map(|&i| u32::try_from(i).ok())
+                    .collect::<Option<Vec<u32>>>()?,
+            )
         };
-        Some(Self {
-            col_ptr: narrow(&a.col_ptr)?,
-            row_idx: narrow(&a.row_idx)?,
-        })
+        Some(Self { col_ptr, row_idx })
     }
 
     /// y = A x with the full symmetric matrix of this pattern and `values`
@@ -440,22 +475,36 @@ impl Pattern32 {
     /// y_j; that sum runs in four independent partial sums, since a single
     /// chain of dependent additions would bound the loop by their latency.
     fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        match &self.row_idx {
+            RowIdx::U16(r) => self.mul_vec_with(r, values, x, y),
+            RowIdx::U32(r) => self.mul_vec_with(r, values, x, y),
+        }
+    }
+
+    /// [`NarrowPattern::mul_vec`] for one width of the row indices.
+    fn mul_vec_with<I: NarrowIndex>(
+        &self,
+        row_idx: &[I],
+        values: &[f64],
+        x: &[f64],
+        y: &mut [f64],
+    ) {
         y.fill(0.0);
         for (j, w) in self.col_ptr.windows(2).enumerate() {
             let (start, diag) = (w[0] as usize, w[1] as usize - 1);
             let xj = x[j];
-            let (idx, val) = (&self.row_idx[start..diag], &values[start..diag]);
+            let (idx, val) = (&row_idx[start..diag], &values[start..diag]);
             let mut acc = [0.0f64; 4];
             let (idx4, val4) = (idx.chunks_exact(4), val.chunks_exact(4));
             let mut tail = values[diag] * xj;
             for (&i, &v) in idx4.remainder().iter().zip(val4.remainder()) {
-                let i = i as usize;
+                let i = i.at();
                 y[i] += v * xj;
                 tail += v * x[i];
             }
             for (i4, v4) in idx4.zip(val4) {
                 for l in 0..4 {
-                    let i = i4[l] as usize;
+                    let i = i4[l].at();
                     y[i] += v4[l] * xj;
                     acc[l] += v4[l] * x[i];
                 }
@@ -1684,7 +1733,7 @@ impl Update {
 pub struct LowRankSolver {
     base: SymMatrix,
     /// `base`'s pattern with 32-bit indices, for the residual mat-vec.
-    base32: Option<Pattern32>,
+    base_narrow: Option<NarrowPattern>,
     base_norm: f64,
     factor: LdltFactor,
     policy: RefactorPolicy,
@@ -1759,7 +1808,7 @@ impl LowRankSolver {
     fn from_factor(a0: SymMatrix, factor: LdltFactor, policy: RefactorPolicy) -> Self {
         Self {
             base_norm: factor.matrix_norm_inf(),
-            base32: Pattern32::new(&a0),
+            base_narrow: NarrowPattern::new(&a0),
             base: a0,
             factor,
             policy,
@@ -1990,7 +2039,7 @@ impl LowRankSolver {
         } else {
             let a = self.merge_extra(vals, extra);
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
-            self.base32 = Pattern32::new(&a);
+            self.base_narrow = NarrowPattern::new(&a);
             self.base = a;
         }
         self.base_norm = self.factor.matrix_norm_inf();
@@ -2119,7 +2168,7 @@ impl LowRankSolver {
 
     /// y = A x for the current matrix, A₀x + Σ δ_j b_j (b_jᵀ x).
     fn apply_current(&self, x: &[f64], y: &mut [f64]) {
-        match &self.base32 {
+        match &self.base_narrow {
             Some(p) => p.mul_vec(&self.base.values, x, y),
             None => self.base.mul_vec(x, y),
         }
@@ -2610,15 +2659,48 @@ mod tests {
     }
 
     #[test]
-    fn mul_vec_with_32_bit_pattern() {
+    fn mul_vec_with_narrow_patterns() {
         let signs: Vec<i8> = (0..300).map(|i| if i % 5 == 0 { -1 } else { 1 }).collect();
         let a = random_sym(300, 6, &signs, 7);
         let mut rng = Pcg64::seed_from_u64(8);
         let x = random_vec(&mut rng, 300);
-        let (mut y, mut y32) = (vec![0.0; 300], vec![1.0; 300]);
+        let (mut y, mut y16, mut y32) = (vec![0.0; 300], vec![1.0; 300], vec![2.0; 300]);
         a.mul_vec(&x, &mut y);
-        Pattern32::new(&a).unwrap().mul_vec(&a.values, &x, &mut y32);
-        assert!(rel_diff(&y32, &y) <= 1e-14, "{:e}", rel_diff(&y32, &y));
+        let p16 = NarrowPattern::new(&a).unwrap();
+        assert!(matches!(p16.row_idx, RowIdx::U16(_)));
+        p16.mul_vec(&a.values, &x, &mut y16);
+        assert!(rel_diff(&y16, &y) <= 1e-14, "{:e}", rel_diff(&y16, &y));
+        // The 32-bit rows give the same sums, bit for bit.
+        let p32 = NarrowPattern {
+            col_ptr: p16.col_ptr.clone(),
+            row_idx: RowIdx::U32(a.row_idx.iter().map(|&i| i as u32).collect()),
+        };
+        p32.mul_vec(&a.values, &x, &mut y32);
+        assert!(
+            y16.iter()
+                .zip(&y32)
+                .all(|(p, q)| p.to_bits() == q.to_bits())
+        );
+        // The width at the boundary: rows up to 2¹⁶ − 1 fit 16 bits, 2¹⁶ does not.
+        for (n, narrow) in [(1usize << 16, true), ((1 << 16) + 1, false)] {
+            let mut t = TripletBuilder::new(n);
+            for i in 0..n {
+                t.add(i, i, 1.0 + i as f64);
+            }
+            t.add_sym(0, n - 1, 0.5);
+            let a = t.build();
+            let p = NarrowPattern::new(&a).unwrap();
+            assert_eq!(matches!(p.row_idx, RowIdx::U16(_)), narrow, "n = {n}");
+            let x: Vec<f64> = (0..n).map(|i| (i % 7) as f64 - 3.0).collect();
+            let (mut y, mut yp) = (vec![0.0; n], vec![0.0; n]);
+            a.mul_vec(&x, &mut y);
+            p.mul_vec(&a.values, &x, &mut yp);
+            assert!(
+                rel_diff(&yp, &y) <= 1e-14,
+                "n = {n}: {:e}",
+                rel_diff(&yp, &y)
+            );
+        }
     }
 
     #[test]
