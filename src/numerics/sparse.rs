@@ -780,7 +780,11 @@ impl LdltFactor {
         for (k, &i) in fwd.iter().enumerate() {
             inv[i] = k;
         }
-        let blocks = Blocks::new(&symbolic);
+        let blocks = Blocks::new(&symbolic).ok_or_else(|| {
+            FactorError::Pattern(format!(
+                "n = {n} is too large for 32-bit factor row indices"
+            ))
+        })?;
         let col_counts = column_counts(&symbolic);
         let nnz_l = col_counts.iter().sum();
         let flops = col_counts.iter().map(|&c| (c as f64) * (c as f64)).sum();
@@ -1023,13 +1027,15 @@ struct Blocks {
     /// Supernode of each pivot column.
     of_col: Vec<usize>,
     pat_ptr: Vec<usize>,
-    pat: Vec<usize>,
+    /// Row indices of the patterns, 32-bit (half the bytes the solves' gathers read).
+    pat: Vec<u32>,
     /// Start of each supernode's block in the factor values.
     val_off: Vec<usize>,
 }
 
 impl Blocks {
-    fn new(symbolic: &SymbolicCholesky<usize>) -> Self {
+    /// `None` when a row index does not fit 32 bits.
+    fn new(symbolic: &SymbolicCholesky<usize>) -> Option<Self> {
         let (begin, pat_ptr, pat, val_off) = match symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 // Column k: values[cp[k]] = d_k, then L below the diagonal at row_idx[cp[k]+1..].
@@ -1059,6 +1065,10 @@ impl Blocks {
                 (begin, pat_ptr, pat, s.col_ptr_for_val()[..ns].to_vec())
             }
         };
+        let pat = pat
+            .iter()
+            .map(|&i| u32::try_from(i).ok())
+            .collect::<Option<Vec<u32>>>()?;
         let ns = begin.len() - 1;
         let mut of_col = vec![0; *begin.last().unwrap_or(&0)];
         for s in 0..ns {
@@ -1069,17 +1079,17 @@ impl Blocks {
                 pat[pat_ptr[s]..pat_ptr[s + 1]]
                     .iter()
                     .min()
-                    .map_or(NONE, |&r| of_col[r])
+                    .map_or(NONE, |&r| of_col[r as usize])
             })
             .collect();
-        Self {
+        Some(Self {
             begin,
             parent,
             of_col,
             pat_ptr,
             pat,
             val_off,
-        }
+        })
     }
 
     fn len(&self) -> usize {
@@ -1090,7 +1100,7 @@ impl Blocks {
         self.begin[s + 1] - self.begin[s]
     }
 
-    fn pattern(&self, s: usize) -> &[usize] {
+    fn pattern(&self, s: usize) -> &[u32] {
         &self.pat[self.pat_ptr[s]..self.pat_ptr[s + 1]]
     }
 
@@ -1106,7 +1116,7 @@ impl Blocks {
         &'a self,
         s: usize,
         values: &'a [f64],
-    ) -> (usize, usize, &'a [usize], &'a [f64]) {
+    ) -> (usize, usize, &'a [u32], &'a [f64]) {
         (
             self.begin[s],
             self.ncols(s),
@@ -1257,7 +1267,7 @@ impl LdltFactor {
                         }
                         let col = &mut ws[js[c] * n..(js[c] + 1) * n];
                         for (&i, &l) in pat.iter().zip(&lq[nc..]) {
-                            col[i] -= l * xq;
+                            col[i as usize] -= l * xq;
                         }
                     }
                 }
@@ -1283,7 +1293,7 @@ impl LdltFactor {
                 for (c, &j) in js.iter().enumerate() {
                     let col = &mut ws[j * n..(j + 1) * n];
                     for (&i, &t) in pat.iter().zip(&tmp[c * plen..(c + 1) * plen]) {
-                        col[i] -= t;
+                        col[i as usize] -= t;
                     }
                 }
             }
@@ -1364,7 +1374,7 @@ impl LdltFactor {
             }
             if nc == 1 {
                 // A single column (simplicial part): one indexed dot product.
-                let d = dot4(&vals[1..], |k| v[pat[k]]);
+                let d = dot4(&vals[1..], |k| v[pat[k] as usize]);
                 v[b0] -= d;
                 continue;
             }
@@ -1372,7 +1382,7 @@ impl LdltFactor {
                 // Gather the pattern's values once; each column is then a
                 // contiguous dot product.
                 tmp.clear();
-                tmp.extend(pat.iter().map(|&i| v[i]));
+                tmp.extend(pat.iter().map(|&i| v[i as usize]));
                 for q in (0..nc).rev() {
                     let lq = &vals[q * (nc + plen)..(q + 1) * (nc + plen)];
                     let mut acc = dot4s(&lq[nc..], &tmp);
@@ -1386,7 +1396,7 @@ impl LdltFactor {
             let blk = MatRef::from_column_major_slice(vals, nc + plen, nc);
             if plen > 0 {
                 tmp.clear();
-                tmp.extend(pat.iter().map(|&i| v[i]));
+                tmp.extend(pat.iter().map(|&i| v[i as usize]));
             }
             let mut top = MatMut::from_column_major_slice_mut(&mut v[b0..b0 + nc], nc, 1);
             if plen > 0 {
@@ -1415,7 +1425,7 @@ impl LdltFactor {
                 let x = v[b0];
                 if x != 0.0 {
                     for (&i, &l) in pat.iter().zip(&vals[1..]) {
-                        v[i] -= l * x;
+                        v[i as usize] -= l * x;
                     }
                 }
                 continue;
@@ -1454,7 +1464,7 @@ impl LdltFactor {
                 }
             }
             for (&i, &t) in pat.iter().zip(&tmp) {
-                v[i] -= t;
+                v[i as usize] -= t;
             }
         }
     }
@@ -3110,7 +3120,7 @@ mod tests {
                     y[b0 + r] += v[c * nr + r] * xc;
                 }
                 for (p, &i) in pat.iter().enumerate() {
-                    y[i] += v[c * nr + nc + p] * xc;
+                    y[i as usize] += v[c * nr + nc + p] * xc;
                 }
             }
         }
