@@ -424,7 +424,9 @@ struct NarrowPattern {
 /// Row indices of a [`NarrowPattern`], 16-bit when every one fits.
 #[derive(Debug, Clone)]
 enum RowIdx {
+    /// n ≤ 2¹⁶.
     U16(Vec<u16>),
+    /// n ≤ 2³².
     U32(Vec<u32>),
 }
 
@@ -1742,7 +1744,7 @@ impl Update {
 /// Exact solves of (A₀ + Σ δ_j b_j b_jᵀ) x = r on the factor of A₀ (Woodbury), refactoring when the accumulated rank makes that cheaper.
 pub struct LowRankSolver {
     base: SymMatrix,
-    /// `base`'s pattern with 32-bit indices, for the residual mat-vec.
+    /// `base`'s pattern with narrow (16- or 32-bit) indices, for the residual mat-vec.
     base_narrow: Option<NarrowPattern>,
     base_norm: f64,
     factor: LdltFactor,
