@@ -453,20 +453,11 @@ impl NarrowIndex for u32 {
 impl NarrowPattern {
     /// `None` when the matrix is too large for 32-bit indices.
     fn new(a: &SymMatrix) -> Option<Self> {
-        let col_ptr = a
-            .col_ptr
-            .iter()
-            .map(|&i| u32::try_from(i).ok())
-            .collect::<Option<Vec<u32>>>()?;
+        let col_ptr = narrow_u32(&a.col_ptr)?;
         let row_idx = if u16::try_from(a.n.saturating_sub(1)).is_ok() {
             RowIdx::U16(a.row_idx.iter().map(|&i| i as u16).collect())
         } else {
-            RowIdx::U32(
-                a.row_idx
-                    .iter()
-                    .map(|&i| u32::try_from(i).ok())
-                    .collect::<Option<Vec<u32>>>()?,
-            )
+            RowIdx::U32(narrow_u32(&a.row_idx)?)
         };
         Some(Self { col_ptr, row_idx })
     }
@@ -1012,6 +1003,16 @@ fn pivots(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Vec<f64> {
 // Partial solves on the factor: sparse forward, D⁻¹, dense backward
 // ---------------------------------------------------------------------------
 
+/// Whether two vectors are equal bit for bit (the test for a repeated right-hand side).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The indices as `u32`, or `None` when one does not fit.
+fn narrow_u32(v: &[usize]) -> Option<Vec<u32>> {
+    v.iter().map(|&i| u32::try_from(i).ok()).collect()
+}
+
 /// No parent (a root of the supernodal elimination tree).
 const NONE: usize = usize::MAX;
 
@@ -1067,10 +1068,7 @@ impl Blocks {
                 (begin, pat_ptr, pat, s.col_ptr_for_val()[..ns].to_vec())
             }
         };
-        let pat = pat
-            .iter()
-            .map(|&i| u32::try_from(i).ok())
-            .collect::<Option<Vec<u32>>>()?;
+        let pat = narrow_u32(&pat)?;
         let ns = begin.len() - 1;
         let mut of_col = vec![0; *begin.last().unwrap_or(&0)];
         for s in 0..ns {
@@ -2017,19 +2015,28 @@ impl LowRankSolver {
 
     /// L⁻¹ Pᵀ r from the cache when r is bit-for-bit the last right-hand side.
     fn cached_f(&self, r: &[f64]) -> Option<&Vec<f64>> {
-        self.f_cache.as_ref().and_then(|(cr, cf)| {
-            (cr.len() == r.len() && cr.iter().zip(r).all(|(a, b)| a.to_bits() == b.to_bits()))
-                .then_some(cf)
-        })
+        self.f_cache
+            .as_ref()
+            .and_then(|(cr, cf)| same_bits(cr, r).then_some(cf))
     }
 
-    /// Make `f_cache` hold f = L⁻¹ Pᵀ r for this r (one forward solve when r
-    /// is new; Wᵀ D⁻¹ f of the held columns is then recomputed too).
-    fn cache_forward(&mut self, r: &[f64]) {
-        if self.cached_f(r).is_none() {
-            self.f_cache = Some((r.to_vec(), self.factor.forward(r)));
-            self.by_cache.clear();
+    /// f = L⁻¹ Pᵀ r for this r: the cached one, or one forward solve when r
+    /// is new (which is then cached, and Wᵀ D⁻¹ f of the held columns is
+    /// recomputed too).  An associated function over the fields it needs, so
+    /// the caller can keep f while it reads the factor.
+    fn cached_forward<'c>(
+        cache: &'c mut Option<(Vec<f64>, Vec<f64>)>,
+        by_cache: &mut Vec<f64>,
+        factor: &LdltFactor,
+        r: &[f64],
+    ) -> &'c [f64] {
+        if !matches!(cache, Some((cr, _)) if same_bits(cr, r)) {
+            *cache = None;
+            by_cache.clear();
         }
+        &cache
+            .get_or_insert_with(|| (r.to_vec(), factor.forward(r)))
+            .1
     }
 
     /// Fold the updates into the matrix and refactor; state unchanged on error.
@@ -2259,11 +2266,8 @@ impl LowRankSolver {
     /// halves: the forward half f stays cached, so the cascade's next
     /// iteration (same r, new columns) needs only its backward half.
     fn solve_direct(&mut self, r: &[f64]) -> Result<Vec<f64>, FactorError> {
-        self.cache_forward(r);
-        let mut x = match &self.f_cache {
-            Some((_, f)) => self.factor.solve_from_forward(&WStore::default(), &[], f),
-            None => unreachable!("cache_forward fills the cache"),
-        };
+        let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
+        let mut x = self.factor.solve_from_forward(&WStore::default(), &[], f);
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!(
                 "solution entry {i} is {}",
@@ -2295,7 +2299,6 @@ impl LowRankSolver {
     fn prepare_low_rank(&mut self, r: &[f64]) -> bool {
         let m = self.updates.len();
         let old = self.ready;
-        self.cache_forward(r);
         if m > old {
             let cols: Vec<(&[usize], &[f64])> = self.updates[old..]
                 .iter()
@@ -2309,10 +2312,9 @@ impl LowRankSolver {
             self.g.extend(rows);
             self.ready = m;
         }
-        if let Some((_, f)) = &self.f_cache {
-            let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
-            self.by_cache.extend(more);
-        }
+        let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
+        let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
+        self.by_cache.extend(more);
         let mut cap = self.cap.take().unwrap_or_else(CapLu::empty);
         let (terms, g) = (&self.terms, &self.g);
         // C = I + S Eᵀ G E, E selecting the distinct column of each term.
