@@ -5,7 +5,7 @@
 //!
 //! * [`kernel`]: the two-timescale scheduler, its contract, the binary event log.
 //! * [`solvers`]: the physics, each behind the kernel's handler trait.
-//! * [`scenario`]: TOML scenarios and the built-ins.
+//! * [`scenario`]: TOML scenarios and the built-ins; [`units`]: quantities with units in them.
 //! * [`run`], [`replay`]: running into an output directory, replaying logs.
 //! * [`ensemble`]: many seeded realizations in parallel, resumable, in cluster shards.
 //! * [`stats`], [`plot`]: avalanche statistics and figures.
@@ -24,3 +24,4 @@ pub mod run;
 pub mod scenario;
 pub mod solvers;
 pub mod stats;
+pub mod units;

@@ -478,6 +478,7 @@ fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solvers::lattice::config as lattice;
 
     #[test]
     fn builtins_parse_validate_and_round_trip() {
@@ -503,5 +504,108 @@ mod tests {
         .unwrap();
         assert_eq!(s.fiber_bundle.unwrap().fibers, 123);
         assert_eq!(s.scenario.seed, 9);
+    }
+
+    /// `text` with each `(key line, replacement)` substituted once.
+    fn edited(text: &str, edits: &[(&str, &str)]) -> String {
+        let mut t = text.to_string();
+        for (old, new) in edits {
+            assert_eq!(t.matches(old).count(), 1, "`{old}` occurs once");
+            t = t.replacen(old, new, 1);
+        }
+        t
+    }
+
+    #[test]
+    fn values_with_units_give_the_same_scenario_as_plain_numbers() {
+        // Every key of each built-in rewritten in other units of its
+        // dimension: the parsed scenarios are equal, bit for bit.
+        let cases: [(&str, &[(&str, &str)]); 3] = [
+            (
+                "lattice_flux_dynamic",
+                &[
+                    (
+                        "nx = 64",
+                        "nx = 64\ncell_size = \"1e-3 m\"\nmodulus = \"0.1 GPa\"\nconductivity = \"1e-15 m^2/(Pa*s)\"\nsolid_density = \"2650 kg/m^3\"\nfluid_density = \"1 g/cm^3\"\nprobes = [[\"1 cm\", \"20000 um\"]]\nboundary.top = { p = \"0.2 MPa\", traction = [\"0 Pa\", \"-1e5 Pa\"] }",
+                    ),
+                    (
+                        "stations = [30.0, 60.0, 90.0]",
+                        "stations = [\"0.5 min\", \"60000 ms\", \"90 s\"]",
+                    ),
+                    (
+                        "value = 3e-2 }",
+                        "value = \"3e-11 m^3/s\", at = [\"3.2 cm\", \"32 mm\"] }",
+                    ),
+                ],
+            ),
+            (
+                "beam_fig19_mid",
+                &[
+                    ("length = 1.0", "length = \"100 cm\""),
+                    ("crack_length = 0.2", "crack_length = \"200 mm\""),
+                    ("EJ = 10.0", "EJ = \"1e7 N*mm^2\""),
+                    ("rho_A = 1.0", "rho_A = \"1 g/mm\""),
+                    (
+                        "foundation_stiffness = 1.0e6",
+                        "foundation_stiffness = \"1 MPa\"",
+                    ),
+                    ("q_max = 30.0", "q_max = \"0.03 kN/m\""),
+                    ("ramp_time = 0.01 ", "ramp_time = \"10 ms\" "),
+                    ("dt = 1.0e-5", "dt = \"10 us\""),
+                    ("end = 0.05", "end = \"50 ms\""),
+                    (
+                        "stations = [0.005, 0.02, 0.04]",
+                        "stations = [\"5 ms\", \"20 ms\", \"40 ms\"]",
+                    ),
+                ],
+            ),
+            (
+                "kgd_cohesive_smoke",
+                &[
+                    ("shear_modulus = 6.0e9 ", "shear_modulus = \"6 GPa\" "),
+                    ("mobility = 1.0e-18 ", "mobility = \"1e-6 mm^4/(N*s)\" "),
+                    ("density = 2400.0", "density = \"2.4 t/m^3\""),
+                    ("viscosity = 1.0e-3 ", "viscosity = \"1 Pa*ms\" "),
+                    ("notch = 0.4 ", "notch = \"40 cm\" "),
+                    ("injection = 1.0e-4 ", "injection = \"100 mm^2/s\" "),
+                    ("stations = [4.0]", "stations = [\"4000 ms\"]"),
+                    ("fine_size = 0.2", "fine_size = \"20 cm\""),
+                    ("fine_length = 0.4", "fine_length = \"400 mm\""),
+                ],
+            ),
+        ];
+        for (name, edits) in cases {
+            let text = builtin(name).unwrap();
+            let plain = Scenario::from_toml(text, name).unwrap();
+            let with_units = Scenario::from_toml(&edited(text, edits), name).unwrap();
+            if name == "lattice_flux_dynamic" {
+                // The lattice twin adds keys the built-in leaves at their defaults; compare those.
+                let (p, u) = (
+                    plain.lattice.clone().unwrap(),
+                    with_units.lattice.clone().unwrap(),
+                );
+                assert_eq!(
+                    (u.cell_size, u.modulus, u.conductivity),
+                    (p.cell_size, p.modulus, p.conductivity)
+                );
+                assert_eq!(
+                    (u.solid_density, u.fluid_density),
+                    (p.solid_density, p.fluid_density)
+                );
+                assert_eq!(u.stations, p.stations);
+                assert_eq!(u.probes, vec![[10.0, 20.0]]);
+                assert_eq!(u.boundary.top.p, lattice::PressureBc::Value(0.2));
+                assert_eq!(u.boundary.top.traction, Some([0.0, -0.1]));
+                assert_eq!(
+                    u.sources,
+                    vec![lattice::Source::Flux {
+                        value: 3e-2,
+                        at: Some([32.0, 32.0])
+                    }]
+                );
+            } else {
+                assert_eq!(plain, with_units, "{name}");
+            }
+        }
     }
 }

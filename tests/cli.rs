@@ -220,6 +220,128 @@ fn bad_scenarios_get_clear_messages_and_status_2() {
     assert!(m.contains("unknown field `other`"), "{m}");
 }
 
+/// A small quasi-static lattice flux case; `{modulus}` and `{flux}` are filled in.
+const LATTICE: &str = r#"
+[scenario]
+name = "u"
+solver = "lattice"
+seed = 3
+
+[lattice]
+nx = 8
+ny = 8
+modulus = {modulus}
+conductivity = {conductivity}
+sources = [{ kind = "flux", value = {flux} }]
+boundary.top = { p = {p} }
+
+[drive]
+mode = "schedule"
+initial = 1.0
+increment = 0.0
+dt = 1.0
+ticks = 40
+"#;
+
+fn lattice(modulus: &str, conductivity: &str, flux: &str, p: &str) -> String {
+    LATTICE
+        .replace("{modulus}", modulus)
+        .replace("{conductivity}", conductivity)
+        .replace("{flux}", flux)
+        .replace("{p}", p)
+}
+
+#[test]
+fn wrong_units_get_clear_messages_and_status_2() {
+    let good = ("100", "1e-3", "3e-2", "\"drained\"");
+    let (m, f) = bad_scenario("unit_dim", &lattice("\"100 kg\"", good.1, good.2, good.3));
+    assert!(
+        m.contains(s(&f))
+            && m.contains("line 10")
+            && m.contains("`kg` is a mass, not a stress")
+            && m.contains("a number in MPa (mm, N, MPa, s) or a string such as \"1 MPa\""),
+        "{m}"
+    );
+    let (m, _) = bad_scenario("unit_name", &lattice("\"0.1 GPA\"", good.1, good.2, good.3));
+    assert!(
+        m.contains("line 10") && m.contains("unknown unit `GPA`") && m.contains("GPa"),
+        "{m}"
+    );
+    let (m, _) = bad_scenario(
+        "unit_flux",
+        &lattice(good.0, good.1, "\"3e-2 mm^2/s\"", good.3),
+    );
+    assert!(
+        m.contains("is a flux per unit thickness, not a volume flux") && m.contains("mm^3/s"),
+        "{m}"
+    );
+    let (m, _) = bad_scenario("unit_none", &lattice(good.0, "\"1e-3\"", good.2, good.3));
+    assert!(
+        m.contains("line 11") && m.contains("has no unit") && m.contains("mm^4/(N*s)"),
+        "{m}"
+    );
+    let (m, _) = bad_scenario("unit_p", &lattice(good.0, good.1, good.2, "\"drainned\""));
+    assert!(
+        m.contains("unknown pressure condition \"drainned\"") && m.contains("\"impervious\""),
+        "{m}"
+    );
+    let (m, _) = bad_scenario("unit_p2", &lattice(good.0, good.1, good.2, "\"1 m\""));
+    assert!(m.contains("`m` is a length, not a stress"), "{m}");
+    // A unit on the command line, and a negative value given with a unit.
+    let o = rupture(&[
+        "validate",
+        "lattice_flux_smoke",
+        "--set",
+        "lattice.modulus=100 kg",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("`kg` is a mass"), "{}", text(&o));
+    let o = rupture(&[
+        "validate",
+        "lattice_flux_smoke",
+        "--set",
+        "lattice.modulus=-0.1 GPa",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("lattice.modulus must be a finite number > 0 (got -100)"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_scenario_written_with_units_runs_bit_for_bit_like_plain_numbers() {
+    let dir = tmp("units_run");
+    let mut logs = Vec::new();
+    for (tag, body) in [
+        ("plain", lattice("100", "1e-3", "3e-2", "0.001")),
+        (
+            "units",
+            lattice(
+                "\"1e8 Pa\"",
+                "\"1e-15 m^2/(Pa*s)\"",
+                "\"3e-11 m^3/s\"",
+                "\"1 kPa\"",
+            ),
+        ),
+    ] {
+        let file = dir.join(format!("{tag}.toml"));
+        std::fs::write(&file, body).unwrap();
+        let out = dir.join(tag);
+        let o = rupture(&["run", s(&file), "--out", s(&out), "--quiet"]);
+        assert!(o.status.success(), "{}", text(&o));
+        logs.push((
+            std::fs::read(out.join("events.rlog")).unwrap(),
+            std::fs::read_to_string(out.join("scenario.toml")).unwrap(),
+        ));
+    }
+    assert!(logs[0].1.contains("modulus = 100.0"), "{}", logs[0].1);
+    assert_eq!(logs[0].1, logs[1].1, "the resolved scenarios are the same");
+    assert!(logs[0].0.len() > 1000, "the run logged its cascade");
+    assert!(logs[0].0 == logs[1].0, "the event logs are byte-identical");
+}
+
 #[test]
 fn unknown_builtins_unreadable_files_and_bad_flags() {
     let o = rupture(&["run", "no_such_scenario", "--quiet"]);

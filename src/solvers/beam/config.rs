@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::units;
+
 /// Williams' cohesive laws, as piecewise-affine traction–opening curves
 /// t(w) whose first branch is the elastic foundation t = k w. Entering the
 /// next branch (or release) is a rupture event of the cascade.
@@ -168,8 +170,10 @@ impl CohesiveLaw {
 #[serde(deny_unknown_fields)]
 pub struct BeamLoad {
     /// Final load per unit length (N/m), positive in the opening direction.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::ForcePerLength>")]
     pub q_max: f64,
     /// Ramp duration (s); 0 is a step load.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Time>")]
     pub ramp_time: f64,
 }
 
@@ -178,16 +182,25 @@ pub struct BeamLoad {
 #[serde(deny_unknown_fields)]
 pub struct BeamConfig {
     /// Length L (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
     pub length: f64,
     /// Initial open crack [0, L₀] at the left end (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
     pub crack_length: f64,
     /// Bending stiffness EJ (N·m²).
-    #[serde(rename = "EJ")]
+    #[serde(
+        rename = "EJ",
+        deserialize_with = "units::scalar::<_, units::si::BendingStiffness>"
+    )]
     pub ej: f64,
     /// Mass per unit length ρA (kg/m).
-    #[serde(rename = "rho_A")]
+    #[serde(
+        rename = "rho_A",
+        deserialize_with = "units::scalar::<_, units::si::LineMass>"
+    )]
     pub rho_a: f64,
     /// Foundation stiffness k (N/m² : force per length per opening).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::FoundationStiffness>")]
     pub foundation_stiffness: f64,
     /// Number of Hermite elements.
     pub elements: usize,
@@ -229,8 +242,10 @@ pub struct TimeConfig {
     /// Dynamic, quasi-static or static.
     pub mode: TimeMode,
     /// Time step (s).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Time>")]
     pub dt: f64,
     /// End time (s).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Time>")]
     pub end: f64,
 }
 
@@ -239,7 +254,7 @@ pub struct TimeConfig {
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
     /// Station times (s).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "units::list::<_, units::si::Time>")]
     pub stations: Vec<f64>,
 }
 

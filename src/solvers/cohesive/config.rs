@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::units;
+
 use super::interface::CohesiveLaw;
 use super::mesh::Grading;
 
@@ -60,8 +62,10 @@ pub struct MeshConfig {
 #[serde(deny_unknown_fields)]
 pub struct PressureRamp {
     /// Rate (Pa/s).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::StressRate>")]
     pub rate: f64,
     /// Final pressure (Pa).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Stress>")]
     pub max: f64,
 }
 
@@ -71,8 +75,10 @@ pub struct PressureRamp {
 #[serde(deny_unknown_fields)]
 pub struct EdgeVelocity {
     /// Velocity (m/s), positive upward (opening).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Velocity>")]
     pub velocity: f64,
     /// Loaded part of the top edge from x = 0 (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
     pub length: f64,
 }
 
@@ -83,26 +89,35 @@ pub struct CohesiveConfig {
     /// Quasi-static or dynamic.
     pub analysis: Analysis,
     /// Drained shear modulus G (Pa).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Stress>")]
     pub shear_modulus: f64,
     /// Drained Poisson ratio ν (< 0.5).
     pub poisson: f64,
     /// Mobility k/μ of the porous medium (m²/(Pa·s)); > 0 (tiny for a nearly impermeable medium).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Mobility>")]
     pub mobility: f64,
     /// Mixture density ρ (kg/m³).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Density>")]
     pub density: f64,
     /// Viscosity μ of the fluid in the crack (Pa·s).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Viscosity>")]
     pub viscosity: f64,
     /// The mesh.
     pub mesh: MeshConfig,
     /// Initial crack (notch) length from the mouth (m), snapped to the nearest element corner.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
     pub notch: f64,
     /// End of the potential crack path (m); default: the end of the fine zone along x.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option::<_, units::si::Length>"
+    )]
     pub path_end: Option<f64>,
     /// The cohesive law.
     pub law: CohesiveLaw,
     /// Injection rate Q into the wing (m²/s per unit thickness; the half model receives Q/2), times the drive level.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "units::scalar::<_, units::si::PlaneFlux>")]
     pub injection: f64,
     /// Prescribed crack-mouth pressure (hydraulic loading).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -135,7 +150,7 @@ pub struct CohesiveConfig {
     #[serde(default = "d_iter")]
     pub max_iterations: usize,
     /// Times at which fields are written (VTU).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "units::list::<_, units::si::Time>")]
     pub stations: Vec<f64>,
 }
 

@@ -21,10 +21,13 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct Grading {
     /// Length of the interval [0, length].
+    #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
     pub length: f64,
     /// Extent of the uniform fine zone [0, fine_length].
+    #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
     pub fine_length: f64,
     /// Element size in the fine zone.
+    #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
     pub fine_size: f64,
     /// Size ratio of consecutive elements beyond the fine zone (1 = uniform).
     #[serde(default = "d_growth")]

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::disorder::ThresholdDistribution;
+use crate::units;
 
 /// Quasi-static (backward Euler) or dynamic (GN22) Biot equations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -83,7 +84,7 @@ pub enum DisplacementBc {
 }
 
 /// Hydraulic condition on an edge.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum PressureBc {
     /// `"drained"` (p = 0) or `"impervious"` (no flux).
@@ -91,6 +92,51 @@ pub enum PressureBc {
     /// A prescribed pressure in MPa.
     Value(f64),
 }
+
+/// `"drained"`, `"impervious"`, a pressure in MPa, or a pressure with its
+/// unit (`"0.5 MPa"`); anything else is an error saying so.
+impl<'de> Deserialize<'de> for PressureBc {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = PressureBc;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(VALID_P)
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<PressureBc, E> {
+                Ok(PressureBc::Value(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<PressureBc, E> {
+                Ok(PressureBc::Value(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<PressureBc, E> {
+                Ok(PressureBc::Value(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<PressureBc, E> {
+                match s {
+                    "drained" => Ok(PressureBc::Kind(PressureKind::Drained)),
+                    "impervious" => Ok(PressureBc::Kind(PressureKind::Impervious)),
+                    _ if s
+                        .trim_start()
+                        .starts_with(|c: char| c.is_ascii_digit() || "+-.".contains(c)) =>
+                    {
+                        units::quantity(s, &units::STRESS, &units::MM_N_MPA)
+                            .map(PressureBc::Value)
+                            .map_err(E::custom)
+                    }
+                    _ => Err(E::custom(format!(
+                        "unknown pressure condition \"{s}\"; expected {VALID_P}"
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// What a pressure condition may be.
+const VALID_P: &str =
+    "\"drained\", \"impervious\", a pressure in MPa or a string such as \"1 MPa\"";
 
 /// Named hydraulic conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -113,10 +159,18 @@ pub struct EdgeBc {
     #[serde(default = "drained")]
     pub p: PressureBc,
     /// Uniform traction [t_x, t_y] (MPa) on the edge's free DOFs, multiplied by the drive level.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option_pair::<_, units::mm::Stress>"
+    )]
     pub traction: Option<[f64; 2]>,
     /// Prescribed velocity [v_x, v_y] (mm/s) when `u = "velocity"`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option_pair::<_, units::mm::Velocity>"
+    )]
     pub velocity: Option<[f64; 2]>,
 }
 
@@ -165,18 +219,28 @@ pub enum Source {
     /// the momentum equation through −Q p.
     Pressure {
         /// Pressure at load 1 (MPa).
+        #[serde(deserialize_with = "units::scalar::<_, units::mm::Stress>")]
         value: f64,
         /// Position (mm); the domain centre when omitted.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(
+            default,
+            skip_serializing_if = "Option::is_none",
+            deserialize_with = "units::option_pair::<_, units::mm::Length>"
+        )]
         at: Option<[f64; 2]>,
     },
     /// Injected flux f_p = load·value (mm³/s): paper case 3.2.2, and with a
     /// schedule drive the per-tick flux increment of the paper's Fig. 1.
     Flux {
         /// Flux at load 1 (mm³/s).
+        #[serde(deserialize_with = "units::scalar::<_, units::mm::Flux>")]
         value: f64,
         /// Position (mm); the domain centre when omitted.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(
+            default,
+            skip_serializing_if = "Option::is_none",
+            deserialize_with = "units::option_pair::<_, units::mm::Length>"
+        )]
         at: Option<[f64; 2]>,
     },
 }
@@ -233,16 +297,29 @@ pub struct LatticeConfig {
     /// Cells along y.
     pub ny: usize,
     /// Cell size h (mm); the truss sub-lattice has spacing h/2. Default 1.
-    #[serde(default = "d_cell")]
+    #[serde(
+        default = "d_cell",
+        deserialize_with = "units::scalar::<_, units::mm::Length>"
+    )]
     pub cell_size: f64,
     /// Out-of-plane thickness t (mm). Default 1.
-    #[serde(default = "d_cell")]
+    #[serde(
+        default = "d_cell",
+        deserialize_with = "units::scalar::<_, units::mm::Length>"
+    )]
     pub thickness: f64,
     /// Truss cross-section A (mm²); default h/2 · t (the tributary width of a bond).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option::<_, units::mm::Area>"
+    )]
     pub truss_area: Option<f64>,
     /// Initial truss modulus E₀ (MPa). Default 100 (paper).
-    #[serde(default = "d_modulus")]
+    #[serde(
+        default = "d_modulus",
+        deserialize_with = "units::scalar::<_, units::mm::Stress>"
+    )]
     pub modulus: f64,
     /// Damage per event D: E ← (1 − D) E. Default 0.1 (paper).
     #[serde(default = "d_damage")]
@@ -260,7 +337,10 @@ pub struct LatticeConfig {
     #[serde(default = "d_true")]
     pub damage_enabled: bool,
     /// Hydraulic conductivity k/μ^w (mm⁴/(N·s)); the paper's "K = 0.001 mm³/s" read as 0.001 mm⁴/(N·s).
-    #[serde(default = "d_conductivity")]
+    #[serde(
+        default = "d_conductivity",
+        deserialize_with = "units::scalar::<_, units::mm::Mobility>"
+    )]
     pub conductivity: f64,
     /// Quasi-static or dynamic.
     #[serde(default)]
@@ -272,10 +352,16 @@ pub struct LatticeConfig {
     #[serde(default = "d_beta2")]
     pub beta2: f64,
     /// Solid grain density ρ^s (t/mm³). Default 2.65e-9 (2650 kg/m³).
-    #[serde(default = "d_solid_density")]
+    #[serde(
+        default = "d_solid_density",
+        deserialize_with = "units::scalar::<_, units::mm::Density>"
+    )]
     pub solid_density: f64,
     /// Fluid density ρ^w (t/mm³). Default 1.0e-9 (water).
-    #[serde(default = "d_fluid_density")]
+    #[serde(
+        default = "d_fluid_density",
+        deserialize_with = "units::scalar::<_, units::mm::Density>"
+    )]
     pub fluid_density: f64,
     /// Porosity n. Default 0.2.
     #[serde(default = "d_porosity")]
@@ -305,10 +391,10 @@ pub struct LatticeConfig {
     /// B two cells from it along +x and +y (near the source), C and D at 3/8
     /// of the width and height from it along +x and +y (far; the paper's
     /// Fig. 13 positions are not given).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "units::pair_list::<_, units::mm::Length>")]
     pub probes: Vec<[f64; 2]>,
     /// Times (s) at which fields are written (VTU + maps); the final state is always written.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "units::list::<_, units::mm::Time>")]
     pub stations: Vec<f64>,
     /// Also run the no-damage twin and put its probe columns (`ref_…`)
     /// beside the damaged ones in probes.csv. Default true.
