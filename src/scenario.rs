@@ -551,6 +551,7 @@ mod tests {
                     ),
                     ("q_max = 30.0", "q_max = \"0.03 kN/m\""),
                     ("ramp_time = 0.01 ", "ramp_time = \"10 ms\" "),
+                    ("threshold = 1.0e-4", "threshold = \"0.1 mm\""),
                     ("dt = 1.0e-5", "dt = \"10 us\""),
                     ("end = 0.05", "end = \"50 ms\""),
                     (
@@ -569,6 +570,10 @@ mod tests {
                     ("notch = 0.4 ", "notch = \"40 cm\" "),
                     ("injection = 1.0e-4 ", "injection = \"100 mm^2/s\" "),
                     ("stations = [4.0]", "stations = [\"4000 ms\"]"),
+                    (
+                        "tensile_strength = 1.0e6, fracture_energy = 20.0",
+                        "tensile_strength = \"1 MPa\", fracture_energy = \"0.02 N/mm\"",
+                    ),
                     ("fine_size = 0.2", "fine_size = \"20 cm\""),
                     ("fine_length = 0.4", "fine_length = \"400 mm\""),
                 ],

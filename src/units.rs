@@ -23,8 +23,9 @@
 //! number is shifted and the result parsed once, so `"100 MPa"` is the very
 //! same f64 as `100` in `[lattice]` and a scenario written with units runs
 //! bit for bit like its plain-number twin.  Keys whose dimension depends on
-//! where they are used (the parameters of threshold distributions and of
-//! cohesive laws, the drive) take plain numbers only.
+//! where they are used (the parameters of threshold distributions, shared
+//! by the lattice and the fiber bundle, and the drive's load levels) take
+//! plain numbers only.
 
 use std::fmt;
 use std::marker::PhantomData;
@@ -155,6 +156,7 @@ kinds! {
     STRESS_RATE = "a pressure rate", (-1, 1, -3), "Pa/s", "MPa/s";
     FOUNDATION_STIFFNESS = "a foundation stiffness (force per length per opening)", (-1, 1, -2), "N/m^2", "N/mm^2";
     FORCE_PER_LENGTH = "a force per length", (0, 1, -2), "N/m", "N/mm";
+    FRACTURE_ENERGY = "a fracture energy (energy per area)", (0, 1, -2), "J/m^2", "N/mm";
     BENDING_STIFFNESS = "a bending stiffness", (3, 1, -2), "N*m^2", "N*mm^2";
     DENSITY = "a density", (-3, 1, 0), "kg/m^3", "t/mm^3";
     LINE_MASS = "a mass per length", (-1, 1, 0), "kg/m", "t/mm";
@@ -431,7 +433,7 @@ pub mod mm {
 pub mod si {
     measures!(SI: Length = LENGTH, Time = TIME, Velocity = VELOCITY, Stress = STRESS,
         StressRate = STRESS_RATE, ForcePerLength = FORCE_PER_LENGTH,
-        FoundationStiffness = FOUNDATION_STIFFNESS,
+        FoundationStiffness = FOUNDATION_STIFFNESS, FractureEnergy = FRACTURE_ENERGY,
         BendingStiffness = BENDING_STIFFNESS, Density = DENSITY, LineMass = LINE_MASS,
         PlaneFlux = PLANE_FLUX, Mobility = MOBILITY, Viscosity = VISCOSITY);
 }

@@ -220,7 +220,7 @@ fn bad_scenarios_get_clear_messages_and_status_2() {
     assert!(m.contains("unknown field `other`"), "{m}");
 }
 
-/// A small quasi-static lattice flux case; `{modulus}` and `{flux}` are filled in.
+/// A small quasi-static lattice flux case; `{modulus}`, `{conductivity}`, `{flux}` and `{p}` are filled in.
 const LATTICE: &str = r#"
 [scenario]
 name = "u"

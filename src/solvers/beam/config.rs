@@ -13,13 +13,16 @@ pub enum CohesiveLaw {
     /// Linear elastic up to the threshold opening, then released.
     Brittle {
         /// Opening at release (m).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
         threshold: f64,
     },
     /// Linear rise to the peak traction (at w_p = peak/k), then linear softening to zero at `final_opening`.
     Softening {
         /// Peak traction (N/m per unit length).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::ForcePerLength>")]
         peak_traction: f64,
         /// Opening at which the traction reaches zero (m).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
         final_opening: f64,
     },
     /// Dugdale: constant traction up to `final_opening`, then released. The
@@ -27,17 +30,22 @@ pub enum CohesiveLaw {
     /// represented on elastic springs).
     Dugdale {
         /// The constant traction (N/m per unit length).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::ForcePerLength>")]
         traction: f64,
         /// Opening at release (m).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
         final_opening: f64,
     },
     /// Rise to the peak traction, constant up to `plateau_end`, then linear release to zero at `final_opening`.
     Bilinear {
         /// Peak traction (N/m per unit length).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::ForcePerLength>")]
         peak_traction: f64,
         /// Opening at the end of the plateau (m).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
         plateau_end: f64,
         /// Opening at which the traction reaches zero (m).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Length>")]
         final_opening: f64,
     },
 }

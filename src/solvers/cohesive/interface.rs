@@ -36,15 +36,19 @@ pub enum CohesiveLaw {
     /// t = f_t (1 − w/w_c) for w < w_c = 2 G_F/f_t, then 0.
     Linear {
         /// Tensile strength f_t (Pa).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Stress>")]
         tensile_strength: f64,
         /// Fracture energy G_F (J/m²).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::FractureEnergy>")]
         fracture_energy: f64,
     },
     /// t = f_t exp(−f_t w/G_F).
     Exponential {
         /// Tensile strength f_t (Pa).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::Stress>")]
         tensile_strength: f64,
         /// Fracture energy G_F (J/m²).
+        #[serde(deserialize_with = "crate::units::scalar::<_, crate::units::si::FractureEnergy>")]
         fracture_energy: f64,
     },
 }
