@@ -22,9 +22,8 @@
 //! power of ten (every unit but `min`, `h`): the decimal exponent of the
 //! number is shifted and the result parsed once, so `"100 MPa"` is the very
 //! same f64 as `100` in `[lattice]` and a scenario written with units runs
-//! bit for bit like its plain-number twin.  Keys whose dimension depends on
-//! where they are used (the parameters of threshold distributions, shared
-//! by the lattice and the fiber bundle, and the drive's load levels) take
+//! bit for bit like its plain-number twin.  Dimensionless keys, the fiber
+//! bundle's thresholds (loads) and the drive's levels (multipliers) take
 //! plain numbers only.
 
 use std::fmt;

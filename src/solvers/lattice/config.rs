@@ -284,6 +284,34 @@ fn d_max_rank() -> usize {
 fn d_true() -> bool {
     true
 }
+/// The `threshold` table of the lattice: [`ThresholdDistribution`] with its
+/// stress parameters (uniform bounds, Weibull scale) taking values with
+/// units, e.g. `{ distribution = "uniform", min = "0 MPa", max = "1e6 Pa" }`
+/// (the fiber bundle's thresholds are loads, without units).
+fn stress_thresholds<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<ThresholdDistribution, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(tag = "distribution", rename_all = "lowercase", deny_unknown_fields)]
+    enum InStress {
+        Uniform {
+            #[serde(deserialize_with = "units::scalar::<_, units::mm::Stress>")]
+            min: f64,
+            #[serde(deserialize_with = "units::scalar::<_, units::mm::Stress>")]
+            max: f64,
+        },
+        Weibull {
+            shape: f64,
+            #[serde(deserialize_with = "units::scalar::<_, units::mm::Stress>")]
+            scale: f64,
+        },
+    }
+    Ok(match InStress::deserialize(d)? {
+        InStress::Uniform { min, max } => ThresholdDistribution::Uniform { min, max },
+        InStress::Weibull { shape, scale } => ThresholdDistribution::Weibull { shape, scale },
+    })
+}
+
 fn d_threshold() -> ThresholdDistribution {
     ThresholdDistribution::Uniform { min: 0.0, max: 1.0 }
 }
@@ -328,7 +356,7 @@ pub struct LatticeConfig {
     #[serde(default = "d_max_damages")]
     pub max_damages: u32,
     /// Threshold distribution (MPa). Default U(0, 1) (paper).
-    #[serde(default = "d_threshold")]
+    #[serde(default = "d_threshold", deserialize_with = "stress_thresholds")]
     pub threshold: ThresholdDistribution,
     /// Stress measure compared with the threshold. Default `absolute`.
     #[serde(default)]
