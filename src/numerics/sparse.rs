@@ -2690,11 +2690,7 @@ mod tests {
             row_idx: RowIdx::U32(a.row_idx.iter().map(|&i| i as u32).collect()),
         };
         p32.mul_vec(&a.values, &x, &mut y32);
-        assert!(
-            y16.iter()
-                .zip(&y32)
-                .all(|(p, q)| p.to_bits() == q.to_bits())
-        );
+        assert!(same_bits(&y16, &y32));
         // The width at the boundary: rows up to 2¹⁶ − 1 fit 16 bits, 2¹⁶ does not.
         for (n, narrow) in [(1usize << 16, true), ((1 << 16) + 1, false)] {
             let mut t = TripletBuilder::new(n);
@@ -3668,7 +3664,7 @@ mod tests {
             let (b, rb, _, _) = cascade(&lat, policy, 30, 21, false);
             assert_eq!(ra, rb);
             for (xa, xb) in a.iter().zip(&b) {
-                assert!(xa.iter().zip(xb).all(|(p, q)| p.to_bits() == q.to_bits()));
+                assert!(same_bits(xa, xb));
             }
         }
     }
