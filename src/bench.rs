@@ -20,7 +20,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::kernel::TickRecord;
-use crate::numerics::sparse::LdltFactor;
+use crate::numerics::sparse::{LdltFactor, SolveProfile};
 use crate::run::Simulation;
 use crate::scenario::{Scenario, builtin};
 use crate::solvers::lattice::Lattice;
@@ -68,6 +68,10 @@ pub struct LatticeBench {
     pub cpu_speedup: Option<f64>,
     /// cpu_iteration_ms_incremental / cpu_solve_ms.
     pub cpu_iteration_over_solve: Option<f64>,
+    /// The incremental solver's own phase timings and counts, from its fastest repetition.
+    pub profile_incremental: SolveProfile,
+    /// Wall time per solve of that repetition outside the linear solver (the lattice's exceedance scan, ruptures, right-hand sides; the kernel), ms.
+    pub outside_solver_ms: f64,
 }
 
 /// CPU time of this process so far (ns), summed over its threads; `None` where /proc is unavailable.
@@ -102,8 +106,16 @@ fn scenario(size: usize, ticks: u64, solver: &str, extra: &[String]) -> Result<S
 /// at scheduler events (a tick is 1–4 ms), so a much shorter span can read as zero.
 const MIN_CPU_SPAN_MS: f64 = 100.0;
 
-/// Wall and CPU milliseconds of a run (CPU `None` below [`MIN_CPU_SPAN_MS`]), and its ticks.
-fn timed_run(s: Scenario) -> Result<(f64, Option<f64>, Vec<TickRecord>), String> {
+/// One timed run: wall and CPU milliseconds (CPU `None` below
+/// [`MIN_CPU_SPAN_MS`]), its ticks, and its lattice solver's phase profile.
+struct TimedRun {
+    wall: f64,
+    cpu: Option<f64>,
+    ticks: Vec<TickRecord>,
+    profile: SolveProfile,
+}
+
+fn timed_run(s: Scenario) -> Result<TimedRun, String> {
     let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
     let mut ticks = Vec::new();
     let cpu0 = process_cpu_ns();
@@ -111,7 +123,16 @@ fn timed_run(s: Scenario) -> Result<(f64, Option<f64>, Vec<TickRecord>), String>
     sim.run(&mut ticks).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64() * 1e3;
     let cpu = cpu_ms(cpu0, process_cpu_ns()).filter(|_| wall >= MIN_CPU_SPAN_MS);
-    Ok((wall, cpu, ticks))
+    let model: &dyn std::any::Any = sim.handler.as_ref();
+    let lattice = model
+        .downcast_ref::<Lattice>()
+        .ok_or("the benchmark scenario did not build a lattice")?;
+    Ok(TimedRun {
+        wall,
+        cpu,
+        ticks,
+        profile: lattice.solver().profile(),
+    })
 }
 
 /// Run the lattice benchmark on an L × L flux case for `ticks` ticks, with
@@ -135,6 +156,7 @@ pub fn bench_lattice(
     let (mut cpu_inc, mut cpu_ref) = (Some(f64::INFINITY), Some(f64::INFINITY));
     let mut same_events = true;
     let mut run_inc: Vec<TickRecord> = Vec::new();
+    let mut profile = SolveProfile::default();
 
     // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
@@ -149,12 +171,25 @@ pub fn bench_lattice(
     // Each repetition's incremental wall time, and its solve timed right after it.
     let mut pairs: Vec<(f64, f64)> = Vec::new();
     for r in 0..repeat {
-        let (w_inc, c_inc, this_inc) = timed_run(inc.clone())?;
+        let TimedRun {
+            wall: w_inc,
+            cpu: c_inc,
+            ticks: this_inc,
+            profile: p_inc,
+        } = timed_run(inc.clone())?;
+        if w_inc < ms_inc {
+            profile = p_inc;
+        }
         let (median, c_solve) = time_solve(factor, &rhs);
         own_solve_ms = own_solve_ms.min(median_ms(|| {
             std::hint::black_box(factor.solve_by_halves(&rhs));
         }));
-        let (w_ref, c_ref, this_ref) = timed_run(refactor.clone())?;
+        let TimedRun {
+            wall: w_ref,
+            cpu: c_ref,
+            ticks: this_ref,
+            ..
+        } = timed_run(refactor.clone())?;
         same_events &= same_ruptures(&this_inc, &this_ref);
         if r == 0 {
             run_inc = this_inc;
@@ -195,6 +230,8 @@ pub fn bench_lattice(
         cpu_solve_ms,
         cpu_speedup: cpu_it_ref.zip(cpu_it_inc).map(|(r, i)| r / i),
         cpu_iteration_over_solve: cpu_it_inc.zip(cpu_solve_ms).map(|(i, s)| i / s),
+        outside_solver_ms: it_inc - profile.total_s() * 1e3 / solves as f64,
+        profile_incremental: profile,
     })
 }
 

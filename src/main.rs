@@ -390,6 +390,21 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             if let (Some(sp), Some(ios)) = (b.cpu_speedup, b.cpu_iteration_over_solve) {
                 say!("CPU time: speedup {sp:.2}, incremental/solve {ios:.2}");
             }
+            let p = &b.profile_incremental;
+            say!(
+                "incremental, fastest repetition, ms per solve ({} solves: {} low-rank, {} refactorizations, {} fallbacks, {} refinement steps, {} new columns):",
+                p.solves,
+                p.low_rank_solves,
+                p.refactorizations,
+                p.fallbacks,
+                p.refinement_steps,
+                p.new_columns
+            );
+            let per_solve = |s: f64| s * 1e3 / b.iterations as f64;
+            for (name, s) in p.phases() {
+                say!("  {:>7.3}  {name}", per_solve(s));
+            }
+            say!("  {:>7.3}  outside the linear solver", b.outside_solver_ms);
             say!("{}", serde_json::to_string(&b).unwrap_or_default());
             Ok(ExitCode::SUCCESS)
         }

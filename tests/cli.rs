@@ -619,6 +619,21 @@ fn bench_lattice_reports_its_json_and_checks_its_arguments() {
             .all(|r| r.as_f64().is_some_and(|x| x.is_finite() && x > 0.0)),
         "{last}"
     );
+    // The solver's own profile: one solve per iteration, and counts that add up.
+    let p = &v["profile_incremental"];
+    assert_eq!(p["solves"], v["iterations"], "{last}");
+    let count = |k: &str| p[k].as_u64().unwrap_or_else(|| panic!("{k}: {last}"));
+    assert!(count("low_rank_solves") <= count("solves"), "{last}");
+    assert_eq!(count("fallbacks"), 0, "{last}");
+    let seconds: f64 = ["refactor_s", "columns_s", "backward_s", "check_s"]
+        .iter()
+        .map(|k| p[*k].as_f64().unwrap_or(f64::NAN))
+        .sum();
+    assert!(seconds.is_finite() && seconds > 0.0, "{last}");
+    assert!(
+        out.contains("outside the linear solver"),
+        "the phase table is printed: {out}"
+    );
     let o = rupture(&["bench", "lattice", "--size", "4", "--repeat", "0"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("--repeat"), "{}", text(&o));

@@ -124,7 +124,11 @@ pub enum HandlerError {
 }
 
 /// A solver registered with the kernel as the handler of drive and cascade events.
-pub trait Handler {
+///
+/// `Any` is a supertrait so that a caller holding a `Box<dyn Handler>` can
+/// reach the concrete model (`(&*h as &dyn Any).downcast_ref::<M>()`), e.g.
+/// a benchmark reading a solver's own counters; the kernel never does.
+pub trait Handler: std::any::Any {
     /// Name of the model (`fiber_bundle`, `lattice`, …).
     fn model(&self) -> &'static str;
 

@@ -180,6 +180,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
+use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::{LdltError, LdltRegularization};
@@ -1709,6 +1710,73 @@ impl CapLu {
 // LowRankSolver
 // ---------------------------------------------------------------------------
 
+/// Where the wall time of [`LowRankSolver::solve`] went, phase by phase, with
+/// the counts that explain it; accumulated since construction.
+///
+/// The solver only ever writes these numbers (a clock read costs tens of
+/// nanoseconds against milliseconds per solve), never reads them: a decision
+/// that depended on a clock would make results machine-dependent.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct SolveProfile {
+    /// Calls of [`LowRankSolver::solve`] that returned a solution.
+    pub solves: u64,
+    /// Of them, solved on the held updates by Woodbury (the rest after a refactorization or with none held).
+    pub low_rank_solves: u64,
+    /// Numeric refactorizations (by the cost model, `max_rank`, or a fallback).
+    pub refactorizations: u64,
+    /// Low-rank solves that fell back to a refactorization (C singular or inertia lost, or η above 10⁻¹⁰).
+    pub fallbacks: u64,
+    /// Steps of iterative refinement (each one more solve with the current operator).
+    pub refinement_steps: u64,
+    /// Update columns brought up to date (sparse forward solves).
+    pub new_columns: u64,
+    /// Seconds in the cost model's decision (supernodes reached by the new columns).
+    pub decide_s: f64,
+    /// Seconds folding updates and refactoring.
+    pub refactor_s: f64,
+    /// Seconds in the new columns' sparse forward solves (W).
+    pub columns_s: f64,
+    /// Seconds computing the new rows of G = Wᵀ D⁻¹ W.
+    pub gram_s: f64,
+    /// Seconds in forward solves of new right-hand sides and Wᵀ D⁻¹ f.
+    pub forward_s: f64,
+    /// Seconds bordering the LU of the capacitance matrix C.
+    pub capacitance_s: f64,
+    /// Seconds in the solve with C, W t and the backward half.
+    pub backward_s: f64,
+    /// Seconds in backward errors and iterative refinement.
+    pub check_s: f64,
+}
+
+impl SolveProfile {
+    /// Total seconds of all phases.
+    pub fn total_s(&self) -> f64 {
+        self.phases().iter().map(|(_, s)| s).sum()
+    }
+
+    /// The phases as (name, seconds), in the order a solve runs them.
+    pub fn phases(&self) -> [(&'static str, f64); 8] {
+        [
+            ("cost model", self.decide_s),
+            ("refactorizations", self.refactor_s),
+            ("new columns of W (sparse forward solves)", self.columns_s),
+            ("new rows of G", self.gram_s),
+            ("forward half of a new r, Wᵀ D⁻¹ f", self.forward_s),
+            ("bordering C's LU", self.capacitance_s),
+            ("C t, W t and the backward half", self.backward_s),
+            ("backward error and refinement", self.check_s),
+        ]
+    }
+}
+
+/// Seconds since `*t`, resetting `*t` to now (consecutive phases of a solve).
+fn lap(t: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let s = now.duration_since(*t).as_secs_f64();
+    *t = now;
+    s
+}
+
 /// When [`LowRankSolver`] folds its updates into the matrix and refactors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RefactorPolicy {
@@ -1782,6 +1850,8 @@ pub struct LowRankSolver {
     /// Bᵀ A₀⁻¹ r for the cached r, for the first `by_cache.len()` columns:
     /// a column's entry does not change while r and the factor do not.
     by_cache: Vec<f64>,
+    /// Wall time per phase and counts (written, never read by the solver).
+    profile: SolveProfile,
 }
 
 impl fmt::Debug for LowRankSolver {
@@ -1838,6 +1908,7 @@ impl LowRankSolver {
             low_rank_solves: 0,
             f_cache: None,
             by_cache: Vec::new(),
+            profile: SolveProfile::default(),
         }
     }
 
@@ -1944,6 +2015,7 @@ impl LowRankSolver {
         if let Some(i) = r.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!("rhs[{i}] is {}", r[i])));
         }
+        let mut t = Instant::now();
         if !self.updates.is_empty() {
             let refactor = match self.policy {
                 RefactorPolicy::Always => true,
@@ -1965,16 +2037,33 @@ impl LowRankSolver {
                     refactor
                 }
             };
-            if refactor {
-                self.refactor_now()?;
-            } else {
+            self.profile.decide_s += lap(&mut t);
+            if !refactor {
                 match self.solve_low_rank(r) {
-                    LowRankOutcome::Solved(x) => return Ok(x),
-                    LowRankOutcome::Fallback => self.refactor_now()?,
+                    LowRankOutcome::Solved(x) => {
+                        self.profile.solves += 1;
+                        self.profile.low_rank_solves += 1;
+                        return Ok(x);
+                    }
+                    LowRankOutcome::Fallback => self.profile.fallbacks += 1,
                 }
+                t = Instant::now();
             }
+            let folded = self.refactor_now();
+            self.profile.refactor_s += lap(&mut t);
+            folded?;
         }
-        self.solve_direct(r)
+        let x = self.solve_direct(r)?;
+        self.profile.solves += 1;
+        Ok(x)
+    }
+
+    /// Where the time of the solves so far went (see [`SolveProfile`]).
+    pub fn profile(&self) -> SolveProfile {
+        SolveProfile {
+            refactorizations: self.refactorizations,
+            ..self.profile.clone()
+        }
     }
 
     /// The current matrix A₀ + Σ δ b bᵀ assembled explicitly (for tests, and for refactoring).
@@ -2237,7 +2326,7 @@ impl LowRankSolver {
     /// Iterative refinement with the approximate inverse `inv`; returns the
     /// final backward error, with the residual of the final x in `res[0]`.
     fn refine(
-        &self,
+        &mut self,
         r: &[f64],
         x: &mut [f64],
         inv: impl Fn(&Self, &[f64]) -> Vec<f64>,
@@ -2249,6 +2338,7 @@ impl LowRankSolver {
             if eta <= REFINE_ETA || !eta.is_finite() {
                 break;
             }
+            self.profile.refinement_steps += 1;
             let dx = inv(self, &res[0]);
             let trial: Vec<f64> = x.iter().zip(&dx).map(|(a, d)| a + d).collect();
             let e2 = self.backward_error(r, &trial, anorm, &mut res[1]);
@@ -2266,8 +2356,11 @@ impl LowRankSolver {
     /// halves: the forward half f stays cached, so the cascade's next
     /// iteration (same r, new columns) needs only its backward half.
     fn solve_direct(&mut self, r: &[f64]) -> Result<Vec<f64>, FactorError> {
+        let mut t = Instant::now();
         let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
+        self.profile.forward_s += lap(&mut t);
         let mut x = self.factor.solve_from_forward(&WStore::default(), &[], f);
+        self.profile.backward_s += lap(&mut t);
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!(
                 "solution entry {i} is {}",
@@ -2277,6 +2370,7 @@ impl LowRankSolver {
         let mut res = std::mem::take(&mut self.res_bufs);
         let eta = self.refine(r, &mut x, |s, b| s.factor.solve_by_halves(b), &mut res);
         self.res_bufs = res;
+        self.profile.check_s += lap(&mut t);
         if !accepted(eta) {
             // The residual of this x, left by `refine`.
             let worst = self.res_bufs[0]
@@ -2299,22 +2393,27 @@ impl LowRankSolver {
     fn prepare_low_rank(&mut self, r: &[f64]) -> bool {
         let m = self.updates.len();
         let old = self.ready;
+        let mut t = Instant::now();
         if m > old {
             let cols: Vec<(&[usize], &[f64])> = self.updates[old..]
                 .iter()
                 .map(|u| (&u.idx[..], &u.val[..]))
                 .collect();
             self.factor.forward_sparse(&cols, &mut self.ws, &mut self.w);
+            self.profile.new_columns += (m - old) as u64;
+            self.profile.columns_s += lap(&mut t);
             let rows = self.factor.gram_rows(&self.w, old);
             for (j, g) in self.g.iter_mut().enumerate() {
                 g.extend(rows.iter().map(|row| row[j]));
             }
             self.g.extend(rows);
             self.ready = m;
+            self.profile.gram_s += lap(&mut t);
         }
         let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
         let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
         self.by_cache.extend(more);
+        self.profile.forward_s += lap(&mut t);
         let mut cap = self.cap.take().unwrap_or_else(CapLu::empty);
         let (terms, g) = (&self.terms, &self.g);
         // C = I + S Eᵀ G E, E selecting the distinct column of each term.
@@ -2325,6 +2424,7 @@ impl LowRankSolver {
         if cap.extend(terms.len() - cap.m(), c) {
             self.cap = Some(cap);
         }
+        self.profile.capacitance_s += lap(&mut t);
         // det(A₀ + B S Bᵀ) = det(A₀)·det(C) (matrix determinant lemma): with a
         // verified sign pattern, det(C) < 0 means an odd number of eigenvalues
         // crossed zero, i.e. the inertia is wrong; the refactorization reports it.
@@ -2361,14 +2461,17 @@ impl LowRankSolver {
         if !self.prepare_low_rank(r) {
             return LowRankOutcome::Fallback;
         }
+        let mut t = Instant::now();
         let mut x = match &self.f_cache {
             Some((_, f)) => self.woodbury_finish(f, &self.by_cache),
             None => return LowRankOutcome::Fallback,
         };
+        self.profile.backward_s += lap(&mut t);
         // A non-finite x has a NaN backward error, which is never accepted.
         let mut res = std::mem::take(&mut self.res_bufs);
         let eta = self.refine(r, &mut x, |s, b| s.woodbury_apply(b), &mut res);
         self.res_bufs = res;
+        self.profile.check_s += lap(&mut t);
         if !accepted(eta) {
             return LowRankOutcome::Fallback;
         }
@@ -3068,6 +3171,18 @@ mod tests {
                 assert!(res <= 1e-10, "iteration {it}: relative residual {res:e}");
             }
             out.push(x);
+        }
+        // The profile counts what happened (its clock readings only add up).
+        let p = s.profile();
+        assert_eq!(p.solves, iters as u64);
+        assert_eq!(p.refactorizations, s.refactorizations());
+        assert!(p.low_rank_solves + p.refactorizations >= changed);
+        assert!(p.phases().iter().all(|&(_, t)| t.is_finite() && t >= 0.0));
+        if policy == RefactorPolicy::Always {
+            assert_eq!((p.low_rank_solves, p.new_columns), (0, 0));
+            assert_eq!(p.refactorizations, changed);
+        } else {
+            assert!(p.low_rank_solves > 0 && p.new_columns > 0);
         }
         if check {
             eprintln!(
