@@ -42,12 +42,12 @@ pub struct LatticeBench {
     pub events: u64,
     /// Wall time per solve, incremental solver (ms).
     pub iteration_ms_incremental: f64,
-    /// Wall time per solve, refactor every iteration (ms).
-    pub iteration_ms_refactor: f64,
+    /// Wall time per solve, refactor every iteration (ms; `None` with `--no-baseline`).
+    pub iteration_ms_refactor: Option<f64>,
     /// One triangular solve on the factor of the initial matrix, faer's full solve (ms, median of 21 solves; best of the repetitions).
     pub solve_ms: f64,
     /// iteration_ms_refactor / iteration_ms_incremental.
-    pub speedup: f64,
+    pub speedup: Option<f64>,
     /// iteration_ms_incremental / solve_ms.
     pub iteration_over_solve: f64,
     /// The same solve by the crate's own forward and backward kernels, whose halves the low-rank path uses (ms, median of 21; best of the repetitions).
@@ -56,8 +56,8 @@ pub struct LatticeBench {
     pub iteration_over_own_solve: f64,
     /// Per repetition: its incremental wall time per solve over the solve timed right after it (same minute of the machine).
     pub iteration_over_solve_paired: Vec<f64>,
-    /// True when both runs ruptured the same elements in the same order.
-    pub same_events: bool,
+    /// True when every run (both solvers, every repetition) ruptured the same elements in the same order; `None` when only one run was made.
+    pub same_events: Option<bool>,
     /// CPU time per solve, incremental solver (ms; `None` without /proc, or for a run shorter than 0.1 s).
     pub cpu_iteration_ms_incremental: Option<f64>,
     /// CPU time per solve, refactor every iteration (ms).
@@ -137,12 +137,14 @@ fn timed_run(s: Scenario) -> Result<TimedRun, String> {
 
 /// Run the lattice benchmark on an L × L flux case for `ticks` ticks, with
 /// optional `key=value` scenario overrides (e.g. the cascade policy); every
-/// timing is the best of `repeat` repetitions.
+/// timing is the best of `repeat` repetitions.  Without `baseline` the
+/// refactor-every-iteration runs are skipped (their fields are `None`).
 pub fn bench_lattice(
     size: usize,
     ticks: u64,
     repeat: u32,
     extra: &[String],
+    baseline: bool,
 ) -> Result<LatticeBench, String> {
     if size == 0 || ticks == 0 || repeat == 0 {
         return Err("--size, --ticks and --repeat must be ≥ 1".into());
@@ -184,13 +186,13 @@ pub fn bench_lattice(
         own_solve_ms = own_solve_ms.min(median_ms(|| {
             std::hint::black_box(factor.solve_by_halves(&rhs));
         }));
-        let TimedRun {
-            wall: w_ref,
-            cpu: c_ref,
-            ticks: this_ref,
-            ..
-        } = timed_run(refactor.clone())?;
-        same_events &= same_ruptures(&this_inc, &this_ref);
+        let (w_ref, c_ref) = if baseline {
+            let run = timed_run(refactor.clone())?;
+            same_events &= same_ruptures(&this_inc, &run.ticks);
+            (run.wall, run.cpu)
+        } else {
+            (f64::INFINITY, None)
+        };
         if r == 0 {
             run_inc = this_inc;
         } else {
@@ -208,7 +210,7 @@ pub fn bench_lattice(
     let (cpu_it_inc, cpu_it_ref) = (per(cpu_inc), per(cpu_ref));
 
     let it_inc = ms_inc / solves as f64;
-    let it_ref = ms_ref / solves as f64;
+    let it_ref = baseline.then_some(ms_ref / solves as f64);
     Ok(LatticeBench {
         size,
         dofs,
@@ -219,12 +221,12 @@ pub fn bench_lattice(
         iteration_ms_incremental: it_inc,
         iteration_ms_refactor: it_ref,
         solve_ms,
-        speedup: it_ref / it_inc,
+        speedup: it_ref.map(|r| r / it_inc),
         iteration_over_solve: it_inc / solve_ms,
         iteration_over_solve_paired: paired,
         own_solve_ms,
         iteration_over_own_solve: it_inc / own_solve_ms,
-        same_events,
+        same_events: (baseline || repeat > 1).then_some(same_events),
         cpu_iteration_ms_incremental: cpu_it_inc,
         cpu_iteration_ms_refactor: cpu_it_ref,
         cpu_solve_ms,

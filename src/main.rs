@@ -95,6 +95,9 @@ enum Command {
         /// `bench lattice`: repetitions; every timing is the best of them.
         #[arg(long, default_value_t = 1)]
         repeat: u32,
+        /// `bench lattice`: skip the refactor-every-iteration baseline runs (no speedup; e.g. to count instructions under callgrind).
+        #[arg(long)]
+        no_baseline: bool,
         /// `bench ensemble`: the scenario.
         #[arg(long, default_value = "lattice_injection_qs_1e-4")]
         scenario: String,
@@ -356,22 +359,29 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             ticks,
             sets,
             repeat,
+            no_baseline,
             ..
         } => {
-            let b = rupture::bench::bench_lattice(size, ticks, repeat, &sets)
+            let b = rupture::bench::bench_lattice(size, ticks, repeat, &sets, !no_baseline)
                 .map_err(|e| Failure(1, e))?;
+            let baseline = match (b.iteration_ms_refactor, b.speedup) {
+                (Some(ms), Some(sp)) => format!("refactor {ms:.3} ms (speedup {sp:.2})"),
+                _ => "no refactor baseline".to_string(),
+            };
+            let same = b
+                .same_events
+                .map_or("one run, nothing to compare".to_string(), |s| s.to_string());
             say!(
-                "lattice {0}×{0}: {1} unknowns, {2} solves, {3} events; per solve: incremental {4:.3} ms, refactor {5:.3} ms (speedup {6:.2}); one triangular solve {7:.3} ms (incremental/solve {8:.2}); same events: {9}",
+                "lattice {0}×{0}: {1} unknowns, {2} solves, {3} events; per solve: incremental {4:.3} ms, {5}; one triangular solve {6:.3} ms (incremental/solve {7:.2}); same events: {8}",
                 b.size,
                 b.dofs,
                 b.iterations,
                 b.events,
                 b.iteration_ms_incremental,
-                b.iteration_ms_refactor,
-                b.speedup,
+                baseline,
                 b.solve_ms,
                 b.iteration_over_solve,
-                b.same_events
+                same
             );
             let paired: Vec<String> = b
                 .iteration_over_solve_paired
@@ -387,8 +397,12 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
                 b.own_solve_ms,
                 b.iteration_over_own_solve
             );
-            if let (Some(sp), Some(ios)) = (b.cpu_speedup, b.cpu_iteration_over_solve) {
-                say!("CPU time: speedup {sp:.2}, incremental/solve {ios:.2}");
+            match (b.cpu_speedup, b.cpu_iteration_over_solve) {
+                (Some(sp), Some(ios)) => {
+                    say!("CPU time: speedup {sp:.2}, incremental/solve {ios:.2}")
+                }
+                (None, Some(ios)) => say!("CPU time: incremental/solve {ios:.2}"),
+                _ => {}
             }
             let p = &b.profile_incremental;
             say!(

@@ -634,6 +634,33 @@ fn bench_lattice_reports_its_json_and_checks_its_arguments() {
         out.contains("outside the linear solver"),
         "the phase table is printed: {out}"
     );
+    // Without the baseline: no refactor timings, and nothing to compare events with.
+    let o = rupture(&[
+        "bench",
+        "lattice",
+        "--size",
+        "4",
+        "--ticks",
+        "2",
+        "--no-baseline",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let last = out.lines().last().unwrap_or_default();
+    let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {out}"));
+    for k in ["iteration_ms_refactor", "speedup", "same_events"] {
+        assert!(v[k].is_null(), "{k}: {last}");
+    }
+    assert!(
+        v["iteration_ms_incremental"]
+            .as_f64()
+            .is_some_and(|x| x > 0.0),
+        "{last}"
+    );
+    assert_eq!(
+        v["profile_incremental"]["solves"], v["iterations"],
+        "{last}"
+    );
     let o = rupture(&["bench", "lattice", "--size", "4", "--repeat", "0"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("--repeat"), "{}", text(&o));
