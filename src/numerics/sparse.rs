@@ -1722,7 +1722,7 @@ pub struct SolveProfile {
     pub solves: u64,
     /// Of them, solved on the held updates by Woodbury (the rest after a refactorization or with none held).
     pub low_rank_solves: u64,
-    /// Numeric refactorizations (by the cost model, `max_rank`, or a fallback).
+    /// Numeric refactorizations since construction (attempts: by the cost model, `max_rank`, a fallback or [`LowRankSolver::force_refactor`]).
     pub refactorizations: u64,
     /// Low-rank solves that fell back to a refactorization (C singular or inertia lost, or η above 10⁻¹⁰).
     pub fallbacks: u64,
@@ -1732,7 +1732,7 @@ pub struct SolveProfile {
     pub new_columns: u64,
     /// Seconds in the cost model's decision (supernodes reached by the new columns).
     pub decide_s: f64,
-    /// Seconds folding updates and refactoring.
+    /// Seconds folding updates and refactoring inside [`LowRankSolver::solve`].
     pub refactor_s: f64,
     /// Seconds in the new columns' sparse forward solves (W).
     pub columns_s: f64,
