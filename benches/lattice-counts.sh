@@ -5,8 +5,9 @@
 #   bash benches/lattice-counts.sh [--size L] [--ticks N] [--ll MiB] [--set k=v]...
 #
 # Wall-clock ratios (`rupture bench lattice`) move with the state of the shared
-# machine; these counts do not: the same binary and arguments give the same
-# numbers whatever else runs (valgrind simulates one core with a private,
+# machine; these counts hardly do: the same binary and arguments give the same
+# numbers to within about 10⁻⁶ whatever else runs (hash-map seeds and clock
+# reads vary a few instructions; valgrind simulates one core with a private,
 # inclusive LRU last-level cache of --ll MiB; default 32, this machine's L3).
 # They are a model, not a timing: an instruction of faer's dense kernels does
 # more work than one of a scatter loop, and a streamed cache line costs far less
