@@ -1838,7 +1838,6 @@ pub struct LowRankSolver {
     /// LU of C = I + S G, valid when `Some` (ready == updates.len() and δ unchanged).
     cap: Option<CapLu>,
     pending_error: Option<FactorError>,
-    refactorizations: u64,
     /// Accumulated cost-model excess of the low-rank solves over direct solves since the last refactorization.
     excess: f64,
     /// Low-rank solves since the last refactorization.
@@ -1861,7 +1860,7 @@ impl fmt::Debug for LowRankSolver {
             .field("policy", &self.policy)
             .field("rank", &self.updates.len())
             .field("ready", &self.ready)
-            .field("refactorizations", &self.refactorizations)
+            .field("refactorizations", &self.profile.refactorizations)
             .field("factor", &self.factor)
             .finish()
     }
@@ -1903,7 +1902,6 @@ impl LowRankSolver {
             g: Vec::new(),
             cap: None,
             pending_error: None,
-            refactorizations: 0,
             excess: 0.0,
             low_rank_solves: 0,
             f_cache: None,
@@ -2060,10 +2058,7 @@ impl LowRankSolver {
 
     /// Where the time of the solves so far went (see [`SolveProfile`]).
     pub fn profile(&self) -> SolveProfile {
-        SolveProfile {
-            refactorizations: self.refactorizations,
-            ..self.profile.clone()
-        }
+        self.profile.clone()
     }
 
     /// The current matrix A₀ + Σ δ b bᵀ assembled explicitly (for tests, and for refactoring).
@@ -2078,7 +2073,7 @@ impl LowRankSolver {
 
     /// Number of numeric factorizations done since construction (attempts, including failed ones).
     pub fn refactorizations(&self) -> u64 {
-        self.refactorizations
+        self.profile.refactorizations
     }
 
     /// Fold all updates into the matrix and refactor now; on error the previous state is kept.
@@ -2132,7 +2127,7 @@ impl LowRankSolver {
     fn refactor_now(&mut self) -> Result<(), FactorError> {
         let mut vals = std::mem::take(&mut self.spare_values);
         let extra = self.fold_values(&mut vals);
-        self.refactorizations += 1;
+        self.profile.refactorizations += 1;
         if extra.is_empty() {
             // Same pattern: the folded values replace the base's in place (the
             // old ones become the next refactorization's buffer, so no n-sized
