@@ -107,7 +107,9 @@ for label, fn in [
     ("linear solver (LowRankSolver::solve)", "LowRankSolver::solve"),
     ("  refactorizations", "LowRankSolver::refactor_now"),
     ("  C t, W t and the backward half", "LdltFactor::solve_from_forward"),
-    ("  backward error", "LowRankSolver::backward_error"),
+    ("  backward error (full residual)", "LowRankSolver::backward_error"),
+    ("  certificates", "LowRankSolver::certificate"),
+    ("  factor scales for the certificates", "LdltFactor::error_scales"),
     ("exceedance scan", "Handler>::exceedances"),
 ]:
     row(label, *inclusive(fn, cascade), solves)

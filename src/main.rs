@@ -406,9 +406,10 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             }
             let p = &b.profile_incremental;
             say!(
-                "incremental, fastest repetition, ms per solve ({} solves: {} low-rank, {} refactorizations, {} fallbacks, {} refinement steps, {} new columns):",
+                "incremental, fastest repetition, ms per solve ({} solves: {} low-rank ({} certified), {} refactorizations, {} fallbacks, {} refinement steps, {} new columns):",
                 p.solves,
                 p.low_rank_solves,
+                p.certified,
                 p.refactorizations,
                 p.fallbacks,
                 p.refinement_steps,

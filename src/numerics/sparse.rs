@@ -95,15 +95,60 @@
 //! determinant lemma det(A₀ + B S Bᵀ) = det(A₀)·det(C); when a sign pattern was
 //! given (so A₀'s inertia is verified), det(C) < 0 reveals an odd number of
 //! eigenvalues that crossed zero (lost quasi-definiteness) and also sends the
-//! solve to the refactorization, which reports the wrong pivot.  Every solution is checked by its normwise backward error
+//! solve to the refactorization, which reports the wrong pivot.  Every solution is held to its normwise backward error
 //! η = ‖r − A x‖∞ / (‖A‖∞‖x‖∞ + ‖r‖∞) (A applied as A₀x + Σ_j δ_j b_j b_jᵀx
 //! with δ_j the summed weight of column j, ‖A‖∞ bounded by
-//! ‖A₀‖∞ + Σ|δ_j|‖b_j‖∞‖b_j‖₁) and improved by up to two steps of
-//! iterative refinement when η > 10⁻¹⁴.  When the low-rank path fails (C
+//! ‖A₀‖∞ + Σ|δ_j|‖b_j‖∞‖b_j‖₁): a direct solve computes η and improves x by
+//! up to two steps of iterative refinement when η > 10⁻¹⁴; a low-rank solve
+//! is accepted on its certificate (below) or, failing that, checked and
+//! refined the same way.  When the low-rank path fails (C
 //! singular, or η still above 10⁻¹⁰) the solver folds the updates into the
 //! matrix and refactors; the refactorization's pivot checks then decide
 //! whether the matrix really is singular (an error) or not (the direct
 //! solution is returned).
+//!
+//! # Certified acceptance
+//!
+//! Computing η costs a product with A (≈ a fifth of an iteration at L = 64).
+//! A Woodbury solution does not need it: for x̂ = P L⁻ᵀ D⁻¹ (f̂ − W t̂) and
+//! *any* weights t̂, exactly
+//!
+//! ```text
+//!     r − A x̂ = (r − B t̂ − A₀ x̂) + Σ_j b_j c_j,    c_j = t̂_j − δ_j b_jᵀ x̂        (LR1)
+//! ```
+//!
+//! The second part is where the low-rank correction can go wrong (a poor
+//! solve with C, cancellation in t); it is computed, with the rounding of
+//! each c_j added, as Σ_j ‖b_j‖∞ |c_j| in O(Σ nnz b_j).  The first part is
+//! the residual of triangular solves with A₀'s factor, Pᵀ A₀ P = L D Lᵀ + E,
+//! and standard rounding-error analysis bounds it (Higham, *Accuracy and
+//! Stability of Numerical Algorithms*, §3.1, Thm 8.5 and §10.1; a sum of m
+//! terms in any order, blocked or fused, errs by at most γ_m = m u/(1 − m u)
+//! of the sum of their magnitudes, u = 2⁻⁵³): the forward solves of f̂ and of
+//! the columns of W (rows of at most m_r = max row count of L terms), the
+//! sum f̂ − W t̂ (k + 1 terms for k columns), D⁻¹ (two roundings), the backward
+//! solve (columns of at most m_c = max column count terms) and the
+//! factorization (|E| ≤ γ_{m_r+3} |L||D||Lᵀ|) give
+//!
+//! ```text
+//!     ‖r − B t̂ − A₀ x̂‖∞ ≤ ‖L‖∞ (γ_{m_r} + γ_{k+1} + γ_3) (‖f̂‖∞ + Σ_j ‖w_j‖∞ |t̂_j|)
+//!                          + (γ_{m_c} + γ_{m_r+3}) ‖|L||D||Lᵀ|‖∞ ‖x̂‖∞              (LR2)
+//! ```
+//!
+//! ‖L‖∞ and ‖|L||D||Lᵀ|‖∞ take one pass over L per factorization (at its
+//! first certificate), ‖w_j‖∞ is recorded when w_j is computed.  Twice the
+//! sum of both parts, over ‖A‖∞‖x̂‖∞ + ‖r‖∞, is a certified upper bound of
+//! η (the factor 2 covers the rounding of the bound itself).  The solution
+//! is accepted without computing the residual when the computed low-rank
+//! part is at most 10⁻¹⁴ (the refinement threshold, so no refinement is
+//! skipped on its account) and the bound at most 10⁻¹⁰ (the acceptance
+//! threshold); otherwise η is computed and refined as for a direct solve.
+//! The bound is pessimistic (about 10⁻¹² at L = 64, where η itself is
+//! ≈ 10⁻¹⁹), but it is a bound: what it accepts, the full check would have
+//! accepted too, and where the full check would not have refined (η ≤ 10⁻¹⁴,
+//! every solve of the lattice runs so far) the solution is the same to the
+//! bit.  It assumes no underflow (gradual underflow adds at most 2⁻¹⁰⁷⁴ per
+//! operation, negligible against the scales here).
 //!
 //! # When to refactor
 //!
@@ -683,6 +728,12 @@ pub struct LdltFactor {
     dinv: Vec<f64>,
     nnz_l: usize,
     flops: f64,
+    /// Largest number of nonzeros in a row of L (diagonal included): the most
+    /// terms any forward-solve component or factor entry sums.
+    max_row_count: usize,
+    /// Largest number of nonzeros in a column of L (diagonal included): the
+    /// most terms any backward-solve component sums.
+    max_col_count: usize,
     /// Relative pivot tolerance ([`PIVOT_RTOL`] unless set by [`LdltFactor::with_pivot_rtol`]).
     pivot_rtol: f64,
     /// ‖A‖∞ of the matrix last factored.
@@ -781,6 +832,8 @@ impl LdltFactor {
         })?;
         let col_counts = column_counts(&symbolic);
         let nnz_l = col_counts.iter().sum();
+        let max_col_count = col_counts.iter().copied().max().unwrap_or(0);
+        let max_row_count = blocks.row_counts(n).into_iter().max().unwrap_or(0);
         let flops = col_counts.iter().map(|&c| (c as f64) * (c as f64)).sum();
         let scratch = MemBuffer::new(
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
@@ -799,6 +852,8 @@ impl LdltFactor {
             dinv: Vec::new(),
             nnz_l,
             flops,
+            max_row_count,
+            max_col_count,
             pivot_rtol,
             norm_inf: 0.0,
             scratch,
@@ -876,6 +931,52 @@ impl LdltFactor {
     /// Estimated flops of one solve, 4·nnz(L) + n.
     pub fn solve_flops(&self) -> f64 {
         4.0 * self.nnz_l as f64 + self.n as f64
+    }
+
+    /// ‖L‖∞ and ‖|L| |D| |Lᵀ|‖∞ of the current factor, the scales of the
+    /// rounding-error bound of [`LowRankSolver`]'s certificate: one pass over
+    /// L.  Column c's sum of |l_ic| gives v_c = |d_c| Σ_i |l_ic| (v = |D| |Lᵀ| 1)
+    /// as soon as the column is read, so g = |L| v and the row sums of |L|
+    /// accumulate in the same pass, contiguously per supernode (the pattern's
+    /// rows are scattered once per supernode, not once per entry).
+    #[inline(never)] // a phase of its own in `benches/lattice-counts.sh`
+    fn error_scales(&self) -> FactorScales {
+        let n = self.n;
+        let bl = &self.blocks;
+        // Row sums of |L| (unit diagonal included) and g = |L| v.
+        let (mut rows, mut g) = (vec![1.0f64; n], vec![0.0f64; n]);
+        let (mut pat_rows, mut pat_g) = (Vec::new(), Vec::new());
+        for s in 0..bl.len() {
+            let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
+            let (plen, nr) = (pat.len(), nc + pat.len());
+            pat_rows.clear();
+            pat_rows.resize(plen, 0.0);
+            pat_g.clear();
+            pat_g.resize(plen, 0.0);
+            for c in 0..nc {
+                let col = &vals[c * nr..(c + 1) * nr];
+                let below = &col[c + 1..];
+                let vc =
+                    (1.0 + below.iter().map(|l| l.abs()).sum::<f64>()) / self.dinv[b0 + c].abs();
+                g[b0 + c] += vc;
+                for (q, l) in col[c + 1..nc].iter().enumerate() {
+                    rows[b0 + c + 1 + q] += l.abs();
+                    g[b0 + c + 1 + q] += l.abs() * vc;
+                }
+                for ((pr, pg), l) in pat_rows.iter_mut().zip(pat_g.iter_mut()).zip(&col[nc..]) {
+                    *pr += l.abs();
+                    *pg += l.abs() * vc;
+                }
+            }
+            for ((&i, pr), pg) in pat.iter().zip(&pat_rows).zip(&pat_g) {
+                rows[i as usize] += pr;
+                g[i as usize] += pg;
+            }
+        }
+        FactorScales {
+            l_inf: rows.iter().fold(0.0, |m: f64, &r| m.max(r)),
+            ldl_inf: g.iter().fold(0.0, |m: f64, &x| m.max(x)),
+        }
     }
 
     fn solve_mat_in_place(&self, rhs: MatMut<'_, f64>) {
@@ -956,6 +1057,15 @@ impl LdltFactor {
         }
         Ok((d.iter().map(|&dk| 1.0 / dk).collect(), scan.norm_inf))
     }
+}
+
+/// Norms of a factor that scale the rounding errors of solves with it.
+#[derive(Debug, Clone, Copy)]
+struct FactorScales {
+    /// ‖L‖∞ (unit diagonal included).
+    l_inf: f64,
+    /// ‖|L| |D| |Lᵀ|‖∞ (≥ ‖A₀‖∞ up to rounding; their ratio is the growth of the factorization).
+    ldl_inf: f64,
 }
 
 /// Column counts of L (diagonal included), in pivot order.
@@ -1126,6 +1236,21 @@ impl Blocks {
         )
     }
 
+    /// Nonzeros of each row of L (pivot order, diagonal included).
+    fn row_counts(&self, n: usize) -> Vec<usize> {
+        let mut rc = vec![1; n];
+        for s in 0..self.len() {
+            let (b0, nc) = (self.begin[s], self.ncols(s));
+            for (q, c) in rc[b0..b0 + nc].iter_mut().enumerate() {
+                *c += q;
+            }
+            for &i in self.pattern(s) {
+                rc[i as usize] += nc;
+            }
+        }
+        rc
+    }
+
     /// Flops of the forward block operation of supernode s for one column (nc² + 2·nc·|pattern|).
     fn forward_flops(&self, s: usize) -> f64 {
         let nc = self.ncols(s) as f64;
@@ -1153,6 +1278,8 @@ struct WStore {
     ncols: usize,
     /// Number of values held.
     nnz: usize,
+    /// ‖w_j‖∞ of each column held (for the certificate's bound).
+    col_max: Vec<f64>,
 }
 
 impl WStore {
@@ -1164,6 +1291,7 @@ impl WStore {
         self.touched.clear();
         self.ncols = 0;
         self.nnz = 0;
+        self.col_max.clear();
     }
 }
 
@@ -1302,6 +1430,16 @@ impl LdltFactor {
         w.touched.sort_unstable();
         w.ncols += k;
         w.nnz = w.touched.iter().map(|&s| w.val[s].len()).sum();
+        w.col_max.resize(w.ncols, 0.0);
+        for &s in &w.touched {
+            let nc = bl.ncols(s);
+            for (c, &j) in w.cols[s].iter().enumerate().filter(|(_, j)| **j >= base) {
+                let m = w.val[s][c * nc..(c + 1) * nc]
+                    .iter()
+                    .fold(w.col_max[j], |m, v| m.max(v.abs()));
+                w.col_max[j] = m;
+            }
+        }
     }
 
     /// Rows `old..w.ncols` of G = Wᵀ D⁻¹ W (= Bᵀ A₀⁻¹ B), each of length
@@ -1728,6 +1866,8 @@ pub struct SolveProfile {
     pub fallbacks: u64,
     /// Steps of iterative refinement (each one more solve with the current operator).
     pub refinement_steps: u64,
+    /// Low-rank solves accepted on their certificate, without the full residual (module docs, "Certified acceptance").
+    pub certified: u64,
     /// Update columns brought up to date (sparse forward solves).
     pub new_columns: u64,
     /// Seconds in the cost model's decision (supernodes reached by the new columns).
@@ -1744,7 +1884,7 @@ pub struct SolveProfile {
     pub capacitance_s: f64,
     /// Seconds in the solve with C, W t and the backward half.
     pub backward_s: f64,
-    /// Seconds in backward errors and iterative refinement.
+    /// Seconds in certificates (with the factor scales they need), backward errors and iterative refinement.
     pub check_s: f64,
 }
 
@@ -1764,7 +1904,7 @@ impl SolveProfile {
             ("forward half of a new r, Wᵀ D⁻¹ f", self.forward_s),
             ("bordering C's LU", self.capacitance_s),
             ("C t, W t and the backward half", self.backward_s),
-            ("backward error and refinement", self.check_s),
+            ("certificates, backward errors, refinement", self.check_s),
         ]
     }
 }
@@ -1849,6 +1989,11 @@ pub struct LowRankSolver {
     /// Bᵀ A₀⁻¹ r for the cached r, for the first `by_cache.len()` columns:
     /// a column's entry does not change while r and the factor do not.
     by_cache: Vec<f64>,
+    /// ‖L‖∞ and ‖|L||D||Lᵀ|‖∞ of the current factor, computed at its first certificate.
+    scales: Option<FactorScales>,
+    /// Whether a low-rank solution may be accepted on its certificate (off:
+    /// every solution gets the full residual; tests compare the two).
+    certify: bool,
     /// Wall time per phase and counts (written, never read by the solver).
     profile: SolveProfile,
 }
@@ -1906,6 +2051,8 @@ impl LowRankSolver {
             low_rank_solves: 0,
             f_cache: None,
             by_cache: Vec::new(),
+            scales: None,
+            certify: true,
             profile: SolveProfile::default(),
         }
     }
@@ -2157,6 +2304,7 @@ impl LowRankSolver {
         self.cap = None;
         self.f_cache = None;
         self.by_cache.clear();
+        self.scales = None;
         Ok(())
     }
 
@@ -2435,15 +2583,84 @@ impl LowRankSolver {
     /// `by` = Bᵀ A₀⁻¹ r = Wᵀ D⁻¹ f: x = P L⁻ᵀ D⁻¹ (f − W t) is one backward
     /// solve (requires `prepare_low_rank` to have succeeded).
     fn woodbury_finish(&self, f: &[f64], by: &[f64]) -> Vec<f64> {
+        self.factor
+            .solve_from_forward(&self.w, &self.woodbury_weights(by), f)
+    }
+
+    /// The weights t of the distinct columns in x = A₀⁻¹ (r − B t), from the
+    /// solve with C for `by` = Bᵀ A₀⁻¹ r (each column's terms summed).
+    fn woodbury_weights(&self, by: &[f64]) -> Vec<f64> {
         let mut t = vec![0.0; self.updates.len()];
         if let Some(cap) = &self.cap {
             let rhs: Vec<f64> = self.terms.iter().map(|&(j, d)| d * by[j]).collect();
-            // Weights of the distinct columns: the terms of each column summed.
             for (&(j, _), tk) in self.terms.iter().zip(cap.solve(&rhs)) {
                 t[j] += tk;
             }
         }
-        self.factor.solve_from_forward(&self.w, &t, f)
+        t
+    }
+
+    /// The certificate of a Woodbury solution x = P L⁻ᵀ D⁻¹ (f − W t) (see
+    /// the module docs, "Certified acceptance"): (the low-rank part of its
+    /// backward error, computed; an upper bound of its whole backward error).
+    /// Both are relative to ‖A‖∞‖x‖∞ + ‖r‖∞ as η is; a bound that cannot be
+    /// formed (non-finite x, zero scale) is +∞.
+    #[inline(never)] // a phase of its own in `benches/lattice-counts.sh`
+    fn certificate(
+        &self,
+        r: &[f64],
+        x: &[f64],
+        t: &[f64],
+        f: &[f64],
+        sc: FactorScales,
+    ) -> (f64, f64) {
+        let u = f64::EPSILON / 2.0;
+        // γ_m = m u / (1 − m u), the relative error of a sum of m terms in any order.
+        let gamma = |m: usize| {
+            let mu = m as f64 * u;
+            if mu < 0.5 {
+                mu / (1.0 - mu)
+            } else {
+                f64::INFINITY
+            }
+        };
+        let fac = &self.factor;
+        let norm = |v: &[f64]| v.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+        let (xn, rn, fnorm) = (norm(x), norm(r), norm(f));
+        // Low-rank part Σ_j b_j c_j, c_j = t_j − δ_j b_jᵀ x (eq. LR1), each c_j
+        // with the rounding of its own evaluation added (p_j + 2 terms).
+        let mut low_rank = 0.0;
+        let mut s = fnorm;
+        for ((upd, &tj), &wj) in self.updates.iter().zip(t).zip(&self.w.col_max) {
+            let (mut dot, mut abs_dot) = (0.0, 0.0);
+            for (&i, &v) in upd.idx.iter().zip(&upd.val) {
+                dot += v * x[i];
+                abs_dot += (v * x[i]).abs();
+            }
+            let c = tj - upd.delta * dot;
+            let c_err = gamma(upd.idx.len() + 2) * (tj.abs() + (upd.delta * abs_dot).abs());
+            let b_inf = upd.val.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            low_rank += b_inf * (c.abs() + c_err);
+            s += wj * tj.abs();
+        }
+        // Triangular part (eq. LR2): the forward solves of f and W (rows of at
+        // most max_row_count terms), f − W t (k + 1 terms), D⁻¹ (two roundings),
+        // the backward solve (columns of max_col_count terms) and the
+        // factorization itself (entries of at most max_row_count + 3 roundings).
+        let k = self.updates.len();
+        let triangular = sc.l_inf * (gamma(fac.max_row_count) + gamma(k + 1) + gamma(3)) * s
+            + (gamma(fac.max_col_count) + gamma(fac.max_row_count + 3)) * sc.ldl_inf * xn;
+        let denom = self.current_norm_bound() * xn + rn;
+        if !(denom > 0.0 && denom.is_finite()) {
+            return (f64::INFINITY, f64::INFINITY);
+        }
+        // Twice the sum: the bound's own evaluation rounds too (relatively by ≪ 1).
+        let bound = 2.0 * (low_rank + triangular) / denom;
+        if bound.is_finite() {
+            (low_rank / denom, bound)
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        }
     }
 
     /// x = A⁻¹ b by Woodbury (requires `prepare_low_rank` to have succeeded).
@@ -2457,11 +2674,23 @@ impl LowRankSolver {
             return LowRankOutcome::Fallback;
         }
         let mut t = Instant::now();
-        let mut x = match &self.f_cache {
-            Some((_, f)) => self.woodbury_finish(f, &self.by_cache),
-            None => return LowRankOutcome::Fallback,
+        let Some((_, f)) = &self.f_cache else {
+            return LowRankOutcome::Fallback;
         };
+        let tw = self.woodbury_weights(&self.by_cache);
+        let mut x = self.factor.solve_from_forward(&self.w, &tw, f);
         self.profile.backward_s += lap(&mut t);
+        if self.certify {
+            let sc = *self
+                .scales
+                .get_or_insert_with(|| self.factor.error_scales());
+            let (low_rank, bound) = self.certificate(r, &x, &tw, f, sc);
+            self.profile.check_s += lap(&mut t);
+            if low_rank <= REFINE_ETA && bound <= ACCEPT_ETA {
+                self.profile.certified += 1;
+                return LowRankOutcome::Solved(x);
+            }
+        }
         // A non-finite x has a NaN backward error, which is never accepted.
         let mut res = std::mem::take(&mut self.res_bufs);
         let eta = self.refine(r, &mut x, |s, b| s.woodbury_apply(b), &mut res);
@@ -3123,6 +3352,7 @@ mod tests {
         let mut changed = 0u64;
         let (mut removals, mut repeats, mut max_rank_seen) = (0usize, 0usize, 0usize);
         let mut seen = std::collections::HashSet::new();
+        let mut certified_bounds = Vec::new();
         for it in 0..iters {
             let k_new = rng.random_range(1..=5usize);
             let mut any = false;
@@ -3150,8 +3380,20 @@ mod tests {
             changed += u64::from(any);
             let r = random_vec(&mut rng, n);
             max_rank_seen = max_rank_seen.max(s.rank());
+            let low_rank_before = s.profile.low_rank_solves;
             let x = s.solve(&r).unwrap();
             assert!(x.iter().all(|v| v.is_finite()));
+            if check && s.profile.low_rank_solves > low_rank_before {
+                // The certificate bounds the backward error it stands for.
+                let (lr, bound) = certificate_of(&s, &r, &x);
+                let mut res = Vec::new();
+                let eta = s.backward_error(&r, &x, s.current_norm_bound(), &mut res);
+                assert!(
+                    eta <= bound && lr <= bound,
+                    "iteration {it}: η {eta:e}, bound {bound:e}"
+                );
+                certified_bounds.push(bound);
+            }
             if check {
                 let m = s.matrix();
                 let f = LdltFactor::new(&m, Some(lat.signs.clone())).unwrap();
@@ -3180,11 +3422,18 @@ mod tests {
             assert!(p.low_rank_solves > 0 && p.new_columns > 0);
         }
         if check {
+            let worst_bound = certified_bounds.iter().fold(0.0f64, |m, &b| m.max(b));
             eprintln!(
                 "cascade {policy:?}: {removals} removals, {repeats} repeated keys, \
-                 max rank {max_rank_seen}, {} refactorizations, worst diff {worst:e}",
-                s.refactorizations()
+                 max rank {max_rank_seen}, {} refactorizations, worst diff {worst:e}, \
+                 {} certified of {} low-rank solves, worst bound {worst_bound:e}",
+                s.refactorizations(),
+                p.certified,
+                p.low_rank_solves,
             );
+            // The bound is not vacuous here: every low-rank solve was accepted on it.
+            assert_eq!(p.certified, p.low_rank_solves);
+            assert_eq!(certified_bounds.len() as u64, p.low_rank_solves);
         }
         (out, s.refactorizations(), worst, changed)
     }
@@ -3553,6 +3802,91 @@ mod tests {
             );
             assert!(low_rank_solves >= 16, "the low-rank path was used");
         }
+    }
+
+    /// The certificate of the low-rank solution `x` just returned by `s` for `r`
+    /// (f, C and the scales are still those of that solve).
+    fn certificate_of(s: &LowRankSolver, r: &[f64], x: &[f64]) -> (f64, f64) {
+        let (_, f) = s.f_cache.as_ref().expect("a low-rank solve caches f");
+        let t = s.woodbury_weights(&s.by_cache);
+        s.certificate(r, x, &t, f, s.scales.expect("scales of the factor"))
+    }
+
+    #[test]
+    fn certified_acceptance_changes_no_bit() {
+        // Accepting on the certificate skips only the residual: where the full
+        // check would not refine, x is the same to the bit.
+        let lat = lattice(24, 24, 9, None);
+        let mut rng = Pcg64::seed_from_u64(4);
+        let mut trusses = lat.trusses.clone();
+        let policy = RefactorPolicy::LowRank { max_rank: 64 };
+        let new = || LowRankSolver::new(lat.a.clone(), Some(lat.signs.clone()), policy).unwrap();
+        let (mut on, mut off) = (new(), new());
+        off.certify = false;
+        let r = random_vec(&mut rng, lat.a.n());
+        for it in 0..25 {
+            for _ in 0..rng.random_range(1..=4usize) {
+                let t = rng.random_range(0..trusses.len());
+                let delta = -0.1 * trusses[t].k;
+                trusses[t].k += delta;
+                on.add_rank_one(t as u64, &trusses[t].b, delta);
+                off.add_rank_one(t as u64, &trusses[t].b, delta);
+            }
+            let (a, b) = (on.solve(&r).unwrap(), off.solve(&r).unwrap());
+            assert!(
+                same_bits(&a, &b),
+                "iteration {it}: certified and checked solutions differ"
+            );
+        }
+        let (p, q) = (on.profile(), off.profile());
+        assert!(p.certified > 0 && p.certified == p.low_rank_solves);
+        assert_eq!((q.certified, q.refinement_steps), (0, 0));
+        assert_eq!(p.refactorizations, q.refactorizations);
+    }
+
+    #[test]
+    fn certificate_catches_a_wrong_capacitance_solution() {
+        // x built from weights t perturbed by 10⁻⁸ (as a bad solve with C would
+        // give) has a backward error far above 10⁻¹⁴; the certificate's
+        // computed low-rank part sees it, and its bound still bounds η.
+        let lat = lattice(16, 16, 2, None);
+        let mut s = LowRankSolver::new(
+            lat.a.clone(),
+            Some(lat.signs.clone()),
+            RefactorPolicy::LowRank { max_rank: 64 },
+        )
+        .unwrap();
+        let mut rng = Pcg64::seed_from_u64(8);
+        for t in [3usize, 40, 41, 97] {
+            s.add_rank_one(t as u64, &lat.trusses[t].b, -0.5 * lat.trusses[t].k);
+        }
+        let r = random_vec(&mut rng, lat.a.n());
+        let x = s.solve(&r).unwrap();
+        assert_eq!(s.profile().certified, 1);
+        let (lr, bound) = certificate_of(&s, &r, &x);
+        assert!(lr <= REFINE_ETA && bound <= ACCEPT_ETA);
+        let (_, f) = s.f_cache.as_ref().unwrap();
+        let mut t = s.woodbury_weights(&s.by_cache);
+        for v in &mut t {
+            *v *= 1.0 + 1e-8;
+        }
+        let bad = s.factor.solve_from_forward(&s.w, &t, f);
+        let sc = s.scales.unwrap();
+        let (lr_bad, bound_bad) = s.certificate(&r, &bad, &t, f, sc);
+        let eta_bad = s.backward_error(&r, &bad, s.current_norm_bound(), &mut Vec::new());
+        assert!(
+            eta_bad > 1e3 * REFINE_ETA,
+            "the perturbation matters: η {eta_bad:e}"
+        );
+        assert!(
+            lr_bad > REFINE_ETA && eta_bad <= bound_bad,
+            "lr {lr_bad:e}, η {eta_bad:e}, bound {bound_bad:e}"
+        );
+        // The computed part carries the residual (it bounds ‖Σ b_j c_j‖∞ by Σ ‖b_j‖∞|c_j|).
+        assert!(
+            lr_bad >= 0.5 * eta_bad,
+            "lr {lr_bad:e} against η {eta_bad:e}"
+        );
     }
 
     #[test]
