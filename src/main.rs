@@ -420,6 +420,12 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
                 say!("  {:>7.3}  {name}", per_solve(s));
             }
             say!("  {:>7.3}  outside the linear solver", b.outside_solver_ms);
+            if p.certified > 0 {
+                say!(
+                    "largest backward-error bound a certificate accepted: {:.1e} (accepted up to 1e-10)",
+                    p.certified_bound_max
+                );
+            }
             say!("{}", serde_json::to_string(&b).unwrap_or_default());
             Ok(ExitCode::SUCCESS)
         }

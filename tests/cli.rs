@@ -625,6 +625,8 @@ fn bench_lattice_reports_its_json_and_checks_its_arguments() {
     let count = |k: &str| p[k].as_u64().unwrap_or_else(|| panic!("{k}: {last}"));
     assert!(count("low_rank_solves") <= count("solves"), "{last}");
     assert!(count("certified") <= count("low_rank_solves"), "{last}");
+    let bound = p["certified_bound_max"].as_f64().unwrap_or(f64::NAN);
+    assert!((0.0..=1e-10).contains(&bound), "{last}");
     assert_eq!(count("fallbacks"), 0, "{last}");
     let seconds: f64 = ["refactor_s", "columns_s", "backward_s", "check_s"]
         .iter()

@@ -935,7 +935,7 @@ impl LdltFactor {
 
     /// ‖L‖∞ and ‖|L| |D| |Lᵀ|‖∞ of the current factor, the scales of the
     /// rounding-error bound of [`LowRankSolver`]'s certificate: one pass over
-    /// L.  Column c's sum of |l_ic| gives v_c = |d_c| Σ_i |l_ic| (v = |D| |Lᵀ| 1)
+    /// L.  Column c's sum gives v_c = |d_c| (1 + Σ_{i>c} |l_ic|) (v = |D| |Lᵀ| 1)
     /// as soon as the column is read, so g = |L| v and the row sums of |L|
     /// accumulate in the same pass, contiguously per supernode (the pattern's
     /// rows are scattered once per supernode, not once per entry).
@@ -949,15 +949,23 @@ impl LdltFactor {
         for s in 0..bl.len() {
             let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
             let (plen, nr) = (pat.len(), nc + pat.len());
+            if nc == 1 {
+                // A single column (simplicial part): scatter it directly.
+                let vc = (1.0 + abs_sum4(&vals[1..])) / self.dinv[b0].abs();
+                g[b0] += vc;
+                for (&i, l) in pat.iter().zip(&vals[1..]) {
+                    rows[i as usize] += l.abs();
+                    g[i as usize] += l.abs() * vc;
+                }
+                continue;
+            }
             pat_rows.clear();
             pat_rows.resize(plen, 0.0);
             pat_g.clear();
             pat_g.resize(plen, 0.0);
             for c in 0..nc {
                 let col = &vals[c * nr..(c + 1) * nr];
-                let below = &col[c + 1..];
-                let vc =
-                    (1.0 + below.iter().map(|l| l.abs()).sum::<f64>()) / self.dinv[b0 + c].abs();
+                let vc = (1.0 + abs_sum4(&col[c + 1..])) / self.dinv[b0 + c].abs();
                 g[b0 + c] += vc;
                 for (q, l) in col[c + 1..nc].iter().enumerate() {
                     rows[b0 + c + 1 + q] += l.abs();
@@ -1868,6 +1876,8 @@ pub struct SolveProfile {
     pub refinement_steps: u64,
     /// Low-rank solves accepted on their certificate, without the full residual (module docs, "Certified acceptance").
     pub certified: u64,
+    /// The largest backward-error bound accepted by a certificate (0 if none): its margin below 10⁻¹⁰.
+    pub certified_bound_max: f64,
     /// Update columns brought up to date (sparse forward solves).
     pub new_columns: u64,
     /// Seconds in the cost model's decision (supernodes reached by the new columns).
@@ -2625,8 +2635,9 @@ impl LowRankSolver {
             }
         };
         let fac = &self.factor;
-        let norm = |v: &[f64]| v.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-        let (xn, rn, fnorm) = (norm(x), norm(r), norm(f));
+        let (Some(xn), Some(rn), Some(fnorm)) = (max_abs(x), max_abs(r), max_abs(f)) else {
+            return (f64::INFINITY, f64::INFINITY);
+        };
         // Low-rank part Σ_j b_j c_j, c_j = t_j − δ_j b_jᵀ x (eq. LR1), each c_j
         // with the rounding of its own evaluation added (p_j + 2 terms).
         let mut low_rank = 0.0;
@@ -2688,6 +2699,7 @@ impl LowRankSolver {
             self.profile.check_s += lap(&mut t);
             if low_rank <= REFINE_ETA && bound <= ACCEPT_ETA {
                 self.profile.certified += 1;
+                self.profile.certified_bound_max = self.profile.certified_bound_max.max(bound);
                 return LowRankOutcome::Solved(x);
             }
         }
@@ -2791,6 +2803,40 @@ fn dot4(a: &[f64], x: impl Fn(usize) -> f64) -> f64 {
     for (c, a4) in chunks.enumerate() {
         for l in 0..4 {
             s[l] += a4[l] * x(4 * c + l);
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// ‖a‖∞, or `None` when an entry is not finite; in four lanes (a single
+/// running maximum is a chain of dependent comparisons).
+fn max_abs(a: &[f64]) -> Option<f64> {
+    let (mut m, mut bad) = ([0.0f64; 4], [false; 4]);
+    let chunks = a.chunks_exact(4);
+    for &v in chunks.remainder() {
+        let x = v.abs();
+        m[0] = if x > m[0] { x } else { m[0] };
+        bad[0] |= !x.is_finite();
+    }
+    for a4 in chunks {
+        for l in 0..4 {
+            let x = a4[l].abs();
+            m[l] = if x > m[l] { x } else { m[l] };
+            bad[l] |= !x.is_finite();
+        }
+    }
+    (!bad.iter().any(|&b| b)).then(|| m[0].max(m[1]).max(m[2].max(m[3])))
+}
+
+/// Σ |a_k| in four independent partial sums (as [`dot4s`]).
+#[inline(always)]
+fn abs_sum4(a: &[f64]) -> f64 {
+    let base = a.len() - a.len() % 4;
+    let tail: f64 = a[base..].iter().map(|v| v.abs()).sum();
+    let mut s = [0.0f64; 4];
+    for a4 in a.chunks_exact(4) {
+        for l in 0..4 {
+            s[l] += a4[l].abs();
         }
     }
     (s[0] + s[1]) + (s[2] + s[3]) + tail
@@ -3434,6 +3480,7 @@ mod tests {
             // The bound is not vacuous here: every low-rank solve was accepted on it.
             assert_eq!(p.certified, p.low_rank_solves);
             assert_eq!(certified_bounds.len() as u64, p.low_rank_solves);
+            assert!(p.certified == 0 || p.certified_bound_max == worst_bound);
         }
         (out, s.refactorizations(), worst, changed)
     }
@@ -3887,6 +3934,14 @@ mod tests {
             lr_bad >= 0.5 * eta_bad,
             "lr {lr_bad:e} against η {eta_bad:e}"
         );
+        // A non-finite entry anywhere (here one no update column touches) is never certified.
+        let t = s.woodbury_weights(&s.by_cache);
+        let untouched = (0..x.len())
+            .find(|i| s.updates.iter().all(|u| !u.idx.contains(i)))
+            .unwrap();
+        let mut nan = x.clone();
+        nan[untouched] = f64::NAN;
+        assert_eq!(s.certificate(&r, &nan, &t, f, sc).1, f64::INFINITY);
     }
 
     #[test]
