@@ -143,7 +143,7 @@
 //! part is at most 10⁻¹⁴ (the refinement threshold, so no refinement is
 //! skipped on its account) and the bound at most 10⁻¹⁰ (the acceptance
 //! threshold); otherwise η is computed and refined as for a direct solve.
-//! The bound is pessimistic (about 10⁻¹² at L = 64, where η itself is
+//! The bound is pessimistic (up to 5·10⁻¹² at L = 64, where η itself is
 //! ≈ 10⁻¹⁹), but it is a bound: what it accepts, the full check would have
 //! accepted too, and where the full check would not have refined (η ≤ 10⁻¹⁴,
 //! every solve of the lattice runs so far) the solution is the same to the
@@ -2635,6 +2635,11 @@ impl LowRankSolver {
             }
         };
         let fac = &self.factor;
+        let k = self.updates.len();
+        // Every held column needs its weight and its ‖w_j‖∞ (a zip would drop the rest silently).
+        if t.len() != k || self.w.col_max.len() != k {
+            return (f64::INFINITY, f64::INFINITY);
+        }
         let (Some(xn), Some(rn), Some(fnorm)) = (max_abs(x), max_abs(r), max_abs(f)) else {
             return (f64::INFINITY, f64::INFINITY);
         };
@@ -2658,7 +2663,6 @@ impl LowRankSolver {
         // most max_row_count terms), f − W t (k + 1 terms), D⁻¹ (two roundings),
         // the backward solve (columns of max_col_count terms) and the
         // factorization itself (entries of at most max_row_count + 3 roundings).
-        let k = self.updates.len();
         let triangular = sc.l_inf * (gamma(fac.max_row_count) + gamma(k + 1) + gamma(3)) * s
             + (gamma(fac.max_col_count) + gamma(fac.max_row_count + 3)) * sc.ldl_inf * xn;
         let denom = self.current_norm_bound() * xn + rn;
