@@ -29,6 +29,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 force: false,
                 progress: false,
                 lean: true,
+                ..Default::default()
             };
             Some(PathBuf::from(run_to_dir(scenario, &opts)?.out_dir))
         }
@@ -55,7 +56,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         contents.ticks.len(),
         sizes.len(),
     );
-    let replayed = rupture::replay::replay(&contents)?;
+    let replayed = rupture::replay::replay(&contents, Default::default())?;
     match replayed.digest_matches() {
         Some(true) => println!(
             "replayed state digest {:016x} equals the logged one",

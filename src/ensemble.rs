@@ -496,6 +496,7 @@ fn work_on(dir: &Path, spec: &EnsembleSpec, i: u64) -> Result<Worked, RunError> 
         force: false,
         progress: false,
         lean: true,
+        ..Default::default()
     };
     run_in_locked_dir(scenario, lock, &opts).map(|s| Worked::Ran(Box::new(s)))
 }

@@ -190,6 +190,8 @@ pub struct ExportOptions {
     pub ticks: Option<PathBuf>,
     /// Replace existing output files.
     pub force: bool,
+    /// What the log's scenario may exceed (`--allow-large`, `--allow-long`).
+    pub allow: crate::resources::Allowances,
 }
 
 /// What an export wrote.
@@ -787,7 +789,7 @@ pub fn export(
     opts: &ExportOptions,
 ) -> Result<Exported, ExportError> {
     check_outputs(log, opts)?;
-    let sim = simulation_of(contents)?;
+    let sim = simulation_of(contents, opts.allow)?;
     let model = sim.handler.model().to_string();
     let positions = sim
         .handler

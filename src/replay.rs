@@ -6,6 +6,7 @@ use crate::kernel::scheduler::drive_tick;
 use crate::kernel::{
     KernelError, RunEnd, RuptureEvent, SinkError, ThresholdSource, TickRecord, TickSink,
 };
+use crate::resources::Allowances;
 use crate::simulation::{FromLogError, RunError, Simulation};
 
 /// A log that cannot be replayed.
@@ -30,15 +31,20 @@ pub enum ReplayError {
     },
 }
 
-/// Build the simulation of a log's header with the logged disorder (no RNG).
-pub fn simulation_of(contents: &LogContents) -> Result<Simulation, ReplayError> {
-    Simulation::from_log(contents).map_err(ReplayError::Scenario)
+/// Build the simulation of a log's header with the logged disorder (no RNG),
+/// its resources checked ([`Simulation::from_log`]; `allow` lifts the check).
+pub fn simulation_of(contents: &LogContents, allow: Allowances) -> Result<Simulation, ReplayError> {
+    Simulation::from_log(contents, allow).map_err(ReplayError::Scenario)
 }
 
 /// Rebuild the model by applying the logged ticks with `tick < before`
 /// (all ticks when `None`).
-pub fn rebuild(contents: &LogContents, before: Option<u64>) -> Result<Simulation, ReplayError> {
-    let mut sim = simulation_of(contents)?;
+pub fn rebuild(
+    contents: &LogContents,
+    before: Option<u64>,
+    allow: Allowances,
+) -> Result<Simulation, ReplayError> {
+    let mut sim = simulation_of(contents, allow)?;
     for record in &contents.ticks {
         if before.is_some_and(|b| record.tick >= b) {
             break;
@@ -102,8 +108,8 @@ impl std::fmt::Display for ReplaySummary {
 }
 
 /// Rebuild the final state from the logged events alone.
-pub fn replay(contents: &LogContents) -> Result<ReplaySummary, ReplayError> {
-    let sim = rebuild(contents, None)?;
+pub fn replay(contents: &LogContents, allow: Allowances) -> Result<ReplaySummary, ReplayError> {
+    let sim = rebuild(contents, None, allow)?;
     let (ticks, avalanches, events) = sim.kernel.totals();
     Ok(ReplaySummary {
         ticks,
@@ -359,7 +365,11 @@ impl std::fmt::Display for AvalancheTrace {
 /// Rebuild the state just before avalanche `k` (1-based) and re-run that
 /// avalanche live: thresholds are searched live, redrawn thresholds come from
 /// the log, and the result is compared with the logged avalanche.
-pub fn trace_avalanche(contents: &LogContents, k: u64) -> Result<AvalancheTrace, ReplayError> {
+pub fn trace_avalanche(
+    contents: &LogContents,
+    k: u64,
+    allow: Allowances,
+) -> Result<AvalancheTrace, ReplayError> {
     let avalanches: Vec<&TickRecord> = contents
         .ticks
         .iter()
@@ -371,7 +381,7 @@ pub fn trace_avalanche(contents: &LogContents, k: u64) -> Result<AvalancheTrace,
             available: avalanches.len() as u64,
         });
     };
-    let mut sim = rebuild(contents, Some(logged.tick))?;
+    let mut sim = rebuild(contents, Some(logged.tick), allow)?;
     if let crate::kernel::DriveMode::QuasistaticExtremal { .. } = sim.scenario.drive() {
         // The live run asked for the trigger before this tick: so do we.
         sim.handler
@@ -557,8 +567,8 @@ pub fn header_difference(live: &LogHeader, logged: &LogHeader) -> Option<Differe
 
 /// Re-simulate the scenario of the log (with its seed and the RNG) and
 /// compare every event and the end of the run with the log.
-pub fn verify(contents: &LogContents) -> Result<VerifyReport, ReplayError> {
-    let mut sim = simulation_of(contents)?;
+pub fn verify(contents: &LogContents, allow: Allowances) -> Result<VerifyReport, ReplayError> {
+    let mut sim = simulation_of(contents, allow)?;
     if let Some(d) = header_difference(&sim.header(), &contents.header) {
         return Ok(VerifyReport {
             ticks: 0,

@@ -37,6 +37,9 @@ pub struct RunOptions {
     /// Skip figures and field stations (PNG, VTU): the log, the CSV files and
     /// the summary are still written. Ensembles use it.
     pub lean: bool,
+    /// What the scenario may exceed (`--allow-large`, `--allow-long`); a
+    /// resumed run's logged scenario is checked like a new one.
+    pub allow: crate::resources::Allowances,
 }
 
 /// `summary.json` of a run.
@@ -151,7 +154,7 @@ pub fn resume_dir(dir: &Path, opts: &RunOptions) -> Result<Summary, RunError> {
         .into());
     }
     let mut sim = match &contents {
-        Some(c) => Simulation::from_log(c).map_err(|e| ResumeError::Header {
+        Some(c) => Simulation::from_log(c, opts.allow).map_err(|e| ResumeError::Header {
             path: log_path.display().to_string(),
             message: e.to_string(),
         })?,

@@ -88,6 +88,10 @@ pub enum FromLogError {
     /// The header's scenario is not one this build accepts.
     #[error("{}", .0.message)]
     Scenario(ScenarioError),
+    /// The header's scenario would not fit in memory or plans too many ticks
+    /// (a log can carry any scenario; it is checked like a scenario file).
+    #[error(transparent)]
+    Resources(#[from] crate::resources::ResourceError),
     /// The model cannot be built from it.
     #[error(transparent)]
     Build(Box<RunError>),
@@ -140,8 +144,13 @@ impl Simulation {
     }
 
     /// Rebuild the simulation a log was written by: its header's scenario
-    /// (checked against the header's hash) and its logged disorder.
-    pub fn from_log(contents: &LogContents) -> Result<Self, FromLogError> {
+    /// (checked against the header's hash, and against this machine's memory
+    /// and the tick bound like any scenario; `allow` lifts those) and its
+    /// logged disorder.
+    pub fn from_log(
+        contents: &LogContents,
+        allow: crate::resources::Allowances,
+    ) -> Result<Self, FromLogError> {
         let h = &contents.header;
         let computed = fnv64(h.scenario_toml.as_bytes());
         if computed != h.scenario_hash {
@@ -152,6 +161,7 @@ impl Simulation {
         }
         let scenario =
             Scenario::from_toml(&h.scenario_toml, "log header").map_err(FromLogError::Scenario)?;
+        scenario.check_resources(1, allow)?;
         Self::with_disorder(scenario, contents.disorder.clone())
             .map_err(|e| FromLogError::Build(Box::new(e)))
     }

@@ -72,9 +72,14 @@ fn beam_logs_replay_and_verify() {
     assert!(profiles.starts_with("time,x,v\n"));
     // Stations 0.005 and the end (0.01): 401 nodes each.
     assert_eq!(profiles.lines().count(), 1 + 2 * 401);
-    assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -88,7 +93,9 @@ fn beam_avalanche_replays_live() {
     assert!(n >= 3);
     for k in [1, n / 2, n] {
         assert_eq!(
-            replay::trace_avalanche(&log, k).unwrap().difference,
+            replay::trace_avalanche(&log, k, Default::default())
+                .unwrap()
+                .difference,
             None,
             "avalanche {k}"
         );
@@ -238,7 +245,7 @@ fn multi_branch_laws_run_through_their_branches() {
             "{name}: monotone front"
         );
         assert_eq!(
-            replay::verify(&log).unwrap().verdict,
+            replay::verify(&log, Default::default()).unwrap().verdict,
             replay::Verdict::Identical,
             "{name}"
         );

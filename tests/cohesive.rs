@@ -108,12 +108,22 @@ fn cohesive_logs_are_deterministic_and_verify() {
     }
     let log = rupture::kernel::log::read_log(&dir.join("a/events.rlog")).unwrap();
     assert!(log.ticks.iter().any(|t| !t.events.is_empty()));
-    assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
-    assert_eq!(replay::trace_avalanche(&log, 1).unwrap().difference, None);
+    assert_eq!(
+        replay::trace_avalanche(&log, 1, Default::default())
+            .unwrap()
+            .difference,
+        None
+    );
     let lines: Vec<String> = log
         .ticks
         .iter()
@@ -245,7 +255,7 @@ fn dynamic_hydraulic_smoke_advances_and_verifies() {
         );
     }
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
     let spec = std::fs::read_to_string(dir.join("spectrum.csv")).unwrap();

@@ -474,12 +474,12 @@ fn replay_equals_live_and_verify_is_identical() {
         run_dir(small(name, &[]), &dir);
         let log = read_log(&dir.join("events.rlog")).unwrap();
         assert!(log.is_complete());
-        let s = replay::replay(&log).unwrap();
+        let s = replay::replay(&log, Default::default()).unwrap();
         assert_eq!(s.digest_matches(), Some(true), "{name}");
-        let v = replay::verify(&log).unwrap();
+        let v = replay::verify(&log, Default::default()).unwrap();
         assert_eq!(v.verdict, replay::Verdict::Identical, "{name}");
         assert_eq!(v.events, log.end.as_ref().unwrap().events);
-        let t = replay::trace_avalanche(&log, 3).unwrap();
+        let t = replay::trace_avalanche(&log, 3, Default::default()).unwrap();
         assert_eq!(t.difference, None, "{name}");
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -514,7 +514,7 @@ fn an_altered_log_is_reported_at_the_altered_event() {
         .unwrap();
     log.ticks[ti].events[ei].stress *= 1.0 + 1e-12;
     let tick = log.ticks[ti].tick;
-    match replay::verify(&log).unwrap().verdict {
+    match replay::verify(&log, Default::default()).unwrap().verdict {
         replay::Verdict::Differs(d) => {
             assert_eq!(
                 (d.tick, d.event, d.field.as_str()),
@@ -543,7 +543,7 @@ fn a_killed_run_leaves_a_log_readable_up_to_the_last_frame() {
             "{msg}"
         );
         // Verify compares the readable prefix and says it is only a prefix.
-        let v = replay::verify(&part).unwrap();
+        let v = replay::verify(&part, Default::default()).unwrap();
         assert!(
             matches!(v.verdict, replay::Verdict::PrefixIdentical(_)),
             "{:?}",

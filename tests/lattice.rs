@@ -181,13 +181,23 @@ fn lattice_logs_are_deterministic_and_verify() {
     assert!(a == b, "byte-identical logs");
     let log = read_log(&dir.join("a/events.rlog")).unwrap();
     assert!(log.ticks.iter().any(|t| !t.events.is_empty()));
-    assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
     let k = log.ticks.iter().filter(|t| !t.events.is_empty()).count() as u64;
-    assert_eq!(replay::trace_avalanche(&log, k).unwrap().difference, None);
+    assert_eq!(
+        replay::trace_avalanche(&log, k, Default::default())
+            .unwrap()
+            .difference,
+        None
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -224,12 +234,22 @@ fn extremal_drive_hits_thresholds_exactly() {
     }
     assert!(ticks.iter().filter(|t| t.load > ticks[0].load).count() > 0);
     let (_, log, dir) = common::run_logged(s, "lattice-ext");
-    assert_eq!(replay::replay(&log).unwrap().digest_matches(), Some(true));
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
-    assert_eq!(replay::trace_avalanche(&log, 20).unwrap().difference, None);
+    assert_eq!(
+        replay::trace_avalanche(&log, 20, Default::default())
+            .unwrap()
+            .difference,
+        None
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -287,7 +307,7 @@ fn heavy_damage_stays_finite_and_replays() {
     assert!(broken > 0.1, "the lattice is heavily broken ({broken})");
     assert_finite_observables(&log);
     assert_eq!(
-        replay::verify(&log).unwrap().verdict,
+        replay::verify(&log, Default::default()).unwrap().verdict,
         replay::Verdict::Identical
     );
     let _ = std::fs::remove_dir_all(&dir);

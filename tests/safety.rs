@@ -484,6 +484,69 @@ fn verify_sees_edited_ticks_and_headers() {
     assert!(text(&o).contains("header.model"), "{}", text(&o));
 }
 
+/// `rupture ARGS` with `RUPTURE_MEMORY_LIMIT` set.
+fn rupture_limited(args: &[&str], limit: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rupture"))
+        .args(args)
+        .env("RUPTURE_MEMORY_LIMIT", limit)
+        .output()
+        .unwrap()
+}
+
+/// A log carries a whole scenario: every command that rebuilds its model
+/// checks that scenario's memory plan first, as `run` does (exit 2, naming
+/// the estimate and the limit), and `--allow-large` lifts the check. A
+/// hostile header (2³¹ fibers, hash recomputed) is refused before anything
+/// is allocated.
+#[test]
+fn commands_that_rebuild_a_logged_model_check_its_memory_first() {
+    let dir = tmp("log-resources");
+    let run = dir.join("run");
+    assert!(small_run(&run, &[]).status.success());
+    let log = run.join("events.rlog");
+    let html = dir.join("view.html");
+    let events = dir.join("events.csv");
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["replay", s(&log)],
+        vec!["replay", s(&log), "--verify"],
+        vec!["replay", s(&log), "--avalanche", "1"],
+        vec!["view", s(&run), "--out", s(&html)],
+        vec!["export", s(&log), "--events", s(&events)],
+    ];
+    for args in &commands {
+        let o = rupture_limited(args, "1k");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("limit is 1.0 KiB (RUPTURE_MEMORY_LIMIT=1k)"),
+            "{args:?}: {}",
+            text(&o)
+        );
+        let mut allowed = vec!["--allow-large"];
+        allowed.extend_from_slice(args);
+        let o = rupture_limited(&allowed, "1k");
+        assert!(o.status.success(), "{allowed:?}: {}", text(&o));
+    }
+    assert!(!html.exists() || std::fs::metadata(&html).unwrap().len() > 0);
+
+    let hostile = dir.join("hostile.rlog");
+    rewrite(&log, &hostile, |f| {
+        if let Frame::Header(h) = f {
+            h.scenario_toml = h
+                .scenario_toml
+                .replace("fibers = 3000", "fibers = 2147483648");
+            h.scenario_hash = rupture::kernel::digest::fnv64(h.scenario_toml.as_bytes());
+        }
+    });
+    for args in [
+        vec!["replay", s(&hostile)],
+        vec!["replay", s(&hostile), "--verify"],
+    ] {
+        let o = rupture_limited(&args, "4G");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(text(&o).contains("needs an estimated"), "{}", text(&o));
+    }
+}
+
 /// `run NAME --out OUT --quiet --set KV...`.
 fn run_args<'a>(name: &'a str, out: &'a Path, sets: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec!["run", name, "--out", s(out), "--quiet"];

@@ -26,11 +26,12 @@ pub struct Args {
 
 impl Subcommand for Args {
     /// Check the outputs, read the log (warning about damage), write the tables.
-    fn run(&self, _ctx: &Context) -> Result<ExitCode, Failure> {
+    fn run(&self, ctx: &Context) -> Result<ExitCode, Failure> {
         let opts = ExportOptions {
             events: self.events.clone(),
             ticks: self.ticks.clone(),
             force: self.force,
+            allow: ctx.allow,
         };
         let fail = |e: ExportError| Failure(e.exit_code(), e.to_string());
         export::check_outputs(&log_path(&self.log_file), &opts).map_err(fail)?;

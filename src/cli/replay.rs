@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use rupture::replay::{self, ReplayError, Verdict};
+use rupture::simulation::FromLogError;
 
 use super::{Context, Failure, Subcommand, Touched, bad_input, load_log, log_path, whole_or_part};
 
@@ -26,7 +27,7 @@ pub struct Args {
 }
 
 impl Subcommand for Args {
-    fn run(&self, _ctx: &Context) -> Result<ExitCode, Failure> {
+    fn run(&self, ctx: &Context) -> Result<ExitCode, Failure> {
         let (path, contents) = load_log(&self.log_file)?;
         let h = &contents.header;
         say!(
@@ -39,14 +40,19 @@ impl Subcommand for Args {
             h.element_count,
             h.crate_version
         );
-        let fail = |e: ReplayError| Failure(1, e.to_string());
+        // A logged scenario too large for this machine is refused like a
+        // scenario file (exit 2); anything else that stops a replay is 1.
+        let fail = |e: ReplayError| match e {
+            ReplayError::Scenario(FromLogError::Resources(_)) => bad_input(e),
+            e => Failure(1, e.to_string()),
+        };
         if self.verify {
-            let report = replay::verify(&contents).map_err(fail)?;
+            let report = replay::verify(&contents, ctx.allow).map_err(fail)?;
             say!("{report}");
             return Ok(whole_or_part(report.verdict == Verdict::Identical));
         }
         if let Some(k) = self.avalanche {
-            let trace = replay::trace_avalanche(&contents, k).map_err(|e| match e {
+            let trace = replay::trace_avalanche(&contents, k, ctx.allow).map_err(|e| match e {
                 ReplayError::NoSuchAvalanche { .. } => bad_input(e),
                 e => fail(e),
             })?;
@@ -55,7 +61,7 @@ impl Subcommand for Args {
         }
         // A damaged or unfinished log replays as far as it reads, and exits 1.
         let whole = contents.is_complete();
-        let summary = replay::replay(&contents).map_err(fail)?;
+        let summary = replay::replay(&contents, ctx.allow).map_err(fail)?;
         say!("{summary}");
         Ok(whole_or_part(
             whole && summary.digest_matches() == Some(true),

@@ -44,6 +44,7 @@ impl Subcommand for Args {
             force: self.force,
             progress: !self.quiet,
             lean: false,
+            allow: ctx.allow,
         };
         let summary = match &self.resume {
             Some(dir) => resume_dir(dir, &opts),

@@ -25,9 +25,10 @@ pub struct Args {
 }
 
 impl Subcommand for Args {
-    fn run(&self, _ctx: &Context) -> Result<ExitCode, Failure> {
+    fn run(&self, ctx: &Context) -> Result<ExitCode, Failure> {
         let opts = ViewOptions {
             max_frames: self.max_frames,
+            allow: ctx.allow,
         };
         let r = write_view(&self.run, self.out.as_deref(), self.force, &opts)
             .map_err(|e| Failure(e.exit_code(), e.to_string()))?;

@@ -107,12 +107,15 @@ impl ViewError {
 pub struct ViewOptions {
     /// Most field frames to embed (0: none, and no replay).
     pub max_frames: usize,
+    /// What the log's scenario may exceed (`--allow-large`, `--allow-long`).
+    pub allow: crate::resources::Allowances,
 }
 
 impl Default for ViewOptions {
     fn default() -> Self {
         Self {
             max_frames: DEFAULT_MAX_FRAMES,
+            allow: crate::resources::Allowances::default(),
         }
     }
 }
@@ -414,7 +417,7 @@ pub fn frame_indices(ticks: usize, max_frames: usize) -> Vec<usize> {
 /// Build the embedded data from a log (replaying it for the field frames).
 pub fn view_data(contents: &LogContents, opts: &ViewOptions) -> Result<ViewData, ReplayError> {
     let h = &contents.header;
-    let mut sim = replay::simulation_of(contents)?;
+    let mut sim = replay::simulation_of(contents, opts.allow)?;
     let model = h.model.clone();
     let mut lattice = sim
         .handler
