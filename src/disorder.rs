@@ -4,6 +4,7 @@
 //! inverse transform from one uniform variate each, so the stream of
 //! thresholds is a documented function of the random stream.
 
+use crate::kernel::ConfigError;
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -12,13 +13,14 @@ use serde::{Deserialize, Serialize};
 pub fn check_thresholds(
     thresholds: &[f64],
     expected: usize,
-    elements: &str,
+    elements: &'static str,
 ) -> Result<(), crate::kernel::HandlerError> {
     if thresholds.len() != expected {
-        return Err(crate::kernel::HandlerError::Drive(format!(
-            "{} thresholds for {expected} {elements}",
-            thresholds.len()
-        )));
+        return Err(crate::kernel::HandlerError::Disorder {
+            expected,
+            got: thresholds.len(),
+            elements,
+        });
     }
     match thresholds
         .iter()
@@ -60,12 +62,15 @@ impl Default for ThresholdDistribution {
 
 impl ThresholdDistribution {
     /// Check the parameters; `key` names the scenario key in the message.
-    pub fn validate(&self, key: &str) -> Result<(), String> {
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
         let finite = |name: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(format!("{key}.{name} must be finite (got {v})"))
+                Err(ConfigError::NotFinite {
+                    key: format!("{key}.{name}"),
+                    value: v,
+                })
             }
         };
         match *self {
@@ -73,11 +78,17 @@ impl ThresholdDistribution {
                 finite("min", min)?;
                 finite("max", max)?;
                 if min < 0.0 {
-                    return Err(format!("{key}.min must be ≥ 0 (got {min})"));
+                    return Err(ConfigError::rule(
+                        format!("{key}.min"),
+                        format!("{key}.min must be ≥ 0 (got {min})"),
+                    ));
                 }
                 if max <= min {
-                    return Err(format!(
-                        "{key}.max must be greater than {key}.min (got min = {min}, max = {max})"
+                    return Err(ConfigError::rule(
+                        format!("{key}.max"),
+                        format!(
+                            "{key}.max must be greater than {key}.min (got min = {min}, max = {max})"
+                        ),
                     ));
                 }
                 Ok(())
@@ -86,10 +97,16 @@ impl ThresholdDistribution {
                 finite("shape", shape)?;
                 finite("scale", scale)?;
                 if shape <= 0.0 {
-                    return Err(format!("{key}.shape must be > 0 (got {shape})"));
+                    return Err(ConfigError::rule(
+                        format!("{key}.shape"),
+                        format!("{key}.shape must be > 0 (got {shape})"),
+                    ));
                 }
                 if scale <= 0.0 {
-                    return Err(format!("{key}.scale must be > 0 (got {scale})"));
+                    return Err(ConfigError::rule(
+                        format!("{key}.scale"),
+                        format!("{key}.scale must be > 0 (got {scale})"),
+                    ));
                 }
                 Ok(())
             }
@@ -182,7 +199,8 @@ mod tests {
     fn validation_names_the_key() {
         let e = ThresholdDistribution::Uniform { min: 1.0, max: 0.5 }
             .validate("fiber_bundle.threshold")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fiber_bundle.threshold.max"), "{e}");
         let e = ThresholdDistribution::Weibull {
             shape: f64::NAN,
@@ -190,6 +208,8 @@ mod tests {
         }
         .validate("t")
         .unwrap_err();
+        assert_eq!(e.key(), "t.shape");
+        let e = e.to_string();
         assert!(e.contains("t.shape must be finite"), "{e}");
     }
 }

@@ -379,17 +379,33 @@ pub fn check_bootstrap(
 }
 
 /// `--jobs J` is between 1 and [`MAX_JOBS`].
-pub fn check_jobs(jobs: usize) -> Result<usize, String> {
+pub fn check_jobs(jobs: usize) -> Result<usize, JobsError> {
     if jobs == 0 {
-        return Err("--jobs must be ≥ 1 (got 0)".into());
+        return Err(JobsError::Zero);
     }
     if jobs > MAX_JOBS {
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-        return Err(format!(
-            "--jobs {jobs} is more than the {MAX_JOBS} worker threads allowed (this machine has {cores} cores; more threads than cores only add overhead)"
-        ));
+        return Err(JobsError::TooMany { jobs, cores });
     }
     Ok(jobs)
+}
+
+/// A `--jobs` value outside 1 to [`MAX_JOBS`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum JobsError {
+    /// `--jobs 0`.
+    #[error("--jobs must be ≥ 1 (got 0)")]
+    Zero,
+    /// More than [`MAX_JOBS`].
+    #[error(
+        "--jobs {jobs} is more than the {MAX_JOBS} worker threads allowed (this machine has {cores} cores; more threads than cores only add overhead)"
+    )]
+    TooMany {
+        /// Threads asked.
+        jobs: usize,
+        /// Cores of this machine.
+        cores: usize,
+    },
 }
 
 #[cfg(test)]
@@ -514,7 +530,7 @@ mod tests {
     fn jobs_and_bootstraps_are_capped() {
         assert!(check_jobs(0).is_err());
         assert_eq!(check_jobs(4), Ok(4));
-        let e = check_jobs(100_000).unwrap_err();
+        let e = check_jobs(100_000).unwrap_err().to_string();
         assert!(e.contains("--jobs 100000") && e.contains("256"), "{e}");
         let e = check_bootstrap(100_000_000_000, 100_000, 2, Allowances::default()).unwrap_err();
         assert!(e.to_string().contains("--bootstrap 100000000000"), "{e}");

@@ -27,7 +27,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::kernel::{CascadeConfig, DriveMode};
+use crate::kernel::{CascadeConfig, ConfigError, DriveMode};
 use crate::solvers::beam::{BeamConfig, OutputConfig, TimeConfig};
 use crate::solvers::cohesive::CohesiveConfig;
 use crate::solvers::fiber_bundle::FiberBundleConfig;
@@ -282,10 +282,10 @@ pub struct ScenarioFile {
 }
 
 impl TryFrom<ScenarioFile> for Scenario {
-    type Error = String;
+    type Error = ConfigError;
 
     /// The scenario of a file whose tables configure exactly its solver.
-    fn try_from(f: ScenarioFile) -> Result<Self, String> {
+    fn try_from(f: ScenarioFile) -> Result<Self, ConfigError> {
         let solver = SolverConfig::from_sections(
             f.scenario.solver.0,
             SolverSections {
@@ -401,10 +401,11 @@ impl Scenario {
                 )
             })?;
         }
-        let scenario = Scenario::try_from(file).map_err(|m| ScenarioError::new(origin, m))?;
+        let scenario =
+            Scenario::try_from(file).map_err(|m| ScenarioError::new(origin, m.to_string()))?;
         scenario
             .validate()
-            .map_err(|m| ScenarioError::new(origin, m))?;
+            .map_err(|m| ScenarioError::new(origin, m.to_string()))?;
         Ok(scenario)
     }
 
@@ -431,7 +432,7 @@ impl Scenario {
     }
 
     /// Check every value; the message names the key and what would be valid.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let name = &self.scenario.name;
         if name.is_empty()
             || !name
@@ -439,29 +440,47 @@ impl Scenario {
                 .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
             || name.starts_with('.')
         {
-            return Err(format!(
-                "scenario.name must be a non-empty name of letters, digits, '_', '-' or '.' not starting with '.' (got {})",
-                crate::units::excerpt(name)
+            return Err(ConfigError::rule(
+                "scenario.name",
+                format!(
+                    "scenario.name must be a non-empty name of letters, digits, '_', '-' or '.' not starting with '.' (got {})",
+                    crate::units::excerpt(name)
+                ),
             ));
         }
         if name.len() > 200 {
-            return Err(format!(
-                "scenario.name is {} bytes long; it names the output directory, at most 200 bytes (got {})",
-                name.len(),
-                crate::units::excerpt(name)
+            return Err(ConfigError::rule(
+                "scenario.name",
+                format!(
+                    "scenario.name is {} bytes long; it names the output directory, at most 200 bytes (got {})",
+                    name.len(),
+                    crate::units::excerpt(name)
+                ),
             ));
         }
         if self.cascade.max_iterations == 0 {
-            return Err("cascade.max_iterations must be ≥ 1 (got 0)".into());
+            return Err(ConfigError::rule(
+                "cascade.max_iterations",
+                "cascade.max_iterations must be ≥ 1 (got 0)",
+            ));
         }
         let solver = self.solver.as_solver();
         match (&self.drive, solver.implied_drive()) {
             (Some(d), None) => d.validate()?,
-            (None, None) => return Err("the scenario needs a [drive] section".into()),
+            (None, None) => {
+                return Err(ConfigError::MissingSection {
+                    section: "drive",
+                    needed_by: "the scenario".into(),
+                    what: "",
+                });
+            }
             (Some(_), Some((_, section))) => {
-                return Err(format!(
-                    "a {} scenario is driven by {section}, not [drive] (remove [drive])",
-                    solver.name()
+                return Err(ConfigError::rule(
+                    "drive",
+                    format!(
+                        "a {} scenario is driven by {section}, not [drive] (remove [drive])",
+                        solver.name()
+                    ),
                 ));
             }
             (None, Some(_)) => {}

@@ -124,7 +124,7 @@ impl Simulation {
     pub fn with_disorder(scenario: Scenario, disorder: Vec<f64>) -> Result<Self, RunError> {
         scenario.validate().map_err(|message| ScenarioError {
             origin: scenario.scenario.name.clone(),
-            message,
+            message: message.to_string(),
         })?;
         let drive = scenario.drive();
         let handler = scenario

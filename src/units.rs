@@ -212,6 +212,153 @@ pub const MAX_QUANTITY_BYTES: usize = 200;
 /// Deepest nesting of parentheses accepted in a unit (the parser recurses once per level).
 pub const MAX_UNIT_DEPTH: usize = 8;
 
+/// A unit expression that cannot be read; every variant quotes the unit
+/// ([`cut`] to [`QUOTE_CHARS`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UnitError {
+    /// More than [`MAX_UNIT_DEPTH`] nested parentheses.
+    #[error("cannot read the unit `{unit}`: parentheses nested more than {MAX_UNIT_DEPTH} deep")]
+    TooDeep {
+        /// The unit.
+        unit: String,
+    },
+    /// A `(` without its `)`.
+    #[error("cannot read the unit `{unit}`: a `(` is not closed")]
+    Unclosed {
+        /// The unit.
+        unit: String,
+    },
+    /// A symbol that is not a unit.
+    #[error("cannot read the unit `{unit}`: unknown unit `{symbol}` (known: {SYMBOLS})")]
+    Unknown {
+        /// The unit.
+        unit: String,
+        /// The unknown symbol.
+        symbol: String,
+    },
+    /// Something else where a factor should start.
+    #[error("cannot read the unit `{unit}`: expected a unit symbol, `1` or `(`")]
+    NoFactor {
+        /// The unit.
+        unit: String,
+    },
+    /// `^` without an integer of at most 1000.
+    #[error("cannot read the unit `{unit}`: `^` must be followed by an integer (at most 1000)")]
+    Power {
+        /// The unit.
+        unit: String,
+    },
+    /// Text left over after a complete unit.
+    #[error("cannot read the unit `{unit}`: unexpected `{rest}`")]
+    Unexpected {
+        /// The unit.
+        unit: String,
+        /// What follows the unit.
+        rest: String,
+    },
+}
+
+/// What a quantity key accepts, for messages: "Stress here is a number in
+/// MPa (mm–N–MPa–s) or a string such as \"1 MPa\"".
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid {
+    /// The kind ("a stress").
+    pub kind: &'static str,
+    /// Its unit in the section's system.
+    pub unit: &'static str,
+    /// The system's name.
+    pub system: &'static str,
+}
+
+impl fmt::Display for Valid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} here is a number in {} ({}) or a string such as \"1 {}\"",
+            capitalized(self.kind),
+            self.unit,
+            self.system,
+            self.unit
+        )
+    }
+}
+
+/// A quantity string (`"<number> <unit>"`) that is not valid for its key;
+/// `text` is the quoted [`excerpt`], `valid` what would be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QuantityError {
+    /// Longer than [`MAX_QUANTITY_BYTES`].
+    #[error(
+        "{text} is {bytes} bytes long; a quantity is a number and a unit of at most {MAX_QUANTITY_BYTES} bytes. {valid}"
+    )]
+    TooLong {
+        /// The text.
+        text: String,
+        /// Its length.
+        bytes: usize,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// No number at the start.
+    #[error("{text} does not start with a number. {valid}")]
+    NoNumber {
+        /// The text.
+        text: String,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// A number without a unit.
+    #[error("{text} has no unit: write the number unquoted or add its unit. {valid}")]
+    NoUnit {
+        /// The text.
+        text: String,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// The number part does not parse.
+    #[error("{text}: `{number}` is not a number. {valid}")]
+    NotANumber {
+        /// The text.
+        text: String,
+        /// The number part.
+        number: String,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// The unit part does not parse.
+    #[error("{text}: {source}. {valid}")]
+    Unit {
+        /// The text.
+        text: String,
+        /// Why the unit cannot be read.
+        source: Box<UnitError>,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// A unit of another dimension.
+    #[error("{text}: `{unit}` is {dim}, not {kind}. {valid}")]
+    Dimension {
+        /// The text.
+        text: String,
+        /// The unit written.
+        unit: String,
+        /// Its dimension.
+        dim: Dim,
+        /// The kind the key needs.
+        kind: &'static str,
+        /// What would be valid.
+        valid: Valid,
+    },
+    /// Overflows f64.
+    #[error("{text} is out of range. {valid}")]
+    OutOfRange {
+        /// The text.
+        text: String,
+        /// What would be valid.
+        valid: Valid,
+    },
+}
+
 /// Recursive-descent parser of a unit expression.
 struct UnitParser<'a> {
     chars: Vec<char>,
@@ -234,12 +381,13 @@ impl UnitParser<'_> {
         self.pos > start
     }
 
-    fn err(&self, what: &str) -> String {
-        format!("cannot read the unit `{}`: {what}", cut(self.text))
+    /// The unit, cut for a message.
+    fn unit(&self) -> String {
+        cut(self.text)
     }
 
     /// expr := factor (('*' | '·' | '/' | space) factor)*
-    fn expr(&mut self) -> Result<(Scale, Dim), String> {
+    fn expr(&mut self) -> Result<(Scale, Dim), UnitError> {
         let (mut s, mut d) = self.factor()?;
         loop {
             let spaced = self.skip_spaces();
@@ -263,13 +411,11 @@ impl UnitParser<'_> {
     }
 
     /// factor := ('(' expr ')' | symbol | '1') power?
-    fn factor(&mut self) -> Result<(Scale, Dim), String> {
+    fn factor(&mut self) -> Result<(Scale, Dim), UnitError> {
         let base = match self.peek() {
             Some('(') => {
                 if self.depth >= MAX_UNIT_DEPTH {
-                    return Err(self.err(&format!(
-                        "parentheses nested more than {MAX_UNIT_DEPTH} deep"
-                    )));
+                    return Err(UnitError::TooDeep { unit: self.unit() });
                 }
                 self.depth += 1;
                 self.pos += 1;
@@ -277,7 +423,7 @@ impl UnitParser<'_> {
                 let inner = self.expr()?;
                 self.skip_spaces();
                 if self.peek() != Some(')') {
-                    return Err(self.err("a `(` is not closed"));
+                    return Err(UnitError::Unclosed { unit: self.unit() });
                 }
                 self.pos += 1;
                 self.depth -= 1;
@@ -293,11 +439,12 @@ impl UnitParser<'_> {
                     self.pos += 1;
                 }
                 let sym: String = self.chars[start..self.pos].iter().collect();
-                symbol(&sym).ok_or_else(|| {
-                    self.err(&format!("unknown unit `{}` (known: {SYMBOLS})", cut(&sym)))
+                symbol(&sym).ok_or_else(|| UnitError::Unknown {
+                    unit: self.unit(),
+                    symbol: cut(&sym),
                 })?
             }
-            _ => return Err(self.err("expected a unit symbol, `1` or `(`")),
+            _ => return Err(UnitError::NoFactor { unit: self.unit() }),
         };
         let k = self.power()?;
         Ok((
@@ -307,7 +454,7 @@ impl UnitParser<'_> {
     }
 
     /// power := ('^' '-'? digits | '²' | '³')?
-    fn power(&mut self) -> Result<i32, String> {
+    fn power(&mut self) -> Result<i32, UnitError> {
         match self.peek() {
             Some('²') => {
                 self.pos += 1;
@@ -332,7 +479,7 @@ impl UnitParser<'_> {
                     .parse()
                     .ok()
                     .filter(|k: &i32| *k <= 1000)
-                    .ok_or_else(|| self.err("`^` must be followed by an integer (at most 1000)"))?;
+                    .ok_or_else(|| UnitError::Power { unit: self.unit() })?;
                 Ok(if neg { -k } else { k })
             }
             _ => Ok(1),
@@ -341,7 +488,7 @@ impl UnitParser<'_> {
 }
 
 /// Parse a unit expression into its SI scale and dimension.
-fn parse_unit(text: &str) -> Result<(Scale, Dim), String> {
+fn parse_unit(text: &str) -> Result<(Scale, Dim), UnitError> {
     let mut p = UnitParser {
         chars: text.chars().collect(),
         pos: 0,
@@ -352,31 +499,27 @@ fn parse_unit(text: &str) -> Result<(Scale, Dim), String> {
     let r = p.expr()?;
     p.skip_spaces();
     if p.pos != p.chars.len() {
-        return Err(p.err(&format!(
-            "unexpected `{}`",
-            cut(&p.chars[p.pos..].iter().collect::<String>())
-        )));
+        return Err(UnitError::Unexpected {
+            unit: p.unit(),
+            rest: cut(&p.chars[p.pos..].iter().collect::<String>()),
+        });
     }
     Ok(r)
 }
 
 /// The value of `"<number> <unit>"` as a `kind` in `system`; the message says what is wrong and what would be valid.
-pub fn quantity(text: &str, kind: &Kind, system: &System) -> Result<f64, String> {
-    let unit_here = kind.units[system.index];
-    let valid = || {
-        format!(
-            "{} here is a number in {unit_here} ({}) or a string such as \"1 {unit_here}\"",
-            capitalized(kind.name),
-            system.name
-        )
+pub fn quantity(text: &str, kind: &Kind, system: &System) -> Result<f64, QuantityError> {
+    let valid = || Valid {
+        kind: kind.name,
+        unit: kind.units[system.index],
+        system: system.name,
     };
     if text.len() > MAX_QUANTITY_BYTES {
-        return Err(format!(
-            "{} is {} bytes long; a quantity is a number and a unit of at most {MAX_QUANTITY_BYTES} bytes. {}",
-            excerpt(text),
-            text.len(),
-            valid()
-        ));
+        return Err(QuantityError::TooLong {
+            text: excerpt(text),
+            bytes: text.len(),
+            valid: valid(),
+        });
     }
     let t = text.trim();
     let split = t
@@ -385,35 +528,42 @@ pub fn quantity(text: &str, kind: &Kind, system: &System) -> Result<f64, String>
     // (No unit symbol starts with e or E, so the exponent cannot swallow one.)
     let (number, unit) = (t[..split].trim(), t[split..].trim());
     if number.is_empty() {
-        return Err(format!(
-            "{} does not start with a number. {}",
-            excerpt(text),
-            valid()
-        ));
+        return Err(QuantityError::NoNumber {
+            text: excerpt(text),
+            valid: valid(),
+        });
     }
     if unit.is_empty() {
-        return Err(format!(
-            "{} has no unit: write the number unquoted or add its unit. {}",
-            excerpt(text),
-            valid()
-        ));
+        return Err(QuantityError::NoUnit {
+            text: excerpt(text),
+            valid: valid(),
+        });
     }
     let (mantissa, exp10) = match number.find(['e', 'E']) {
         Some(i) => (&number[..i], number[i + 1..].parse::<i32>().ok()),
         None => (number, Some(0)),
     };
+    let not_a_number = || QuantityError::NotANumber {
+        text: excerpt(text),
+        number: number.to_string(),
+        valid: valid(),
+    };
     let exp10 = exp10
         .filter(|_| mantissa.parse::<f64>().is_ok())
-        .ok_or_else(|| format!("{}: `{number}` is not a number. {}", excerpt(text), valid()))?;
-    let (scale, dim) =
-        parse_unit(unit).map_err(|e| format!("{}: {e}. {}", excerpt(text), valid()))?;
+        .ok_or_else(not_a_number)?;
+    let (scale, dim) = parse_unit(unit).map_err(|source| QuantityError::Unit {
+        text: excerpt(text),
+        source: Box::new(source),
+        valid: valid(),
+    })?;
     if dim != kind.dim {
-        return Err(format!(
-            "{}: `{unit}` is {dim}, not {}. {}",
-            excerpt(text),
-            kind.name,
-            valid()
-        ));
+        return Err(QuantityError::Dimension {
+            text: excerpt(text),
+            unit: unit.to_string(),
+            dim,
+            kind: kind.name,
+            valid: valid(),
+        });
     }
     // SI value = number·scale; in the system's units divide by
     // 10^(length·l + mass·m) (its time unit is the second).
@@ -424,10 +574,13 @@ pub fn quantity(text: &str, kind: &Kind, system: &System) -> Result<f64, String>
         + i64::from(exp10);
     let v: f64 = format!("{mantissa}e{pow10}")
         .parse()
-        .map_err(|_| format!("{}: `{number}` is not a number. {}", excerpt(text), valid()))?;
+        .map_err(|_| not_a_number())?;
     let v = if scale.coef == 1.0 { v } else { v * scale.coef };
     if !v.is_finite() {
-        return Err(format!("{} is out of range. {}", excerpt(text), valid()));
+        return Err(QuantityError::OutOfRange {
+            text: excerpt(text),
+            valid: valid(),
+        });
     }
     Ok(v)
 }
@@ -578,7 +731,7 @@ mod tests {
     use super::*;
 
     fn mm(text: &str, kind: &Kind) -> Result<f64, String> {
-        quantity(text, kind, &MM_N_MPA)
+        quantity(text, kind, &MM_N_MPA).map_err(|e| e.to_string())
     }
 
     #[test]

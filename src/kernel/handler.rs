@@ -20,6 +20,8 @@
 
 use rand_pcg::Pcg64;
 
+use super::config::ConfigError;
+
 /// Index of a rupturable element (a fiber, a truss, a cohesive bond).
 pub type ElementId = u64;
 
@@ -115,12 +117,28 @@ pub enum HandlerError {
         /// What is wrong with it.
         what: String,
     },
+    /// The model cannot be built from its configuration.
+    #[error("{0}")]
+    Config(#[from] ConfigError),
+    /// The initial thresholds do not fit the model.
+    #[error("{got} thresholds for {expected} {elements}")]
+    Disorder {
+        /// Thresholds the model needs.
+        expected: usize,
+        /// Thresholds given.
+        got: usize,
+        /// What the elements are (`trusses`, `fibers`, …).
+        elements: &'static str,
+    },
+    /// The time integrator cannot be set up (its parameters with the drive's Δt).
+    #[error("time integration: {0}")]
+    Integrator(ErrorSource),
     /// A drive level the model cannot take.
     #[error("drive: {0}")]
-    Drive(String),
+    Drive(#[from] DriveError),
     /// The equilibrium could not be computed (non-finite result, no convergence).
     #[error("equilibrium: {0}")]
-    Equilibrium(String),
+    Equilibrium(#[from] EquilibriumError),
     /// The model's equilibrium system cannot be factored: it is singular or
     /// has the wrong inertia (the factorization's error is the source).
     #[error("equilibrium: the {model} system is singular or indefinite ({source}); {hint}")]
@@ -131,6 +149,89 @@ pub enum HandlerError {
         hint: &'static str,
         /// The factorization's error.
         source: ErrorSource,
+    },
+}
+
+/// A drive the model cannot take.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DriveError {
+    /// A load that is NaN or infinite.
+    #[error("non-finite load {0}")]
+    NonFiniteLoad(f64),
+    /// A load outside the model's range.
+    #[error("the {model} takes {valid} (got {load})")]
+    LoadRange {
+        /// The model.
+        model: &'static str,
+        /// The loads it takes.
+        valid: &'static str,
+        /// The load asked for.
+        load: f64,
+    },
+    /// A time step other than the one the model was built for.
+    #[error("the {model} was built for time steps of {built} s, the drive advanced {advanced} s")]
+    TimeStep {
+        /// The model.
+        model: &'static str,
+        /// The step it was built for.
+        built: f64,
+        /// The step the drive took.
+        advanced: f64,
+    },
+    /// A drive mode the model does not support.
+    #[error("{why}")]
+    Unsupported {
+        /// The model.
+        model: &'static str,
+        /// Why, and what to use instead.
+        why: &'static str,
+    },
+}
+
+/// An equilibrium that could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EquilibriumError {
+    /// A solution component that is NaN or infinite.
+    #[error("{what} {index} of the {model} solution is {value}{hint}")]
+    NonFinite {
+        /// The model.
+        model: &'static str,
+        /// What the components are (`unknown`, `DOF`).
+        what: &'static str,
+        /// The component.
+        index: usize,
+        /// Its value.
+        value: f64,
+        /// What it usually means (may be empty).
+        hint: &'static str,
+    },
+    /// A nonlinear iteration that did not converge.
+    #[error(
+        "{model} at t = {time}: the {iteration} did not converge in {iterations} iterations ({hint})"
+    )]
+    NotConverged {
+        /// The model.
+        model: &'static str,
+        /// Simulation time of the step.
+        time: f64,
+        /// Which iteration.
+        iteration: &'static str,
+        /// Iterations done.
+        iterations: usize,
+        /// What to change.
+        hint: &'static str,
+    },
+    /// A linear solve that failed.
+    #[error("{model} at t = {time}: {source} ({hint})")]
+    Solve {
+        /// The model.
+        model: &'static str,
+        /// Simulation time of the step.
+        time: f64,
+        /// The solver's error.
+        source: ErrorSource,
+        /// What it usually means.
+        hint: &'static str,
     },
 }
 

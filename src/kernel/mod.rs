@@ -57,6 +57,7 @@
 //! `load`, `size`, `iterations`; the CLI stamps log lines with its `time`);
 //! each rupture is a TRACE event inside it.
 
+pub mod config;
 pub mod digest;
 pub mod event;
 pub mod handler;
@@ -65,10 +66,11 @@ pub mod queue;
 pub mod rng;
 pub mod scheduler;
 
+pub use config::ConfigError;
 pub use event::{EndReason, RunEnd, RuptureEvent, TickRecord};
 pub use handler::{
-    ElementId, ErrorSource, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger,
-    exceedance_from, most_exceeding_of, scan_exceedances,
+    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
+    RuptureOutcome, Trigger, exceedance_from, most_exceeding_of, scan_exceedances,
 };
 pub use scheduler::{
     CascadeConfig, CascadePolicy, DriveMode, Kernel, KernelError, SinkError, ThresholdSource,

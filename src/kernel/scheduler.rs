@@ -1,5 +1,6 @@
 //! The two-timescale run loop (see the contract in the [kernel](super) docs).
 
+use super::config::ConfigError;
 use serde::{Deserialize, Serialize};
 use tracing::field::Empty;
 
@@ -100,12 +101,15 @@ pub enum DriveMode {
 
 impl DriveMode {
     /// Check the parameters; the error names the key and what would be valid.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let positive = |key: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("drive.{key} must be a finite number > 0 (got {v})"))
+                Err(ConfigError::NotPositive {
+                    key: format!("drive.{key}"),
+                    value: v,
+                })
             }
         };
         match *self {
@@ -117,11 +121,17 @@ impl DriveMode {
                 end_time,
             } => {
                 if !initial.is_finite() {
-                    return Err(format!("drive.initial must be finite (got {initial})"));
+                    return Err(ConfigError::NotFinite {
+                        key: "drive.initial".into(),
+                        value: initial,
+                    });
                 }
                 if !increment.is_finite() {
-                    return Err(format!(
-                        "drive.increment must be finite (got {increment}); 0 holds the load constant while time advances"
+                    return Err(ConfigError::rule(
+                        "drive.increment",
+                        format!(
+                            "drive.increment must be finite (got {increment}); 0 holds the load constant while time advances"
+                        ),
                     ));
                 }
                 positive("dt", dt)?;
@@ -129,17 +139,24 @@ impl DriveMode {
                     positive("end_time", t)?;
                 }
                 match (ticks, end_time) {
-                    (None, None) => {
-                        Err("drive.mode = \"schedule\" needs drive.ticks or drive.end_time".into())
-                    }
-                    (Some(0), _) => Err("drive.ticks must be ≥ 1 (got 0)".into()),
+                    (None, None) => Err(ConfigError::rule(
+                        "drive.mode",
+                        "drive.mode = \"schedule\" needs drive.ticks or drive.end_time",
+                    )),
+                    (Some(0), _) => Err(ConfigError::rule(
+                        "drive.ticks",
+                        "drive.ticks must be ≥ 1 (got 0)",
+                    )),
                     _ => Ok(()),
                 }
             }
             DriveMode::QuasistaticExtremal { dt, max_ticks } => {
                 positive("dt", dt)?;
                 if max_ticks == Some(0) {
-                    return Err("drive.max_ticks must be ≥ 1 (got 0)".into());
+                    return Err(ConfigError::rule(
+                        "drive.max_ticks",
+                        "drive.max_ticks must be ≥ 1 (got 0)",
+                    ));
                 }
                 Ok(())
             }

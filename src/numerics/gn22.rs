@@ -90,36 +90,66 @@ pub struct Gn22 {
     pub dt: f64,
 }
 
+/// GN22 parameters outside the unconditional-stability bounds β₂ ≥ β₁ ≥ ½, Δt > 0.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Gn22Error {
+    /// A parameter that is NaN or infinite.
+    #[error("GN22 parameters must be finite: β₁ = {beta1}, β₂ = {beta2}, Δt = {dt}")]
+    NonFinite {
+        /// β₁.
+        beta1: f64,
+        /// β₂.
+        beta2: f64,
+        /// Δt.
+        dt: f64,
+    },
+    /// Δt ≤ 0.
+    #[error("GN22 time step must be positive: Δt = {0}")]
+    TimeStep(f64),
+    /// β₁ < ½ or β₂ < β₁.
+    #[error(
+        "GN22 requires {rule} (unconditional-stability bounds β₂ ≥ β₁ ≥ ½): β₁ = {beta1}, β₂ = {beta2}"
+    )]
+    Unstable {
+        /// The bound violated.
+        rule: &'static str,
+        /// β₁.
+        beta1: f64,
+        /// β₂.
+        beta2: f64,
+    },
+}
+
 impl Gn22 {
     /// Checked constructor: all finite, Δt > 0 and β₂ ≥ β₁ ≥ ½.
-    pub fn new(beta1: f64, beta2: f64, dt: f64) -> Result<Self, String> {
+    pub fn new(beta1: f64, beta2: f64, dt: f64) -> Result<Self, Gn22Error> {
         let g = Self { beta1, beta2, dt };
         g.validate()?;
         Ok(g)
     }
 
     /// Checks the parameters (e.g. after deserialization), as [`Gn22::new`] does.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Gn22Error> {
         let Self { beta1, beta2, dt } = *self;
         if !(beta1.is_finite() && beta2.is_finite() && dt.is_finite()) {
-            return Err(format!(
-                "GN22 parameters must be finite: β₁ = {beta1}, β₂ = {beta2}, Δt = {dt}"
-            ));
+            return Err(Gn22Error::NonFinite { beta1, beta2, dt });
         }
         if dt <= 0.0 {
-            return Err(format!("GN22 time step must be positive: Δt = {dt}"));
+            return Err(Gn22Error::TimeStep(dt));
         }
         if beta1 < 0.5 {
-            return Err(format!(
-                "GN22 requires β₁ ≥ ½ (unconditional-stability bounds β₂ ≥ β₁ ≥ ½): \
-                 β₁ = {beta1}, β₂ = {beta2}"
-            ));
+            return Err(Gn22Error::Unstable {
+                rule: "β₁ ≥ ½",
+                beta1,
+                beta2,
+            });
         }
         if beta2 < beta1 {
-            return Err(format!(
-                "GN22 requires β₂ ≥ β₁ (unconditional-stability bounds β₂ ≥ β₁ ≥ ½): \
-                 β₁ = {beta1}, β₂ = {beta2}"
-            ));
+            return Err(Gn22Error::Unstable {
+                rule: "β₂ ≥ β₁",
+                beta1,
+                beta2,
+            });
         }
         Ok(())
     }
@@ -443,9 +473,9 @@ mod tests {
     fn new_rejects_parameters_outside_the_stability_bounds() {
         assert!(Gn22::new(0.5, 0.5, 0.1).is_ok());
         assert!(Gn22::new(DEFAULT_BETA1, DEFAULT_BETA2, 1e-3).is_ok());
-        let e = Gn22::new(0.49, 0.6, 0.1).unwrap_err();
+        let e = Gn22::new(0.49, 0.6, 0.1).unwrap_err().to_string();
         assert!(e.contains("β₁ ≥ ½") && e.contains("0.49"), "{e}");
-        let e = Gn22::new(0.6, 0.55, 0.1).unwrap_err();
+        let e = Gn22::new(0.6, 0.55, 0.1).unwrap_err().to_string();
         assert!(e.contains("β₂ ≥ β₁") && e.contains("0.55"), "{e}");
         assert!(Gn22::new(0.6, 0.605, 0.0).is_err());
         assert!(Gn22::new(0.6, 0.605, -0.1).is_err());

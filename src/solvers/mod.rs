@@ -19,7 +19,7 @@ use std::path::Path;
 
 use rand_pcg::Pcg64;
 
-use crate::kernel::{DriveMode, Handler, HandlerError};
+use crate::kernel::{ConfigError, DriveMode, Handler, HandlerError};
 use crate::numerics::sparse::SolveProfile;
 use crate::output::ModelOutput;
 use crate::output::rundir::SeriesRow;
@@ -107,7 +107,7 @@ impl SolverConfig {
 
     /// The solver configured by the tables of a scenario file, for
     /// `scenario.solver = name`: exactly that solver's table must be there.
-    pub fn from_sections(name: &str, sections: SolverSections) -> Result<Self, String> {
+    pub fn from_sections(name: &str, sections: SolverSections) -> Result<Self, ConfigError> {
         let SolverSections {
             fiber_bundle,
             lattice,
@@ -117,6 +117,7 @@ impl SolverConfig {
             output,
         } = sections;
         let stray_time = beam.is_none() && (time.is_some() || output.is_some());
+        let stray_key = if time.is_some() { "time" } else { "output" };
         let present: Vec<SolverConfig> = [
             fiber_bundle.map(SolverConfig::FiberBundle),
             lattice.map(|c| SolverConfig::Lattice(Box::new(c))),
@@ -127,21 +128,26 @@ impl SolverConfig {
         .flatten()
         .collect();
         if stray_time {
-            return Err(
-                "[time] and [output] belong to beam scenarios; use [drive] (and lattice.stations)"
-                    .into(),
-            );
-        }
-        if let Some(other) = present.iter().find(|c| c.name() != name) {
-            return Err(format!(
-                "a [{}] section, but scenario.solver = \"{name}\" (remove it or change the solver)",
-                other.name()
+            return Err(ConfigError::rule(
+                stray_key,
+                "[time] and [output] belong to beam scenarios; use [drive] (and lattice.stations)",
             ));
         }
-        present
-            .into_iter()
-            .next()
-            .ok_or_else(|| format!("scenario.solver = \"{name}\" needs a [{name}] section"))
+        if let Some(other) = present.iter().find(|c| c.name() != name) {
+            return Err(ConfigError::rule(
+                other.name(),
+                format!(
+                    "a [{}] section, but scenario.solver = \"{name}\" (remove it or change the solver)",
+                    other.name()
+                ),
+            ));
+        }
+        present.into_iter().next().ok_or_else(|| {
+            ConfigError::rule(
+                "scenario.solver",
+                format!("scenario.solver = \"{name}\" needs a [{name}] section"),
+            )
+        })
     }
 
     /// The tables of a scenario file that hold this configuration.
@@ -210,7 +216,7 @@ pub trait Solver {
 
     /// Check every value, and that the solver can run under `drive`; the
     /// message names the key and what would be valid.
-    fn check(&self, drive: &DriveMode) -> Result<(), String>;
+    fn check(&self, drive: &DriveMode) -> Result<(), ConfigError>;
 
     /// The initial thresholds, drawn from the disorder stream `rng`.
     fn draw_disorder(&self, rng: &mut Pcg64) -> Vec<f64>;

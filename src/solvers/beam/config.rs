@@ -1,5 +1,6 @@
 //! `[beam]`, `[time]` and `[output]` of a beam scenario (SI units).
 
+use crate::kernel::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::units;
@@ -123,7 +124,7 @@ impl CohesiveLaw {
     }
 
     /// Check the parameters against the foundation stiffness k.
-    pub fn validate(&self, k: f64) -> Result<(), String> {
+    pub fn validate(&self, k: f64) -> Result<(), ConfigError> {
         let pos = |key: &str, v: f64| crate::checks::positive(&format!("beam.cohesive.{key}"), v);
         match *self {
             CohesiveLaw::Brittle { threshold } => pos("threshold", threshold)?,
@@ -147,18 +148,24 @@ impl CohesiveLaw {
                 pos("plateau_end", plateau_end)?;
                 pos("final_opening", final_opening)?;
                 if plateau_end >= final_opening {
-                    return Err(format!(
-                        "beam.cohesive.plateau_end ({plateau_end}) must be below final_opening ({final_opening})"
+                    return Err(ConfigError::rule(
+                        "beam.cohesive.plateau_end",
+                        format!(
+                            "beam.cohesive.plateau_end ({plateau_end}) must be below final_opening ({final_opening})"
+                        ),
                     ));
                 }
             }
         }
         let b = self.branches(k);
         if b.windows(2).any(|w| w[1].end <= w[0].end) {
-            return Err(format!(
-                "beam.cohesive: the openings must increase along the law (elastic end = traction/k = {:e} m, then {:?})",
-                b[0].end,
-                b.iter().skip(1).map(|x| x.end).collect::<Vec<_>>()
+            return Err(ConfigError::rule(
+                "beam.cohesive",
+                format!(
+                    "beam.cohesive: the openings must increase along the law (elastic end = traction/k = {:e} m, then {:?})",
+                    b[0].end,
+                    b.iter().skip(1).map(|x| x.end).collect::<Vec<_>>()
+                ),
             ));
         }
         Ok(())
@@ -260,7 +267,7 @@ pub struct OutputConfig {
 
 impl BeamConfig {
     /// Check every value; the message names the key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let pos = |k: &str, v: f64| crate::checks::positive(&format!("beam.{k}"), v);
         pos("length", self.length)?;
         pos("EJ", self.ej)?;
@@ -270,15 +277,21 @@ impl BeamConfig {
             && self.crack_length >= 0.0
             && self.crack_length < self.length)
         {
-            return Err(format!(
-                "beam.crack_length must lie in [0, beam.length) (got {} with length {})",
-                self.crack_length, self.length
+            return Err(ConfigError::rule(
+                "beam.crack_length",
+                format!(
+                    "beam.crack_length must lie in [0, beam.length) (got {} with length {})",
+                    self.crack_length, self.length
+                ),
             ));
         }
         if !(2..=1_000_000).contains(&self.elements) {
-            return Err(format!(
-                "beam.elements must be between 2 and 10⁶ (got {})",
-                self.elements
+            return Err(ConfigError::rule(
+                "beam.elements",
+                format!(
+                    "beam.elements must be between 2 and 10⁶ (got {})",
+                    self.elements
+                ),
             ));
         }
         self.cohesive.validate(self.foundation_stiffness)?;
@@ -288,9 +301,12 @@ impl BeamConfig {
             && self.load.ramp_time >= 0.0
             && self.load.ramp_time <= crate::checks::MAX_MAGNITUDE)
         {
-            return Err(format!(
-                "beam.load.ramp_time must be ≥ 0 (got {}); 0 is a step load",
-                self.load.ramp_time
+            return Err(ConfigError::rule(
+                "beam.load.ramp_time",
+                format!(
+                    "beam.load.ramp_time must be ≥ 0 (got {}); 0 is a step load",
+                    self.load.ramp_time
+                ),
             ));
         }
         crate::checks::gn22("beam", self.beta1, self.beta2)?;
@@ -309,14 +325,14 @@ impl BeamConfig {
 
 impl TimeConfig {
     /// Check the values.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         for (k, v) in [("dt", self.dt), ("end", self.end)] {
             crate::checks::positive(&format!("time.{k}"), v)?;
         }
         if self.end < self.dt {
-            return Err(format!(
-                "time.end ({}) must be ≥ time.dt ({})",
-                self.end, self.dt
+            return Err(ConfigError::rule(
+                "time.end",
+                format!("time.end ({}) must be ≥ time.dt ({})", self.end, self.dt),
             ));
         }
         Ok(())
@@ -374,6 +390,11 @@ mod tests {
             peak_traction: 500.0,
             final_opening: 1e-4,
         };
-        assert!(bad.validate(k).unwrap_err().contains("must increase"));
+        assert!(
+            bad.validate(k)
+                .unwrap_err()
+                .to_string()
+                .contains("must increase")
+        );
     }
 }

@@ -267,6 +267,36 @@ fn to_dense(a: &SymMatrix) -> faer::Mat<f64> {
     m
 }
 
+/// Why [`natural_frequencies`] cannot compute the frequencies.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrequencyError {
+    /// K and M of different sizes.
+    #[error("natural_frequencies: K is {k}×{k} but M is {m}×{m}")]
+    Sizes {
+        /// Order of K.
+        k: usize,
+        /// Order of M.
+        m: usize,
+    },
+    /// More frequencies asked than the system has.
+    #[error("natural_frequencies: {count} frequencies asked of a {n}-DOF system")]
+    Count {
+        /// Frequencies asked.
+        count: usize,
+        /// DOFs.
+        n: usize,
+    },
+    /// A NaN or infinite entry.
+    #[error("natural_frequencies: non-finite matrix entry")]
+    NonFinite,
+    /// M has no Cholesky factor.
+    #[error("natural_frequencies: M is not positive definite ({0})")]
+    MassNotDefinite(String),
+    /// The dense eigensolver failed.
+    #[error("natural_frequencies: eigensolver failed ({0})")]
+    Eigensolver(String),
+}
+
 /// Natural frequencies ω (rad/s), lowest first, of K φ = ω² M φ, the first `count` of them (dense: Cholesky M = L Lᵀ, eigenvalues of L⁻¹ K L⁻ᵀ); rigid-body modes (free–free, no foundation) come out as ω ≈ 0 (callers skip them).
 ///
 /// Uses faer's dense `Mat::llt(Side::Lower)` and
@@ -281,19 +311,13 @@ pub fn natural_frequencies(
     k_mat: &SymMatrix,
     m_mat: &SymMatrix,
     count: usize,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, FrequencyError> {
     let n = k_mat.n();
     if m_mat.n() != n {
-        return Err(format!(
-            "natural_frequencies: K is {n}×{n} but M is {}×{}",
-            m_mat.n(),
-            m_mat.n()
-        ));
+        return Err(FrequencyError::Sizes { k: n, m: m_mat.n() });
     }
     if count > n {
-        return Err(format!(
-            "natural_frequencies: {count} frequencies asked of a {n}-DOF system"
-        ));
+        return Err(FrequencyError::Count { count, n });
     }
     if k_mat
         .values()
@@ -301,7 +325,7 @@ pub fn natural_frequencies(
         .chain(m_mat.values())
         .any(|v| !v.is_finite())
     {
-        return Err("natural_frequencies: non-finite matrix entry".into());
+        return Err(FrequencyError::NonFinite);
     }
     if count == 0 {
         return Ok(Vec::new());
@@ -310,7 +334,7 @@ pub fn natural_frequencies(
     let m = to_dense(m_mat);
     let llt = m
         .llt(faer::Side::Lower)
-        .map_err(|e| format!("natural_frequencies: M is not positive definite ({e:?})"))?;
+        .map_err(|e| FrequencyError::MassNotDefinite(format!("{e:?}")))?;
     let lo = llt.L();
     // Y = L⁻¹ K (forward substitution column by column).
     let mut y = k.clone();
@@ -328,7 +352,7 @@ pub fn natural_frequencies(
     }
     let mut w2 = c
         .self_adjoint_eigenvalues(faer::Side::Lower)
-        .map_err(|e| format!("natural_frequencies: eigensolver failed ({e:?})"))?;
+        .map_err(|e| FrequencyError::Eigensolver(format!("{e:?}")))?;
     w2.sort_by(f64::total_cmp);
     Ok(w2
         .into_iter()

@@ -29,8 +29,8 @@ use rand_pcg::Pcg64;
 
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger, exceedance_from,
-    scan_exceedances,
+    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
+    RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{LdltFactor, SymMatrix};
@@ -87,9 +87,10 @@ impl Beam {
             })
             .collect();
         let gn22 = match time.mode {
-            TimeMode::Dynamic => {
-                Some(Gn22::new(cfg.beta1, cfg.beta2, time.dt).map_err(HandlerError::Drive)?)
-            }
+            TimeMode::Dynamic => Some(
+                Gn22::new(cfg.beta1, cfg.beta2, time.dt)
+                    .map_err(|e| HandlerError::Integrator(ErrorSource::new(e)))?,
+            ),
             _ => None,
         };
         let n = mesh.dofs();
@@ -197,7 +198,7 @@ impl Handler for Beam {
 
     fn apply_drive(&mut self, time: f64, load: f64) -> Result<(), HandlerError> {
         if !load.is_finite() {
-            return Err(HandlerError::Drive(format!("non-finite load {load}")));
+            return Err(DriveError::NonFiniteLoad(load).into());
         }
         if self.has_trial {
             if let Some(g) = &self.gn22 {
@@ -215,10 +216,11 @@ impl Handler for Beam {
     }
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
-        Err(HandlerError::Drive(
-            "the beam is driven by its [time] section, not by the quasi-static extremal drive"
-                .into(),
-        ))
+        Err(DriveError::Unsupported {
+            model: "beam",
+            why: "the beam is driven by its [time] section, not by the quasi-static extremal drive",
+        }
+        .into())
     }
 
     fn equilibrate(&mut self) -> Result<(), HandlerError> {
@@ -263,10 +265,14 @@ impl Handler for Beam {
             f.solve_in_place(&mut r);
         }
         if let Some(i) = r.iter().position(|x| !x.is_finite()) {
-            return Err(HandlerError::Equilibrium(format!(
-                "DOF {i} of the beam solution is {}",
-                r[i]
-            )));
+            return Err(EquilibriumError::NonFinite {
+                model: "beam",
+                what: "DOF",
+                index: i,
+                value: r[i],
+                hint: "",
+            }
+            .into());
         }
         self.trial = r;
         self.has_trial = true;
@@ -491,15 +497,22 @@ impl crate::solvers::Solver for BeamSetup {
         ))
     }
 
-    fn check(&self, _drive: &crate::kernel::DriveMode) -> Result<(), String> {
+    fn check(&self, _drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
         self.beam.validate()?;
         let Some(t) = &self.time else {
-            return Err("scenario.solver = \"beam\" needs a [time] section (mode, dt, end)".into());
+            return Err(crate::kernel::ConfigError::MissingSection {
+                section: "time",
+                needed_by: "scenario.solver = \"beam\"".into(),
+                what: " (mode, dt, end)",
+            });
         };
         t.validate()?;
         for (k, s) in self.stations().iter().enumerate() {
             if !(s.is_finite() && *s >= 0.0) {
-                return Err(format!("output.stations[{k}] must be a time ≥ 0 (got {s})"));
+                return Err(crate::kernel::ConfigError::rule(
+                    format!("output.stations[{k}]"),
+                    format!("output.stations[{k}] must be a time ≥ 0 (got {s})"),
+                ));
             }
         }
         Ok(())
@@ -518,7 +531,11 @@ impl crate::solvers::Solver for BeamSetup {
         _drive: &crate::kernel::DriveMode,
     ) -> Result<Box<dyn crate::solvers::Model>, HandlerError> {
         let time = self.time.ok_or_else(|| {
-            HandlerError::Drive("scenario.solver = \"beam\" needs a [time] section".into())
+            HandlerError::Config(crate::kernel::ConfigError::MissingSection {
+                section: "time",
+                needed_by: "scenario.solver = \"beam\"".into(),
+                what: "",
+            })
         })?;
         Ok(Box::new(Beam::new(&self.beam, &time, disorder)?))
     }

@@ -1,5 +1,6 @@
 //! `[cohesive]` of a cohesive-FEM scenario (SI units: m, Pa, s, kg).
 
+use crate::kernel::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::units;
@@ -175,19 +176,22 @@ fn d_iter() -> usize {
 
 impl CohesiveConfig {
     /// Check every value; the message names the key and what is valid.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let pos = |k: &str, v: f64| crate::checks::positive(&format!("cohesive.{k}"), v);
         pos("shear_modulus", self.shear_modulus)?;
         pos("mobility", self.mobility).map_err(|e| {
-            format!("{e}; with incompressible constituents k/μ = 0 leaves the pressure block without a diagonal: use a tiny value for a nearly impermeable medium")
+            ConfigError::rule("cohesive.mobility", format!("{e}; with incompressible constituents k/μ = 0 leaves the pressure block without a diagonal: use a tiny value for a nearly impermeable medium"))
         })?;
         pos("density", self.density)?;
         pos("viscosity", self.viscosity)?;
         pos("tolerance", self.tolerance)?;
         if !(self.poisson.is_finite() && self.poisson > -1.0 && self.poisson < 0.5) {
-            return Err(format!(
-                "cohesive.poisson must lie in (−1, 0.5) (got {}); the undrained incompressible limit comes from the pore fluid",
-                self.poisson
+            return Err(ConfigError::rule(
+                "cohesive.poisson",
+                format!(
+                    "cohesive.poisson must lie in (−1, 0.5) (got {}); the undrained incompressible limit comes from the pore fluid",
+                    self.poisson
+                ),
             ));
         }
         self.mesh.x.validate("cohesive.mesh.x")?;
@@ -195,24 +199,30 @@ impl CohesiveConfig {
         self.law.validate("cohesive.law")?;
         let end = self.path_end();
         if !(end.is_finite() && end > 0.0 && end <= self.mesh.x.length) {
-            return Err(format!(
-                "cohesive.path_end must lie in (0, cohesive.mesh.x.length = {}] (got {end})",
-                self.mesh.x.length
+            return Err(ConfigError::rule(
+                "cohesive.path_end",
+                format!(
+                    "cohesive.path_end must lie in (0, cohesive.mesh.x.length = {}] (got {end})",
+                    self.mesh.x.length
+                ),
             ));
         }
         if !(self.notch.is_finite() && self.notch >= 0.0 && self.notch < end) {
-            return Err(format!(
-                "cohesive.notch must lie in [0, path_end = {end}) (got {})",
-                self.notch
+            return Err(ConfigError::rule(
+                "cohesive.notch",
+                format!(
+                    "cohesive.notch must lie in [0, path_end = {end}) (got {})",
+                    self.notch
+                ),
             ));
         }
         if !self.injection.is_finite()
             || self.injection < 0.0
             || self.injection > crate::checks::MAX_MAGNITUDE
         {
-            return Err(format!(
-                "cohesive.injection must be ≥ 0 (got {})",
-                self.injection
+            return Err(ConfigError::rule(
+                "cohesive.injection",
+                format!("cohesive.injection must be ≥ 0 (got {})", self.injection),
             ));
         }
         if let Some(r) = &self.mouth_pressure {
@@ -223,17 +233,24 @@ impl CohesiveConfig {
             crate::checks::finite("cohesive.edge_velocity.velocity", v.velocity)?;
             pos("edge_velocity.length", v.length)?;
             if self.top_edge == EdgeKind::Clamped {
-                return Err("cohesive.edge_velocity needs cohesive.top_edge = \"free\"".into());
+                return Err(ConfigError::rule(
+                    "cohesive.edge_velocity",
+                    "cohesive.edge_velocity needs cohesive.top_edge = \"free\"",
+                ));
             }
         }
         if self.max_iterations == 0 {
-            return Err("cohesive.max_iterations must be ≥ 1 (got 0)".into());
+            return Err(ConfigError::rule(
+                "cohesive.max_iterations",
+                "cohesive.max_iterations must be ≥ 1 (got 0)",
+            ));
         }
         crate::checks::gn22("cohesive", self.beta1, self.beta2)?;
         for (k, s) in self.stations.iter().enumerate() {
             if !(s.is_finite() && *s >= 0.0) {
-                return Err(format!(
-                    "cohesive.stations[{k}] must be a time ≥ 0 (got {s})"
+                return Err(ConfigError::rule(
+                    format!("cohesive.stations[{k}]"),
+                    format!("cohesive.stations[{k}] must be a time ≥ 0 (got {s})"),
                 ));
             }
         }

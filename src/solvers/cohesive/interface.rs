@@ -24,6 +24,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
 
+use crate::kernel::ConfigError;
+
 use serde::{Deserialize, Serialize};
 
 use crate::numerics::quadrature::gauss_legendre;
@@ -141,13 +143,16 @@ impl CohesiveLaw {
     }
 
     /// Check the values; `key` names the table.
-    pub fn validate(&self, key: &str) -> Result<(), String> {
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
         for (k, v) in [
             ("tensile_strength", self.strength()),
             ("fracture_energy", self.fracture_energy()),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{key}.{k} must be a finite number > 0 (got {v})"));
+                return Err(ConfigError::NotPositive {
+                    key: format!("{key}.{k}"),
+                    value: v,
+                });
             }
         }
         Ok(())
@@ -255,6 +260,7 @@ mod tests {
         assert!(
             bad.validate("c")
                 .unwrap_err()
+                .to_string()
                 .contains("c.tensile_strength")
         );
     }

@@ -14,6 +14,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
 
+use crate::kernel::ConfigError;
+
 use serde::{Deserialize, Serialize};
 
 /// Grading along one axis (all lengths in m).
@@ -53,38 +55,50 @@ impl Grading {
     }
 
     /// Check the values; `key` names the table in messages.
-    pub fn validate(&self, key: &str) -> Result<(), String> {
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
         for (k, v) in [
             ("length", self.length),
             ("fine_length", self.fine_length),
             ("fine_size", self.fine_size),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{key}.{k} must be a finite number > 0 (got {v})"));
+                return Err(ConfigError::NotPositive {
+                    key: format!("{key}.{k}"),
+                    value: v,
+                });
             }
         }
         if self.fine_length > self.length {
-            return Err(format!(
-                "{key}.fine_length ({}) must be ≤ {key}.length ({})",
-                self.fine_length, self.length
+            return Err(ConfigError::rule(
+                format!("{key}.fine_length"),
+                format!(
+                    "{key}.fine_length ({}) must be ≤ {key}.length ({})",
+                    self.fine_length, self.length
+                ),
             ));
         }
         if self.fine_size > self.fine_length {
-            return Err(format!(
-                "{key}.fine_size ({}) must be ≤ {key}.fine_length ({})",
-                self.fine_size, self.fine_length
+            return Err(ConfigError::rule(
+                format!("{key}.fine_size"),
+                format!(
+                    "{key}.fine_size ({}) must be ≤ {key}.fine_length ({})",
+                    self.fine_size, self.fine_length
+                ),
             ));
         }
         if !(self.growth.is_finite() && (1.0..=2.0).contains(&self.growth)) {
-            return Err(format!(
-                "{key}.growth must lie in [1, 2] (got {})",
-                self.growth
+            return Err(ConfigError::rule(
+                format!("{key}.growth"),
+                format!("{key}.growth must lie in [1, 2] (got {})", self.growth),
             ));
         }
         let n = self.edges().len() - 1;
         if n > MAX_ELEMENTS_PER_AXIS {
-            return Err(format!(
-                "{key}: {n} elements along the axis (at most {MAX_ELEMENTS_PER_AXIS}); raise fine_size or growth"
+            return Err(ConfigError::rule(
+                key,
+                format!(
+                    "{key}: {n} elements along the axis (at most {MAX_ELEMENTS_PER_AXIS}); raise fine_size or growth"
+                ),
             ));
         }
         Ok(())
@@ -292,6 +306,7 @@ mod tests {
         assert!(
             bad.validate("mesh.x")
                 .unwrap_err()
+                .to_string()
                 .contains("mesh.x.growth")
         );
     }

@@ -69,8 +69,8 @@ use rand_pcg::Pcg64;
 
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger, exceedance_from,
-    scan_exceedances,
+    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
+    RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::spectrum::{SpectrumOptions, amplitude_spectrum, write_spectrum_csv};
@@ -133,15 +133,17 @@ fn corner(mesh: &Mesh, x: f64) -> usize {
 impl Cohesive {
     /// Build the model with one threshold per segment and the time step `dt`.
     pub fn new(cfg: &CohesiveConfig, thresholds: Vec<f64>, dt: f64) -> Result<Self, HandlerError> {
-        cfg.validate().map_err(HandlerError::Drive)?;
+        cfg.validate()?;
         let mesh = Mesh::new(&cfg.mesh.x, &cfg.mesh.y);
         let i_notch = corner(&mesh, cfg.notch);
         let i_end = corner(&mesh, cfg.path_end());
         let segments = cfg.segments();
         if segments == 0 {
-            return Err(HandlerError::Drive(
-                "cohesive: no interface segment between the notch and the path end (refine cohesive.mesh.x or move cohesive.path_end)".into(),
-            ));
+            return Err(crate::kernel::ConfigError::rule(
+                "cohesive.path_end",
+                "cohesive: no interface segment between the notch and the path end (refine cohesive.mesh.x or move cohesive.path_end)",
+            )
+            .into());
         }
         crate::disorder::check_thresholds(&thresholds, segments, "interface segments")?;
         let mat = Material {
@@ -153,7 +155,8 @@ impl Cohesive {
         let (gn22, alpha, gamma) = match cfg.analysis {
             Analysis::Quasistatic => (None, 0.0, dt),
             Analysis::Dynamic => {
-                let g = Gn22::new(cfg.beta1, cfg.beta2, dt).map_err(HandlerError::Drive)?;
+                let g = Gn22::new(cfg.beta1, cfg.beta2, dt)
+                    .map_err(|e| HandlerError::Integrator(ErrorSource::new(e)))?;
                 (Some(g), g.mass_coefficient(), 1.0 / g.damping_coefficient())
             }
         };
@@ -385,9 +388,12 @@ impl Cohesive {
             self.step_solver();
             let solver = self.solver.as_mut().expect("built above");
             let (un, pn) = solver.solve(&self.sys, &inp).map_err(|e| {
-                HandlerError::Equilibrium(format!(
-                    "cohesive FEM at t = {step_time}: {e} (is the model supported? check the edge conditions)"
-                ))
+                HandlerError::from(EquilibriumError::Solve {
+                    model: "cohesive FEM",
+                    time: step_time,
+                    source: ErrorSource::new(e),
+                    hint: "is the model supported? check the edge conditions",
+                })
             })?;
             let du = un
                 .iter()
@@ -417,9 +423,14 @@ impl Cohesive {
                 return Ok(());
             }
         }
-        Err(HandlerError::Equilibrium(format!(
-            "cohesive FEM at t = {step_time}: the crack iteration did not converge in {max_it} iterations (raise cohesive.max_iterations or lower drive.dt)"
-        )))
+        Err(EquilibriumError::NotConverged {
+            model: "cohesive FEM",
+            time: step_time,
+            iteration: "crack iteration",
+            iterations: max_it,
+            hint: "raise cohesive.max_iterations or lower drive.dt",
+        }
+        .into())
     }
 
     /// Update the opening history and the tip stress at the converged state.
@@ -476,7 +487,7 @@ impl Handler for Cohesive {
 
     fn apply_drive(&mut self, time: f64, load: f64) -> Result<(), HandlerError> {
         if !load.is_finite() {
-            return Err(HandlerError::Drive(format!("non-finite load {load}")));
+            return Err(DriveError::NonFiniteLoad(load).into());
         }
         if self.has_trial {
             if let Some(g) = &self.gn22 {
@@ -496,9 +507,11 @@ impl Handler for Cohesive {
     }
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
-        Err(HandlerError::Drive(
-            "the cohesive FEM is nonlinear in the load (cohesive law, cubic law): use drive.mode = \"schedule\"".into(),
-        ))
+        Err(DriveError::Unsupported {
+            model: "cohesive FEM",
+            why: "the cohesive FEM is nonlinear in the load (cohesive law, cubic law): use drive.mode = \"schedule\"",
+        }
+        .into())
     }
 
     fn equilibrate(&mut self) -> Result<(), HandlerError> {
@@ -785,12 +798,15 @@ impl crate::solvers::Solver for CohesiveConfig {
         "cohesive"
     }
 
-    fn check(&self, drive: &crate::kernel::DriveMode) -> Result<(), String> {
+    fn check(&self, drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
         self.validate()?;
         match drive {
-            crate::kernel::DriveMode::QuasistaticExtremal { .. } => Err(
-                "drive.mode = \"quasistatic-extremal\" is not available for the cohesive FEM (nonlinear in the load); use drive.mode = \"schedule\" (a tick is a time step)".into(),
-            ),
+            crate::kernel::DriveMode::QuasistaticExtremal { .. } => {
+                Err(crate::kernel::ConfigError::rule(
+                    "drive.mode",
+                    "drive.mode = \"quasistatic-extremal\" is not available for the cohesive FEM (nonlinear in the load); use drive.mode = \"schedule\" (a tick is a time step)",
+                ))
+            }
             crate::kernel::DriveMode::Schedule { .. } => Ok(()),
         }
     }

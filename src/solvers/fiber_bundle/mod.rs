@@ -19,6 +19,7 @@
 //! local one keeps the critical loads x_i/(1 + (m_l + m_r)/2) of the intact
 //! fibers in an ordered set updated at the two neighbours of each rupture.
 
+use crate::kernel::ConfigError;
 pub mod theory;
 
 use std::collections::BTreeSet;
@@ -29,7 +30,8 @@ use serde::{Deserialize, Serialize};
 use crate::disorder::ThresholdDistribution;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger, most_exceeding_of,
+    DriveError, ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger,
+    most_exceeding_of,
 };
 
 /// Relative margin over the load below which a critical load x_i / f_i,
@@ -66,11 +68,14 @@ pub struct FiberBundleConfig {
 
 impl FiberBundleConfig {
     /// Check the parameters; the message names the key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if self.fibers == 0 || self.fibers > MAX_FIBERS {
-            return Err(format!(
-                "fiber_bundle.fibers must be between 1 and {MAX_FIBERS} (got {})",
-                self.fibers
+            return Err(ConfigError::rule(
+                "fiber_bundle.fibers",
+                format!(
+                    "fiber_bundle.fibers must be between 1 and {MAX_FIBERS} (got {})",
+                    self.fibers
+                ),
             ));
         }
         self.threshold.validate("fiber_bundle.threshold")
@@ -229,9 +234,12 @@ impl Handler for FiberBundle {
 
     fn apply_drive(&mut self, _time: f64, load: f64) -> Result<(), HandlerError> {
         if !(load.is_finite() && load >= 0.0) {
-            return Err(HandlerError::Drive(format!(
-                "the fiber bundle takes a tensile load ≥ 0 per fiber (got {load})"
-            )));
+            return Err(DriveError::LoadRange {
+                model: "fiber bundle",
+                valid: "a tensile load ≥ 0 per fiber",
+                load,
+            }
+            .into());
         }
         self.load = load;
         Ok(())
@@ -450,7 +458,7 @@ impl crate::solvers::Solver for FiberBundleConfig {
         "fiber_bundle"
     }
 
-    fn check(&self, _drive: &crate::kernel::DriveMode) -> Result<(), String> {
+    fn check(&self, _drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
         self.validate()
     }
 

@@ -5,6 +5,7 @@
 //! consistent with mm–N–s: 1 t/mm³ = 10¹² kg/m³). Every value the paper
 //! leaves open (PHYSICS.md §2) is a key here with the documented default.
 
+use crate::kernel::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::disorder::ThresholdDistribution;
@@ -462,20 +463,24 @@ impl LatticeConfig {
     }
 
     /// Check every value; the message names the key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let pos = |k: &str, v: f64| crate::checks::positive(&format!("lattice.{k}"), v);
         if self.nx == 0 || self.ny == 0 || self.nx > 2048 || self.ny > 2048 {
-            return Err(format!(
-                "lattice.nx and lattice.ny must be between 1 and 2048 (got {} × {})",
-                self.nx, self.ny
+            return Err(ConfigError::rule(
+                "lattice.nx",
+                format!(
+                    "lattice.nx and lattice.ny must be between 1 and 2048 (got {} × {})",
+                    self.nx, self.ny
+                ),
             ));
         }
         pos("cell_size", self.cell_size)?;
         pos("thickness", self.thickness)?;
         for (k, v) in [("cell_size", self.cell_size), ("thickness", self.thickness)] {
             if !(1e-6..=1e9).contains(&v) {
-                return Err(format!(
-                    "lattice.{k} must lie in [1e-6, 1e9] mm (1 nm to 1000 km; got {v:e})"
+                return Err(ConfigError::rule(
+                    format!("lattice.{k}"),
+                    format!("lattice.{k} must lie in [1e-6, 1e9] mm (1 nm to 1000 km; got {v:e})"),
                 ));
             }
         }
@@ -488,21 +493,30 @@ impl LatticeConfig {
         pos("fluid_density", self.fluid_density)?;
         pos("floating_stiffness", self.floating_stiffness)?;
         if !(self.damage > 0.0 && self.damage < 1.0) {
-            return Err(format!(
-                "lattice.damage must lie in (0, 1) (got {})",
-                self.damage
+            return Err(ConfigError::rule(
+                "lattice.damage",
+                format!("lattice.damage must lie in (0, 1) (got {})", self.damage),
             ));
         }
         if self.max_rank == 0 {
-            return Err("lattice.max_rank must be ≥ 1 (got 0)".into());
+            return Err(ConfigError::rule(
+                "lattice.max_rank",
+                "lattice.max_rank must be ≥ 1 (got 0)",
+            ));
         }
         if self.max_damages == 0 {
-            return Err("lattice.max_damages must be ≥ 1 (got 0)".into());
+            return Err(ConfigError::rule(
+                "lattice.max_damages",
+                "lattice.max_damages must be ≥ 1 (got 0)",
+            ));
         }
         if !(self.porosity >= 0.0 && self.porosity < 1.0) {
-            return Err(format!(
-                "lattice.porosity must lie in [0, 1) (got {})",
-                self.porosity
+            return Err(ConfigError::rule(
+                "lattice.porosity",
+                format!(
+                    "lattice.porosity must lie in [0, 1) (got {})",
+                    self.porosity
+                ),
             ));
         }
         self.threshold.validate("lattice.threshold")?;
@@ -521,8 +535,9 @@ impl LatticeConfig {
         }
         for (k, t) in self.stations.iter().enumerate() {
             if !(t.is_finite() && *t >= 0.0) {
-                return Err(format!(
-                    "lattice.stations[{k}] must be a time ≥ 0 (got {t})"
+                return Err(ConfigError::rule(
+                    format!("lattice.stations[{k}]"),
+                    format!("lattice.stations[{k}] must be a time ≥ 0 (got {t})"),
                 ));
             }
         }
@@ -540,18 +555,25 @@ impl LatticeConfig {
             }
             match (e.u, e.velocity) {
                 (DisplacementBc::Velocity, None) => {
-                    return Err(format!(
-                        "lattice.boundary.{name}: u = \"velocity\" needs velocity = [vx, vy] (mm/s)"
+                    return Err(ConfigError::rule(
+                        format!("lattice.boundary.{name}"),
+                        format!(
+                            "lattice.boundary.{name}: u = \"velocity\" needs velocity = [vx, vy] (mm/s)"
+                        ),
                     ));
                 }
                 (DisplacementBc::Velocity, Some(v)) if !v.iter().all(|x| x.is_finite()) => {
-                    return Err(format!(
-                        "lattice.boundary.{name}.velocity must be finite (got {v:?})"
+                    return Err(ConfigError::rule(
+                        format!("lattice.boundary.{name}.velocity"),
+                        format!("lattice.boundary.{name}.velocity must be finite (got {v:?})"),
                     ));
                 }
                 (u, Some(_)) if u != DisplacementBc::Velocity => {
-                    return Err(format!(
-                        "lattice.boundary.{name}.velocity is given but u = {u:?}; use u = \"velocity\""
+                    return Err(ConfigError::rule(
+                        format!("lattice.boundary.{name}.velocity"),
+                        format!(
+                            "lattice.boundary.{name}.velocity is given but u = {u:?}; use u = \"velocity\""
+                        ),
                     ));
                 }
                 _ => {}
@@ -559,15 +581,16 @@ impl LatticeConfig {
             if let Some(t) = e.traction
                 && !t.iter().all(|x| x.is_finite())
             {
-                return Err(format!(
-                    "lattice.boundary.{name}.traction must be finite (got {t:?})"
+                return Err(ConfigError::rule(
+                    format!("lattice.boundary.{name}.traction"),
+                    format!("lattice.boundary.{name}.traction must be finite (got {t:?})"),
                 ));
             }
         }
         Ok(())
     }
 
-    fn check_point(&self, key: &str, p: [f64; 2]) -> Result<(), String> {
+    fn check_point(&self, key: &str, p: [f64; 2]) -> Result<(), ConfigError> {
         let (w, h) = (
             self.nx as f64 * self.cell_size,
             self.ny as f64 * self.cell_size,
@@ -576,8 +599,9 @@ impl LatticeConfig {
         {
             Ok(())
         } else {
-            Err(format!(
-                "{key} = {p:?} must lie inside the domain [0, {w}] × [0, {h}] mm"
+            Err(ConfigError::rule(
+                key,
+                format!("{key} = {p:?} must lie inside the domain [0, {w}] × [0, {h}] mm"),
             ))
         }
     }

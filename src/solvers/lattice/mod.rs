@@ -65,7 +65,8 @@ use rand_pcg::Pcg64;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{
-    ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger, exceedance_from,
+    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
+    RuptureOutcome, Trigger, exceedance_from,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
@@ -182,9 +183,11 @@ impl Lattice {
             .collect();
         let mesh = Mesh::new(&cfg, &pressure_points);
         if mesh.p_index.iter().all(Option::is_some) {
-            return Err(HandlerError::Drive(
-                "the lattice needs a drained or prescribed pressure somewhere (an edge with p = \"drained\" or a value, or a pressure source): with impervious edges only the pressure level is undetermined".into(),
-            ));
+            return Err(crate::kernel::ConfigError::rule(
+                "lattice.boundary",
+                "the lattice needs a drained or prescribed pressure somewhere (an edge with p = \"drained\" or a value, or a pressure source): with impervious edges only the pressure level is undetermined",
+            )
+            .into());
         }
         let n_trusses = mesh.trusses.len();
         crate::disorder::check_thresholds(&thresholds, n_trusses, "trusses")?;
@@ -192,7 +195,8 @@ impl Lattice {
         let (gn22, alpha, gamma) = match cfg.analysis {
             Analysis::Quasistatic => (None, 0.0, dt),
             Analysis::Dynamic => {
-                let g = Gn22::new(cfg.beta1, cfg.beta2, dt).map_err(HandlerError::Drive)?;
+                let g = Gn22::new(cfg.beta1, cfg.beta2, dt)
+                    .map_err(|e| HandlerError::Integrator(ErrorSource::new(e)))?;
                 (Some(g), g.mass_coefficient(), 1.0 / g.damping_coefficient())
             }
         };
@@ -375,10 +379,14 @@ impl Lattice {
             }
         };
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(HandlerError::Equilibrium(format!(
-                "unknown {i} of the solution is {} (singular system)",
-                x[i]
-            )));
+            return Err(EquilibriumError::NonFinite {
+                model: "lattice",
+                what: "unknown",
+                index: i,
+                value: x[i],
+                hint: " (singular system)",
+            }
+            .into());
         }
         Ok(x)
     }
@@ -696,8 +704,11 @@ impl ScanTruss {
             u32::try_from(2 * node + 1)
                 .map(|_| (2 * node) as u32)
                 .map_err(|_| {
-                    HandlerError::Drive(format!(
-                        "the lattice has more than 2^32 displacement unknowns (node {node})"
+                    HandlerError::Config(crate::kernel::ConfigError::rule(
+                        "lattice.nx",
+                        format!(
+                            "the lattice has more than 2^32 displacement unknowns (node {node})"
+                        ),
                     ))
                 })
         };
@@ -787,14 +798,16 @@ impl Handler for Lattice {
 
     fn apply_drive(&mut self, time: f64, load: f64) -> Result<(), HandlerError> {
         if !load.is_finite() {
-            return Err(HandlerError::Drive(format!("non-finite load {load}")));
+            return Err(DriveError::NonFiniteLoad(load).into());
         }
         let step = time - self.time;
         if (step - self.dt).abs() > TIME_TOLERANCE * self.dt.max(step.abs()) {
-            return Err(HandlerError::Drive(format!(
-                "the lattice was built for time steps of {} s, the drive advanced {} s",
-                self.dt, step
-            )));
+            return Err(DriveError::TimeStep {
+                model: "lattice",
+                built: self.dt,
+                advanced: step,
+            }
+            .into());
         }
         if self.has_trial {
             // Commit the equilibrium the previous cascade ended in (contract 4).
@@ -817,9 +830,11 @@ impl Handler for Lattice {
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
         if self.gn22.is_some() {
-            return Err(HandlerError::Drive(
-                "the quasi-static extremal drive needs lattice.analysis = \"quasistatic\"".into(),
-            ));
+            return Err(DriveError::Unsupported {
+                model: "lattice",
+                why: "the quasi-static extremal drive needs lattice.analysis = \"quasistatic\"",
+            }
+            .into());
         }
         if !self.cfg.damage_enabled {
             return Ok(None);
@@ -1123,13 +1138,16 @@ impl crate::solvers::Solver for LatticeConfig {
         "lattice"
     }
 
-    fn check(&self, drive: &crate::kernel::DriveMode) -> Result<(), String> {
+    fn check(&self, drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
         self.validate()?;
         match drive {
             crate::kernel::DriveMode::QuasistaticExtremal { .. }
                 if self.analysis == Analysis::Dynamic =>
             {
-                Err("drive.mode = \"quasistatic-extremal\" needs lattice.analysis = \"quasistatic\" (a dynamic step is not affine in the load alone)".into())
+                Err(crate::kernel::ConfigError::rule(
+                    "drive.mode",
+                    "drive.mode = \"quasistatic-extremal\" needs lattice.analysis = \"quasistatic\" (a dynamic step is not affine in the load alone)",
+                ))
             }
             _ => Ok(()),
         }
