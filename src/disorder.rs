@@ -28,7 +28,7 @@ pub fn check_thresholds(
     {
         Some(i) => Err(crate::kernel::HandlerError::Element {
             element: i as crate::kernel::ElementId,
-            what: format!("threshold {} is not a finite number ≥ 0", thresholds[i]),
+            what: crate::kernel::ElementFault::BadThreshold(thresholds[i]),
         }),
         None => Ok(()),
     }

@@ -115,7 +115,7 @@ pub enum HandlerError {
         /// The element.
         element: ElementId,
         /// What is wrong with it.
-        what: String,
+        what: ElementFault,
     },
     /// The model cannot be built from its configuration.
     #[error("{0}")]
@@ -149,6 +149,48 @@ pub enum HandlerError {
         hint: &'static str,
         /// The factorization's error.
         source: ErrorSource,
+    },
+}
+
+/// Why an element cannot take a rupture event (a log that does not fit the
+/// model, or a handler asked for something its law does not allow).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ElementFault {
+    /// An id beyond the model's elements.
+    #[error("no such {element} (the {model} has {count})")]
+    NoSuch {
+        /// What the elements are (`truss`, `fiber`, …).
+        element: &'static str,
+        /// The model (`lattice`, `bundle`, …).
+        model: &'static str,
+        /// How many elements it has.
+        count: usize,
+    },
+    /// An element that is already out (broken, released).
+    #[error("the {element} is already {state}")]
+    Gone {
+        /// What the element is.
+        element: &'static str,
+        /// Its state (`broken`, `released`).
+        state: &'static str,
+    },
+    /// An initial threshold that is not a finite number ≥ 0.
+    #[error("threshold {0} is not a finite number ≥ 0")]
+    BadThreshold(f64),
+    /// A new threshold where the law gives none, none where it needs one, or
+    /// another value than the law's.
+    #[error("{law}, but the event gives {given:?}")]
+    NewThreshold {
+        /// What the element's law prescribes after this event.
+        law: String,
+        /// The new threshold the event carries.
+        given: Option<f64>,
+    },
+    /// An element the model's rule does not let rupture now.
+    #[error("only {allowed} can rupture")]
+    NotAllowed {
+        /// Which element can.
+        allowed: String,
     },
 }
 

@@ -29,8 +29,8 @@ use rand_pcg::Pcg64;
 
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
-    RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
+    DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
+    HandlerError, RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{LdltFactor, SymMatrix};
@@ -299,25 +299,32 @@ impl Handler for Beam {
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError> {
         let e = element as usize;
-        let err = |what: String| HandlerError::Element { element, what };
+        let err = |what: ElementFault| HandlerError::Element { element, what };
         if e >= self.branch.len() {
-            return Err(err(format!(
-                "no such element (the beam has {})",
-                self.branch.len()
-            )));
+            return Err(err(ElementFault::NoSuch {
+                element: "element",
+                model: "beam",
+                count: self.branch.len(),
+            }));
         }
         if !self.bonded(e) {
-            return Err(err("the bond is already released".into()));
+            return Err(err(ElementFault::Gone {
+                element: "bond",
+                state: "released",
+            }));
         }
         let next = self.branch[e] + 1;
         match (self.branches.get(next), new_threshold) {
             (Some(b), Some(t)) if t == b.end => self.thresholds[e] = t,
             (None, None) => {}
             (b, t) => {
-                return Err(err(format!(
-                    "branch {next} of the cohesive law ends at {:?}, but the event gives {t:?}",
-                    b.map(|b| b.end)
-                )));
+                return Err(err(ElementFault::NewThreshold {
+                    law: format!(
+                        "branch {next} of the cohesive law ends at {:?}",
+                        b.map(|b| b.end)
+                    ),
+                    given: t,
+                }));
             }
         }
         self.branch[e] = next;

@@ -69,8 +69,8 @@ use rand_pcg::Pcg64;
 
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
-    RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
+    DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
+    HandlerError, RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::spectrum::{SpectrumOptions, amplitude_spectrum, write_spectrum_csv};
@@ -535,18 +535,21 @@ impl Handler for Cohesive {
         element: ElementId,
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError> {
-        let err = |what: String| HandlerError::Element { element, what };
+        let err = |what: ElementFault| HandlerError::Element { element, what };
         let tip_segment = (self.i_tip - self.i_notch) / 2;
         if element as usize != tip_segment || self.i_tip >= self.i_end {
-            return Err(err(format!(
-                "only the tip segment ({tip_segment} of {}) can be released",
-                self.thresholds.len()
-            )));
+            return Err(err(ElementFault::NotAllowed {
+                allowed: format!(
+                    "the tip segment ({tip_segment} of {})",
+                    self.thresholds.len()
+                ),
+            }));
         }
         if new_threshold.is_some() {
-            return Err(err(format!(
-                "a released segment gets no new threshold (the event gives {new_threshold:?})"
-            )));
+            return Err(err(ElementFault::NewThreshold {
+                law: "a released segment gets no new threshold".into(),
+                given: new_threshold,
+            }));
         }
         if let Some((_, angle)) = self.tip_rankine() {
             self.last_angle = angle;

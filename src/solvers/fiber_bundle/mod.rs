@@ -30,8 +30,8 @@ use serde::{Deserialize, Serialize};
 use crate::disorder::ThresholdDistribution;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    DriveError, ElementId, Exceedance, Handler, HandlerError, RuptureOutcome, Trigger,
-    most_exceeding_of,
+    DriveError, ElementFault, ElementId, Exceedance, Handler, HandlerError, RuptureOutcome,
+    Trigger, most_exceeding_of,
 };
 
 /// Relative margin over the load below which a critical load x_i / f_i,
@@ -195,13 +195,20 @@ impl FiberBundle {
         if element >= self.thresholds.len() as u64 {
             return Err(HandlerError::Element {
                 element,
-                what: format!("no such fiber (the bundle has {})", self.thresholds.len()),
+                what: ElementFault::NoSuch {
+                    element: "fiber",
+                    model: "bundle",
+                    count: self.thresholds.len(),
+                },
             });
         }
         if !self.intact[i] {
             return Err(HandlerError::Element {
                 element,
-                what: "the fiber is already broken".into(),
+                what: ElementFault::Gone {
+                    element: "fiber",
+                    state: "broken",
+                },
             });
         }
         Ok(i)
@@ -383,7 +390,10 @@ impl Handler for FiberBundle {
         if let Some(t) = new_threshold {
             return Err(HandlerError::Element {
                 element,
-                what: format!("fibers do not anneal, but a new threshold {t} was given"),
+                what: ElementFault::NewThreshold {
+                    law: "fibers do not anneal".into(),
+                    given: Some(t),
+                },
             });
         }
         self.intact[i] = false;

@@ -65,8 +65,8 @@ use rand_pcg::Pcg64;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{
-    DriveError, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
-    RuptureOutcome, Trigger, exceedance_from,
+    DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
+    HandlerError, RuptureOutcome, Trigger, exceedance_from,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
@@ -956,15 +956,19 @@ impl Handler for Lattice {
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError> {
         let e = element as usize;
-        let err = |what: String| HandlerError::Element { element, what };
+        let err = |what: ElementFault| HandlerError::Element { element, what };
         if e >= self.stiffness.len() {
-            return Err(err(format!(
-                "no such truss (the lattice has {})",
-                self.stiffness.len()
-            )));
+            return Err(err(ElementFault::NoSuch {
+                element: "truss",
+                model: "lattice",
+                count: self.stiffness.len(),
+            }));
         }
         if self.stiffness[e] <= 0.0 {
-            return Err(err("the truss is already broken".into()));
+            return Err(err(ElementFault::Gone {
+                element: "truss",
+                state: "broken",
+            }));
         }
         let damage = self.damage[e] + 1;
         let breaks = damage >= self.cfg.max_damages;
@@ -977,14 +981,16 @@ impl Handler for Lattice {
             (false, Some(t)) if t.is_finite() && t >= 0.0 => self.thresholds[e] = t,
             (true, None) => {}
             (false, t) => {
-                return Err(err(format!(
-                    "damage {damage} needs a new finite threshold ≥ 0, got {t:?}"
-                )));
+                return Err(err(ElementFault::NewThreshold {
+                    law: format!("damage {damage} needs a new finite threshold ≥ 0"),
+                    given: t,
+                }));
             }
             (true, Some(t)) => {
-                return Err(err(format!(
-                    "the truss breaks at damage {damage}, but a new threshold {t} was given"
-                )));
+                return Err(err(ElementFault::NewThreshold {
+                    law: format!("the truss breaks at damage {damage}"),
+                    given: Some(t),
+                }));
             }
         }
         let t = &self.mesh.trusses[e];
