@@ -154,6 +154,131 @@ pub struct FileMeta {
     pub seed: u64,
 }
 
+/// `[drive]` as the file holds it: the mode and the keys of every mode,
+/// flat, so that a wrong value is reported at its key (`drive.dt`), and the
+/// times (`dt`, `end_time`) in seconds or with a unit (`"250 ms"`). The
+/// keys a mode does not take are refused by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveFile {
+    /// `schedule` or `quasistatic-extremal`.
+    pub mode: DriveModeName,
+    /// Schedule: drive level before the first tick (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<f64>,
+    /// Schedule: drive increment per tick.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub increment: Option<f64>,
+    /// Simulation time per tick (s; default 1).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::units::option::<_, crate::units::si::Time>"
+    )]
+    pub dt: Option<f64>,
+    /// Schedule: number of ticks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ticks: Option<u64>,
+    /// Schedule: last simulation time (s).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::units::option::<_, crate::units::si::Time>"
+    )]
+    pub end_time: Option<f64>,
+    /// Quasi-static extremal drive: bound on the number of ticks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_ticks: Option<u64>,
+}
+
+/// `drive.mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveModeName {
+    /// [`DriveMode::Schedule`].
+    Schedule,
+    /// [`DriveMode::QuasistaticExtremal`].
+    QuasistaticExtremal,
+}
+
+impl TryFrom<DriveFile> for DriveMode {
+    type Error = ConfigError;
+
+    fn try_from(f: DriveFile) -> Result<Self, ConfigError> {
+        let refuse = |key: &str, present: bool, mode: &str| {
+            if present {
+                Err(ConfigError::rule(
+                    format!("drive.{key}"),
+                    format!("drive.{key} is not a key of drive.mode = \"{mode}\" (remove it)"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let dt = f.dt.unwrap_or(1.0);
+        match f.mode {
+            DriveModeName::Schedule => {
+                refuse("max_ticks", f.max_ticks.is_some(), "schedule")?;
+                let increment = f.increment.ok_or_else(|| {
+                    ConfigError::rule(
+                        "drive.increment",
+                        "drive.mode = \"schedule\" needs drive.increment (the drive increment per tick; 0 holds the load constant while time advances)",
+                    )
+                })?;
+                Ok(DriveMode::Schedule {
+                    initial: f.initial.unwrap_or(0.0),
+                    increment,
+                    dt,
+                    ticks: f.ticks,
+                    end_time: f.end_time,
+                })
+            }
+            DriveModeName::QuasistaticExtremal => {
+                let mode = "quasistatic-extremal";
+                refuse("initial", f.initial.is_some(), mode)?;
+                refuse("increment", f.increment.is_some(), mode)?;
+                refuse("ticks", f.ticks.is_some(), mode)?;
+                refuse("end_time", f.end_time.is_some(), mode)?;
+                Ok(DriveMode::QuasistaticExtremal {
+                    dt,
+                    max_ticks: f.max_ticks,
+                })
+            }
+        }
+    }
+}
+
+impl From<DriveMode> for DriveFile {
+    fn from(d: DriveMode) -> Self {
+        match d {
+            DriveMode::Schedule {
+                initial,
+                increment,
+                dt,
+                ticks,
+                end_time,
+            } => DriveFile {
+                mode: DriveModeName::Schedule,
+                initial: Some(initial),
+                increment: Some(increment),
+                dt: Some(dt),
+                ticks,
+                end_time,
+                max_ticks: None,
+            },
+            DriveMode::QuasistaticExtremal { dt, max_ticks } => DriveFile {
+                mode: DriveModeName::QuasistaticExtremal,
+                initial: None,
+                increment: None,
+                dt: Some(dt),
+                ticks: None,
+                end_time: None,
+                max_ticks,
+            },
+        }
+    }
+}
+
 /// `scenario.solver`: one of [`SOLVER_NAMES`] (anything else is refused
 /// as serde refuses an unknown enum variant).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -260,7 +385,7 @@ pub struct ScenarioFile {
     pub cascade: CascadeConfig,
     /// The slow drive (fiber bundle, lattice; the beam uses `[time]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drive: Option<DriveMode>,
+    pub drive: Option<DriveFile>,
     /// The fiber bundle (when `solver = "fiber_bundle"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fiber_bundle: Option<FiberBundleConfig>,
@@ -304,7 +429,7 @@ impl TryFrom<ScenarioFile> for Scenario {
                 seed: f.scenario.seed,
             },
             cascade: f.cascade,
-            drive: f.drive,
+            drive: f.drive.map(DriveMode::try_from).transpose()?,
             solver,
         })
     }
@@ -328,7 +453,7 @@ impl From<Scenario> for ScenarioFile {
                 seed: s.scenario.seed,
             },
             cascade: s.cascade,
-            drive: s.drive,
+            drive: s.drive.map(DriveFile::from),
             fiber_bundle,
             lattice,
             beam,

@@ -1094,3 +1094,69 @@ fn nonsense_values_are_refused_and_messages_are_cut() {
         &m[..m.len().min(3000)]
     );
 }
+
+/// `drive.dt` and `drive.end_time` take units like every other time key; a
+/// run with `dt = "1000 ms"` logs exactly what `dt = 1.0` logs (the
+/// conversion between powers of ten is exact), a wrong unit or a key of the
+/// other drive mode is refused naming `drive.<key>`.
+#[test]
+fn drive_times_take_units_and_errors_name_the_drive_key() {
+    let dir = tmp("drive-units");
+    let runs: Vec<PathBuf> = ["drive.dt=1.0", "drive.dt=\"1000 ms\""]
+        .iter()
+        .enumerate()
+        .map(|(k, set)| {
+            let out = dir.join(format!("r{k}"));
+            let o = rupture(&[
+                "run",
+                "fbm_schedule",
+                "--out",
+                s(&out),
+                "--quiet",
+                "--set",
+                "drive.ticks=50",
+                "--set",
+                set,
+            ]);
+            assert!(o.status.success(), "{set}: {}", text(&o));
+            out
+        })
+        .collect();
+    let logs: Vec<Vec<u8>> = runs
+        .iter()
+        .map(|r| std::fs::read(r.join("events.rlog")).unwrap())
+        .collect();
+    assert_eq!(
+        logs[0], logs[1],
+        "dt = \"1000 ms\" must log exactly what dt = 1.0 logs"
+    );
+
+    let o = rupture(&[
+        "validate",
+        "fbm_schedule",
+        "--set",
+        "drive.end_time=\"2 min\"",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("end_time = 120.0"), "{}", text(&o));
+
+    for (set, key) in [
+        ("drive.dt=\"1 kg\"", "in `drive.dt`"),
+        ("drive.end_time=\"soon\"", "in `drive.end_time`"),
+        (
+            "drive.max_ticks=3",
+            "drive.max_ticks is not a key of drive.mode = \"schedule\"",
+        ),
+    ] {
+        let o = rupture(&["validate", "fbm_schedule", "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "{set}: {}", text(&o));
+        assert!(text(&o).contains(key), "{set}: {}", text(&o));
+    }
+    let o = rupture(&["validate", "fbm_global", "--set", "drive.increment=0.1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("drive.increment is not a key of drive.mode = \"quasistatic-extremal\""),
+        "{}",
+        text(&o)
+    );
+}
