@@ -1,5 +1,10 @@
 //! `rupture bench`: measured performance, printed, never asserted in tests.
 //!
+//! `bench fbm` times the global fiber bundle's full `run` path (model,
+//! kernel, log, CSV) against its floor, the same bursts computed without the
+//! kernel ([`crate::solvers::fiber_bundle::records`]), in CPU time, with the
+//! peak resident memory per fiber of each.
+//!
 //! `bench lattice` runs the same flux-driven lattice cascade twice, with the
 //! incremental (low-rank) solver and with a refactorization after every
 //! rupture iteration, and times one triangular solve on the same factor
@@ -492,5 +497,193 @@ pub fn bench_ensemble(
             (Some(a), Some(b)) if b > 0.0 => Some(a / b),
             _ => None,
         },
+    })
+}
+
+/// Result of `rupture bench fbm`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FbmBench {
+    /// Fibers N.
+    pub fibers: u64,
+    /// Seed of both.
+    pub seed: u64,
+    /// Bursts (avalanches) of the floor.
+    pub avalanches_floor: u64,
+    /// Avalanches of the run (from its `avalanches.csv`).
+    pub avalanches_run: u64,
+    /// Rupture events of the run.
+    pub events: u64,
+    /// True when the run's avalanche sizes, in order, are the floor's.
+    pub same_bursts: bool,
+    /// CPU ms of the floor: draw the thresholds, sort, records of F_k = (N − k) x_k.
+    pub floor_cpu_ms: Option<f64>,
+    /// CPU ms of the full `run` path (model, kernel, log, CSV, summary), outputs in a temporary directory.
+    pub run_cpu_ms: Option<f64>,
+    /// run_cpu_ms / floor_cpu_ms.
+    pub ratio: Option<f64>,
+    /// Wall ms of the floor.
+    pub floor_wall_ms: f64,
+    /// Wall ms of the run.
+    pub run_wall_ms: f64,
+    /// Peak resident memory of the process during the floor, bytes per fiber (VmHWM, reset before it).
+    pub floor_peak_bytes_per_fiber: Option<f64>,
+    /// Peak resident memory during the run, bytes per fiber (VmHWM, reset before it; without the reset, the process's peak so far).
+    pub run_peak_bytes_per_fiber: Option<f64>,
+    /// Whether the peak was reset before each part (`/proc/self/clear_refs`); when false both peaks include what ran before.
+    pub peak_reset: bool,
+    /// Size of the run's event log, bytes.
+    pub log_bytes: u64,
+}
+
+impl std::fmt::Display for FbmBench {
+    /// What `rupture bench fbm` prints before its JSON line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ms = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.0} ms"));
+        let b = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.1} B"));
+        writeln!(
+            f,
+            "fiber bundle, {} fibers (global, uniform, quasi-static), seed {}: {} avalanches, {} events, log {:.1} MB; same bursts as the floor: {}",
+            self.fibers,
+            self.seed,
+            self.avalanches_run,
+            self.events,
+            self.log_bytes as f64 / 1e6,
+            self.same_bursts
+        )?;
+        writeln!(
+            f,
+            "CPU time: floor (draw, sort, records of F_k) {}, run (model, kernel, log, CSV) {}; run/floor {}",
+            ms(self.floor_cpu_ms),
+            ms(self.run_cpu_ms),
+            self.ratio.map_or("—".to_string(), |r| format!("{r:.2}"))
+        )?;
+        writeln!(
+            f,
+            "wall time: floor {:.0} ms, run {:.0} ms",
+            self.floor_wall_ms, self.run_wall_ms
+        )?;
+        write!(
+            f,
+            "peak resident memory per fiber: floor {}, run {}{}",
+            b(self.floor_peak_bytes_per_fiber),
+            b(self.run_peak_bytes_per_fiber),
+            if self.peak_reset {
+                ""
+            } else {
+                " (peak not resettable here: both include what ran before)"
+            }
+        )
+    }
+}
+
+/// Reset the process's peak resident set size (Linux `clear_refs` 5); false where impossible.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// Peak resident set size of the process (VmHWM of /proc/self/status), bytes.
+fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The avalanche sizes, in order, of a run directory's `avalanches.csv`.
+fn csv_sizes(path: &std::path::Path) -> Result<Vec<u64>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            line.split(',')
+                .nth(4)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| format!("{}: bad row {line:?}", path.display()))
+        })
+        .collect()
+}
+
+/// Time the global fiber bundle of `fibers` fibers two ways in this process:
+/// the floor ([`crate::solvers::fiber_bundle::records`]: the thresholds drawn
+/// from the same stream, sorted, bursts between records of F_k), and the full
+/// `rupture run fbm_global` path into a temporary directory (removed
+/// afterwards); `sets` are further scenario overrides.
+pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, String> {
+    use crate::kernel::rng::{self, Stream};
+    use crate::run::{RunOptions, run_to_dir};
+    use crate::solvers::fiber_bundle::records::record_bursts;
+
+    let mut all_sets = vec![format!("fiber_bundle.fibers={fibers}")];
+    all_sets.extend(sets.iter().cloned());
+    let text = builtin("fbm_global").ok_or("the built-in fbm_global is missing")?;
+    let s = Scenario::from_toml_with(text, "fbm_global", &all_sets).map_err(|e| e.to_string())?;
+    let config = s
+        .solver
+        .fiber_bundle()
+        .ok_or("bench fbm: the scenario is not a fiber bundle")?
+        .clone();
+    if config.load_sharing != crate::solvers::fiber_bundle::LoadSharing::Global
+        || !matches!(
+            s.drive(),
+            crate::kernel::DriveMode::QuasistaticExtremal { .. }
+        )
+    {
+        return Err(
+            "bench fbm compares the global bundle under the quasi-static extremal drive; keep fiber_bundle.load_sharing and drive.mode".into(),
+        );
+    }
+    let seed = s.scenario.seed;
+    let per_fiber = |b: Option<u64>| b.map(|b| b as f64 / fibers as f64);
+
+    // The floor.
+    let peak_reset = reset_peak_rss();
+    let cpu0 = process_cpu_ns();
+    let start = Instant::now();
+    let floor = {
+        let mut thresholds = config.draw_thresholds(&mut rng::stream(seed, Stream::Disorder));
+        record_bursts(&mut thresholds)
+    };
+    let floor_wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    let floor_cpu_ms = cpu_ms(cpu0, process_cpu_ns());
+    let floor_peak = per_fiber(peak_rss_bytes());
+
+    // The full run.
+    let dir = std::env::temp_dir().join(format!("rupture-bench-fbm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = RunOptions {
+        out: Some(dir.clone()),
+        ..Default::default()
+    };
+    let peak_reset = peak_reset && reset_peak_rss();
+    let cpu0 = process_cpu_ns();
+    let start = Instant::now();
+    let summary = run_to_dir(s, &opts);
+    let run_wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    let run_cpu_ms = cpu_ms(cpu0, process_cpu_ns());
+    let run_peak = per_fiber(peak_rss_bytes());
+    let sizes = summary
+        .map_err(|e| e.to_string())
+        .and_then(|_| csv_sizes(&dir.join("avalanches.csv")));
+    let summary_events = sizes.as_ref().map(|v| v.iter().sum()).unwrap_or(0);
+    let log_bytes = std::fs::metadata(dir.join("events.rlog")).map_or(0, |m| m.len());
+    // Best effort: a leftover temporary directory is not worth failing the benchmark.
+    let _ = std::fs::remove_dir_all(&dir);
+    let sizes = sizes?;
+    Ok(FbmBench {
+        fibers,
+        seed,
+        avalanches_floor: floor.len() as u64,
+        avalanches_run: sizes.len() as u64,
+        events: summary_events,
+        same_bursts: sizes == floor,
+        floor_cpu_ms,
+        run_cpu_ms,
+        ratio: run_cpu_ms.zip(floor_cpu_ms).map(|(r, f)| r / f),
+        floor_wall_ms,
+        run_wall_ms,
+        floor_peak_bytes_per_fiber: floor_peak,
+        run_peak_bytes_per_fiber: run_peak,
+        peak_reset,
+        log_bytes,
     })
 }

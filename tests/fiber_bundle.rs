@@ -163,3 +163,69 @@ fn finite_increments_merge_avalanches() {
     let last = stepped.last().unwrap();
     assert!((last.load - last.tick as f64 * 1e-5).abs() < 1e-12);
 }
+
+/// The floor of `rupture bench fbm` (sort; F_k = (N − k) x_k; bursts between
+/// records) gives the kernel's avalanches exactly: the same number and the
+/// same sizes in the same order, for uniform and Weibull thresholds.
+#[test]
+fn the_records_floor_gives_the_kernels_bursts() {
+    use rupture::kernel::rng::{self, Stream};
+    use rupture::solvers::fiber_bundle::records::record_bursts;
+    for (fibers, seed, threshold) in [
+        (
+            20_000,
+            1,
+            "{ distribution = \"uniform\", min = 0.0, max = 1.0 }",
+        ),
+        (
+            50_000,
+            7,
+            "{ distribution = \"uniform\", min = 0.2, max = 0.9 }",
+        ),
+        (
+            30_000,
+            3,
+            "{ distribution = \"weibull\", shape = 2.0, scale = 1.0 }",
+        ),
+    ] {
+        let sets = [
+            format!("fiber_bundle.fibers={fibers}"),
+            format!("scenario.seed={seed}"),
+            format!("fiber_bundle.threshold={threshold}"),
+        ];
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let (ticks, end) = run("fbm_global", &sets);
+        assert_eq!(end.reason, EndReason::Collapse);
+        let kernel: Vec<u64> = ticks
+            .iter()
+            .filter(|t| !t.events.is_empty())
+            .map(|t| t.events.len() as u64)
+            .collect();
+        let s = Scenario::from_toml_with(
+            builtin("fbm_global").unwrap(),
+            "fbm_global",
+            &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let mut x = s
+            .solver
+            .fiber_bundle()
+            .unwrap()
+            .draw_thresholds(&mut rng::stream(seed, Stream::Disorder));
+        let floor = record_bursts(&mut x);
+        assert!(
+            kernel.len() > 1000,
+            "{fibers} fibers: {} bursts",
+            kernel.len()
+        );
+        assert_eq!(
+            floor.len(),
+            kernel.len(),
+            "{fibers} fibers, seed {seed}: burst count"
+        );
+        assert!(
+            floor == kernel,
+            "{fibers} fibers, seed {seed}: burst sizes differ"
+        );
+    }
+}

@@ -1,4 +1,4 @@
-//! `rupture bench lattice|ensemble`: performance measurements, printed, the last line as JSON.
+//! `rupture bench lattice|ensemble|fbm`: performance measurements, printed, the last line as JSON.
 
 use std::process::ExitCode;
 
@@ -13,6 +13,8 @@ enum Target {
     Lattice,
     /// Ensemble throughput: one worker vs --jobs workers.
     Ensemble,
+    /// The global fiber bundle: the full run vs its floor without the kernel.
+    Fbm,
 }
 
 /// The arguments of `rupture bench`.
@@ -45,6 +47,9 @@ pub struct Args {
     /// `bench ensemble`: workers of the parallel run (the baseline has one).
     #[arg(long, default_value_t = 2)]
     jobs: usize,
+    /// `bench fbm`: fibers of the global bundle.
+    #[arg(long, default_value_t = 1_000_000)]
+    fibers: u64,
 }
 
 impl Subcommand for Args {
@@ -52,6 +57,7 @@ impl Subcommand for Args {
         match self.target {
             Target::Lattice => self.lattice(ctx),
             Target::Ensemble => self.ensemble(ctx),
+            Target::Fbm => self.fbm(ctx),
         }
     }
 }
@@ -95,6 +101,18 @@ impl Args {
         ctx.check_resources(&s, jobs.min(realizations as usize) as u64)?;
         let b = rupture::bench::bench_ensemble(&self.scenario, &self.sets, realizations, jobs)
             .map_err(|e| Failure(1, e))?;
+        say!("{b}");
+        say!("{}", serde_json::to_string(&b).unwrap_or_default());
+        Ok(ExitCode::SUCCESS)
+    }
+
+    /// `bench fbm`: the global bundle's run against its floor.
+    fn fbm(&self, ctx: &Context) -> Result<ExitCode, Failure> {
+        let mut sets = vec![format!("fiber_bundle.fibers={}", self.fibers)];
+        sets.extend(self.sets.iter().cloned());
+        let s = Scenario::load("fbm_global", &sets).map_err(bad_input)?;
+        ctx.check_resources(&s, 1)?;
+        let b = rupture::bench::bench_fbm(self.fibers, &self.sets).map_err(|e| Failure(1, e))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());
         Ok(ExitCode::SUCCESS)

@@ -19,6 +19,7 @@
 //! local one keeps the critical loads x_i/(1 + (m_l + m_r)/2) of the intact
 //! fibers in an ordered set updated at the two neighbours of each rupture.
 
+pub mod records;
 pub mod theory;
 
 use std::collections::BTreeSet;
