@@ -11,7 +11,7 @@
 use rand_pcg::Pcg64;
 
 use crate::kernel::digest::fnv64;
-use crate::kernel::log::{Frame, LogContents, LogHeader, LogWriter};
+use crate::kernel::log::{Frame, FrameRef, LogContents, LogHeader, LogWriter};
 use crate::kernel::rng::{self, Stream};
 use crate::kernel::{
     EndReason, HandlerError, Kernel, KernelError, RunEnd, SinkError, TickRecord, TickSink,
@@ -193,7 +193,7 @@ impl Simulation {
         let path = log.path().to_path_buf();
         let io = |source| RunError::io(&path, source);
         log.write_frame(&Frame::Header(self.header())).map_err(io)?;
-        log.write_frame(&Frame::Disorder(self.disorder.clone()))
+        log.write_frame(FrameRef::Disorder(&self.disorder))
             .map_err(io)?;
         let mut tee = Tee(log, extra);
         let end = match self.run(&mut tee) {
@@ -204,7 +204,7 @@ impl Simulation {
                     .end(self.handler.as_ref(), EndReason::Error(e.to_string()))
             }
         };
-        log.write_frame(&Frame::End(end.clone())).map_err(io)?;
+        log.write_frame(FrameRef::End(&end)).map_err(io)?;
         Ok(end)
     }
 }

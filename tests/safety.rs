@@ -648,3 +648,66 @@ fn a_killed_run_resumes_to_the_uninterrupted_outputs() {
     let o = rupture(&["run", "--resume", s(&out)]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
+
+/// Group commit (README, the event log): a run killed at any moment leaves a
+/// log of whole frames up to its last commit (at most a cut last frame after
+/// it), which `run --resume` completes to the uninterrupted outputs. The kill
+/// points are log sizes drawn at random (a fixed LCG), on a bundle whose
+/// ticks are far shorter than the commit bound, so frames are buffered.
+#[test]
+fn a_run_killed_at_random_moments_leaves_a_readable_log() {
+    let dir = tmp("kill-group-commit");
+    let out = dir.join("run");
+    let args = [
+        "run",
+        "fbm_global",
+        "--out",
+        s(&out),
+        "--quiet",
+        "--set",
+        "fiber_bundle.fibers=300000",
+    ];
+    let o = rupture(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let whole = run_outputs(&out);
+    let n = std::fs::metadata(out.join("events.rlog")).unwrap().len();
+    std::fs::remove_dir_all(&out).unwrap();
+    let mut lcg = 0x2545_f491_4f6c_dd1du64;
+    for _ in 0..3 {
+        lcg = lcg
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let fraction = 0.05 + 0.9 * (lcg >> 11) as f64 / (1u64 << 53) as f64;
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rupture"))
+            .args(args)
+            .env_remove("RUST_LOG")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        wait_for("the run reaches the kill point", || {
+            std::fs::metadata(out.join("events.rlog"))
+                .is_ok_and(|m| m.len() as f64 > fraction * n as f64)
+        });
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let killed = out.join("summary.json").exists();
+        let c = read_log(&out.join("events.rlog")).unwrap();
+        if let Some(d) = &c.damage {
+            assert!(
+                d.what.starts_with("truncated"),
+                "killed at {fraction:.3}: only the last frame may be cut ({d})"
+            );
+        }
+        assert!(!c.ticks.is_empty(), "killed at {fraction:.3}: no tick");
+        if !killed {
+            let o = rupture(&["run", "--resume", s(&out), "--quiet"]);
+            assert!(o.status.success(), "{}", text(&o));
+        }
+        assert!(
+            run_outputs(&out) == whole,
+            "killed at {fraction:.3} of the log"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}

@@ -16,9 +16,17 @@
 //!   count and the names of the per-tick observables.
 //! * The `Disorder` frame holds the initial thresholds, so a replay needs no
 //!   random numbers at all (redrawn thresholds are in the rupture events).
-//! * One `Tick` frame per drive tick, written and flushed when the tick's
-//!   cascade is over: a run killed at any moment leaves a log that is valid up
-//!   to its last complete frame.
+//! * One `Tick` frame per drive tick, encoded when the tick's cascade is
+//!   over. Frames are group-committed: whole frames collect in a buffer that
+//!   is handed to the operating system in one `write()` as soon as a tick
+//!   frame leaves [`CommitBound::bytes`] buffered or is written
+//!   [`CommitBound::age`] or more after the last commit, with every header,
+//!   disorder and end frame, at the end and at drop (also when a run stops on
+//!   an error). A run killed at any moment therefore leaves a log that is
+//!   valid up to its last complete frame and lacks at most the tick frames
+//!   completed within `age` after its last commit (fewer than `bytes` of
+//!   them; by default 100 ms and 1 MiB) and the tick in progress; `run
+//!   --resume` re-simulates them.
 //! * `End` closes a complete log with the run's totals, end reason and final
 //!   state digest. A log without it is from a run that did not finish.
 //! * Nothing in the log depends on the wall clock, the thread count or the
@@ -28,8 +36,9 @@
 //!   ([`LogDamage`]); only an unreadable header is an error ([`LogError`]).
 
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
@@ -93,41 +102,141 @@ impl Frame {
     }
 }
 
+/// A frame borrowing its contents: encodes to exactly the bytes of the
+/// [`Frame`] it mirrors (same variants, same order), without copying a
+/// tick record or the disorder.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub enum FrameRef<'a> {
+    /// [`Frame::Header`].
+    Header(&'a LogHeader),
+    /// [`Frame::Disorder`].
+    Disorder(&'a [f64]),
+    /// [`Frame::Tick`].
+    Tick(&'a TickRecord),
+    /// [`Frame::End`].
+    End(&'a RunEnd),
+}
+
+impl<'a> From<&'a Frame> for FrameRef<'a> {
+    fn from(frame: &'a Frame) -> Self {
+        match frame {
+            Frame::Header(h) => FrameRef::Header(h),
+            Frame::Disorder(d) => FrameRef::Disorder(d),
+            Frame::Tick(t) => FrameRef::Tick(t),
+            Frame::End(e) => FrameRef::End(e),
+        }
+    }
+}
+
+impl FrameRef<'_> {
+    /// What the frame is, for messages ("tick 12", "header", …).
+    pub fn kind(&self) -> String {
+        match self {
+            FrameRef::Header(_) => "header".into(),
+            FrameRef::Disorder(_) => "disorder".into(),
+            FrameRef::Tick(t) => format!("tick {}", t.tick),
+            FrameRef::End(_) => "end".into(),
+        }
+    }
+}
+
+/// When buffered frames are committed (handed to the operating system):
+/// as soon as a frame leaves at least `bytes` buffered, or is written at
+/// least `age` after the previous commit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommitBound {
+    /// Buffered bytes that trigger a commit.
+    pub bytes: usize,
+    /// Time since the previous commit that triggers one.
+    pub age: Duration,
+}
+
+impl CommitBound {
+    /// The default bound: 1 MiB of frames or 100 ms of the run.
+    pub const DEFAULT: CommitBound = CommitBound {
+        bytes: 1 << 20,
+        age: Duration::from_millis(100),
+    };
+    /// Commit every frame (the log on disk is always whole).
+    pub const EVERY_FRAME: CommitBound = CommitBound {
+        bytes: 0,
+        age: Duration::ZERO,
+    };
+}
+
+impl Default for CommitBound {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 fn config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<MAX_FRAME_LEN>()
 }
 
-/// Appends frames to a log file, flushing after each.
+/// Appends frames to a log file, group-committed by a [`CommitBound`].
 ///
 /// A writer made by [`LogWriter::resume`] continues a log that a killed run
 /// left: the frames it is handed are first compared, byte for byte, with the
 /// frames the log already holds (none is written twice), and only the frames
 /// after them are appended, right after the last complete one.
 pub struct LogWriter {
-    out: BufWriter<File>,
+    file: File,
     path: PathBuf,
+    /// Whole frames not yet committed to the file.
+    pending: Vec<u8>,
+    bound: CommitBound,
+    last_commit: Instant,
+    /// Bytes of the log, committed or pending.
     bytes: u64,
     /// Frames already in the log that the next writes must reproduce, in order.
     expected: std::collections::VecDeque<Frame>,
     /// Frames reproduced so far (for messages).
     reproduced: u64,
+    /// Scratch payload of a resumed frame under comparison.
+    scratch: Vec<u8>,
 }
+
+/// Frames at least this large are streamed to the file in two encoding
+/// passes (length and checksum first) instead of being buffered whole, so
+/// the disorder of a large model is never copied.
+const STREAMED_FRAME_BYTES: usize = 1 << 20;
 
 impl LogWriter {
     /// Create a new log at `path` (which must not exist) and write the preamble.
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let file = File::options().write(true).create_new(true).open(path)?;
-        let mut w = Self {
-            out: BufWriter::with_capacity(1 << 16, file),
-            path: path.to_path_buf(),
-            bytes: 0,
-            expected: Default::default(),
-            reproduced: 0,
-        };
-        w.out.write_all(MAGIC)?;
-        w.out.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        let mut w = Self::with_file(file, path, 0, Default::default());
+        w.pending.extend_from_slice(MAGIC);
+        w.pending.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         w.bytes = PREAMBLE_LEN as u64;
+        w.commit()?;
         Ok(w)
+    }
+
+    fn with_file(
+        file: File,
+        path: &Path,
+        bytes: u64,
+        expected: std::collections::VecDeque<Frame>,
+    ) -> Self {
+        Self {
+            file,
+            path: path.to_path_buf(),
+            pending: Vec::new(),
+            bound: CommitBound::DEFAULT,
+            last_commit: Instant::now(),
+            bytes,
+            expected,
+            reproduced: 0,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Replace the commit bound (the default is [`CommitBound::DEFAULT`]).
+    pub fn with_commit_bound(mut self, bound: CommitBound) -> Self {
+        self.bound = bound;
+        self
     }
 
     /// Continue the log at `path`, whose readable part is `contents`: cut it
@@ -151,13 +260,7 @@ impl LogWriter {
         if let Some(end) = &contents.end {
             expected.push_back(Frame::End(end.clone()));
         }
-        Ok(Self {
-            out: BufWriter::with_capacity(1 << 16, file),
-            path: path.to_path_buf(),
-            bytes: keep,
-            expected,
-            reproduced: 0,
-        })
+        Ok(Self::with_file(file, path, keep, expected))
     }
 
     /// Frames of a resumed log that the run has not reproduced yet.
@@ -170,17 +273,27 @@ impl LogWriter {
         &self.path
     }
 
-    /// Bytes written so far.
+    /// Bytes of the log so far, committed or not.
     pub fn bytes(&self) -> u64 {
         self.bytes
     }
 
-    /// Append one frame and flush it to the operating system (or, resuming,
-    /// check that it equals the next frame the log already holds).
-    pub fn write_frame(&mut self, frame: &Frame) -> std::io::Result<()> {
-        let payload = encode_frame(frame)?;
+    /// Bytes of the log handed to the operating system so far.
+    pub fn committed_bytes(&self) -> u64 {
+        self.bytes - self.pending.len() as u64
+    }
+
+    /// Append one frame (or, resuming, check that it equals the next frame
+    /// the log already holds); commit when the bound is reached, and always
+    /// after a header, disorder or end frame.
+    pub fn write_frame<'a>(&mut self, frame: impl Into<FrameRef<'a>>) -> std::io::Result<()> {
+        let frame = frame.into();
         if let Some(logged) = self.expected.pop_front() {
-            if encode_frame(&logged)? != payload {
+            self.scratch.clear();
+            encode_into(&frame, &mut self.scratch)?;
+            let mut logged_payload = Vec::with_capacity(self.scratch.len());
+            encode_into(&FrameRef::from(&logged), &mut logged_payload)?;
+            if logged_payload != self.scratch {
                 return Err(std::io::Error::other(format!(
                     "resuming: frame {} ({}) of the re-run differs from the one in the log (a log of another rupture version, or edited); nothing was appended",
                     self.reproduced + 1,
@@ -190,46 +303,122 @@ impl LogWriter {
             self.reproduced += 1;
             return Ok(());
         }
-        self.out.write_all(&(payload.len() as u32).to_le_bytes())?;
-        self.out
-            .write_all(&crc32fast::hash(&payload).to_le_bytes())?;
-        self.out.write_all(&payload)?;
-        self.out.flush()?;
-        self.bytes += (FRAME_HEAD_LEN + payload.len()) as u64;
+        if let FrameRef::Disorder(d) = frame
+            && d.len() * 8 >= STREAMED_FRAME_BYTES
+        {
+            return self.stream_frame(&frame);
+        }
+        let start = self.pending.len();
+        self.pending.extend_from_slice(&[0; FRAME_HEAD_LEN]);
+        let payload_start = self.pending.len();
+        if let Err(e) = encode_into(&frame, &mut self.pending) {
+            self.pending.truncate(start);
+            return Err(e);
+        }
+        let len = self.pending.len() - payload_start;
+        let crc = crc32fast::hash(&self.pending[payload_start..]);
+        self.pending[start..start + 4].copy_from_slice(&(len as u32).to_le_bytes());
+        self.pending[start + 4..payload_start].copy_from_slice(&crc.to_le_bytes());
+        self.bytes += (FRAME_HEAD_LEN + len) as u64;
+        if !matches!(frame, FrameRef::Tick(_))
+            || self.pending.len() >= self.bound.bytes
+            || self.last_commit.elapsed() >= self.bound.age
+        {
+            self.commit()?;
+        }
         Ok(())
     }
 
-    /// Flush and sync the file to disk.
+    /// Write a large frame without buffering its payload: one encoding pass
+    /// for its length and checksum, a second straight into the file.
+    fn stream_frame(&mut self, frame: &FrameRef<'_>) -> std::io::Result<()> {
+        let mut sizer = CrcCounter::default();
+        bincode::serde::encode_into_std_write(frame, &mut sizer, config())
+            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+        check_len(sizer.len)?;
+        self.pending
+            .extend_from_slice(&(sizer.len as u32).to_le_bytes());
+        self.pending
+            .extend_from_slice(&sizer.crc.finalize().to_le_bytes());
+        self.commit()?;
+        let mut out = std::io::BufWriter::with_capacity(1 << 16, &mut self.file);
+        bincode::serde::encode_into_std_write(frame, &mut out, config())
+            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+        out.flush()?;
+        drop(out);
+        self.bytes += (FRAME_HEAD_LEN + sizer.len) as u64;
+        self.last_commit = Instant::now();
+        Ok(())
+    }
+
+    /// Hand the buffered frames to the operating system in one write.
+    pub fn commit(&mut self) -> std::io::Result<()> {
+        if !self.pending.is_empty() {
+            self.file.write_all(&self.pending)?;
+            self.pending.clear();
+        }
+        self.last_commit = Instant::now();
+        Ok(())
+    }
+
+    /// Commit and sync the file to disk; the log's size in bytes.
     pub fn finish(mut self) -> std::io::Result<u64> {
-        self.out.flush()?;
-        self.out.get_ref().sync_all()?;
+        self.commit()?;
+        self.file.sync_all()?;
         Ok(self.bytes)
     }
-}
 
-/// Encode a frame payload, refusing frames over [`MAX_FRAME_LEN`].
-fn encode_frame(frame: &Frame) -> std::io::Result<Vec<u8>> {
-    let payload = bincode::serde::encode_to_vec(frame, config())
-        .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
-    if payload.len() > MAX_FRAME_LEN {
-        return Err(std::io::Error::other(format!(
-            "a log frame of {} bytes exceeds the limit of {MAX_FRAME_LEN} bytes",
-            payload.len()
-        )));
-    }
-    Ok(payload)
-}
-
-impl LogWriter {
     /// Append one tick frame.
     pub fn append_tick(&mut self, record: &TickRecord) -> Result<(), AppendError> {
-        // Encoding needs an owned frame; clone only the small tick record.
-        self.write_frame(&Frame::Tick(record.clone()))
+        self.write_frame(FrameRef::Tick(record))
             .map_err(|source| AppendError {
                 path: self.path.clone(),
                 source,
             })
     }
+}
+
+impl Drop for LogWriter {
+    /// Commit what is buffered (a run stopped by an error or a panic keeps
+    /// its whole frames); an error here has nowhere to go.
+    fn drop(&mut self) {
+        let _ = self.commit();
+    }
+}
+
+/// Counts and checksums the bytes written to it (the first pass of a streamed frame).
+#[derive(Default)]
+struct CrcCounter {
+    len: usize,
+    crc: crc32fast::Hasher,
+}
+
+impl Write for CrcCounter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.len += buf.len();
+        self.crc.update(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+fn check_len(len: usize) -> std::io::Result<()> {
+    if len > MAX_FRAME_LEN {
+        return Err(std::io::Error::other(format!(
+            "a log frame of {len} bytes exceeds the limit of {MAX_FRAME_LEN} bytes"
+        )));
+    }
+    Ok(())
+}
+
+/// Append the payload of `frame` to `out`, refusing payloads over [`MAX_FRAME_LEN`].
+fn encode_into(frame: &FrameRef<'_>, out: &mut Vec<u8>) -> std::io::Result<()> {
+    let start = out.len();
+    bincode::serde::encode_into_std_write(frame, out, config())
+        .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+    check_len(out.len() - start)
 }
 
 impl<H: ?Sized> TickSink<H> for LogWriter {
@@ -569,6 +758,138 @@ mod tests {
         assert_eq!(contents.ticks, vec![tick]);
         assert_eq!(contents.end, Some(end));
         (bytes, contents)
+    }
+
+    fn tick(n: u64, events: usize) -> TickRecord {
+        TickRecord {
+            tick: n,
+            time: n as f64,
+            load: 0.1 * n as f64,
+            trigger: Some(n),
+            iterations: events as u32,
+            events: (0..events)
+                .map(|k| RuptureEvent {
+                    tick: n,
+                    iteration: k as u32 + 1,
+                    element: k as u64,
+                    stress: 0.5,
+                    threshold: 0.25,
+                    damage_after: 1,
+                    stiffness_after: 0.0,
+                    new_threshold: None,
+                })
+                .collect(),
+            observables: vec![0.5],
+        }
+    }
+
+    fn header(elements: u64) -> LogHeader {
+        LogHeader {
+            crate_version: "0.0.0".into(),
+            model: "test".into(),
+            scenario_name: "unit".into(),
+            scenario_toml: "x = 1\n".into(),
+            scenario_hash: 7,
+            seed: 3,
+            element_count: elements,
+            observable_names: vec!["a".into()],
+        }
+    }
+
+    fn scratch_path(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("rupture-log-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join("unit.rlog")
+    }
+
+    /// A borrowed frame encodes to the bytes of the owned frame it mirrors.
+    #[test]
+    fn frame_ref_encodes_like_frame() {
+        let frames = [
+            Frame::Header(header(3)),
+            Frame::Disorder(vec![0.25, 0.5, 1.0]),
+            Frame::Tick(tick(4, 3)),
+            Frame::End(RunEnd {
+                ticks: 4,
+                avalanches: 2,
+                events: 9,
+                reason: EndReason::Error("x".into()),
+                final_digest: 11,
+            }),
+        ];
+        for f in &frames {
+            let owned = bincode::serde::encode_to_vec(f, config()).unwrap();
+            let mut borrowed = Vec::new();
+            encode_into(&FrameRef::from(f), &mut borrowed).unwrap();
+            assert_eq!(owned, borrowed, "{}", f.kind());
+        }
+    }
+
+    /// Group commit: the file on disk never lacks more than the byte bound
+    /// of whole frames, holds whole frames only, and gets everything at drop.
+    #[test]
+    fn the_commit_bound_limits_what_a_kill_loses() {
+        for bound_bytes in [0usize, 300, 5000] {
+            let path = scratch_path(&format!("bound-{bound_bytes}"));
+            let bound = CommitBound {
+                bytes: bound_bytes,
+                age: Duration::MAX,
+            };
+            let mut w = LogWriter::create(&path).unwrap().with_commit_bound(bound);
+            w.write_frame(&Frame::Header(header(2))).unwrap();
+            w.write_frame(&Frame::Disorder(vec![0.25, 0.5])).unwrap();
+            let mut committed_ticks = 0;
+            for n in 1..=200u64 {
+                w.append_tick(&tick(n, (n % 7) as usize)).unwrap();
+                let on_disk = std::fs::read(&path).unwrap();
+                assert_eq!(on_disk.len() as u64, w.committed_bytes());
+                let lost = w.bytes() - on_disk.len() as u64;
+                assert!(
+                    lost < bound_bytes.max(1) as u64,
+                    "bound {bound_bytes}: {lost} bytes not committed after tick {n}"
+                );
+                // What is on disk is a log of whole frames.
+                let c = read_log_bytes(&on_disk, "cut").unwrap();
+                assert!(c.damage.is_none(), "bound {bound_bytes}, tick {n}");
+                assert!(c.ticks.len() >= committed_ticks);
+                committed_ticks = c.ticks.len();
+            }
+            if bound_bytes == 5000 {
+                assert!(w.bytes() > w.committed_bytes(), "frames are buffered");
+            }
+            let total = w.bytes();
+            drop(w);
+            let c = read_log(&path).unwrap();
+            assert_eq!(c.bytes, total, "drop commits the buffered frames");
+            assert_eq!(c.ticks.len(), 200);
+            let _ = std::fs::remove_dir_all(path.parent().unwrap());
+        }
+    }
+
+    /// A large disorder frame is streamed (no copy of its payload) and reads
+    /// back as written, with the bytes of the owned frame.
+    #[test]
+    fn a_streamed_frame_reads_back() {
+        let path = scratch_path("streamed");
+        let n = 200_000u64;
+        let disorder: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write_frame(&Frame::Header(header(n))).unwrap();
+        w.write_frame(FrameRef::Disorder(&disorder)).unwrap();
+        w.append_tick(&tick(1, 2)).unwrap();
+        let bytes = w.finish().unwrap();
+        let c = read_log(&path).unwrap();
+        assert_eq!(c.bytes, bytes);
+        assert_eq!(c.disorder, disorder);
+        assert_eq!(c.ticks, vec![tick(1, 2)]);
+        let owned = bincode::serde::encode_to_vec(Frame::Disorder(disorder), config()).unwrap();
+        let file = std::fs::read(&path).unwrap();
+        let at = file
+            .windows(owned.len())
+            .position(|w| w == owned.as_slice());
+        assert!(at.is_some(), "the streamed payload is the owned frame's");
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
     }
 
     #[test]

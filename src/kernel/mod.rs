@@ -48,8 +48,9 @@
 //! 6. **Logging**: every tick, quiet or not, is handed to the [`TickSink`]
 //!    exactly once, after its cascade is over and before the next tick is
 //!    queued. The binary log ([`log`]) appends one checksummed frame per tick
-//!    and flushes it, so a run killed at any moment leaves a log that is valid
-//!    up to its last complete frame.
+//!    and group-commits whole frames ([`log::CommitBound`]), so a run killed
+//!    at any moment leaves a log that is valid up to its last complete frame
+//!    and lacks at most one bound's worth of the last ticks.
 //!
 //! An *avalanche* is the set of ruptures of one tick; its size is the number
 //! of rupture events and its duration the number of rupture iterations. Each
