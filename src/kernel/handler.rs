@@ -217,6 +217,12 @@ pub trait Handler {
     /// Observables at the current equilibrium (probe pressures, energies, …).
     fn observables(&self) -> Vec<f64>;
 
+    /// [`Handler::observables`] appended to `out` (the kernel's per-tick
+    /// call; a handler may override it to avoid the allocation).
+    fn observables_into(&self, out: &mut Vec<f64>) {
+        out.extend(self.observables());
+    }
+
     /// Digest of the complete physical state, for replay checks.
     fn state_digest(&self) -> u64;
 }

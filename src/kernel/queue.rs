@@ -3,16 +3,18 @@
 //! * [`DriveTick`]: the one slow-timescale load-drive tick the kernel holds
 //!   at a time (see [`crate::kernel`]: the drive is planned one tick ahead,
 //!   once the cascade is over, so no priority queue is needed).
-//! * [`CascadeQueue`]: fast-timescale threshold exceedances, a
-//!   `priority_queue::PriorityQueue` keyed by element id whose priority is the
-//!   exceedance ratio `stress / threshold`, ties broken by the lower element
-//!   id. Because every key is unique and the order is total, the pop order is
-//!   independent of the insertion order.
+//! * [`CascadeQueue`]: fast-timescale threshold exceedances, most exceeding
+//!   first, ordered by the exceedance ratio `stress / threshold` with ties
+//!   broken by the lower element id; each element is queued at most once.
+//!   Because every key is unique and the order is total, the pop order is
+//!   independent of the insertion order. The kernel replaces the whole queue
+//!   by each report of the handler ([`CascadeQueue::replace_with`]): the
+//!   report's vector itself becomes the queue, ordered once: in O(k) when the
+//!   handler reports in queue order or its reverse (the global fiber bundle
+//!   reports in threshold order), else by one sort. There is no hashing and,
+//!   once the buffers have grown, no allocation.
 
 use std::cmp::{Ordering, Reverse};
-use std::hash::BuildHasherDefault;
-
-use priority_queue::PriorityQueue;
 
 use super::handler::{ElementId, Exceedance};
 
@@ -57,14 +59,13 @@ impl Ord for CascadeKey {
     }
 }
 
-/// Deterministic hasher for the cascade queue's index (no per-process random keys).
-type FixedHasher = BuildHasherDefault<std::collections::hash_map::DefaultHasher>;
-
 /// Fast-timescale queue of threshold exceedances, most exceeding first.
 #[derive(Debug, Default)]
 pub struct CascadeQueue {
-    queue: PriorityQueue<ElementId, CascadeKey, FixedHasher>,
-    detail: std::collections::HashMap<ElementId, Exceedance, FixedHasher>,
+    /// The queued exceedances in ascending queue order: the most exceeding last.
+    items: Vec<Exceedance>,
+    /// Elements queued with an explicit priority ratio (the drive trigger).
+    explicit: Vec<(ElementId, f64)>,
 }
 
 impl CascadeQueue {
@@ -73,46 +74,97 @@ impl CascadeQueue {
         Self::default()
     }
 
+    /// The priority of a queued exceedance.
+    fn key(&self, e: &Exceedance) -> CascadeKey {
+        let ratio = self
+            .explicit
+            .iter()
+            .find(|(element, _)| *element == e.element)
+            .map_or_else(|| e.ratio(), |&(_, r)| r);
+        CascadeKey {
+            ratio,
+            element: Reverse(e.element),
+        }
+    }
+
+    /// Replace the queue by `report`, whose elements must be distinct (a
+    /// handler reports each exceeding element once). The report's vector
+    /// becomes the queue and `report` is left empty, holding the queue's old
+    /// buffer: O(k) when the report is in queue order or its reverse, one
+    /// sort otherwise; no allocation.
+    pub fn replace_with(&mut self, report: &mut Vec<Exceedance>) {
+        self.explicit.clear();
+        std::mem::swap(&mut self.items, report);
+        report.clear();
+        let key = |e: &Exceedance| CascadeKey {
+            ratio: e.ratio(),
+            element: Reverse(e.element),
+        };
+        let items = &mut self.items;
+        if items.windows(2).all(|w| key(&w[0]) <= key(&w[1])) {
+            return;
+        }
+        if items.windows(2).all(|w| key(&w[0]) >= key(&w[1])) {
+            items.reverse();
+        } else {
+            items.sort_unstable_by_key(key);
+        }
+    }
+
     /// Queue (or update) the exceedance of an element.
     pub fn push(&mut self, exceedance: Exceedance) {
         self.push_with_ratio(exceedance, exceedance.ratio());
     }
 
-    /// Queue (or update) an exceedance with an explicit priority ratio.
+    /// Queue (or update) an exceedance with an explicit priority ratio: O(k).
     pub fn push_with_ratio(&mut self, exceedance: Exceedance, ratio: f64) {
-        let key = CascadeKey {
-            ratio,
-            element: Reverse(exceedance.element),
-        };
-        self.queue.push(exceedance.element, key);
-        self.detail.insert(exceedance.element, exceedance);
+        let element = exceedance.element;
+        self.items.retain(|q| q.element != element);
+        self.explicit.retain(|(e, _)| *e != element);
+        if ratio.to_bits() != exceedance.ratio().to_bits() {
+            self.explicit.push((element, ratio));
+        }
+        let key = self.key(&exceedance);
+        let at = self.items.partition_point(|q| self.key(q) < key);
+        self.items.insert(at, exceedance);
     }
 
     /// Remove and return the most exceeding element.
     pub fn pop(&mut self) -> Option<Exceedance> {
-        let (element, _) = self.queue.pop()?;
-        self.detail.remove(&element)
+        self.items.pop()
     }
 
-    /// True if the element is queued.
+    /// Move every queued exceedance into `out`, most exceeding first; when
+    /// `out` is empty, its buffer and the queue's are swapped (no copy).
+    pub fn drain_into(&mut self, out: &mut Vec<Exceedance>) {
+        self.explicit.clear();
+        if out.is_empty() {
+            std::mem::swap(out, &mut self.items);
+            out.reverse();
+        } else {
+            out.extend(self.items.drain(..).rev());
+        }
+    }
+
+    /// True if the element is queued (a scan: the queue holds one report).
     pub fn contains(&self, element: ElementId) -> bool {
-        self.detail.contains_key(&element)
+        self.items.iter().any(|q| q.element == element)
     }
 
     /// Drop every queued exceedance.
     pub fn clear(&mut self) {
-        self.queue.clear();
-        self.detail.clear();
+        self.items.clear();
+        self.explicit.clear();
     }
 
     /// Number of queued exceedances.
     pub fn len(&self) -> usize {
-        self.queue.len()
+        self.items.len()
     }
 
     /// True when the cascade is over.
     pub fn is_empty(&self) -> bool {
-        self.queue.is_empty()
+        self.items.is_empty()
     }
 }
 
@@ -120,6 +172,41 @@ impl CascadeQueue {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    fn ex(element: ElementId, stress: f64) -> Exceedance {
+        Exceedance {
+            element,
+            stress,
+            threshold: 1.0,
+        }
+    }
+
+    /// `list` in queue order (most exceeding first), or reversed.
+    fn sorted_by_key(list: &[Exceedance], reverse: bool) -> Vec<Exceedance> {
+        let mut v = list.to_vec();
+        v.sort_by(|a, b| {
+            b.ratio()
+                .total_cmp(&a.ratio())
+                .then(a.element.cmp(&b.element))
+        });
+        if reverse {
+            v.reverse();
+        }
+        v
+    }
+
+    /// Pushing a queued element again replaces its exceedance and priority.
+    #[test]
+    fn push_updates_a_queued_element() {
+        let mut q = CascadeQueue::new();
+        q.replace_with(&mut vec![ex(1, 2.0), ex(2, 3.0)]);
+        q.push(ex(1, 4.0));
+        assert_eq!(q.len(), 2);
+        q.push_with_ratio(ex(3, 0.5), 1.0);
+        assert!(q.contains(3));
+        let order: Vec<_> = std::iter::from_fn(|| q.pop().map(|e| (e.element, e.stress))).collect();
+        assert_eq!(order, vec![(1, 4.0), (2, 3.0), (3, 0.5)]);
+    }
 
     proptest! {
         /// The cascade pop order does not depend on the insertion order.
@@ -150,7 +237,18 @@ mod tests {
             // and it is "largest ratio first, lower id on ties"
             let mut expected: Vec<ElementId> = (0..ex.len() as ElementId).collect();
             expected.sort_by(|&i, &j| ratios[j as usize].cmp(&ratios[i as usize]).then(i.cmp(&j)));
-            prop_assert_eq!(a, expected);
+            prop_assert_eq!(&a, &expected);
+            // replace_with + drain_into give the same order as pushes and pops
+            for report in [shuffled.clone(), sorted_by_key(&shuffled, false), sorted_by_key(&shuffled, true)] {
+                let mut q = CascadeQueue::new();
+                let mut report = report;
+                q.replace_with(&mut report);
+                prop_assert!(report.is_empty());
+                let mut drained = Vec::new();
+                q.drain_into(&mut drained);
+                prop_assert!(q.is_empty());
+                prop_assert_eq!(drained.iter().map(|e| e.element).collect::<Vec<_>>(), expected.clone());
+            }
         }
     }
 }

@@ -319,6 +319,8 @@ pub struct Kernel {
     /// drive level is planned only once the cascade of the last is over.
     next_tick: Option<DriveTick>,
     cascade: CascadeQueue,
+    /// The handler's report, then the exceedances a rupture iteration takes
+    /// from the queue (one buffer, swapped with the queue's: no copy).
     report: Vec<Exceedance>,
     ticks: u64,
     avalanches: u64,
@@ -433,6 +435,16 @@ impl Kernel {
         rupture_rng: &mut Pcg64,
         sink: &mut dyn TickSink<H>,
     ) -> Result<RunEnd, KernelError> {
+        // One record, its buffers reused by every tick (no allocation per tick).
+        let mut record = TickRecord {
+            tick: 0,
+            time: 0.0,
+            load: 0.0,
+            trigger: None,
+            iterations: 0,
+            events: Vec::new(),
+            observables: Vec::new(),
+        };
         let reason = loop {
             // Contract 1: we are between cascades here.
             match self.plan_next(handler)? {
@@ -442,7 +454,12 @@ impl Kernel {
             let Some(tick) = self.next_tick.take() else {
                 break EndReason::ScheduleEnd;
             };
-            let record = self.run_tick(handler, tick, &mut ThresholdSource::Live(rupture_rng))?;
+            self.run_tick_into(
+                handler,
+                tick,
+                &mut ThresholdSource::Live(rupture_rng),
+                &mut record,
+            )?;
             sink.record_tick(&record)
                 .and_then(|()| sink.observe(&record, handler))
                 .map_err(|source| KernelError::Sink {
@@ -468,21 +485,12 @@ impl Kernel {
     /// exceeding element under `all`, the most exceeding one under
     /// `extremal` (the only one that policy can rupture next).
     fn refill<H: Handler + ?Sized>(&mut self, handler: &H) {
-        self.cascade.clear();
+        self.report.clear();
         match self.cascade_config.policy {
-            CascadePolicy::All => {
-                self.report.clear();
-                handler.exceedances(&mut self.report);
-                for &e in &self.report {
-                    self.cascade.push(e);
-                }
-            }
-            CascadePolicy::Extremal => {
-                if let Some(e) = handler.most_exceeding() {
-                    self.cascade.push(e);
-                }
-            }
+            CascadePolicy::All => handler.exceedances(&mut self.report),
+            CascadePolicy::Extremal => self.report.extend(handler.most_exceeding()),
         }
+        self.cascade.replace_with(&mut self.report);
     }
 
     /// Run one drive tick and its whole cascade (contract 2–4).
@@ -492,7 +500,31 @@ impl Kernel {
         tick: DriveTick,
         source: &mut ThresholdSource<'_>,
     ) -> Result<TickRecord, KernelError> {
+        let mut record = TickRecord {
+            tick: tick.tick,
+            time: tick.time,
+            load: tick.load,
+            trigger: tick.trigger,
+            iterations: 0,
+            events: Vec::new(),
+            observables: Vec::new(),
+        };
+        self.run_tick_into(handler, tick, source, &mut record)?;
+        Ok(record)
+    }
+
+    /// [`Kernel::run_tick`] into `record`, whose buffers are reused: the
+    /// per-tick path allocates nothing once they have grown.
+    pub fn run_tick_into<H: Handler + ?Sized>(
+        &mut self,
+        handler: &mut H,
+        tick: DriveTick,
+        source: &mut ThresholdSource<'_>,
+        record: &mut TickRecord,
+    ) -> Result<(), KernelError> {
         let n = tick.tick;
+        let mut events = std::mem::take(&mut record.events);
+        events.clear();
         if !tick.load.is_finite() {
             return Err(KernelError::NonFiniteDrive {
                 tick: n,
@@ -532,9 +564,7 @@ impl Kernel {
             }
         }
 
-        let mut events: Vec<RuptureEvent> = Vec::new();
         let mut iteration: u32 = 0;
-        let mut selected: Vec<Exceedance> = Vec::new();
         while !self.cascade.is_empty() {
             if iteration >= self.cascade_config.max_iterations {
                 return Err(KernelError::CascadeBound {
@@ -544,9 +574,10 @@ impl Kernel {
                 });
             }
             iteration += 1;
+            let mut selected = std::mem::take(&mut self.report);
             selected.clear();
             match self.cascade_config.policy {
-                CascadePolicy::All => selected.extend(std::iter::from_fn(|| self.cascade.pop())),
+                CascadePolicy::All => self.cascade.drain_into(&mut selected),
                 CascadePolicy::Extremal => selected.extend(self.cascade.pop()),
             }
             for e in &selected {
@@ -602,6 +633,8 @@ impl Kernel {
                     new_threshold,
                 });
             }
+            selected.clear();
+            self.report = selected;
             handler.equilibrate().map_err(h)?;
             self.refill(handler);
         }
@@ -632,26 +665,25 @@ impl Kernel {
         }
         // Every tick's observables match the names in the log header, so
         // that CSV columns and replays line up (a handler bug otherwise).
-        let observables = handler.observables();
+        record.observables.clear();
+        handler.observables_into(&mut record.observables);
         let names = *self
             .observable_count
             .get_or_insert_with(|| handler.observable_names().len());
-        if observables.len() != names {
+        if record.observables.len() != names {
             return Err(KernelError::ObservableCount {
                 tick: n,
                 names,
-                values: observables.len(),
+                values: record.observables.len(),
             });
         }
-        Ok(TickRecord {
-            tick: n,
-            time: tick.time,
-            load: tick.load,
-            trigger: tick.trigger,
-            iterations: iteration,
-            events,
-            observables,
-        })
+        record.tick = n;
+        record.time = tick.time;
+        record.load = tick.load;
+        record.trigger = tick.trigger;
+        record.iterations = iteration;
+        record.events = events;
+        Ok(())
     }
 
     /// Re-apply a logged tick to `handler` without any threshold search or

@@ -414,7 +414,13 @@ impl Handler for FiberBundle {
     }
 
     fn observables(&self) -> Vec<f64> {
-        vec![self.n_intact as f64 / self.thresholds.len() as f64]
+        let mut out = Vec::with_capacity(1);
+        self.observables_into(&mut out);
+        out
+    }
+
+    fn observables_into(&self, out: &mut Vec<f64>) {
+        out.push(self.n_intact as f64 / self.thresholds.len() as f64);
     }
 
     fn state_digest(&self) -> u64 {
