@@ -99,7 +99,8 @@ pub struct Simulation {
     pub scenario: Scenario,
     /// Its resolved TOML, as logged.
     pub scenario_toml: String,
-    /// The initial thresholds.
+    /// The initial thresholds; [`Simulation::run_logged`] releases them once
+    /// the log's disorder frame holds them (the model keeps its own copy).
     pub disorder: Vec<f64>,
     /// The model: the kernel's handler and the output layer's field output.
     pub handler: Box<dyn Model>,
@@ -195,6 +196,7 @@ impl Simulation {
         log.write_frame(&Frame::Header(self.header())).map_err(io)?;
         log.write_frame(FrameRef::Disorder(&self.disorder))
             .map_err(io)?;
+        self.disorder = Vec::new();
         let mut tee = Tee(log, extra);
         let end = match self.run(&mut tee) {
             Ok(end) => end,

@@ -197,10 +197,21 @@ pub struct LogWriter {
     scratch: Vec<u8>,
 }
 
-/// Frames at least this large are streamed to the file in two encoding
+/// Frames that may be this large are streamed to the file in two encoding
 /// passes (length and checksum first) instead of being buffered whole, so
-/// the disorder of a large model is never copied.
+/// neither the disorder of a large model nor the avalanche of half of it is
+/// ever copied.
 const STREAMED_FRAME_BYTES: usize = 1 << 20;
+
+/// An upper bound on the encoded size of the large parts of a frame (bincode
+/// varints: at most 10 bytes per integer, 8 per float, 1 per tag).
+fn frame_size_bound(frame: &FrameRef<'_>) -> usize {
+    match frame {
+        FrameRef::Disorder(d) => 16 + 8 * d.len(),
+        FrameRef::Tick(t) => 64 + 8 * t.observables.len() + 64 * t.events.len(),
+        FrameRef::Header(_) | FrameRef::End(_) => 0,
+    }
+}
 
 impl LogWriter {
     /// Create a new log at `path` (which must not exist) and write the preamble.
@@ -303,9 +314,7 @@ impl LogWriter {
             self.reproduced += 1;
             return Ok(());
         }
-        if let FrameRef::Disorder(d) = frame
-            && d.len() * 8 >= STREAMED_FRAME_BYTES
-        {
+        if frame_size_bound(&frame) >= STREAMED_FRAME_BYTES {
             return self.stream_frame(&frame);
         }
         let start = self.pending.len();
@@ -867,8 +876,9 @@ mod tests {
         }
     }
 
-    /// A large disorder frame is streamed (no copy of its payload) and reads
-    /// back as written, with the bytes of the owned frame.
+    /// A large disorder frame and a large tick frame are streamed (no copy
+    /// of their payload) and read back as written, with the bytes of the
+    /// owned frame.
     #[test]
     fn a_streamed_frame_reads_back() {
         let path = scratch_path("streamed");
@@ -878,11 +888,14 @@ mod tests {
         w.write_frame(&Frame::Header(header(n))).unwrap();
         w.write_frame(FrameRef::Disorder(&disorder)).unwrap();
         w.append_tick(&tick(1, 2)).unwrap();
+        let large = tick(2, 20_000);
+        w.append_tick(&large).unwrap();
+        w.append_tick(&tick(3, 1)).unwrap();
         let bytes = w.finish().unwrap();
         let c = read_log(&path).unwrap();
         assert_eq!(c.bytes, bytes);
         assert_eq!(c.disorder, disorder);
-        assert_eq!(c.ticks, vec![tick(1, 2)]);
+        assert_eq!(c.ticks, vec![tick(1, 2), large, tick(3, 1)]);
         let owned = bincode::serde::encode_to_vec(Frame::Disorder(disorder), config()).unwrap();
         let file = std::fs::read(&path).unwrap();
         let at = file
