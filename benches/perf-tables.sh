@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The tables of docs/performance.md, measured anew and printed as Markdown.
 #
-#   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|runs|counts]...
+#   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|fbm|runs|counts]...
 #
-# Sections (default: lattice, ensemble, runs; `counts` only when asked for):
+# Sections (default: lattice, ensemble, fbm, runs; `counts` only when asked for):
 #   lattice   `rupture bench lattice --ticks 10 --repeat 3` at L = 16, 32, 64
 #             (policy `all` and `extremal`) and L = 128 (`all`, --repeat 1
 #             --no-baseline)                                  ≈ 15 min
 #   ensemble  `rupture bench ensemble` on the three Fig. 1 scenarios,
 #             8 realizations, 1 and 2 workers                 ≈ 5 min
+#   fbm       `rupture bench fbm` at 10⁶ and 10⁷ fibers (the run's log,
+#             600 MB at 10⁷, goes to the script's temporary folder) ≈ 1 min
 #   runs      whole commands timed: the default run, its `rupture view`,
 #             fbm_global, the seed-1 Fig. 1 run at 1e-4 and its replay,
 #             kgd_cohesive, `rupture figure injection-rate`   ≈ 20 min
@@ -27,12 +29,12 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --quick) quick=1; shift ;;
         --only) sections+=("$2"); shift 2 ;;
-        *) echo "unknown argument $1 (valid: --quick, --only lattice|ensemble|runs|counts)" >&2; exit 2 ;;
+        *) echo "unknown argument $1 (valid: --quick, --only lattice|ensemble|fbm|runs|counts)" >&2; exit 2 ;;
     esac
 done
-[ ${#sections[@]} -gt 0 ] || sections=(lattice ensemble runs)
+[ ${#sections[@]} -gt 0 ] || sections=(lattice ensemble fbm runs)
 for s in "${sections[@]}"; do
-    case "$s" in lattice|ensemble|runs|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
+    case "$s" in lattice|ensemble|fbm|runs|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
 done
 command -v python3 >/dev/null || { echo "python3 is not installed" >&2; exit 2; }
 
@@ -66,6 +68,18 @@ if sys.argv[1] == "lattice":
         f(b["cpu_iteration_over_solve"], 2),
         f(b["speedup"], 1),
         f"{p['certified']} of {p['low_rank_solves']}",
+    ]
+elif sys.argv[1] == "fbm":
+    cells = [
+        f"{b['fibers']:,}".replace(",", " "),
+        f"{b['avalanches_run']:,}".replace(",", " "),
+        f"{b['log_bytes'] / 1e6:.0f} MB",
+        f(b["floor_cpu_ms"], 0),
+        f(b["run_cpu_ms"], 0),
+        f(b["ratio"], 1),
+        f(b["floor_peak_bytes_per_fiber"], 1),
+        f(b["run_peak_bytes_per_fiber"], 1),
+        "yes" if b["same_bursts"] else "**no**",
     ]
 else:
     cells = [
@@ -126,6 +140,18 @@ if wanted ensemble; then
     for s in "${scenarios[@]}"; do
         last_json "$exe" bench ensemble --scenario "$s" --realizations "$n" --jobs 2 |
             python3 "$tmp/row.py" ensemble
+    done
+    echo
+fi
+
+if wanted fbm; then
+    echo "### rupture bench fbm"
+    echo
+    echo "| fibers | avalanches | log | floor CPU ms | run CPU ms | run / floor | floor peak B/fiber | run peak B/fiber | same bursts |"
+    echo "|---|---|---|---|---|---|---|---|---|"
+    if [ $quick = 1 ]; then sizes=(10000); else sizes=(1000000 10000000); fi
+    for n in "${sizes[@]}"; do
+        last_json env TMPDIR="$tmp" "$exe" bench fbm --fibers "$n" | python3 "$tmp/row.py" fbm
     done
     echo
 fi

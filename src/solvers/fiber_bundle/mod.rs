@@ -448,7 +448,7 @@ impl crate::output::ModelOutput for FiberBundle {
 }
 
 /// Bytes per fiber, global load sharing (see [`crate::resources`]).
-pub const FIBER_GLOBAL_BYTES: f64 = 130.0;
+pub const FIBER_GLOBAL_BYTES: f64 = 60.0;
 /// Bytes per fiber, local load sharing (see [`crate::resources`]).
 pub const FIBER_LOCAL_BYTES: f64 = 230.0;
 
