@@ -29,7 +29,7 @@ use std::time::Instant;
 
 use serde::Deserialize;
 
-use crate::kernel::digest::fnv64;
+use crate::kernel::digest::Fnv64;
 use crate::kernel::log::MAGIC;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{SinkError, TickRecord, TickSink};
@@ -541,6 +541,8 @@ pub type SeriesRow = (f64, f64, Vec<f64>);
 pub struct RunFiles {
     csv: File,
     pending: String,
+    /// FNV-1a of the CSV bytes written so far.
+    csv_hash: Fnv64,
     csv_path: PathBuf,
     avalanche: u64,
     max_avalanche: u64,
@@ -599,6 +601,11 @@ impl RunFiles {
         Ok(Self {
             csv,
             pending: String::new(),
+            csv_hash: {
+                let mut h = Fnv64::new();
+                h.bytes(head.as_bytes());
+                h
+            },
             csv_path,
             avalanche: 0,
             max_avalanche: 0,
@@ -640,11 +647,9 @@ impl RunFiles {
             tracing::warn!("final fields not written: {e}");
         }
         self.flush_csv()?;
-        let csv_bytes =
-            std::fs::read(&self.csv_path).map_err(|e| FsError::new(&self.csv_path, e))?;
         Ok(RunTotals {
             max_avalanche: self.max_avalanche,
-            avalanches_fnv64: format!("{:016x}", fnv64(&csv_bytes)),
+            avalanches_fnv64: format!("{:016x}", self.csv_hash.finish()),
             series: self.series,
             sizes: self.sizes,
         })
@@ -676,6 +681,7 @@ impl RunFiles {
         self.csv
             .write_all(self.pending.as_bytes())
             .map_err(|e| FsError::new(&self.csv_path, e))?;
+        self.csv_hash.bytes(self.pending.as_bytes());
         self.pending.clear();
         Ok(())
     }
@@ -700,8 +706,11 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
             self.sizes.push((r.tick, r.events.len() as u64));
         }
         self.max_avalanche = self.max_avalanche.max(r.events.len() as u64);
+        use std::fmt::Write as _;
+        // Writing into a String cannot fail; no allocation per row.
         let line = &mut self.pending;
-        line.push_str(&format!(
+        let _ = write!(
+            line,
             "{},{},{},{},{},{}",
             self.avalanche,
             r.tick,
@@ -709,10 +718,9 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
             r.load,
             r.events.len(),
             r.iterations
-        ));
+        );
         for o in &r.observables {
-            line.push(',');
-            line.push_str(&o.to_string());
+            let _ = write!(line, ",{o}");
         }
         line.push('\n');
         if self.pending.len() >= 1 << 16 {
