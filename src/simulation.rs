@@ -11,7 +11,7 @@
 use rand_pcg::Pcg64;
 
 use crate::kernel::digest::fnv64;
-use crate::kernel::log::{Frame, LogContents, LogHeader, LogWriter};
+use crate::kernel::log::{Frame, FrameRef, LogContents, LogHeader, LogWriter};
 use crate::kernel::rng::{self, Stream};
 use crate::kernel::{
     EndReason, HandlerError, Kernel, KernelError, RunEnd, SinkError, TickRecord, TickSink,
@@ -103,7 +103,8 @@ pub struct Simulation {
     pub scenario: Scenario,
     /// Its resolved TOML, as logged.
     pub scenario_toml: String,
-    /// The initial thresholds.
+    /// The initial thresholds; [`Simulation::run_logged`] releases them once
+    /// the log's disorder frame holds them (the model keeps its own copy).
     pub disorder: Vec<f64>,
     /// The model: the kernel's handler and the output layer's field output.
     pub handler: Box<dyn Model>,
@@ -203,8 +204,9 @@ impl Simulation {
         let path = log.path().to_path_buf();
         let io = |source| RunError::io(&path, source);
         log.write_frame(&Frame::Header(self.header())).map_err(io)?;
-        log.write_frame(&Frame::Disorder(self.disorder.clone()))
+        log.write_frame(FrameRef::Disorder(&self.disorder))
             .map_err(io)?;
+        self.disorder = Vec::new();
         let mut tee = Tee(log, extra);
         let end = match self.run(&mut tee) {
             Ok(end) => end,
@@ -214,7 +216,7 @@ impl Simulation {
                     .end(self.handler.as_ref(), EndReason::Error(e.to_string()))
             }
         };
-        log.write_frame(&Frame::End(end.clone())).map_err(io)?;
+        log.write_frame(FrameRef::End(&end)).map_err(io)?;
         Ok(end)
     }
 }

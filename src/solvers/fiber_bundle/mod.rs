@@ -19,7 +19,7 @@
 //! local one keeps the critical loads x_i/(1 + (m_l + m_r)/2) of the intact
 //! fibers in an ordered set updated at the two neighbours of each rupture.
 
-use crate::kernel::ConfigError;
+pub mod records;
 pub mod theory;
 
 use std::collections::BTreeSet;
@@ -30,8 +30,8 @@ use serde::{Deserialize, Serialize};
 use crate::disorder::ThresholdDistribution;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    DriveError, ElementFault, ElementId, Exceedance, Handler, HandlerError, RuptureOutcome,
-    Trigger, most_exceeding_of,
+    ConfigError, DriveError, ElementFault, ElementId, Exceedance, Handler, HandlerError,
+    RuptureOutcome, Trigger, most_exceeding_of,
 };
 
 /// Relative margin over the load below which a critical load x_i / f_i,
@@ -431,7 +431,13 @@ impl Handler for FiberBundle {
     }
 
     fn observables(&self) -> Vec<f64> {
-        vec![self.n_intact as f64 / self.thresholds.len() as f64]
+        let mut out = Vec::with_capacity(1);
+        self.observables_into(&mut out);
+        out
+    }
+
+    fn observables_into(&self, out: &mut Vec<f64>) {
+        out.push(self.n_intact as f64 / self.thresholds.len() as f64);
     }
 
     fn state_digest(&self) -> u64 {
@@ -459,7 +465,7 @@ impl crate::output::ModelOutput for FiberBundle {
 }
 
 /// Bytes per fiber, global load sharing (see [`crate::resources`]).
-pub const FIBER_GLOBAL_BYTES: f64 = 130.0;
+pub const FIBER_GLOBAL_BYTES: f64 = 60.0;
 /// Bytes per fiber, local load sharing (see [`crate::resources`]).
 pub const FIBER_LOCAL_BYTES: f64 = 230.0;
 
