@@ -30,6 +30,47 @@ use crate::scenario::{Scenario, builtin};
 use crate::simulation::Simulation;
 use crate::solvers::lattice::Lattice;
 
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The benchmark's scenario is not valid.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The model could not be built or the run failed.
+    #[error(transparent)]
+    Run(#[from] crate::simulation::RunError),
+    /// The kernel stopped.
+    #[error(transparent)]
+    Kernel(#[from] crate::kernel::KernelError),
+    /// The lattice could not be built.
+    #[error(transparent)]
+    Handler(#[from] crate::kernel::HandlerError),
+    /// The ensemble failed.
+    #[error(transparent)]
+    Ensemble(#[from] crate::ensemble::EnsembleError),
+    /// A file the benchmark wrote cannot be read back.
+    #[error("{path}: {what}")]
+    Output {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// Arguments or a scenario this benchmark does not measure.
+    #[error("{0}")]
+    Usage(&'static str),
+}
+
+impl BenchError {
+    /// The exit status: 2 for bad input (the scenario, the arguments), 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            BenchError::Scenario(_) | BenchError::Usage(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
 /// Result of `rupture bench lattice`.
 #[derive(Debug, Clone, Serialize)]
 pub struct LatticeBench {
@@ -187,7 +228,12 @@ fn cpu_ms(start: Option<u64>, end: Option<u64>) -> Option<f64> {
     Some(end?.checked_sub(start?)? as f64 / 1e6)
 }
 
-fn scenario(size: usize, ticks: u64, solver: &str, extra: &[String]) -> Result<Scenario, String> {
+fn scenario(
+    size: usize,
+    ticks: u64,
+    solver: &str,
+    extra: &[String],
+) -> Result<Scenario, BenchError> {
     let mut sets = vec![
         format!("lattice.nx={size}"),
         format!("lattice.ny={size}"),
@@ -195,8 +241,10 @@ fn scenario(size: usize, ticks: u64, solver: &str, extra: &[String]) -> Result<S
         format!("lattice.solver=\"{solver}\""),
     ];
     sets.extend(extra.iter().cloned());
-    let text = builtin("lattice_flux_smoke").ok_or("the built-in lattice_flux_smoke is missing")?;
-    Scenario::from_toml_with(text, "bench", &sets).map_err(|e| e.to_string())
+    let text = builtin("lattice_flux_smoke").ok_or(BenchError::Usage(
+        "the built-in lattice_flux_smoke is missing",
+    ))?;
+    Ok(Scenario::from_toml_with(text, "bench", &sets)?)
 }
 
 /// Shortest span whose CPU time is reported: the per-thread counters advance
@@ -212,18 +260,17 @@ struct TimedRun {
     profile: SolveProfile,
 }
 
-fn timed_run(s: Scenario) -> Result<TimedRun, String> {
-    let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
+fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
+    let mut sim = Simulation::new(s)?;
     let mut ticks = Vec::new();
     let cpu0 = process_cpu_ns();
     let start = Instant::now();
-    sim.run(&mut ticks).map_err(|e| e.to_string())?;
+    sim.run(&mut ticks)?;
     let wall = start.elapsed().as_secs_f64() * 1e3;
     let cpu = cpu_ms(cpu0, process_cpu_ns()).filter(|_| wall >= MIN_CPU_SPAN_MS);
-    let profile = sim
-        .handler
-        .solve_profile()
-        .ok_or("the benchmark scenario did not build a model with a sparse solver")?;
+    let profile = sim.handler.solve_profile().ok_or(BenchError::Usage(
+        "the benchmark scenario did not build a model with a sparse solver",
+    ))?;
     Ok(TimedRun {
         wall,
         cpu,
@@ -242,9 +289,11 @@ pub fn bench_lattice(
     repeat: u32,
     extra: &[String],
     baseline: bool,
-) -> Result<LatticeBench, String> {
+) -> Result<LatticeBench, BenchError> {
     if size == 0 || ticks == 0 || repeat == 0 {
-        return Err("--size, --ticks and --repeat must be ≥ 1".into());
+        return Err(BenchError::Usage(
+            "--size, --ticks and --repeat must be ≥ 1",
+        ));
     }
     let inc = scenario(size, ticks, "incremental", extra)?;
     let refactor = scenario(size, ticks, "refactor", extra)?;
@@ -252,7 +301,7 @@ pub fn bench_lattice(
         .solver
         .lattice()
         .cloned()
-        .ok_or("no [lattice] section")?;
+        .ok_or(BenchError::Usage("no [lattice] section"))?;
     // Best of the repetitions; a CPU time missing in any of them stays missing.
     let best_opt = |a: Option<f64>, b: Option<f64>| Some(a?.min(b?));
     let (mut ms_inc, mut ms_ref) = (f64::INFINITY, f64::INFINITY);
@@ -263,7 +312,7 @@ pub fn bench_lattice(
 
     // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
-    let lattice = Lattice::new(&cfg, vec![0.5; n_trusses], 1.0).map_err(|e| e.to_string())?;
+    let lattice = Lattice::new(&cfg, vec![0.5; n_trusses], 1.0)?;
     let factor = lattice.solver().factor();
     let dofs = factor.n();
     let rhs: Vec<f64> = (0..dofs)
@@ -452,9 +501,9 @@ pub fn bench_ensemble(
     sets: &[String],
     realizations: u64,
     jobs: usize,
-) -> Result<EnsembleBench, String> {
+) -> Result<EnsembleBench, BenchError> {
     use crate::ensemble::{EnsembleOptions, run_ensemble};
-    let s = Scenario::load(scenario, sets).map_err(|e| e.to_string())?;
+    let s = Scenario::load(scenario, sets)?;
     let root = std::env::temp_dir().join(format!("rupture-bench-ensemble-{}", std::process::id()));
     let mut walls = Vec::new();
     let mut cpus = Vec::new();
@@ -468,7 +517,7 @@ pub fn bench_ensemble(
         };
         let started = Instant::now();
         let cpu_start = process_cpu_seconds();
-        run_ensemble(&s, &opts).map_err(|e| e.to_string())?;
+        run_ensemble(&s, &opts)?;
         walls.push(started.elapsed().as_secs_f64());
         cpus.push(process_cpu_seconds().zip(cpu_start).map(|(b, a)| b - a));
     }
@@ -590,15 +639,21 @@ fn peak_rss_bytes() -> Option<u64> {
 }
 
 /// The avalanche sizes, in order, of a run directory's `avalanches.csv`.
-fn csv_sizes(path: &std::path::Path) -> Result<Vec<u64>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+fn csv_sizes(path: &std::path::Path) -> Result<Vec<u64>, BenchError> {
+    let text = std::fs::read_to_string(path).map_err(|e| BenchError::Output {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    })?;
     text.lines()
         .skip(1)
         .map(|line| {
             line.split(',')
                 .nth(4)
                 .and_then(|s| s.parse().ok())
-                .ok_or_else(|| format!("{}: bad row {line:?}", path.display()))
+                .ok_or_else(|| BenchError::Output {
+                    path: path.display().to_string(),
+                    what: format!("bad row {line:?}"),
+                })
         })
         .collect()
 }
@@ -608,19 +663,22 @@ fn csv_sizes(path: &std::path::Path) -> Result<Vec<u64>, String> {
 /// from the same stream, sorted, bursts between records of F_k), and the full
 /// `rupture run fbm_global` path into a temporary directory (removed
 /// afterwards); `sets` are further scenario overrides.
-pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, String> {
+pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
     use crate::kernel::rng::{self, Stream};
     use crate::run::{RunOptions, run_to_dir};
     use crate::solvers::fiber_bundle::records::record_bursts;
 
     let mut all_sets = vec![format!("fiber_bundle.fibers={fibers}")];
     all_sets.extend(sets.iter().cloned());
-    let text = builtin("fbm_global").ok_or("the built-in fbm_global is missing")?;
-    let s = Scenario::from_toml_with(text, "fbm_global", &all_sets).map_err(|e| e.to_string())?;
+    let text =
+        builtin("fbm_global").ok_or(BenchError::Usage("the built-in fbm_global is missing"))?;
+    let s = Scenario::from_toml_with(text, "fbm_global", &all_sets)?;
     let config = s
         .solver
         .fiber_bundle()
-        .ok_or("bench fbm: the scenario is not a fiber bundle")?
+        .ok_or(BenchError::Usage(
+            "bench fbm: the scenario is not a fiber bundle",
+        ))?
         .clone();
     if config.load_sharing != crate::solvers::fiber_bundle::LoadSharing::Global
         || !matches!(
@@ -628,9 +686,9 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, String> {
             crate::kernel::DriveMode::QuasistaticExtremal { .. }
         )
     {
-        return Err(
-            "bench fbm compares the global bundle under the quasi-static extremal drive; keep fiber_bundle.load_sharing and drive.mode".into(),
-        );
+        return Err(BenchError::Usage(
+            "bench fbm compares the global bundle under the quasi-static extremal drive; keep fiber_bundle.load_sharing and drive.mode",
+        ));
     }
     let seed = s.scenario.seed;
     let per_fiber = |b: Option<u64>| b.map(|b| b as f64 / fibers as f64);
@@ -662,7 +720,7 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, String> {
     let run_cpu_ms = cpu_ms(cpu0, process_cpu_ns());
     let run_peak = per_fiber(peak_rss_bytes());
     let sizes = summary
-        .map_err(|e| e.to_string())
+        .map_err(BenchError::from)
         .and_then(|_| csv_sizes(&dir.join("avalanches.csv")));
     let summary_events = sizes.as_ref().map(|v| v.iter().sum()).unwrap_or(0);
     let log_bytes = std::fs::metadata(dir.join("events.rlog")).map_or(0, |m| m.len());

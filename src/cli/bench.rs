@@ -84,7 +84,7 @@ impl Args {
             &self.sets,
             !self.no_baseline,
         )
-        .map_err(|e| Failure(1, e))?;
+        .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());
         Ok(ExitCode::SUCCESS)
@@ -100,7 +100,7 @@ impl Args {
         let s = Scenario::load(&self.scenario, &self.sets).map_err(bad_input)?;
         ctx.check_resources(&s, jobs.min(realizations as usize) as u64)?;
         let b = rupture::bench::bench_ensemble(&self.scenario, &self.sets, realizations, jobs)
-            .map_err(|e| Failure(1, e))?;
+            .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());
         Ok(ExitCode::SUCCESS)
@@ -112,7 +112,8 @@ impl Args {
         sets.extend(self.sets.iter().cloned());
         let s = Scenario::load("fbm_global", &sets).map_err(bad_input)?;
         ctx.check_resources(&s, 1)?;
-        let b = rupture::bench::bench_fbm(self.fibers, &self.sets).map_err(|e| Failure(1, e))?;
+        let b = rupture::bench::bench_fbm(self.fibers, &self.sets)
+            .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());
         Ok(ExitCode::SUCCESS)
