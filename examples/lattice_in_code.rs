@@ -53,6 +53,7 @@ pub fn flux_smoke() -> Scenario {
         probes: vec![],
         stations: vec![],
         reference_twin: true,
+        drop_maps: 2,
     };
     Scenario {
         scenario: ScenarioMeta {

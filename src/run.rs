@@ -256,6 +256,7 @@ fn write_run_into(
             } else {
                 sim.scenario.stations()
             },
+            drop_maps: !opts.lean,
         },
     )?;
     let end = sim.run_logged(&mut log, &mut files)?;

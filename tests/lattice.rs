@@ -557,3 +557,128 @@ fn skeleton_pressure_jumps_at_ruptures_but_not_without_damage() {
     assert!(jumps >= 1, "|p_centre| jumps at some rupture tick");
     assert_eq!(twin_jumps, 0, "the twin only consolidates");
 }
+
+/// Distinct colours of a PNG (a blank image has one or two).
+fn png_colours(path: &std::path::Path) -> usize {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    let px = info.color_type.samples();
+    let mut colours: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    colours.len()
+}
+
+/// The single inline unstructured-grid piece of a `.vtu`, with its point array `p`.
+fn vtu_piece(path: &std::path::Path) -> (vtkio::model::UnstructuredGridPiece, Vec<f64>) {
+    use vtkio::model::{Attribute, DataSet, Piece};
+    let vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let DataSet::UnstructuredGrid { mut pieces, .. } = vtk.data else {
+        panic!("{}: not an unstructured grid", path.display());
+    };
+    let Piece::Inline(piece) = pieces.remove(0) else {
+        panic!("{}: not an inline piece", path.display());
+    };
+    let p = piece
+        .data
+        .point
+        .iter()
+        .find_map(|a| match a {
+            Attribute::DataArray(d) if d.name == "p" => d.data.clone().into_vec::<f64>(),
+            _ => None,
+        })
+        .expect("a point array p");
+    (*piece, p)
+}
+
+/// Paper Fig. 13 and contourable p: the station maps of p, the flow cells
+/// as quads with p at every corner (no NaN), p at every truss-grid node,
+/// and the before/after maps of the largest centre-pressure drops, which
+/// are the largest strictly decreasing runs of `p_centre` in probes.csv.
+#[test]
+fn pressure_maps_flow_cells_and_drop_pairs_are_written() {
+    use vtkio::model::{CellType, Cells};
+    let dir = std::env::temp_dir().join(format!("rupture-lattice-{}-drops", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = RunOptions {
+        out: Some(dir.clone()),
+        progress: false,
+        ..Default::default()
+    };
+    let k = 3;
+    let drop_maps = format!("lattice.drop_maps={k}");
+    run_to_dir(smoke(&["lattice.stations=[30.0]", &drop_maps]), &o).unwrap();
+    let (nx, ny) = (8, 8);
+    for station in 0..2 {
+        let (flow, p) = vtu_piece(&dir.join(format!("fields/flow_{station:03}.vtu")));
+        let Cells { types, .. } = &flow.cells;
+        assert_eq!(types.len(), nx * ny, "one quad per flow cell");
+        assert!(types.iter().all(|t| *t == CellType::Quad));
+        assert_eq!(p.len(), (nx + 1) * (ny + 1));
+        assert_eq!(
+            p.iter().filter(|v| v.is_nan()).count(),
+            0,
+            "no NaN on the flow grid"
+        );
+        assert!(p.iter().any(|&v| v > 0.0), "the injection raises p");
+        let (_, p_nodes) = vtu_piece(&dir.join(format!("fields/station_{station:03}.vtu")));
+        assert_eq!(p_nodes.len(), (2 * nx + 1) * (2 * ny + 1));
+        assert_eq!(p_nodes.iter().filter(|v| v.is_nan()).count(), 0);
+        let png = dir.join(format!("maps/p_{station:03}.png"));
+        assert!(png_colours(&png) > 20, "{} looks blank", png.display());
+    }
+    let pvd = std::fs::read_to_string(dir.join("fields/flow.pvd")).unwrap();
+    assert!(pvd.contains("flow_000.vtu") && pvd.contains("flow_001.vtu"));
+
+    // The k largest descents of p_centre, from probes.csv.
+    let probes = std::fs::read_to_string(dir.join("probes.csv")).unwrap();
+    let mut lines = probes.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (ct, cp) = (col("tick"), col("p_centre"));
+    let series: Vec<(u64, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[ct].parse().unwrap(), f[cp].parse().unwrap())
+        })
+        .collect();
+    let mut descents: Vec<(u64, u64, f64)> = Vec::new();
+    let mut i = 0;
+    while i + 1 < series.len() {
+        if series[i + 1].1 < series[i].1 {
+            let mut j = i + 1;
+            while j + 1 < series.len() && series[j + 1].1 < series[j].1 {
+                j += 1;
+            }
+            descents.push((series[i].0, series[j].0, series[i].1 - series[j].1));
+            i = j;
+        } else {
+            i += 1;
+        }
+    }
+    descents.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+    assert!(
+        descents.len() >= k,
+        "the smoke run has {} drops",
+        descents.len()
+    );
+    let drops = std::fs::read_to_string(dir.join("drops.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = drops
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), k);
+    for (rank, (row, want)) in rows.iter().zip(&descents).enumerate() {
+        let (before, after): (u64, u64) = (row[1].parse().unwrap(), row[2].parse().unwrap());
+        assert_eq!((before, after), (want.0, want.1), "drop {}", rank + 1);
+        assert_eq!(row[7].parse::<f64>().unwrap(), want.2);
+        for (when, tick) in [("before", before), ("after", after)] {
+            let png = dir.join(format!("maps/drop{}_{when}_{tick:04}.png", rank + 1));
+            assert!(png_colours(&png) > 20, "{} looks blank", png.display());
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

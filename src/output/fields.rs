@@ -93,11 +93,14 @@ pub struct FieldSnapshot {
     pub points: Vec<[f64; 2]>,
     /// Trusses as two-point line cells, each an index pair into `points`.
     pub lines: Vec<[usize; 2]>,
+    /// Four-node quad cells (counter-clockwise index quadruples into
+    /// `points`), written after the lines; the lattice's flow cells.
+    pub quads: Vec<[usize; 4]>,
     /// Named nodal scalars, one value per point; NaN marks an undefined value.
     pub point_scalars: Vec<(String, Vec<f64>)>,
     /// Named nodal 2-D vectors, one per point; written with z = 0.
     pub point_vectors: Vec<(String, Vec<[f64; 2]>)>,
-    /// Named per-truss scalars, one value per line.
+    /// Named cell scalars, one value per cell: the lines, then the quads.
     pub cell_scalars: Vec<(String, Vec<f64>)>,
 }
 
@@ -134,7 +137,7 @@ pub enum FieldsError {
 }
 
 impl FieldSnapshot {
-    /// Check lengths and index ranges (every array matches points/lines; line indices < points.len()).
+    /// Check lengths and index ranges (every array matches points/cells; cell indices < points.len()).
     ///
     /// Also checked: the time and all point coordinates are finite, and array
     /// names are non-empty, free of control characters and of `<>&"'`, and
@@ -143,7 +146,7 @@ impl FieldSnapshot {
     pub fn validate(&self) -> Result<(), FieldsError> {
         let invalid = |m: String| Err(FieldsError::Invalid(m));
         let n_points = self.points.len();
-        let n_lines = self.lines.len();
+        let n_cells = self.lines.len() + self.quads.len();
         if !self.time.is_finite() {
             return invalid(format!("the snapshot time {} is not finite", self.time));
         }
@@ -163,6 +166,13 @@ impl FieldSnapshot {
                 return invalid(format!(
                     "line {k} = [{}, {}] refers to point {bad}, but there are only {n_points} points",
                     line[0], line[1]
+                ));
+            }
+        }
+        for (k, quad) in self.quads.iter().enumerate() {
+            if let Some(&bad) = quad.iter().find(|&&i| i >= n_points) {
+                return invalid(format!(
+                    "quad {k} = {quad:?} refers to point {bad}, but there are only {n_points} points"
                 ));
             }
         }
@@ -191,9 +201,9 @@ impl FieldSnapshot {
         for (name, values) in &self.cell_scalars {
             check_name("cell scalar", name, &cell_names)?;
             cell_names.push(name);
-            if values.len() != n_lines {
+            if values.len() != n_cells {
                 return invalid(format!(
-                    "cell scalar {name:?} has {} values, expected {n_lines} (one per line)",
+                    "cell scalar {name:?} has {} values, expected {n_cells} (one per cell)",
                     values.len()
                 ));
             }
@@ -247,9 +257,16 @@ fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
     let connectivity: Vec<u64> = s
         .lines
         .iter()
-        .flat_map(|l| [l[0] as u64, l[1] as u64])
+        .flat_map(|l| l.map(|i| i as u64))
+        .chain(s.quads.iter().flat_map(|q| q.map(|i| i as u64)))
         .collect();
-    let offsets: Vec<u64> = (1..=s.lines.len() as u64).map(|k| 2 * k).collect();
+    let line_ends = 2 * s.lines.len() as u64;
+    let offsets: Vec<u64> = (1..=s.lines.len() as u64)
+        .map(|k| 2 * k)
+        .chain((1..=s.quads.len() as u64).map(|k| line_ends + 4 * k))
+        .collect();
+    let mut types = vec![CellType::Line; s.lines.len()];
+    types.extend(std::iter::repeat_n(CellType::Quad, s.quads.len()));
     let scalars = || ElementType::Scalars {
         num_comp: 1,
         lookup_table: None,
@@ -292,7 +309,7 @@ fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
                     connectivity,
                     offsets,
                 },
-                types: vec![CellType::Line; s.lines.len()],
+                types,
             },
             data: Attributes { point, cell },
         }),
@@ -981,6 +998,7 @@ mod tests {
             time: 0.25,
             points,
             lines,
+            quads: Vec::new(),
             point_scalars: vec![("p".into(), p)],
             point_vectors: vec![("u".into(), u)],
             cell_scalars: vec![
@@ -1105,6 +1123,41 @@ mod tests {
     }
 
     #[test]
+    fn quads_follow_the_lines_with_their_cell_data() {
+        let dir = TempDir::new("vtu-quads");
+        let path = dir.path("mixed.vtu");
+        let mut s = toy();
+        let n_lines = s.lines.len();
+        s.quads = vec![[0, 1, 4, 3], [1, 2, 5, 4]];
+        s.cell_scalars = vec![("c".into(), (0..n_lines + 2).map(|k| k as f64).collect())];
+        write_vtu(&path, &s).expect("write");
+        let piece = only_piece(vtkio::Vtk::import(&path).expect("import"));
+        let VertexNumbers::XML {
+            connectivity,
+            offsets,
+        } = &piece.cells.cell_verts
+        else {
+            panic!("XML cells expected");
+        };
+        assert_eq!(piece.cells.types.len(), n_lines + 2);
+        assert!(
+            piece.cells.types[n_lines..]
+                .iter()
+                .all(|t| *t == CellType::Quad)
+        );
+        assert_eq!(
+            offsets[n_lines..],
+            [2 * n_lines as u64 + 4, 2 * n_lines as u64 + 8]
+        );
+        assert_eq!(connectivity[2 * n_lines..], [0, 1, 4, 3, 1, 2, 5, 4]);
+        assert_eq!(arrays(&piece.data.cell)[0].2.len(), n_lines + 2);
+        s.quads[1] = [1, 2, 5, 99];
+        assert!(matches!(s.validate(), Err(FieldsError::Invalid(m)) if m.contains("quad 1")));
+        s.quads.pop();
+        assert!(matches!(s.validate(), Err(FieldsError::Invalid(m)) if m.contains("one per cell")));
+    }
+
+    #[test]
     fn vtu_overwrites_and_handles_an_empty_snapshot() {
         let dir = TempDir::new("vtu-empty");
         let path = dir.path("empty.vtu");
@@ -1113,6 +1166,7 @@ mod tests {
             time: 0.0,
             points: Vec::new(),
             lines: Vec::new(),
+            quads: Vec::new(),
             point_scalars: vec![("p".into(), Vec::new())],
             point_vectors: Vec::new(),
             cell_scalars: vec![("E".into(), Vec::new())],
@@ -1181,7 +1235,7 @@ mod tests {
         s.cell_scalars[1].1.truncate(3);
         let msg = s.validate().expect_err("short abs_stress").to_string();
         assert!(
-            msg.contains("\"abs_stress\"") && msg.contains("expected 16 (one per line)"),
+            msg.contains("\"abs_stress\"") && msg.contains("expected 16 (one per cell)"),
             "{msg}"
         );
     }
@@ -1533,6 +1587,7 @@ mod tests {
             time: 0.0,
             points: Vec::new(),
             lines: Vec::new(),
+            quads: Vec::new(),
             point_scalars: Vec::new(),
             point_vectors: Vec::new(),
             cell_scalars: Vec::new(),

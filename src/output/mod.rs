@@ -8,7 +8,10 @@
 //! * [`fields`]: solver-independent field snapshots and their VTU/PVD files
 //!   and truss maps.
 //! * [`plot`]: PNG figures (size distributions, CCDFs, time series).
+//! * [`drops`]: the largest drops of a watched observable during a run and
+//!   the maps before and after each (paper Fig. 13).
 
+pub mod drops;
 pub mod fields;
 pub mod fs;
 pub mod plot;
@@ -72,6 +75,25 @@ pub trait ModelOutput {
         Vec::new()
     }
 
+    /// A second grid of the fields at the current equilibrium, written beside
+    /// the first as `fields/flow_NNN.vtu` (the lattice's Q4 flow cells as
+    /// quads, so the pressure is contourable); `None` when the model has none.
+    fn flow_snapshot(&self) -> Option<FieldSnapshot> {
+        None
+    }
+
+    /// The observable whose largest drops a run maps before and after
+    /// ([`drops`]); `None` when the model watches none.
+    fn drop_watch(&self) -> Option<DropWatch> {
+        None
+    }
+
+    /// The map drawn before and after each watched drop, at the current
+    /// equilibrium, on the line cells of [`Self::field_snapshot`].
+    fn drop_map(&self) -> Option<StationMap> {
+        None
+    }
+
     /// The position `[x, y]` of every element, indexed by element id, in the
     /// model's length unit (what `rupture export` writes beside each event);
     /// `None` when the model gives its elements no position.
@@ -98,4 +120,13 @@ pub struct StationMap {
     pub title: String,
     /// Label of the color bar.
     pub label: &'static str,
+}
+
+/// Which observable's drops a run maps, and how many of the largest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DropWatch {
+    /// Index of the observable in the model's observables.
+    pub observable: usize,
+    /// How many of the largest drops get a before/after pair of maps.
+    pub count: usize,
 }

@@ -34,6 +34,7 @@ use crate::kernel::log::MAGIC;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{SinkError, TickRecord, TickSink};
 use crate::output::ModelOutput;
+use crate::output::drops::{DropPair, DropTracker};
 use crate::output::fs::{FsError, write_atomic};
 
 /// The lock file inside a locked directory.
@@ -60,6 +61,7 @@ pub const RUN_FILES: &[&str] = &[
     "mouth_pressure.png",
     "spectrum.csv",
     "spectrum.png",
+    "drops.csv",
     // `rupture stats`
     "stats.json",
     "size_distribution.png",
@@ -90,9 +92,10 @@ fn is_subdir_file(sub: &str, name: &str) -> bool {
     match sub {
         "fields" => {
             name == "stations.pvd"
+                || name == "flow.pvd"
                 || name
                     .strip_suffix(".vtu")
-                    .is_some_and(|stem| numbered(stem, "station_"))
+                    .is_some_and(|stem| numbered(stem, "station_") || numbered(stem, "flow_"))
         }
         "maps" => name.strip_suffix(".png").is_some_and(|stem| {
             stem.rsplit_once('_').is_some_and(|(what, n)| {
@@ -553,6 +556,20 @@ pub struct RunFiles {
     stations: Stations,
     /// Simulation time of the last tick.
     last_time: f64,
+    /// The largest drops of the model's watched observable and their maps.
+    drops: DropState,
+    /// Names of the observables.
+    observable_names: Vec<String>,
+}
+
+/// Whether a run maps its largest drops.
+enum DropState {
+    /// No drop maps (a lean run, or a model that watches nothing).
+    Off,
+    /// Not yet asked the model (at the first tick).
+    Pending,
+    /// Watching observable `.0`.
+    On(usize, Box<DropTracker>),
 }
 
 /// How [`RunFiles`] writes a run.
@@ -568,6 +585,8 @@ pub struct RunFilesSpec {
     pub series: bool,
     /// Times of the field stations (none for a lean run).
     pub stations: Vec<f64>,
+    /// Map the model's largest drops ([`ModelOutput::drop_watch`]; off for a lean run).
+    pub drop_maps: bool,
 }
 
 /// What [`RunFiles::finish`] leaves for the summary.
@@ -610,9 +629,16 @@ impl RunFiles {
                 next: 0,
                 dir: work.to_path_buf(),
                 written: Vec::new(),
+                flow_written: Vec::new(),
                 profile_times: Vec::new(),
             },
             last_time: 0.0,
+            drops: if spec.drop_maps {
+                DropState::Pending
+            } else {
+                DropState::Off
+            },
+            observable_names: spec.observable_names,
         })
     }
 
@@ -639,6 +665,12 @@ impl RunFiles {
         {
             tracing::warn!("final fields not written: {e}");
         }
+        if let DropState::On(k, tracker) = std::mem::replace(&mut self.drops, DropState::Off) {
+            let name = self.observable_names.get(k).cloned().unwrap_or_default();
+            if let Err(e) = write_drops(&self.stations.dir, handler, &name, tracker.finish()) {
+                tracing::warn!("drop maps not written: {e}");
+            }
+        }
         self.flush_csv()?;
         let csv_bytes =
             std::fs::read(&self.csv_path).map_err(|e| FsError::new(&self.csv_path, e))?;
@@ -648,6 +680,24 @@ impl RunFiles {
             series: self.series,
             sizes: self.sizes,
         })
+    }
+
+    /// Hand the tick's watched value and map to the drop tracker.
+    fn observe_drops<H: ModelOutput + ?Sized>(&mut self, r: &TickRecord, handler: &H) {
+        if let DropState::Pending = self.drops {
+            self.drops = match handler.drop_watch() {
+                Some(w) if w.count > 0 && w.observable < r.observables.len() => {
+                    DropState::On(w.observable, Box::new(DropTracker::new(w.count)))
+                }
+                _ => DropState::Off,
+            };
+        }
+        if let DropState::On(k, tracker) = &mut self.drops {
+            match handler.drop_map() {
+                Some(map) => tracker.observe(r.tick, r.time, r.observables[*k], map),
+                None => self.drops = DropState::Off,
+            }
+        }
     }
 
     /// Write the fields of every station whose time has been reached.
@@ -683,6 +733,7 @@ impl RunFiles {
 
 impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
     fn observe(&mut self, r: &TickRecord, handler: &H) -> Result<(), SinkError> {
+        self.observe_drops(r, handler);
         self.observe_stations(r, handler).map_err(SinkError::failed)
     }
 
@@ -740,6 +791,8 @@ struct Stations {
     next: usize,
     dir: PathBuf,
     written: Vec<(f64, String)>,
+    /// The flow grids written (time, file name), when the model has them.
+    flow_written: Vec<(f64, String)>,
     /// Times of the profiles written.
     profile_times: Vec<f64>,
 }
@@ -784,6 +837,12 @@ impl Stations {
         crate::output::fields::write_vtu(&fields.join(&name), &snap)?;
         self.written.push((snap.time, name));
         crate::output::fields::write_pvd(&fields.join("stations.pvd"), &self.written)?;
+        if let Some(flow) = handler.flow_snapshot() {
+            let name = format!("flow_{k:03}.vtu");
+            crate::output::fields::write_vtu(&fields.join(&name), &flow)?;
+            self.flow_written.push((flow.time, name));
+            crate::output::fields::write_pvd(&fields.join("flow.pvd"), &self.flow_written)?;
+        }
         for map in handler.station_maps(&snap) {
             crate::output::fields::plot_truss_map(
                 &maps.join(format!("{}_{k:03}.png", map.stem)),
@@ -798,6 +857,27 @@ impl Stations {
         }
         Ok(())
     }
+}
+
+/// Write the maps of the kept drops into `dir/maps` and their list into
+/// `dir/drops.csv` (nothing when there is no drop).
+fn write_drops<H: ModelOutput + ?Sized>(
+    dir: &Path,
+    handler: &H,
+    observable: &str,
+    pairs: Vec<DropPair>,
+) -> Result<(), StationError> {
+    let Some(geometry) = handler.field_snapshot() else {
+        return Ok(());
+    };
+    if pairs.is_empty() {
+        return Ok(());
+    }
+    let maps = dir.join("maps");
+    std::fs::create_dir_all(&maps).map_err(|e| FsError::new(&maps, e))?;
+    let csv = crate::output::drops::write_drop_maps(&maps, &geometry, observable, &pairs)?;
+    write_atomic(&dir.join("drops.csv"), csv.as_bytes())?;
+    Ok(())
 }
 
 /// Progress display: an indicatif bar on a terminal, a line every 10 s otherwise.
@@ -923,6 +1003,11 @@ mod tests {
             "maps/E_003.png",
             "maps/stress_000.png",
             "maps/E_003.png.123.tmp.png",
+            "maps/p_000.png",
+            "maps/drop1_before_0210.png",
+            "fields/flow_000.vtu",
+            "fields/flow.pvd",
+            "drops.csv",
             "probes.csv",
         ] {
             assert!(is_rupture_file(Path::new(f)), "{f}");
@@ -937,6 +1022,7 @@ mod tests {
             "other/E_000.png",
             "../events.rlog",
             "fields/station_.vtu",
+            "fields/flow_.vtu",
         ] {
             assert!(!is_rupture_file(Path::new(f)), "{f}");
         }

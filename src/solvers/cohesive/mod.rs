@@ -658,6 +658,7 @@ impl Cohesive {
             time: self.time,
             points,
             lines,
+            quads: Vec::new(),
             point_scalars: vec![
                 ("p".into(), pressure),
                 ("sigma1_eff".into(), s1),

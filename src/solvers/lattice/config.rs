@@ -303,6 +303,9 @@ fn d_max_rank() -> usize {
 fn d_true() -> bool {
     true
 }
+fn d_drop_maps() -> usize {
+    2
+}
 /// The `threshold` table of the lattice: [`ThresholdDistribution`] with its
 /// stress parameters (uniform bounds, Weibull scale) taking values with
 /// units, e.g. `{ distribution = "uniform", min = "0 MPa", max = "1e6 Pa" }`
@@ -447,6 +450,12 @@ pub struct LatticeConfig {
     /// beside the damaged ones in probes.csv. Default true.
     #[serde(default = "d_true")]
     pub reference_twin: bool,
+    /// Number of centre-pressure drops (the largest of the run, from the
+    /// per-tick `p_centre`) whose pressure maps before and after are written
+    /// as `maps/dropK_before_TICK.png` and `maps/dropK_after_TICK.png`, each
+    /// pair on one colour scale (paper Fig. 13). Default 2; 0 writes none.
+    #[serde(default = "d_drop_maps")]
+    pub drop_maps: usize,
 }
 
 impl LatticeConfig {

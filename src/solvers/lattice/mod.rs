@@ -1031,9 +1031,61 @@ impl crate::solvers::Model for Lattice {
     }
 }
 
+impl Lattice {
+    /// The pore pressure at a point of the domain: the bilinear Q4 field of
+    /// the flow element (the H layer of the three-layer element, PHYSICS.md
+    /// §3) of the cell that holds the point, from its four corner pressures.
+    fn pressure_at(&self, at: [f64; 2]) -> f64 {
+        let h = self.mesh.h;
+        let cell = |x: f64, n: usize| ((x / h).floor().max(0.0) as usize).min(n - 1);
+        let (ci, cj) = (cell(at[0], self.mesh.nx), cell(at[1], self.mesh.ny));
+        let xi = (at[0] / h - ci as f64).clamp(0.0, 1.0);
+        let eta = (at[1] / h - cj as f64).clamp(0.0, 1.0);
+        let [a, b, c, d] = self.mesh.cell_p_nodes(ci, cj).map(|k| self.trial_p[k]);
+        // Corners counter-clockwise from the lower left: N = (1−ξ)(1−η), ξ(1−η), ξη, (1−ξ)η.
+        (1.0 - xi) * (1.0 - eta) * a + xi * (1.0 - eta) * b + xi * eta * c + (1.0 - xi) * eta * d
+    }
+
+    /// The map of the pore pressure: p at each truss midpoint (the Q4 field),
+    /// intact trusses only, on the range of p over them.
+    fn pressure_map(&self) -> crate::output::StationMap {
+        let values: Vec<f64> = self
+            .mesh
+            .trusses
+            .iter()
+            .map(|t| {
+                let (a, b) = (self.mesh.position(t.a), self.mesh.position(t.b));
+                self.pressure_at([0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])])
+            })
+            .collect();
+        let mask: Vec<bool> = self.stiffness.iter().map(|&x| x > 0.0).collect();
+        let (lo, hi) = values
+            .iter()
+            .zip(&mask)
+            .filter(|&(_, &m)| m)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (&v, _)| {
+                (lo.min(v), hi.max(v))
+            });
+        let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
+        crate::output::StationMap {
+            stem: "p",
+            values,
+            mask,
+            lo,
+            hi,
+            title: format!(
+                "pore pressure p at t = {} s (broken trusses removed)",
+                self.time
+            ),
+            label: "p (MPa)",
+        }
+    }
+}
+
 impl crate::output::ModelOutput for Lattice {
-    /// The truss modulus E on the fixed scale [0, E₀] and |σ|, on the
-    /// intact trusses (broken ones left out, so the crack shows as a gap).
+    /// The truss modulus E on the fixed scale [0, E₀], |σ| and the pore
+    /// pressure p (paper Fig. 13), on the intact trusses (broken ones left
+    /// out, so the crack shows as a gap).
     fn station_maps(
         &self,
         snapshot: &crate::output::fields::FieldSnapshot,
@@ -1064,22 +1116,36 @@ impl crate::output::ModelOutput for Lattice {
                 title: format!("|σ| at t = {t} s (broken trusses removed)"),
                 label: "|σ| (MPa)",
             },
+            self.pressure_map(),
         ]
+    }
+
+    /// The centre pressure `p_centre` (observable 0), watched for the
+    /// `drop_maps` largest drops.
+    fn drop_watch(&self) -> Option<crate::output::DropWatch> {
+        (self.cfg.drop_maps > 0).then_some(crate::output::DropWatch {
+            observable: 0,
+            count: self.cfg.drop_maps,
+        })
+    }
+
+    /// The pore-pressure map.
+    fn drop_map(&self) -> Option<crate::output::StationMap> {
+        Some(self.pressure_map())
     }
 
     fn series_name(&self) -> Option<&'static str> {
         Some("probes")
     }
 
+    /// Nodal p at every node of the truss grid (the Q4 field evaluated at the
+    /// corner, midside and centre nodes, so no node carries NaN), nodal u,
+    /// and per truss E, |σ| and the damage count.
     fn field_snapshot(&self) -> Option<crate::output::fields::FieldSnapshot> {
         let n = self.mesh.nodes();
-        let points = (0..n).map(|k| self.mesh.position(k)).collect();
+        let points: Vec<[f64; 2]> = (0..n).map(|k| self.mesh.position(k)).collect();
         let lines = self.mesh.trusses.iter().map(|t| [t.a, t.b]).collect();
-        // Pressure lives on the cell corners; other nodes get NaN (not defined there).
-        let mut p = vec![f64::NAN; n];
-        for (k, &pk) in self.trial_p.iter().enumerate() {
-            p[self.mesh.p_node_to_node(k)] = pk;
-        }
+        let p = points.iter().map(|&x| self.pressure_at(x)).collect();
         let u = (0..n)
             .map(|k| [self.trial_u[2 * k], self.trial_u[2 * k + 1]])
             .collect();
@@ -1090,6 +1156,7 @@ impl crate::output::ModelOutput for Lattice {
             time: self.time,
             points,
             lines,
+            quads: Vec::new(),
             point_scalars: vec![("p".into(), p)],
             point_vectors: vec![("u".into(), u)],
             cell_scalars: vec![
@@ -1100,6 +1167,38 @@ impl crate::output::ModelOutput for Lattice {
                     self.damage.iter().map(|&d| f64::from(d)).collect(),
                 ),
             ],
+        })
+    }
+
+    /// The Q4 flow cells as quads on the cell corners, with the nodal p and
+    /// u there (point data) and the cell-mean p (cell data).
+    fn flow_snapshot(&self) -> Option<crate::output::fields::FieldSnapshot> {
+        let (nx, ny) = (self.mesh.nx, self.mesh.ny);
+        let points = (0..self.mesh.p_nodes())
+            .map(|k| self.mesh.position(self.mesh.p_node_to_node(k)))
+            .collect();
+        let quads: Vec<[usize; 4]> = (0..ny)
+            .flat_map(|cj| (0..nx).map(move |ci| (ci, cj)))
+            .map(|(ci, cj)| self.mesh.cell_p_nodes(ci, cj))
+            .collect();
+        let cell_mean = quads
+            .iter()
+            .map(|q| 0.25 * q.iter().map(|&k| self.trial_p[k]).sum::<f64>())
+            .collect();
+        let u = (0..self.mesh.p_nodes())
+            .map(|k| {
+                let node = self.mesh.p_node_to_node(k);
+                [self.trial_u[2 * node], self.trial_u[2 * node + 1]]
+            })
+            .collect();
+        Some(crate::output::fields::FieldSnapshot {
+            time: self.time,
+            points,
+            lines: Vec::new(),
+            quads,
+            point_scalars: vec![("p".into(), self.trial_p.clone())],
+            point_vectors: vec![("u".into(), u)],
+            cell_scalars: vec![("p_cell".into(), cell_mean)],
         })
     }
 
