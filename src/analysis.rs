@@ -14,11 +14,22 @@
 //!   realization inside the window to this one (the first avalanche of each
 //!   realization has none).
 //!
+//! Instead of a tick or load range, the window can be the **rule** of
+//! [`crate::stats::window`] (`--window pre-peak|plateau`): each realization
+//! gets its own window from its own probes (first rupture to the
+//! centre-pressure peak, or the post-peak plateau up to breakdown), by the
+//! same rule for every run ([`apply_window_rule`]).
+//!
 //! For each, following Clauset, Shalizi & Newman (2009) ([`crate::stats`]):
 //! the exact discrete power-law MLE with x_min by minimal KS distance, the
 //! semi-parametric bootstrap goodness-of-fit p-value (seeded, parallel,
 //! independent of the thread count), and Vuong likelihood-ratio tests against
-//! the discrete lognormal and exponential. For a global fiber bundle under
+//! the discrete lognormal and exponential. The sizes also get the two laws
+//! that model a cut-off, at the power law's s_min ([`CutoffModels`]): the
+//! power law truncated at the largest size (Deluca & Corral 2013, with its
+//! Monte Carlo p) and the power law with an exponential cut-off, with its
+//! likelihood-ratio test against the pure law (nested, boundary-corrected)
+//! and Vuong's test against the truncated one. For a global fiber bundle under
 //! the ideal slow drive, the exact Hemmer–Hansen P(s) is added as the
 //! reference of the size distribution.
 
@@ -30,9 +41,10 @@ use crate::ensemble::{EnsembleSpec, realization_dir_name};
 use crate::kernel::log::LogContents;
 use crate::scenario::Scenario;
 use crate::solvers::fiber_bundle::{LoadSharing, theory};
+use crate::stats::window::{RunWindows, WindowError, WindowKind, run_dir_windows};
 use crate::stats::{
-    self, AlternativeComparison, BootstrapOptions, BootstrapResult, LogBin, PowerLawFit,
-    SizeSummary,
+    self, AlternativeComparison, BootstrapOptions, BootstrapResult, CutoffComparison, LogBin,
+    PowerLawFit, SizeSummary, TruncatedGof,
 };
 
 /// Largest size for which the exact reference is evaluated (the tail beyond
@@ -381,6 +393,10 @@ pub struct StatsReport {
     pub waiting_times: QuantityReport,
     /// Exact reference P(s), when the model has one.
     pub reference: Option<Reference>,
+    /// The truncated and cut-off laws of the sizes at the power law's s_min.
+    pub size_cutoff: Option<CutoffModels>,
+    /// The window rule applied per realization, when `--window` was given.
+    pub rule: Option<RuleWindows>,
     /// True when the log is damaged or unfinished (statistics of its readable part).
     pub partial_log: bool,
 }
@@ -501,10 +517,151 @@ pub fn statistics(set: &AvalancheSet, options: &StatsOptions) -> Result<StatsRep
         avalanches_in_window: sizes.len(),
         durations: analyse_quantity("duration", &durations, options)?,
         waiting_times: analyse_quantity("waiting_time", &waiting, options)?,
+        size_cutoff: sizes_report
+            .fit
+            .as_ref()
+            .and_then(|f| cutoff_models(&sizes, f, options)),
         sizes: sizes_report,
         reference,
+        rule: None,
         partial_log: set.partial,
     })
+}
+
+/// The laws that model the cut-off of the size distribution, on the tail
+/// s ≥ s_min of the pure power law's fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct CutoffModels {
+    /// The exponential cut-off fit, its likelihood-ratio test against the
+    /// pure power law (nested, λ = 0 on the boundary: p = ½ erfc(√R)), and
+    /// Vuong's test against the power law truncated at the largest size.
+    pub comparison: CutoffComparison,
+    /// Deluca & Corral's Monte Carlo goodness of fit of the truncated law on
+    /// [s_min, largest size] (`--bootstrap` replicates; None when 0).
+    pub truncated_goodness_of_fit: Option<TruncatedGof>,
+}
+
+/// The cut-off models of `sizes` at `fit.xmin`; None when a fit fails (too few sizes).
+fn cutoff_models(sizes: &[u64], fit: &PowerLawFit, options: &StatsOptions) -> Option<CutoffModels> {
+    let comparison = stats::compare_cutoff(sizes, fit.xmin).ok()?;
+    let truncated_goodness_of_fit = (options.bootstrap > 0)
+        .then(|| stats::truncated_p_value(&comparison.truncated, options.bootstrap, options.seed));
+    Some(CutoffModels {
+        comparison,
+        truncated_goodness_of_fit,
+    })
+}
+
+/// The window rule of [`crate::stats::window`], applied to every realization.
+#[derive(Debug, Clone, Serialize)]
+pub struct RuleWindows {
+    /// Which window of the rule.
+    pub kind: WindowKind,
+    /// Each realization's landmarks and windows.
+    pub runs: Vec<RealizationWindows>,
+    /// Realizations without that window (no rupture, no peak or an empty
+    /// plateau): they contribute nothing.
+    pub without: Vec<u64>,
+}
+
+/// The rule's landmarks and windows of one realization.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealizationWindows {
+    /// Realization index (0 for a single run).
+    pub realization: u64,
+    /// First rupture, peak, breakdown and the two windows.
+    pub windows: RunWindows,
+}
+
+impl RuleWindows {
+    /// One line: the rule, and the window's ticks (one run) or the range of its lengths (an ensemble).
+    pub fn text(&self) -> String {
+        let kind = match self.kind {
+            WindowKind::PrePeak => "pre-peak (first rupture ..= centre-pressure peak)",
+            WindowKind::Plateau => "plateau (after the peak, before breakdown)",
+        };
+        let ranges: Vec<_> = self
+            .runs
+            .iter()
+            .filter_map(|r| r.windows.range(self.kind))
+            .collect();
+        let what = match ranges.as_slice() {
+            [r] if self.runs.len() == 1 => format!("ticks {}..{}", r.first, r.last),
+            _ => {
+                let lens: Vec<u64> = ranges.iter().map(|r| r.last - r.first + 1).collect();
+                format!(
+                    "{} realization(s) with the window, {} to {} ticks long",
+                    ranges.len(),
+                    lens.iter().min().unwrap_or(&0),
+                    lens.iter().max().unwrap_or(&0)
+                )
+            }
+        };
+        let without = if self.without.is_empty() {
+            String::new()
+        } else {
+            format!("; without it: {:?}", self.without)
+        };
+        format!("window rule {kind}: {what}{without}")
+    }
+}
+
+/// Keep, of each realization of `set`, the avalanches inside its window of
+/// the rule, read from `path` (a run directory or its log: the run's
+/// `probes.csv` and `avalanches.csv`; an ensemble directory: every
+/// realization's). Realizations without the window are left out.
+pub fn apply_window_rule(
+    set: &AvalancheSet,
+    path: &Path,
+    kind: WindowKind,
+) -> Result<(AvalancheSet, RuleWindows), String> {
+    let ensemble = path.is_dir() && path.join("ensemble-spec.json").exists();
+    let run_dir = |r: u64| {
+        if ensemble {
+            path.join(realization_dir_name(r))
+        } else if path.is_dir() {
+            path.to_path_buf()
+        } else {
+            path.parent()
+                .map_or_else(|| Path::new(".").to_path_buf(), Path::to_path_buf)
+        }
+    };
+    let realizations: std::collections::BTreeSet<u64> =
+        set.avalanches.iter().map(|a| a.realization).collect();
+    let (mut runs, mut without) = (Vec::new(), Vec::new());
+    let mut ranges = std::collections::BTreeMap::new();
+    for &r in &realizations {
+        match run_dir_windows(&run_dir(r)) {
+            Ok(w) => {
+                match w.range(kind) {
+                    Some(range) => {
+                        ranges.insert(r, range);
+                    }
+                    None => without.push(r),
+                }
+                runs.push(RealizationWindows {
+                    realization: r,
+                    windows: w,
+                });
+            }
+            Err(WindowError::NoRupture) => without.push(r),
+            Err(e) => return Err(format!("--window needs the run's probes.csv: {e}")),
+        }
+    }
+    let mut kept = set.clone();
+    kept.avalanches.retain(|a| {
+        ranges
+            .get(&a.realization)
+            .is_some_and(|w| w.contains(a.tick))
+    });
+    Ok((
+        kept,
+        RuleWindows {
+            kind,
+            runs,
+            without,
+        },
+    ))
 }
 
 /// `ticks A..B, loads C..D`, or `everything`.
@@ -638,6 +795,36 @@ fn quantity_text(q: &QuantityReport) -> String {
     t
 }
 
+/// The line of the cut-off models.
+fn cutoff_text(c: &CutoffModels) -> String {
+    let (cut, tr) = (&c.comparison.cutoff, &c.comparison.truncated);
+    let mut t = format!(
+        "size, s ≥ {}: truncated power law on [{}, {}] alpha = {:.4} ± {:.4}",
+        cut.smin, tr.smin, tr.smax, tr.alpha, tr.alpha_stderr
+    );
+    if let Some(g) = &c.truncated_goodness_of_fit {
+        t += &format!(
+            ", Monte Carlo p = {:.3} ({} replicates)",
+            g.p_value, g.replicates
+        );
+    }
+    t += &format!(
+        "; exponential cut-off alpha = {:.4}, lambda = {:.3e}; vs pure power law: R = {:.2}, p = {:.3}; vs truncated: R = {:.2}, p = {:.3} ({})",
+        cut.alpha,
+        cut.lambda,
+        c.comparison.vs_power_law.ratio,
+        c.comparison.vs_power_law.p_value,
+        c.comparison.vs_truncated.ratio,
+        c.comparison.vs_truncated.p_value,
+        match c.comparison.vs_truncated_verdict {
+            stats::Verdict::PowerLaw => "cut-off favoured",
+            stats::Verdict::Alternative => "truncated favoured",
+            stats::Verdict::Inconclusive => "inconclusive",
+        }
+    );
+    t
+}
+
 impl StatsReport {
     /// Human-readable report.
     pub fn text(&self) -> String {
@@ -647,7 +834,16 @@ impl StatsReport {
             self.realizations,
             self.avalanches_total,
             self.avalanches_in_window,
-            describe_window(&self.window),
+            match &self.rule {
+                Some(r) => format!(
+                    "the {} rule",
+                    serde_json::to_value(r.kind)
+                        .ok()
+                        .and_then(|v| v.as_str().map(String::from))
+                        .unwrap_or_default()
+                ),
+                None => describe_window(&self.window),
+            },
             if self.partial_log {
                 " (readable part of an incomplete log)"
             } else {
@@ -663,8 +859,16 @@ impl StatsReport {
                 )
             }
         );
+        if let Some(r) = &self.rule {
+            t += &r.text();
+            t.push('\n');
+        }
         for q in [&self.sizes, &self.durations, &self.waiting_times] {
             t += &quantity_text(q);
+            t.push('\n');
+        }
+        if let Some(c) = &self.size_cutoff {
+            t += &cutoff_text(c);
             t.push('\n');
         }
         t += &format!(

@@ -19,6 +19,7 @@ use crate::analysis::{self, AvalancheSet, StatsOptions, Window};
 use crate::ensemble::{EnsembleError, EnsembleOptions, run_ensemble};
 use crate::output::fs::write_atomic;
 use crate::scenario::Scenario;
+use crate::stats::window::WindowKind;
 use crate::stats::{AlternativeComparison, BootstrapResult, PowerLawFit, SizeSummary};
 
 /// The three scenarios of Fig. 1 with their flux increments (mm³/s per tick).
@@ -46,6 +47,8 @@ pub struct InjectionRateOptions {
     pub seed: u64,
     /// Window per rate, slow to fast (one window for all when given once).
     pub windows: Vec<Window>,
+    /// The window rule of [`crate::stats::window`] instead (each realization its own window).
+    pub rule: Option<WindowKind>,
     /// `key.path=value` overrides applied to all three scenarios (e.g. a shorter drive).
     pub sets: Vec<String>,
     /// Show progress bars.
@@ -61,6 +64,8 @@ pub struct RatePanel {
     pub increment: f64,
     /// The window applied to this rate.
     pub window: Window,
+    /// The window rule applied per realization instead, if any.
+    pub rule: Option<WindowKind>,
     /// Realizations pooled.
     pub realizations: u64,
     /// Realizations the kernel stopped with an error (not pooled; see their `summary.json`).
@@ -154,7 +159,12 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             progress: opts.progress,
         };
         run_ensemble(&scenario, &ens)?;
-        let set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
+        let mut set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
+        if let Some(kind) = opts.rule {
+            set = analysis::apply_window_rule(&set, &dir, kind)
+                .map_err(EnsembleError::Input)?
+                .0;
+        }
         let [sizes, _, _] = analysis::quantities(&set, &window);
         if sizes.is_empty() {
             return Err(EnsembleError::Input(format!(
@@ -173,6 +183,7 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             scenario: name.into(),
             increment,
             window,
+            rule: opts.rule,
             realizations: set.realizations,
             failed: set.failed.clone(),
             sizes: q.summary,
@@ -204,6 +215,15 @@ fn notes(p: &RatePanel) -> Vec<String> {
     )];
     if !p.failed.is_empty() {
         n.push(format!("{} failed realizations left out", p.failed.len()));
+    }
+    if let Some(kind) = p.rule {
+        n.push(format!(
+            "window rule: {}",
+            match kind {
+                WindowKind::PrePeak => "pre-peak",
+                WindowKind::Plateau => "plateau",
+            }
+        ));
     }
     if !p.window.is_everything() {
         n.push(format!("window: {}", analysis::describe_window(&p.window)));

@@ -1094,3 +1094,104 @@ fn nonsense_values_are_refused_and_messages_are_cut() {
         &m[..m.len().min(3000)]
     );
 }
+
+/// `stats --window`: each window is the rule's, computed from the run's own
+/// probes (the peak is the running maximum of p_centre, the plateau starts
+/// right after it), the report holds exactly the avalanches inside it with
+/// the truncated and cut-off laws, and the flag refuses a tick window and
+/// a run without probes.
+#[test]
+fn stats_window_applies_the_rule_from_the_run_probes() {
+    let dir = tmp("window");
+    let out = dir.join("qs");
+    let o = rupture(&[
+        "run",
+        "lattice_injection_qs_1e-3",
+        "--out",
+        s(&out),
+        "--set",
+        "drive.ticks=150",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let probes = std::fs::read_to_string(out.join("probes.csv")).unwrap();
+    let mut rows = probes.lines();
+    let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let cp = head.iter().position(|h| *h == "p_centre").unwrap();
+    let p: Vec<f64> = rows
+        .map(|l| l.split(',').nth(cp).unwrap().parse().unwrap())
+        .collect();
+    let avalanche_ticks: Vec<u64> = std::fs::read_to_string(out.join("avalanches.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let mut ranges = Vec::new();
+    for kind in ["pre-peak", "plateau"] {
+        let o = rupture(&[
+            "stats",
+            s(&out),
+            "--window",
+            kind,
+            "--bootstrap",
+            "20",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(
+            text(&o).contains(&format!("the {kind} rule")),
+            "{}",
+            text(&o)
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap())
+                .unwrap();
+        let rule = &json["rule"];
+        assert_eq!(rule["kind"], kind);
+        let w = &rule["runs"][0]["windows"];
+        let key = if kind == "pre-peak" {
+            "pre_peak"
+        } else {
+            "plateau"
+        };
+        let (first, last) = (
+            w[key]["first"].as_u64().unwrap(),
+            w[key]["last"].as_u64().unwrap(),
+        );
+        let peak = w["peak_tick"].as_u64().unwrap() as usize;
+        // The peak is the largest p_centre up to it, and a drop of more than 10 % follows.
+        assert!(p[..peak].iter().all(|&x| x <= p[peak - 1]));
+        assert!(p[peak..].iter().any(|&x| x < 0.9 * p[peak - 1]));
+        let inside = avalanche_ticks
+            .iter()
+            .filter(|&&t| (first..=last).contains(&t))
+            .count();
+        assert!(inside > 0);
+        assert_eq!(
+            json["avalanches_in_window"].as_u64().unwrap() as usize,
+            inside
+        );
+        assert_eq!(
+            json["avalanches_total"].as_u64().unwrap() as usize,
+            avalanche_ticks.len()
+        );
+        if let Some(c) = json["size_cutoff"].as_object() {
+            let lr = c["comparison"]["vs_power_law"]["p_value"].as_f64().unwrap();
+            let mc = c["truncated_goodness_of_fit"]["p_value"].as_f64().unwrap();
+            assert!((0.0..=0.5).contains(&lr) && (0.0..=1.0).contains(&mc));
+        }
+        ranges.push((first, last, peak as u64));
+    }
+    assert_eq!(ranges[0].1, ranges[0].2, "pre-peak ends at the peak");
+    assert_eq!(ranges[1].0, ranges[0].2 + 1, "the plateau starts after it");
+
+    let o = rupture(&["stats", s(&out), "--window", "plateau", "--ticks", "1..9"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = rupture(&["stats", s(&out), "--window", "middle"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let fbm = small_run(&dir);
+    let o = rupture(&["stats", s(&fbm), "--window", "plateau", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("probes.csv"), "{}", text(&o));
+}

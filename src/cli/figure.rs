@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use rupture::analysis::Window;
 use rupture::figure::{INJECTION_RATES, InjectionRateOptions, injection_rate};
 use rupture::scenario::Scenario;
+use rupture::stats::window::WindowKind;
 
 use super::{Context, Failure, Subcommand, Touched, bad_input, ensemble, in_pool, jobs_or_cores};
 
@@ -43,6 +44,9 @@ pub struct Args {
     /// Keep only avalanches at injection fluxes A..B (mm³/s): one range or three, comma-separated.
     #[arg(long, value_name = "A..B[,C..D,E..F]")]
     loads: Option<String>,
+    /// Keep only avalanches in each realization's window of the rule (rupture::stats::window): pre-peak or plateau.
+    #[arg(long, value_name = "pre-peak|plateau", conflicts_with_all = ["ticks", "loads"])]
+    window: Option<WindowKind>,
     /// Override a value of all three scenarios, e.g. --set drive.ticks=300.
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     sets: Vec<String>,
@@ -69,6 +73,7 @@ impl Subcommand for Args {
             bootstrap: self.bootstrap,
             seed: self.seed,
             windows,
+            rule: self.window,
             sets: self.sets.clone(),
             progress: !self.quiet,
         };

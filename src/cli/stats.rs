@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use rupture::analysis::{self, AvalancheSet, StatsOptions, Window};
+use rupture::stats::window::WindowKind;
 
 use super::{
     Context, Failure, Subcommand, Touched, bad_input, in_pool, load_log, log_path, whole_or_part,
@@ -25,6 +26,9 @@ pub struct Args {
     /// Keep only avalanches at drive levels A..B (inclusive; A.. and ..B too).
     #[arg(long, value_name = "A..B")]
     loads: Option<String>,
+    /// Keep only avalanches in each run's window of the rule (rupture::stats::window): pre-peak (first rupture to the centre-pressure peak) or plateau (after the peak, before breakdown).
+    #[arg(long, value_name = "pre-peak|plateau", conflicts_with_all = ["ticks", "loads"])]
+    window: Option<WindowKind>,
     /// Bootstrap replicates for the goodness-of-fit p-value (0 skips it).
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
@@ -50,7 +54,7 @@ impl Subcommand for Args {
             seed: self.seed,
             progress: !self.quiet,
         };
-        in_pool(self.jobs, || stats(&self.path, &opts, ctx))?
+        in_pool(self.jobs, || stats(&self.path, &opts, self.window, ctx))?
     }
 
     fn touched(&self) -> Touched {
@@ -63,7 +67,12 @@ impl Subcommand for Args {
 }
 
 /// The statistics of `path` (an ensemble directory, a run directory or a log), on the current rayon pool.
-fn stats(path: &Path, opts: &StatsOptions, ctx: &Context) -> Result<ExitCode, Failure> {
+fn stats(
+    path: &Path,
+    opts: &StatsOptions,
+    rule: Option<WindowKind>,
+    ctx: &Context,
+) -> Result<ExitCode, Failure> {
     let ensemble = path.is_dir() && path.join("ensemble-spec.json").exists();
     let (dir, set, whole) = if ensemble {
         let set = AvalancheSet::from_ensemble(path).map_err(bad_input)?;
@@ -79,6 +88,15 @@ fn stats(path: &Path, opts: &StatsOptions, ctx: &Context) -> Result<ExitCode, Fa
             contents.is_complete(),
         )
     };
+    let total = set.avalanches.len();
+    let (set, rule) = match rule {
+        Some(kind) => {
+            let (kept, windows) =
+                analysis::apply_window_rule(&set, path, kind).map_err(bad_input)?;
+            (kept, Some(windows))
+        }
+        None => (set, None),
+    };
     rupture::resources::check_bootstrap(
         opts.bootstrap,
         set.avalanches.len(),
@@ -86,7 +104,11 @@ fn stats(path: &Path, opts: &StatsOptions, ctx: &Context) -> Result<ExitCode, Fa
         ctx.allow,
     )
     .map_err(bad_input)?;
-    let report = analysis::statistics(&set, opts).map_err(bad_input)?;
+    let mut report = analysis::statistics(&set, opts).map_err(bad_input)?;
+    if rule.is_some() {
+        report.avalanches_total = total;
+        report.rule = rule;
+    }
     let written = analysis::write_outputs(&report, &dir).map_err(|e| Failure(1, e))?;
     say!("{}", report.text().trim_end());
     say!("wrote {} in {}", written.join(", "), dir.display());
