@@ -10,6 +10,13 @@
 //! the power law is called *plausible* when the bootstrap p ≥ 0.1; the
 //! transition is reproduced when it is plausible at both slow rates and
 //! ruled out at the fast one.
+//!
+//! `finite-size` ([`finite_size`]): finite-size scaling of the slow and the
+//! fast rate (Alava, Nukala & Zapperi 2006, §5): ensembles at several
+//! lattice sizes L with the drive per unit area per tick held fixed, the
+//! sizes of each realization's window of the rule ([`crate::stats::window`]),
+//! τ and D from moment scaling with bootstrap intervals over realizations,
+//! and the data collapse P(s) = s^{−τ} G(s/L^D).
 
 use std::path::{Path, PathBuf};
 
@@ -282,4 +289,324 @@ fn write_figure(
     let json_path = out.join("injection_rate.json");
     let json = serde_json::to_string_pretty(figure).unwrap_or_default() + "\n";
     write_atomic(&json_path, json.as_bytes()).map_err(|e| io(&json_path, e.to_string()))
+}
+
+/// The slow and the fast rate of Fig. 1, the two rates of `figure finite-size`.
+pub const FINITE_SIZE_RATES: [(&str, f64); 2] = [
+    ("lattice_injection_qs_1e-5", 1e-5),
+    ("lattice_injection_qs_1e-3", 1e-3),
+];
+
+/// The lattice size of the Fig. 1 scenarios, the reference of the drive scaling.
+pub const REFERENCE_SIZE: usize = 16;
+
+/// The flux increment per tick of an L × L lattice whose drive per unit area
+/// per tick equals that of the L = [`REFERENCE_SIZE`] scenario's `increment`:
+/// increment · (L/16)².
+pub fn scaled_increment(increment: f64, size: usize) -> f64 {
+    let ratio = size as f64 / REFERENCE_SIZE as f64;
+    increment * ratio * ratio
+}
+
+/// Settings of `rupture figure finite-size`.
+#[derive(Debug, Clone)]
+pub struct FiniteSizeOptions {
+    /// Output directory (ensembles in `OUT/<scenario>/L<size>/`, the figure and tables at the top).
+    pub out: PathBuf,
+    /// Linear lattice sizes L (cells per side), at least two.
+    pub sizes: Vec<usize>,
+    /// Realizations per rate and size.
+    pub realizations: u64,
+    /// Worker threads.
+    pub jobs: usize,
+    /// Bootstrap replicates over realizations for the intervals of τ and D.
+    pub bootstrap: usize,
+    /// Seed of the bootstrap.
+    pub seed: u64,
+    /// The window of the rule each realization's sizes are taken from.
+    pub rule: WindowKind,
+    /// `key.path=value` overrides applied to every scenario before the size and the scaled increment.
+    pub sets: Vec<String>,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+/// One rate at one size.
+#[derive(Debug, Clone, Serialize)]
+pub struct SizeRow {
+    /// Linear size L.
+    pub size: usize,
+    /// Flux increment per tick used (mm³/s), scaled with L².
+    pub increment: f64,
+    /// Realizations analysed.
+    pub realizations: u64,
+    /// Realizations the kernel stopped with an error (left out).
+    pub failed: Vec<u64>,
+    /// Realizations without the window (no rupture, peak or plateau).
+    pub without_window: usize,
+    /// Avalanches in the windows, pooled.
+    pub sizes: SizeSummary,
+}
+
+/// The finite-size analysis of one rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct RateScaling {
+    /// The L = 16 scenario.
+    pub scenario: String,
+    /// Its flux increment per tick (mm³/s).
+    pub increment: f64,
+    /// One row per size.
+    pub rows: Vec<SizeRow>,
+    /// τ and D from moment scaling with bootstrap intervals over realizations.
+    pub moments: Option<crate::stats::MomentScaling>,
+    /// The collapse s^τ P(s) against s/L^D at the fitted τ and D.
+    pub collapse: Option<crate::stats::Collapse>,
+    /// Why there is no moment analysis or collapse, if there is none.
+    pub error: Option<String>,
+}
+
+/// `finite_size.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FiniteSizeFigure {
+    /// The window of the rule used.
+    pub rule: WindowKind,
+    /// The sizes L.
+    pub sizes: Vec<usize>,
+    /// How the drive is scaled with L.
+    pub drive_scaling: String,
+    /// The slow and the fast rate.
+    pub rates: Vec<RateScaling>,
+}
+
+impl FiniteSizeFigure {
+    /// The markdown table of `finite_size.md`: per rate and size the
+    /// realizations and avalanches, then τ and D with their intervals.
+    pub fn table(&self) -> String {
+        let mut t = String::from(
+            "| rate (mm³/s per tick at L = 16) | L | increment | realizations | avalanches in window | mean s | max s |\n|---|---|---|---|---|---|---|\n",
+        );
+        for r in &self.rates {
+            for row in &r.rows {
+                t += &format!(
+                    "| {:e} | {} | {:e} | {} | {} | {:.1} | {} |\n",
+                    r.increment,
+                    row.size,
+                    row.increment,
+                    row.realizations,
+                    row.sizes.count,
+                    row.sizes.mean,
+                    row.sizes.max
+                );
+            }
+        }
+        t += "\n| rate | τ | 95 % CI | D | 95 % CI | collapse spread (decades) | cut-off spread |\n|---|---|---|---|---|---|---|\n";
+        for r in &self.rates {
+            match (&r.moments, &r.collapse) {
+                (Some(m), c) => {
+                    t += &format!(
+                        "| {:e} | {:.3} | [{:.3}, {:.3}] | {:.3} | [{:.3}, {:.3}] | {} | {} |\n",
+                        r.increment,
+                        m.tau,
+                        m.tau_ci.lo,
+                        m.tau_ci.hi,
+                        m.d,
+                        m.d_ci.lo,
+                        m.d_ci.hi,
+                        c.as_ref().map_or_else(
+                            || format!("– ({})", r.error.as_deref().unwrap_or("")),
+                            |c| format!("{:.3}", c.spread)
+                        ),
+                        c.as_ref()
+                            .map_or("–".into(), |c| format!("{:.3}", c.cutoff_spread)),
+                    );
+                }
+                (None, _) => {
+                    t += &format!(
+                        "| {:e} | – | – | – | – | – | {} |\n",
+                        r.increment,
+                        r.error.as_deref().unwrap_or("")
+                    );
+                }
+            }
+        }
+        t
+    }
+}
+
+impl std::fmt::Display for FiniteSizeFigure {
+    /// What `rupture figure finite-size` prints: the table.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.table().trim_end())
+    }
+}
+
+/// The per-realization sizes inside the rule's window of the ensemble in `dir`, and how many realizations lack the window.
+fn windowed_sizes(
+    set: &AvalancheSet,
+    dir: &Path,
+    rule: WindowKind,
+) -> Result<(Vec<Vec<u64>>, usize), EnsembleError> {
+    let (kept, windows) =
+        analysis::apply_window_rule(set, dir, rule).map_err(EnsembleError::Input)?;
+    let total = set.realizations + set.failed.len() as u64;
+    let mut by: std::collections::BTreeMap<u64, Vec<u64>> = (0..total)
+        .filter(|r| !set.failed.contains(r))
+        .map(|r| (r, Vec::new()))
+        .collect();
+    for a in &kept.avalanches {
+        by.entry(a.realization).or_default().push(a.size);
+    }
+    Ok((by.into_values().collect(), windows.without.len()))
+}
+
+/// Run (or reuse) the ensembles of the slow and the fast rate at every size,
+/// and write `finite_size.png` (the collapse), `finite_size.json` and
+/// `finite_size.md` (the table) into `OUT`.
+///
+/// The drive per unit area per tick is held fixed: an L × L lattice gets the
+/// increment · (L/16)² of the 16 × 16 scenario ([`scaled_increment`]), and
+/// the same number of ticks. Each realization contributes the sizes of its
+/// own window of the rule; τ and D come from the moments ⟨s^k⟩ ∝ L^{D(k+1−τ)}
+/// ([`crate::stats::moment_scaling`], bootstrap over realizations).
+pub fn finite_size(opts: &FiniteSizeOptions) -> Result<FiniteSizeFigure, EnsembleError> {
+    if opts.sizes.len() < 2 {
+        return Err(EnsembleError::Input(format!(
+            "--sizes needs at least two lattice sizes (got {:?})",
+            opts.sizes
+        )));
+    }
+    let mut rates = Vec::new();
+    for (name, increment) in FINITE_SIZE_RATES {
+        let mut rows = Vec::new();
+        let mut ensembles = Vec::new();
+        for &size in &opts.sizes {
+            let scenario = scaled_scenario(name, increment, size, &opts.sets)?;
+            let dir = opts.out.join(name).join(format!("L{size}"));
+            let ens = EnsembleOptions {
+                out: dir.clone(),
+                realizations: opts.realizations,
+                jobs: opts.jobs,
+                shard: None,
+                progress: opts.progress,
+            };
+            run_ensemble(&scenario, &ens)?;
+            let set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
+            let (realizations, without_window) = windowed_sizes(&set, &dir, opts.rule)?;
+            let pooled: Vec<u64> = realizations.iter().flatten().copied().collect();
+            rows.push(SizeRow {
+                size,
+                increment: scaled_increment(increment, size),
+                realizations: set.realizations,
+                failed: set.failed.clone(),
+                without_window,
+                sizes: crate::stats::summarize(&pooled),
+            });
+            ensembles.push(crate::stats::SizeEnsemble {
+                size: size as f64,
+                realizations,
+            });
+        }
+        let moment_opts = crate::stats::MomentOptions {
+            bootstrap: opts.bootstrap,
+            seed: opts.seed,
+            ..Default::default()
+        };
+        let (moments, collapse, error) = match crate::stats::moment_scaling(
+            &ensembles,
+            &moment_opts,
+        ) {
+            Ok(m) if !(m.tau.is_finite() && m.d.is_finite() && m.d > 0.0) => (
+                None,
+                None,
+                Some(format!(
+                    "moment scaling gives no exponents (τ = {}, D = {}): the windows hold too few or only equal sizes",
+                    m.tau, m.d
+                )),
+            ),
+            Ok(m) => match crate::stats::data_collapse(&ensembles, m.tau, m.d, 5) {
+                Ok(c) => (Some(m), Some(c), None),
+                Err(e) => (Some(m), None, Some(e.to_string())),
+            },
+            Err(e) => (None, None, Some(e.to_string())),
+        };
+        rates.push(RateScaling {
+            scenario: name.into(),
+            increment,
+            rows,
+            moments,
+            collapse,
+            error,
+        });
+    }
+    let figure = FiniteSizeFigure {
+        rule: opts.rule,
+        sizes: opts.sizes.clone(),
+        drive_scaling: format!(
+            "an L × L lattice gets the flux increment per tick of the {REFERENCE_SIZE} × {REFERENCE_SIZE} scenario times (L/{REFERENCE_SIZE})² (the same drive per unit area per tick) and the same ticks"
+        ),
+        rates,
+    };
+    write_finite_size(&opts.out, &figure)?;
+    Ok(figure)
+}
+
+/// The built-in `name` at size L × L with the scaled increment, after the user's `sets`.
+pub fn scaled_scenario(
+    name: &str,
+    increment: f64,
+    size: usize,
+    sets: &[String],
+) -> Result<Scenario, EnsembleError> {
+    let mut all = sets.to_vec();
+    all.extend([
+        format!("lattice.nx={size}"),
+        format!("lattice.ny={size}"),
+        format!("drive.increment={:e}", scaled_increment(increment, size)),
+    ]);
+    Scenario::load(name, &all).map_err(|e| EnsembleError::Input(e.to_string()))
+}
+
+/// `finite_size.png`: log10(s^τ P(s)) against log10(s/L^D), one curve per
+/// rate and size (slow solid, fast dashed; the colour is the size).
+fn write_finite_size(out: &Path, figure: &FiniteSizeFigure) -> Result<(), EnsembleError> {
+    let io = |path: &Path, message: String| EnsembleError::Io {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut series = Vec::new();
+    for (r, rate) in figure.rates.iter().enumerate() {
+        let Some(c) = &rate.collapse else { continue };
+        for (k, curve) in c.curves.iter().enumerate() {
+            series.push(crate::output::plot::Series {
+                name: format!(
+                    "+{:e}/tick, L = {} (τ = {:.2}, D = {:.2})",
+                    rate.increment, curve.size, c.tau, c.d
+                ),
+                points: curve
+                    .points
+                    .iter()
+                    .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+                    .map(|(x, y)| (x.log10(), y.log10()))
+                    .collect(),
+                dashed: r == 1,
+                color: k,
+            });
+        }
+    }
+    let png = out.join("finite_size.png");
+    if !series.is_empty() {
+        crate::output::plot::plot_series(
+            &png,
+            &series,
+            "Data collapse P(s) = s^-τ G(s/L^D), slow (solid) and fast (dashed) injection",
+            "log10(s / L^D)",
+            "log10(s^τ P(s))",
+        )
+        .map_err(|e| io(&png, e.to_string()))?;
+    }
+    let json_path = out.join("finite_size.json");
+    let json = serde_json::to_string_pretty(figure).unwrap_or_default() + "\n";
+    write_atomic(&json_path, json.as_bytes()).map_err(|e| io(&json_path, e.to_string()))?;
+    let md = out.join("finite_size.md");
+    write_atomic(&md, figure.table().as_bytes()).map_err(|e| io(&md, e.to_string()))
 }

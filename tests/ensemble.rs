@@ -527,3 +527,78 @@ fn failed_realizations_are_left_out_of_the_pooled_statistics() {
         "{t}"
     );
 }
+
+/// Distinct colours of a PNG (a blank image has one or two).
+fn png_colours(bytes: &[u8]) -> usize {
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    let mut colours: Vec<&[u8]> = buf[..info.buffer_size()]
+        .chunks(info.color_type.samples())
+        .collect();
+    colours.sort_unstable();
+    colours.dedup();
+    colours.len()
+}
+
+/// `figure finite-size` on tiny lattices (L = 4, 6, 8, four realizations
+/// each, the pre-peak window): every size and rate in the table with the
+/// increment scaled by (L/16)², τ and D inside their bootstrap intervals,
+/// and a collapse PNG that is not blank.
+#[test]
+fn figure_finite_size_on_tiny_lattices() {
+    let dir = tmp("finite-size");
+    let out = dir.join("fs");
+    let o = rupture(&[
+        "figure",
+        "finite-size",
+        "--sizes",
+        "4,6,8",
+        "--realizations",
+        "4",
+        "--bootstrap",
+        "50",
+        "--window",
+        "pre-peak",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_slice(&read(&out, "finite_size.json")).unwrap();
+    assert_eq!(json["rule"], "pre-peak");
+    let rates = json["rates"].as_array().unwrap();
+    assert_eq!(rates.len(), 2);
+    let table = String::from_utf8(read(&out, "finite_size.md")).unwrap();
+    let mut with_exponents = 0;
+    for (rate, base) in rates.iter().zip([1e-5, 1e-3]) {
+        let rows = rate["rows"].as_array().unwrap();
+        let sizes: Vec<u64> = rows.iter().map(|r| r["size"].as_u64().unwrap()).collect();
+        assert_eq!(sizes, [4, 6, 8]);
+        for r in rows {
+            let l = r["size"].as_f64().unwrap();
+            let inc = r["increment"].as_f64().unwrap();
+            assert!((inc - base * (l / 16.0).powi(2)).abs() <= 1e-15 * base);
+            assert_eq!(r["realizations"], 4);
+            assert!(
+                table.contains(&format!("| {base:e} | {l} | {inc:e} | 4 |")),
+                "{table}"
+            );
+        }
+        if let Some(m) = rate["moments"].as_object() {
+            with_exponents += 1;
+            for (x, ci) in [("tau", "tau_ci"), ("d", "d_ci")] {
+                let v = m[x].as_f64().unwrap();
+                let (lo, hi) = (m[ci]["lo"].as_f64().unwrap(), m[ci]["hi"].as_f64().unwrap());
+                assert!(lo <= v && v <= hi, "{x} = {v} outside [{lo}, {hi}]");
+                assert!(lo < hi, "{x}: a bootstrap interval of positive width");
+            }
+            assert_eq!(m["bootstrap"], 50);
+        }
+    }
+    assert!(with_exponents >= 1, "{table}");
+    let png = read(&out, "finite_size.png");
+    assert!(png_colours(&png) > 20, "the collapse PNG looks blank");
+}
