@@ -526,7 +526,10 @@ fn scalars<'a>(arrays: &'a [(String, Vec<f64>)], name: &str) -> Option<&'a [f64]
         .map(|(_, v)| v.as_slice())
 }
 
-/// The corner nodes of a lattice snapshot (finite or NaN-free p positions) as a grid.
+/// The corner nodes of a lattice snapshot as a grid: the flow cells' corners,
+/// every other line of the h/2 node grid (the snapshot gives p at every node,
+/// the Q4 field evaluated at the midside and centre nodes too; the page shows
+/// the corner values, which determine that field).
 struct CornerGrid {
     grid: Grid,
     /// Node index of grid entry j·nx + i.
@@ -535,14 +538,17 @@ struct CornerGrid {
 
 fn corner_grid(s: &crate::output::fields::FieldSnapshot) -> Option<CornerGrid> {
     let p = scalars(&s.point_scalars, "p")?;
-    let corners: Vec<usize> = (0..p.len()).filter(|&k| !p[k].is_nan()).collect();
     let axis = |c: usize| {
-        let mut v: Vec<f64> = corners.iter().map(|&k| s.points[k][c]).collect();
+        let mut v: Vec<f64> = (0..p.len()).map(|k| s.points[k][c]).collect();
         v.sort_by(f64::total_cmp);
         v.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * (1.0 + b.abs()));
-        v
+        v.into_iter().step_by(2).collect::<Vec<f64>>()
     };
     let (xs, ys) = (axis(0), axis(1));
+    let on = |v: &[f64], x: f64| v.iter().any(|a| (a - x).abs() <= 1e-9 * (1.0 + x.abs()));
+    let corners: Vec<usize> = (0..p.len())
+        .filter(|&k| on(&xs, s.points[k][0]) && on(&ys, s.points[k][1]))
+        .collect();
     if xs.len() < 2 || ys.len() < 2 || xs.len() * ys.len() != corners.len() {
         return None;
     }
