@@ -299,7 +299,7 @@ pub fn observable_unit(model: &str, name: &str) -> Option<&'static str> {
         ("lattice", n) if n.starts_with("u_") => Some("mm"),
         ("beam", "interface") => Some("m"),
         ("beam", "velocity") => Some("m/s"),
-        ("cohesive", "crack_length" | "cmod") => Some("m"),
+        ("cohesive", "crack_length" | "cmod" | "released_length") => Some("m"),
         ("cohesive", "mouth_pressure" | "notch_pressure") => Some("Pa"),
         ("cohesive", "advances") => Some("1"),
         ("cohesive", "advance_angle_deg") => Some("deg"),

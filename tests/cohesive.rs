@@ -22,9 +22,9 @@ fn run(s: Scenario) -> Vec<TickRecord> {
 /// the propagation window 2 s ≤ t ≤ 6 s L(t) and CMOD(t) follow (K1), (K2)
 /// evaluated with ν = 0.5 (an impermeable medium with incompressible
 /// constituents responds undrained, ν_u = ½), and the mouth pressure (K3).
-/// Measured: L/L_K1 − 1 ∈ [+4.7 %, +15.3 %] (L includes the cohesive zone and
-/// is quantized by Δs = 0.2 m, 4–10 % of L in the window; the small
-/// toughness, K_m = 0.92 (the M–K transition), adds to it), CMOD/CMOD_K2 − 1 ∈
+/// Measured: L/L_K1 − 1 ∈ [+4.7 %, +8.9 %] (L, the front of the cohesive
+/// zone, is quantized by Δs = 0.2 m, 4–10 % of L in the window; K_m = 0.92
+/// is the M–K transition; the viscous excess of docs/validation-kgd.md), CMOD/CMOD_K2 − 1 ∈
 /// [−4.6 %, −2.0 %], p_cm/p_K3(L_K1) ∈ [0.756, 0.786] on the 150 m domain
 /// (0.77–0.86 on the former 30 m one, which stiffened the crack; rising towards 1 as the
 /// start-up from the notch fades; PHYSICS.md §4 warns that the 1.97 prefactor
@@ -43,7 +43,7 @@ fn kgd_smoke_follows_k1_k2_with_stepwise_advance() {
     for t in &ticks {
         assert_eq!(t.events.len() as f64, t.observables[3], "advances = events");
         for e in &t.events {
-            assert!(e.stress > e.threshold, "Rankine: σ₁ > f_t at the advance");
+            assert!(e.stress > e.threshold, "Rankine: σ′_n > f_t at the advance");
         }
     }
     let mut ratios = Vec::new();
@@ -120,7 +120,7 @@ fn cohesive_logs_are_deterministic_and_verify() {
         .flat_map(|t| {
             t.events.iter().map(move |e| {
                 format!(
-                    "t {:.2} s it {} segment {:2} sigma1/f_t {:.3}",
+                    "t {:.2} s it {} segment {:2} sigma_n/f_t {:.3}",
                     t.time,
                     e.iteration,
                     e.element,
@@ -265,12 +265,10 @@ fn dynamic_mechanical_smoke_opens_the_mouth() {
 
 /// The real `kgd_cohesive` (0.1 m segments, Δt = 0.2 s, t ≤ 16 s): L and
 /// CMOD against K1–K2, p_cm against K3, over 4 s ≤ t ≤ 16 s. Measured
-/// (release, 245 s): L/L_K1 − 1 from +4.9 % (t = 4 s) to −0.2…+1.1 % (t ≥ 9 s),
-/// CMOD/CMOD_K2 − 1 from −1.2 % to +0.3 %, p_cm/p_K3 from 0.80 to 0.89;
+/// (release, 198 s on a busy 2-core machine, 240 m domain): L/L_K1 − 1 in
+/// −0.4…+4.1 %, CMOD/CMOD_K2 − 1 in −1.2…+0.3 %, p_cm/p_K3 in 0.794–0.815;
 /// advances per step: 0 in 24 steps, 1 in 53, 2 in 3. Tolerances: L 8 %
 /// (Δs = 0.1 m is 4 % of L at t = 4 s), CMOD 3 %, p_cm 25 %.
-/// (Measured on the former 60 m domain; the 240 m domain of issue 22 item 4
-/// removes ≈ 11 % of stiffening, mostly from p_cm: not re-measured.)
 /// Long: run with `cargo test --release --test cohesive -- --ignored`.
 #[test]
 #[ignore]

@@ -166,9 +166,9 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
 /// Status: expected to FAIL until issue 22 item 1 is fixed. Measured for
-/// the first set (60 m domain, 5 m path, t ≤ 20 s): ℓ +9.0 % (Δt = 0.5 s)
-/// and +5.4 % (Δt = 0.25 s) at t = 20 s, CMOD −3.4 % / −2.9 %, exponent
-/// 0.610 / 0.621 over 8–20 s (docs/validation-kgd.md).
+/// the first set with the cohesive-front length (120 m domain, t ≤ 10 s):
+/// ℓ +10.5 % (Δt = 0.5 s) and +7.5 % (Δt = 0.25 s) at t = 9.5 s, CMOD
+/// −4.5 % / −3.7 %, exponent 0.603 / 0.617 over 5–10 s (docs/validation-kgd.md).
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
@@ -212,10 +212,11 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: expected to FAIL until issue 22 item 2 is fixed: the first set
-/// stops at t = 16.5 s ("did not converge in 200 iterations"); up to
-/// t = 14.5 s its CMOD is within +0.8…+2.0 % and its mouth pressure within
-/// +2.8…+5.1 % of the K-vertex (docs/validation-kgd.md).
+/// Status: expected to FAIL until issue 22 item 2 is fully fixed: with the
+/// Newton step on the softening branch the first set (120 m domain) runs to
+/// t = 17.5 s and stops at 18 s ("did not converge in 200 iterations", was
+/// 16.5 s); over 8–17.5 s ℓ, CMOD and the mouth pressure are within 2.5 %,
+/// 2.0 % and 4.7 % of the K-vertex, exponent 0.652 (docs/validation-kgd.md).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
@@ -280,5 +281,85 @@ fn regime_numbers() {
         let ratio = s.k_vertex(7.0)[0] / s.m_vertex(7.0)[0];
         let want = 0.9324 / 0.6152 * s.k_m().powf(-2.0 / 3.0);
         assert!((ratio / want - 1.0).abs() < 1e-12, "{ratio} vs {want}");
+    }
+}
+
+/// The toughness case of issue 22 item 2 on a coarse mesh (0.2 m segments,
+/// 60 m domain, Δt = 0.5 s, 6 s; seconds in a debug build), with the crack
+/// iteration capped at 100 iterations per solve. Before the Newton step on
+/// the softening branch (`CohesiveLaw::traction_and_tangent`) the plain
+/// fixed-point loop contracted by ≈ 0.9 per iteration here and needed 132
+/// iterations at t = 5.5 s, so this run stopped there; now every solve
+/// converges in ≤ 73 (540 → 153 iterations in total). The K-vertex is
+/// followed within 10 % in ℓ and CMOD over 3–6 s (measured ℓ −5.3…+6.9 %,
+/// CMOD −1.4…+7.4 %): the 0.2 m segments advance ℓ in steps of 15–20 % of
+/// ℓ, so ℓ and CMOD ∝ ℓ^{1/2} oscillate around the vertex by that quantum.
+#[test]
+fn toughness_smoke_converges_and_follows_the_k_vertex() {
+    let set = Set {
+        shear: 3e9,
+        viscosity: 1e-5,
+        injection: 5e-5,
+        strength: 2e6,
+        energy: 100.0,
+        dt: 0.5,
+        end: 6.0,
+    };
+    let text = format!(
+        r#"
+[scenario]
+name = "kgd_toughness_smoke"
+description = "toughness-dominated KGD, coarse"
+solver = "cohesive"
+seed = 1
+[drive]
+mode = "schedule"
+initial = 1.0
+increment = 0.0
+dt = {dt}
+end_time = {end}
+[cohesive]
+analysis = "quasistatic"
+shear_modulus = {g}
+poisson = 0.2
+mobility = 1.0e-18
+density = 2400.0
+viscosity = {mu}
+notch = 0.4
+path_end = 3.0
+injection = {q}
+max_iterations = 100
+law = {{ law = "linear", tensile_strength = {ft}, fracture_energy = {gf} }}
+right_edge = "clamped"
+top_edge = "clamped"
+drained_edges = ["right", "top"]
+[cohesive.mesh.x]
+length = 60.0
+fine_length = 3.0
+fine_size = 0.2
+growth = 1.3
+[cohesive.mesh.y]
+length = 60.0
+fine_length = 0.4
+fine_size = 0.1
+growth = 1.3
+"#,
+        dt = set.dt,
+        end = set.end,
+        g = set.shear,
+        mu = set.viscosity,
+        q = set.injection,
+        ft = set.strength,
+        gf = set.energy,
+    );
+    assert!(set.k_m() > 4.0, "K_m = {}", set.k_m());
+    let ticks = run_in_memory(Scenario::from_toml(&text, "kgd_toughness_smoke").unwrap());
+    let last = ticks.last().expect("ticks");
+    assert!((last.time - set.end).abs() < 1e-9, "ends at {}", last.time);
+    for t in ticks.iter().filter(|t| t.time >= 3.0 - 1e-9) {
+        let r = set.k_vertex(t.time);
+        let (el, ew) = (t.observables[0] / r[0] - 1.0, t.observables[1] / r[1] - 1.0);
+        assert!(el.abs() < 0.10, "t = {}: ℓ error {el}", t.time);
+        assert!(ew.abs() < 0.10, "t = {}: CMOD error {ew}", t.time);
     }
 }

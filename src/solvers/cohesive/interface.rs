@@ -12,9 +12,11 @@
 //!   oscillations of Gauss-integrated interface elements.
 //! * Below `w_floor` = 10⁻⁴ G_F/f_t (and for closing, w < 0) a stiff elastic
 //!   penalty t = (f_t/w_floor) w; unloading along the secant to the origin.
-//! * In the nonlinear iteration the law enters linearized with a
-//!   non-negative stiffness ([`CohesiveLaw::traction_and_stiffness`]) so
-//!   that the iteration matrix stays symmetric quasi-definite.
+//! * In the nonlinear iteration the law enters linearized with its
+//!   consistent tangent, the negative softening slope scaled by θ ∈ [0, 1]
+//!   ([`CohesiveLaw::traction_and_tangent`]; θ < 1 only when the full slope
+//!   would make the iteration matrix lose its quasi-definite inertia;
+//!   θ = 0 is [`CohesiveLaw::traction_and_stiffness`], non-negative).
 //! * Face coupling F = ∫ N_u N_p ds (3 quadratic u-nodes × 2 linear p-nodes):
 //!   the fluid pressure on the crack face in the momentum equation and the
 //!   half-crack volume rate ∫ N_p u̇_y ds (= ẇ/2 in the half model) in the
@@ -140,6 +142,31 @@ impl CohesiveLaw {
         (self.envelope(w), 0.0)
     }
 
+    /// Slope dt/dw of the monotone envelope at w (≤ 0: the softening branch).
+    pub fn envelope_slope(&self, w: f64) -> f64 {
+        let (ft, gf) = (self.strength(), self.fracture_energy());
+        if w >= self.critical_opening() {
+            return 0.0;
+        }
+        match self {
+            CohesiveLaw::Linear { .. } => -ft / self.critical_opening(),
+            CohesiveLaw::Exponential { .. } => -ft * ft / gf * (-ft * w / gf).exp(),
+        }
+    }
+
+    /// Traction and an iteration stiffness at (w, w_max): as
+    /// [`Self::traction_and_stiffness`], but θ times the envelope's own
+    /// (negative) slope on the softening branch (θ = 1: the consistent
+    /// tangent, a Newton step; θ = 0: [`Self::traction_and_stiffness`]).
+    pub fn traction_and_tangent(&self, w: f64, w_max: f64, theta: f64) -> (f64, f64) {
+        let (t, k) = self.traction_and_stiffness(w, w_max);
+        if k == 0.0 {
+            (t, theta * self.envelope_slope(w))
+        } else {
+            (t, k)
+        }
+    }
+
     /// Check the values; `key` names the table.
     pub fn validate(&self, key: &str) -> Result<(), String> {
         for (k, v) in [
@@ -257,6 +284,48 @@ mod tests {
                 .unwrap_err()
                 .contains("c.tensile_strength")
         );
+    }
+
+    /// The softening tangent is the envelope's derivative (central difference,
+    /// 10⁻⁶ relative: the linear law is exact, the exponential's second-order
+    /// difference error is (f_t δ/G_F)²/6 ≈ 10⁻¹²), zero beyond w_c, and
+    /// θ = 0 gives back the non-negative iteration stiffness.
+    #[test]
+    fn softening_tangent_is_the_envelope_slope() {
+        for law in [
+            CohesiveLaw::Linear {
+                tensile_strength: 2e6,
+                fracture_energy: 100.0,
+            },
+            CohesiveLaw::Exponential {
+                tensile_strength: 2e6,
+                fracture_energy: 100.0,
+            },
+        ] {
+            let wc = law.critical_opening();
+            for w in [0.1 * wc, 0.4 * wc, 0.8 * wc] {
+                let d = 1e-6 * wc;
+                let fd = (law.envelope(w + d) - law.envelope(w - d)) / (2.0 * d);
+                let (t, k) = law.traction_and_tangent(w, w, 1.0);
+                assert_eq!(t, law.envelope(w));
+                assert!(
+                    k < 0.0 && ((k - fd) / fd).abs() < 1e-6,
+                    "{law:?} at {w}: {k} vs {fd}"
+                );
+                let (t0, k0) = law.traction_and_tangent(w, w, 0.0);
+                assert_eq!((t0, k0), law.traction_and_stiffness(w, w));
+                assert_eq!(law.traction_and_tangent(w, w, 0.5).1, 0.5 * k);
+            }
+            assert_eq!(law.envelope_slope(1.01 * wc), 0.0);
+            // Penalty and unloading branches keep their positive stiffness.
+            let wf = law.w_floor();
+            assert_eq!(
+                law.traction_and_tangent(0.5 * wf, 0.0, 1.0).1,
+                law.strength() / wf
+            );
+            let (_, ku) = law.traction_and_tangent(0.2 * wc, 0.4 * wc, 1.0);
+            assert_eq!(ku, law.secant(0.2 * wc, 0.4 * wc));
+        }
     }
 
     /// F sums to ∫ N³_a ds = (1, 4, 1) h/6; the lubrication matrix of a uniform

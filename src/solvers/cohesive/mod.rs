@@ -24,34 +24,58 @@
 //!
 //! # Nonlinear solve (each `equilibrate`)
 //!
-//! The cohesive law (secant form t = k_s(w) w) and the lubrication
-//! conductivity (from the current w) are updated and the linear system is
-//! re-solved until max|Δu| ≤ tol·max|u| and max|Δp| ≤ tol·max(|p|, 1 Pa)
-//! (default tol = 10⁻⁶, at most `max_iterations`, otherwise an error naming the
-//! step). This is a secant/Picard iteration rather than Newton: the Newton
-//! tangent of the cubic law is unsymmetric and that of the softening law is
-//! negative, either of which would break the sign-checked quasi-definite
-//! LDLᵀ the project uses; the secant keeps K̃ SPD and the system symmetric.
+//! The cohesive law and the lubrication conductivity (from the current w)
+//! are linearized at the iterate and the linear system is re-solved until
+//! max|Δu| ≤ tol·max|u| and max|Δp| ≤ tol·max(|p|, 1 Pa) (default
+//! tol = 10⁻⁶, at most `max_iterations`, otherwise an error naming the step).
+//! The cohesive law enters with its consistent tangent, the negative slope
+//! on the softening branch included (Newton on the law,
+//! [`interface::CohesiveLaw::traction_and_tangent`]), as long as the step
+//! matrix passes the sign-checked quasi-definite LDLᵀ; when a softening node
+//! makes it indefinite, θ = ½, ¼, … 0 of that slope for the rest of the step
+//! (θ = 0: the non-negative stiffness of a modified Newton step, which
+//! contracts only by the ratio of the softening slope to the local stiffness
+//! per iteration: 0.9–0.99 in toughness-dominated KGD, issue 22 item 2). The
+//! cubic law stays a Picard update (its Newton tangent is unsymmetric).
 //!
 //! # Advancement (the kernel's cascade, PHYSICS.md §1 and §4)
 //!
 //! The interface ahead of the notch is cut into segments, one element edge
 //! each: rupturable element e is segment e. After each solve the Rankine
-//! criterion is evaluated at the tip, the first intact crack-line node: σ₁,
-//! the largest principal **effective** stress (the stress of the solid
-//! skeleton, the same measure as the cohesive traction; the fluid pressure
-//! acts separately), built from σ′_n = −R/ℓ (R: the reaction of the
-//! symmetry constraint at the tip node, ℓ its Simpson tributary length; the
-//! consistent nodal traction, which includes the pore pressure through
-//! Q̃ = Q + F) and σ′_xx, σ′_xy averaged from the adjacent elements. When
-//! σ₁ > f_t, the tip segment exceeds its threshold f_t; its rupture releases
-//! it into the cohesive zone (Δs = one element edge) and the kernel re-solves
-//! from the same start state (the same GN22 predictors), so any number of
-//! advances may happen in one time step (one drive tick), none in others.
-//! At each advance the direction normal to σ₁ and its angle to the (fixed)
-//! path are recorded (observable `advance_angle_deg`). Thresholds are f_t for
-//! every segment; a released segment never heals, so `redraw_threshold`
-//! is `None`, and replays only re-apply the logged releases.
+//! criterion σ′_n > f_t is evaluated on the crack line at the front of the
+//! cohesive zone:
+//! * before the first release, at the notch tip: σ₁, the largest principal
+//!   **effective** stress (the stress of the solid skeleton, the same measure
+//!   as the cohesive traction; the fluid pressure acts separately), built
+//!   from σ′_n = −R/ℓ (R: the reaction of the symmetry constraint at the tip
+//!   node, ℓ its Simpson tributary length, which includes the pore pressure
+//!   through Q̃ = Q + F) and σ′_xx, σ′_xy averaged from the adjacent elements;
+//! * afterwards, by the cohesive law itself: the traction of the last
+//!   released node (the midside node of the tip segment) on the law's
+//!   elastic branch, (f_t/w_floor) w, i.e. the advance happens when that
+//!   node has passed the peak of the law and the intact node ahead would
+//!   have to carry more than f_t. The reaction at the intact tip node is not
+//!   used there: on the ligament of an undrained incompressible medium the
+//!   effective stress has no singular part and its nodal value follows the
+//!   pore-pressure oscillation between corner nodes (docs/validation-kgd.md).
+//!
+//! When the criterion holds, the tip segment exceeds its threshold f_t; its
+//! rupture releases it into the cohesive zone (Δs = one element edge) and the
+//! kernel re-solves from the same start state (the same GN22 predictors), so
+//! any number of advances may happen in one time step (one drive tick), none
+//! in others. At each advance the direction normal to σ₁ at the tip node and
+//! its angle to the (fixed) path are recorded (observable
+//! `advance_angle_deg`). Thresholds are f_t for every segment; a released
+//! segment never heals, so `redraw_threshold` is `None`, and replays only
+//! re-apply the logged releases.
+//!
+//! # Crack length
+//!
+//! `crack_length` is the fictitious crack tip (Hillerborg): the front of the
+//! cohesive zone, where the largest opening reached passes the peak of the
+//! law (w_max = w_floor, t = f_t), the point the LEFM/KGD length is compared with;
+//! `released_length` is the end of the released segments (up to one Δs
+//! ahead of it, closed).
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
 
@@ -73,6 +97,7 @@ use crate::kernel::{
     scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
+use crate::numerics::sparse;
 use crate::numerics::spectrum::{SpectrumOptions, amplitude_spectrum, write_spectrum_csv};
 
 pub use config::{Analysis, CohesiveConfig, EdgeKind, LeftEdge, Side};
@@ -214,8 +239,37 @@ impl Cohesive {
         &self.sys.mesh
     }
 
-    /// Crack length: x of the tip (the end of the cohesive zone).
+    /// Crack length: x of the fictitious crack tip, the front of the cohesive
+    /// zone where the largest opening reached passes the peak of the law,
+    /// w_max = w_floor (the traction is f_t there: Hillerborg's fictitious
+    /// crack tip; w_max, not w, so that faces closed again by a stress wave
+    /// stay part of the damaged zone), linear in w_max between the two
+    /// crack-line nodes that bracket w_floor. Behind it the faces soften,
+    /// ahead of it the released part of the path is still on the elastic
+    /// branch (t < f_t) and the ligament is intact. It is the tip compared with
+    /// LEFM/KGD: [`Self::released_length`] instead counts the released but
+    /// still closed segment ahead of it.
     pub fn crack_length(&self) -> f64 {
+        let m = &self.sys.mesh;
+        let wf = self.law.w_floor();
+        let last = self.i_tip.min(m.gx - 1);
+        // The last crack-line node (from the tip back to the mouth) past the peak.
+        let w = &self.w_max_trial;
+        match (0..last).rev().find(|&i| w[i] >= wf) {
+            Some(j) if j >= self.i_notch => {
+                let (w0, w1) = (w[j], w[j + 1].max(0.0));
+                let (x0, x1) = (m.grid_x(j), m.grid_x(j + 1));
+                x0 + (x1 - x0) * (w0 - wf) / (w0 - w1)
+            }
+            // No released node past the peak: the tip is the notch tip.
+            _ => m.grid_x(self.i_notch.min(last)),
+        }
+    }
+
+    /// Released length: x of the first intact crack-line node (the end of
+    /// the released segments, one segment quantum Δs ahead of or at the
+    /// fictitious tip [`Self::crack_length`]).
+    pub fn released_length(&self) -> f64 {
         self.sys.mesh.grid_x(self.i_tip)
     }
 
@@ -313,7 +367,11 @@ impl Cohesive {
     /// Linearized cohesive springs and forces (at the iterate u: traction
     /// t(w) − k_t w moved to the load side) and the crack lubrication.
     #[allow(clippy::type_complexity)]
-    fn crack_terms(&self, u: &[f64]) -> (Vec<(usize, f64)>, Vec<(usize, f64)>, Entries) {
+    fn crack_terms(
+        &self,
+        u: &[f64],
+        theta: f64,
+    ) -> (Vec<(usize, f64)>, Vec<(usize, f64)>, Entries) {
         let m = &self.sys.mesh;
         let uy = |i: usize| u[2 * m.node(i, 0) + 1];
         let mut springs = Vec::new();
@@ -321,7 +379,7 @@ impl Cohesive {
         for i in self.i_notch..self.i_tip {
             let dof = 2 * m.node(i, 0) + 1;
             let w = 2.0 * uy(i);
-            let (t, kt) = self.law.traction_and_stiffness(w, self.w_max[i]);
+            let (t, kt) = self.law.traction_and_tangent(w, self.w_max[i], theta);
             // Force on u_y: −ℓ t(w) ≈ −ℓ [t + k_t (w' − w)], w' = 2 u_y'.
             springs.push((dof, 2.0 * self.weights[i] * kt));
             forces.push((dof, -self.weights[i] * (t - kt * w)));
@@ -366,8 +424,15 @@ impl Cohesive {
         };
         let (tol, max_it) = (self.cfg.tolerance, self.cfg.max_iterations);
         let step_time = self.time;
-        for it in 0..max_it {
-            let (springs, forces, flow) = self.crack_terms(&guess);
+        // Newton on the cohesive law (its negative softening slope in the
+        // matrix) while the step matrix keeps its quasi-definite inertia; when
+        // it does not (softening nodes stiffer than the medium around them),
+        // the largest fraction θ = 2⁻ᵏ of the slope that keeps it (θ = 0: the
+        // non-negative iteration stiffness), for the rest of the step.
+        let mut theta = 1.0;
+        let mut it = 0;
+        while it < max_it {
+            let (springs, forces, flow) = self.crack_terms(&guess, theta);
             let mut f_it = f_u.clone();
             for &(d, f) in &forces {
                 f_it[d] += f;
@@ -384,11 +449,27 @@ impl Cohesive {
             };
             self.step_solver();
             let solver = self.solver.as_mut().expect("built above");
-            let (un, pn) = solver.solve(&self.sys, &inp).map_err(|e| {
-                HandlerError::Equilibrium(format!(
-                    "cohesive FEM at t = {step_time}: {e} (is the model supported? check the edge conditions)"
-                ))
-            })?;
+            let (un, pn) = match solver.solve(&self.sys, &inp) {
+                Ok(x) => x,
+                Err(
+                    e @ (sparse::FactorError::WrongInertia { .. }
+                    | sparse::FactorError::Singular { .. }),
+                ) if springs.iter().any(|s| s.1 < 0.0) => {
+                    theta = if theta > 0.1 { 0.5 * theta } else { 0.0 };
+                    tracing::debug!(
+                        time = step_time,
+                        iteration = it,
+                        theta,
+                        "cohesive: {e} with the softening tangent; scaled"
+                    );
+                    continue;
+                }
+                Err(e) => {
+                    return Err(HandlerError::Equilibrium(format!(
+                        "cohesive FEM at t = {step_time}: {e} (is the model supported? check the edge conditions)"
+                    )));
+                }
+            };
             let du = un
                 .iter()
                 .zip(&guess)
@@ -402,6 +483,14 @@ impl Cohesive {
             let umax = un.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             let pmax = pn.iter().fold(1.0f64, |a, x| a.max(x.abs()));
             let converged = it > 0 && du <= tol * umax.max(1e-300) && dp <= tol * pmax;
+            tracing::trace!(
+                time = step_time,
+                tip = self.i_tip,
+                iteration = it,
+                du = du / umax.max(1e-300),
+                dp = dp / pmax,
+                "cohesive crack iteration"
+            );
             self.trial_p = pn;
             guess = un;
             if converged {
@@ -416,6 +505,7 @@ impl Cohesive {
                 self.finish_equilibrium(&inp);
                 return Ok(());
             }
+            it += 1;
         }
         Err(HandlerError::Equilibrium(format!(
             "cohesive FEM at t = {step_time}: the crack iteration did not converge in {max_it} iterations (raise cohesive.max_iterations or lower drive.dt)"
@@ -454,14 +544,43 @@ impl Cohesive {
         Some((s1, d.to_degrees()))
     }
 
-    /// The tip segment and its (σ₁, f_t) when the tip can still advance.
+    /// The normal traction σ′_n that decides the advance, compared with the
+    /// tip segment's threshold f_t (the Rankine criterion on the crack line).
+    ///
+    /// * At the notch (nothing released yet): σ₁ of the effective stress at
+    ///   the notch-tip node ([`Self::tip_rankine`]), the initiation rule.
+    /// * Once segments are released: the traction of the cohesive law itself
+    ///   at the last released node (the midside node of the tip segment) on
+    ///   its elastic branch, σ′_n = (f_t/w_floor) w. It exceeds f_t exactly
+    ///   when that node has passed the peak of the law (w > w_floor), i.e.
+    ///   when the cohesive zone has crossed the whole released segment and
+    ///   the intact node ahead would have to carry more than f_t. The intact
+    ///   ligament is the rigid limit of the elastic branch, so the front of the
+    ///   cohesive zone moves as on a path cohesive everywhere, independently of
+    ///   the segment length. The traction at the intact node itself (the
+    ///   constraint's reaction) is not used: on the ligament of an undrained
+    ///   incompressible medium the effective stress has no singular part
+    ///   (σ′_yy = σ_yy + p, p = −σ_mean) and its nodal value is dominated by
+    ///   the oscillation of the pore pressure between corner nodes
+    ///   (docs/validation-kgd.md).
+    fn advance_stress(&self) -> Option<f64> {
+        if self.i_tip >= self.i_end {
+            return None;
+        }
+        if self.i_tip == self.i_notch {
+            return self.tip_rankine().map(|(s1, _)| s1);
+        }
+        let (ft, wf) = (self.law.strength(), self.law.w_floor());
+        Some(ft / wf * self.opening(self.i_tip - 1))
+    }
+
+    /// The tip segment and its (σ′_n, f_t) when the tip can still advance.
     fn segment_state(&self, e: usize) -> Option<(f64, f64)> {
         let tip_segment = (self.i_tip - self.i_notch) / 2;
         if e != tip_segment {
             return None;
         }
-        let (s1, _) = self.tip_rankine()?;
-        Some((s1, *self.thresholds.get(e)?))
+        Some((self.advance_stress()?, *self.thresholds.get(e)?))
     }
 }
 
@@ -559,6 +678,7 @@ impl Handler for Cohesive {
             "advances",
             "advance_angle_deg",
             "notch_pressure",
+            "released_length",
         ]
         .map(String::from)
         .to_vec()
@@ -572,6 +692,7 @@ impl Handler for Cohesive {
             f64::from(self.advances),
             self.last_angle,
             self.trial_p[self.i_notch / 2],
+            self.released_length(),
         ]
     }
 
@@ -599,7 +720,7 @@ impl crate::output::ModelOutput for Cohesive {
     }
 
     fn series_with_tick_and_load(&self) -> bool {
-        false // tip.csv: time,crack_length,cmod,mouth_pressure,advances,advance_angle_deg,notch_pressure
+        false // tip.csv: time,crack_length,cmod,mouth_pressure,advances,advance_angle_deg,notch_pressure,released_length
     }
 
     fn profile(&self) -> Option<Vec<(f64, f64)>> {
