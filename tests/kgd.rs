@@ -286,11 +286,11 @@ fn regime_numbers() {
 
 /// The toughness case of issue 22 item 2 on a coarse mesh (0.2 m segments,
 /// 60 m domain, Δt = 0.5 s, 6 s; seconds in a debug build), with the crack
-/// iteration capped at 100 iterations per solve. Before the Newton step on
+/// iteration capped at 40 iterations per solve. Before the Newton step on
 /// the softening branch (`CohesiveLaw::traction_and_tangent`) the plain
-/// fixed-point loop contracted by ≈ 0.9 per iteration here and needed 132
-/// iterations at t = 5.5 s, so this run stopped there; now every solve
-/// converges in ≤ 73 (540 → 153 iterations in total). The K-vertex is
+/// fixed-point loop contracted by ≈ 0.9 per iteration here and needed more
+/// than 30 iterations at t = 1.5 s and 132 at t = 5.5 s, so this run
+/// stopped; now every solve converges in ≤ 20 (540 → 88 iterations in all). The K-vertex is
 /// followed within 10 % in ℓ and CMOD over 3–6 s (measured ℓ −5.3…+6.9 %,
 /// CMOD −1.4…+7.4 %): the 0.2 m segments advance ℓ in steps of 15–20 % of
 /// ℓ, so ℓ and CMOD ∝ ℓ^{1/2} oscillate around the vertex by that quantum.
@@ -328,7 +328,7 @@ viscosity = {mu}
 notch = 0.4
 path_end = 3.0
 injection = {q}
-max_iterations = 100
+max_iterations = 40
 law = {{ law = "linear", tensile_strength = {ft}, fracture_energy = {gf} }}
 right_edge = "clamped"
 top_edge = "clamped"

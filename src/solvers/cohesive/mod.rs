@@ -150,6 +150,10 @@ pub struct Cohesive {
     last_angle: f64,
 }
 
+/// Fractions θ of the softening tangent tried, in order, when the step
+/// matrix with the full tangent is not quasi-definite.
+const THETA_LADDER: [f64; 6] = [0.9, 0.75, 0.5, 0.25, 0.1, 0.0];
+
 /// The crack-line grid column of the nearest element corner to x.
 fn corner(mesh: &Mesh, x: f64) -> usize {
     mesh.nearest_corner_column(x)
@@ -427,8 +431,10 @@ impl Cohesive {
         // Newton on the cohesive law (its negative softening slope in the
         // matrix) while the step matrix keeps its quasi-definite inertia; when
         // it does not (softening nodes stiffer than the medium around them),
-        // the largest fraction θ = 2⁻ᵏ of the slope that keeps it (θ = 0: the
-        // non-negative iteration stiffness), for the rest of the step.
+        // the largest fraction θ of the slope on THETA_LADDER that keeps it
+        // (θ = 0: the non-negative iteration stiffness), for the rest of the
+        // step; a mode of softening s and stiffness k contracts by
+        // (1 − θ) s/(k − θ s) per iteration, so θ close to the limit matters.
         let mut theta = 1.0;
         let mut it = 0;
         while it < max_it {
@@ -455,7 +461,11 @@ impl Cohesive {
                     e @ (sparse::FactorError::WrongInertia { .. }
                     | sparse::FactorError::Singular { .. }),
                 ) if springs.iter().any(|s| s.1 < 0.0) => {
-                    theta = if theta > 0.1 { 0.5 * theta } else { 0.0 };
+                    theta = THETA_LADDER
+                        .iter()
+                        .copied()
+                        .find(|&t| t < theta)
+                        .unwrap_or(0.0);
                     tracing::debug!(
                         time = step_time,
                         iteration = it,
