@@ -212,11 +212,11 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: expected to FAIL until issue 22 item 2 is fully fixed: with the
-/// Newton step on the softening branch the first set (120 m domain) runs to
-/// t = 17.5 s and stops at 18 s ("did not converge in 200 iterations", was
-/// 16.5 s); over 8–17.5 s ℓ, CMOD and the mouth pressure are within 2.5 %,
-/// 2.0 % and 4.7 % of the K-vertex, exponent 0.652 (docs/validation-kgd.md).
+/// Status: with the Newton step on the softening branch the first set runs
+/// to its end (on a 120 m domain: ℓ, CMOD, mouth pressure within 0.9 %,
+/// 2.1 %, 5.4 % of the K-vertex over 15–30 s, exponent 0.654; it used to
+/// stop at 16.5 s with "did not converge in 200 iterations";
+/// docs/validation-kgd.md).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {

@@ -32,7 +32,7 @@
 //! on the softening branch included (Newton on the law,
 //! [`interface::CohesiveLaw::traction_and_tangent`]), as long as the step
 //! matrix passes the sign-checked quasi-definite LDLᵀ; when a softening node
-//! makes it indefinite, θ = ½, ¼, … 0 of that slope for the rest of the step
+//! makes it indefinite, the largest θ of `THETA_LADDER` (0.9 … 0) that passes, for the rest of the step
 //! (θ = 0: the non-negative stiffness of a modified Newton step, which
 //! contracts only by the ratio of the softening slope to the local stiffness
 //! per iteration: 0.9–0.99 in toughness-dominated KGD, issue 22 item 2). The
