@@ -265,7 +265,7 @@ fn dynamic_mechanical_smoke_opens_the_mouth() {
 
 /// The real `kgd_cohesive` (0.1 m segments, Δt = 0.2 s, t ≤ 16 s): L and
 /// CMOD against K1–K2, p_cm against K3, over 4 s ≤ t ≤ 16 s. Measured
-/// (release, 198 s on a busy 2-core machine, 240 m domain): L/L_K1 − 1 in
+/// (release, 198–327 s on a busy 2-core machine, 240 m domain): L/L_K1 − 1 in
 /// −0.4…+4.1 %, CMOD/CMOD_K2 − 1 in −1.2…+0.3 %, p_cm/p_K3 in 0.794–0.815;
 /// advances per step: 0 in 24 steps, 1 in 53, 2 in 3. Tolerances: L 8 %
 /// (Δs = 0.1 m is 4 % of L at t = 4 s), CMOD 3 %, p_cm 25 %.
