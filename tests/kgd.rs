@@ -212,11 +212,12 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: with the Newton step on the softening branch the first set runs
-/// to its end (on a 120 m domain: ℓ, CMOD, mouth pressure within 0.9 %,
-/// 2.1 %, 5.4 % of the K-vertex over 15–30 s, exponent 0.654; it used to
-/// stop at 16.5 s with "did not converge in 200 iterations";
-/// docs/validation-kgd.md).
+/// Status: expected to FAIL until issue 22 item 2 is fully fixed: with the
+/// Newton step on the softening branch the first set now stops at t = 22.5 s
+/// ("did not converge in 200 iterations"; was 16.5 s; 43 s in release);
+/// with 0.05 m segments it runs to its end, within 0.9 %, 2.1 %, 4.6 % (ℓ,
+/// CMOD, mouth pressure) of the K-vertex over 15–30 s, exponent 0.654
+/// (docs/validation-kgd.md).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
@@ -290,9 +291,9 @@ fn regime_numbers() {
 /// the softening branch (`CohesiveLaw::traction_and_tangent`) the plain
 /// fixed-point loop contracted by ≈ 0.9 per iteration here and needed more
 /// than 30 iterations at t = 1.5 s and 132 at t = 5.5 s, so this run
-/// stopped; now every solve converges in ≤ 20 (540 → 88 iterations in all). The K-vertex is
-/// followed within 10 % in ℓ and CMOD over 3–6 s (measured ℓ −5.3…+6.9 %,
-/// CMOD −1.4…+7.4 %): the 0.2 m segments advance ℓ in steps of 15–20 % of
+/// stopped; now every solve converges in ≤ 17 (540 → 85 iterations in all). The K-vertex is
+/// followed within 10 % in ℓ and CMOD over 3–6 s (measured ℓ −5.3…+5.3 %,
+/// CMOD −2.5…+7.4 %): the 0.2 m segments advance ℓ in steps of 15–20 % of
 /// ℓ, so ℓ and CMOD ∝ ℓ^{1/2} oscillate around the vertex by that quantum.
 #[test]
 fn toughness_smoke_converges_and_follows_the_k_vertex() {

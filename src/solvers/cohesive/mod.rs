@@ -32,7 +32,7 @@
 //! on the softening branch included (Newton on the law,
 //! [`interface::CohesiveLaw::traction_and_tangent`]), as long as the step
 //! matrix passes the sign-checked quasi-definite LDLᵀ; when a softening node
-//! makes it indefinite, the largest θ of `THETA_LADDER` (0.9 … 0) that passes, for the rest of the step
+//! makes it indefinite, the largest θ of `THETA_LADDER` (0.97 … 0) that passes, for the rest of the step
 //! (θ = 0: the non-negative stiffness of a modified Newton step, which
 //! contracts only by the ratio of the softening slope to the local stiffness
 //! per iteration: 0.9–0.99 in toughness-dominated KGD, issue 22 item 2). The
@@ -152,7 +152,7 @@ pub struct Cohesive {
 
 /// Fractions θ of the softening tangent tried, in order, when the step
 /// matrix with the full tangent is not quasi-definite.
-const THETA_LADDER: [f64; 6] = [0.9, 0.75, 0.5, 0.25, 0.1, 0.0];
+const THETA_LADDER: [f64; 11] = [0.97, 0.94, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.3, 0.1, 0.0];
 
 /// The crack-line grid column of the nearest element corner to x.
 fn corner(mesh: &Mesh, x: f64) -> usize {
