@@ -47,6 +47,68 @@ use crate::stats::{
     PowerLawFit, SizeSummary, TruncatedGof,
 };
 
+/// Why avalanches cannot be loaded or analysed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// The ensemble directory's spec cannot be read.
+    #[error(transparent)]
+    Ensemble(Box<crate::ensemble::EnsembleError>),
+    /// The log cannot be read.
+    #[error(transparent)]
+    Log(#[from] crate::kernel::log::LogError),
+    /// A merged file of an ensemble directory that cannot be read.
+    #[error("{path}: {source} ({hint})")]
+    Merged {
+        /// The file.
+        path: String,
+        /// The read error.
+        source: std::io::Error,
+        /// When the file exists.
+        hint: &'static str,
+    },
+    /// A file whose content is not what rupture writes.
+    #[error("{path}: {what}")]
+    Content {
+        /// The file (with `:line` where known).
+        path: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// A `--ticks` or `--loads` range that cannot be read.
+    #[error("{flag} {text:?}: {what}")]
+    Range {
+        /// The flag.
+        flag: &'static str,
+        /// Its value.
+        text: String,
+        /// What is wrong and what would be valid.
+        what: &'static str,
+    },
+    /// `--bins-per-decade 0`.
+    #[error("--bins-per-decade must be ≥ 1 (got 0)")]
+    Bins,
+    /// Nothing to fit: no avalanche at all, or none in the window.
+    #[error("{0}")]
+    Empty(String),
+    /// `--window` without the run's probes.
+    #[error("--window needs the run's probes.csv: {0}")]
+    Window(#[from] crate::stats::window::WindowError),
+    /// An output file could not be written.
+    #[error("{path}: {what}")]
+    Output {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        what: String,
+    },
+}
+
+impl From<crate::ensemble::EnsembleError> for AnalysisError {
+    fn from(e: crate::ensemble::EnsembleError) -> Self {
+        Self::Ensemble(Box::new(e))
+    }
+}
+
 /// Largest size for which the exact reference is evaluated (the tail beyond
 /// carries a relative probability mass below 10⁻⁴ for D ∝ s^(−5/2)).
 const REFERENCE_MAX_SIZE: u64 = 2000;
@@ -115,8 +177,8 @@ impl AvalancheSet {
     }
 
     /// The avalanches of an ensemble directory (its merged `avalanches.csv`).
-    pub fn from_ensemble(dir: &Path) -> Result<Self, String> {
-        let spec = EnsembleSpec::read(dir).map_err(|e| e.to_string())?;
+    pub fn from_ensemble(dir: &Path) -> Result<Self, AnalysisError> {
+        let spec = EnsembleSpec::read(dir)?;
         let path = dir.join("avalanches.csv");
         let text = read_merged(
             &path,
@@ -125,11 +187,11 @@ impl AvalancheSet {
         let mut lines = text.lines();
         let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
         let column = |name: &str| {
-            head.iter().position(|c| *c == name).ok_or_else(|| {
-                format!(
-                    "{}: no column {name:?} in the header (expected realization,avalanche,tick,time,load,size,iterations,…)",
-                    path.display()
-                )
+            head.iter().position(|c| *c == name).ok_or_else(|| AnalysisError::Content {
+                path: path.display().to_string(),
+                what: format!(
+                    "no column {name:?} in the header (expected realization,avalanche,tick,time,load,size,iterations,…)"
+                ),
             })
         };
         let cols = [
@@ -143,14 +205,13 @@ impl AvalancheSet {
         let mut avalanches = Vec::new();
         for (k, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
             let fields: Vec<&str> = line.split(',').collect();
-            let bad = |c: usize| {
-                format!(
-                    "{}:{}: column {} is {:?}, not a number",
-                    path.display(),
-                    k + 2,
+            let bad = |c: usize| AnalysisError::Content {
+                path: format!("{}:{}", path.display(), k + 2),
+                what: format!(
+                    "column {} is {:?}, not a number",
                     head[c],
                     fields.get(c).copied().unwrap_or("")
-                )
+                ),
             };
             let int = |c: usize| {
                 fields
@@ -184,11 +245,13 @@ impl AvalancheSet {
             .iter()
             .find(|&&i| i >= spec.realizations || !seen.insert(i))
         {
-            return Err(format!(
-                "{}: 'failed' lists realization {bad}, which is out of range (0..{}) or repeated",
-                dir.join("ensemble.json").display(),
-                spec.realizations
-            ));
+            return Err(AnalysisError::Content {
+                path: dir.join("ensemble.json").display().to_string(),
+                what: format!(
+                    "'failed' lists realization {bad}, which is out of range (0..{}) or repeated",
+                    spec.realizations
+                ),
+            });
         }
         Ok(AvalancheSet {
             scenario: spec.scenario.clone(),
@@ -202,7 +265,7 @@ impl AvalancheSet {
     }
 
     /// The avalanches of a run directory, a log file or an ensemble directory.
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn load(path: &Path) -> Result<Self, AnalysisError> {
         if path.is_dir() && path.join("ensemble-spec.json").exists() {
             return Self::from_ensemble(path);
         }
@@ -211,35 +274,37 @@ impl AvalancheSet {
         } else {
             path.to_path_buf()
         };
-        let contents = crate::kernel::log::read_log(&log).map_err(|e| e.to_string())?;
+        let contents = crate::kernel::log::read_log(&log)?;
         Ok(Self::from_log(&contents))
     }
 }
 
 /// A merged file of an ensemble directory, or an error naming it and `hint`.
-fn read_merged(path: &Path, hint: &str) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|e| format!("{}: {e} ({hint})", path.display()))
+fn read_merged(path: &Path, hint: &'static str) -> Result<String, AnalysisError> {
+    std::fs::read_to_string(path).map_err(|source| AnalysisError::Merged {
+        path: path.display().to_string(),
+        source,
+        hint,
+    })
 }
 
 /// The `failed` list of an ensemble's merged `ensemble.json` (written with
 /// avalanches.csv): the realizations whose rows avalanches.csv does not hold.
-fn failed_realizations(dir: &Path) -> Result<Vec<u64>, String> {
+fn failed_realizations(dir: &Path) -> Result<Vec<u64>, AnalysisError> {
     let path = dir.join("ensemble.json");
     let text = read_merged(
         &path,
         "an ensemble directory is read after its merge, which writes it",
     )?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let content = |what: String| AnalysisError::Content {
+        path: path.display().to_string(),
+        what,
+    };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| content(e.to_string()))?;
     v["failed"]
         .as_array()
         .and_then(|a| a.iter().map(|x| x.as_u64()).collect::<Option<Vec<u64>>>())
-        .ok_or_else(|| {
-            format!(
-                "{}: no 'failed' list of realization indices",
-                path.display()
-            )
-        })
+        .ok_or_else(|| content("no 'failed' list of realization indices".into()))
 }
 
 /// An inclusive tick range and/or load range; open ends are unbounded.
@@ -258,11 +323,16 @@ pub struct Window {
 /// Split `A..B`, `A..` or `..B` into its two optional ends.
 fn parse_range<T: std::str::FromStr + PartialOrd + Copy>(
     text: &str,
-    flag: &str,
-) -> Result<(Option<T>, Option<T>), String> {
-    let bad = || format!("{flag} {text:?}: expected A..B, A.. or ..B (inclusive)");
+    flag: &'static str,
+) -> Result<(Option<T>, Option<T>), AnalysisError> {
+    let range = |what| AnalysisError::Range {
+        flag,
+        text: text.to_string(),
+        what,
+    };
+    let bad = || range("expected A..B, A.. or ..B (inclusive)");
     let (a, b) = text.split_once("..").ok_or_else(bad)?;
-    let end = |s: &str| -> Result<Option<T>, String> {
+    let end = |s: &str| -> Result<Option<T>, AnalysisError> {
         let s = s.trim();
         if s.is_empty() {
             Ok(None)
@@ -274,16 +344,14 @@ fn parse_range<T: std::str::FromStr + PartialOrd + Copy>(
     if let (Some(l), Some(h)) = (lo, hi)
         && l > h
     {
-        return Err(format!(
-            "{flag} {text:?}: the lower end exceeds the upper end"
-        ));
+        return Err(range("the lower end exceeds the upper end"));
     }
     Ok((lo, hi))
 }
 
 impl Window {
     /// A window from `--ticks A..B` and `--loads A..B` (either may be absent).
-    pub fn parse(ticks: Option<&str>, loads: Option<&str>) -> Result<Self, String> {
+    pub fn parse(ticks: Option<&str>, loads: Option<&str>) -> Result<Self, AnalysisError> {
         let mut w = Window::default();
         if let Some(t) = ticks {
             (w.tick_min, w.tick_max) = parse_range::<u64>(t, "--ticks")?;
@@ -291,7 +359,11 @@ impl Window {
         if let Some(l) = loads {
             let (lo, hi) = parse_range::<f64>(l, "--loads")?;
             if lo.is_some_and(|v| !v.is_finite()) || hi.is_some_and(|v| !v.is_finite()) {
-                return Err(format!("--loads {l:?}: the ends must be finite numbers"));
+                return Err(AnalysisError::Range {
+                    flag: "--loads",
+                    text: l.to_string(),
+                    what: "the ends must be finite numbers",
+                });
             }
             (w.load_min, w.load_max) = (lo, hi);
         }
@@ -423,7 +495,7 @@ pub fn analyse_quantity(
     name: &str,
     values: &[u64],
     options: &StatsOptions,
-) -> Result<QuantityReport, String> {
+) -> Result<QuantityReport, AnalysisError> {
     let fit = stats::fit_power_law(values);
     let goodness_of_fit = match (&fit, options.bootstrap) {
         (Some(f), n) if n > 0 => {
@@ -470,19 +542,22 @@ pub fn analyse_quantity(
 }
 
 /// Compute the statistics of a set of avalanches.
-pub fn statistics(set: &AvalancheSet, options: &StatsOptions) -> Result<StatsReport, String> {
+pub fn statistics(
+    set: &AvalancheSet,
+    options: &StatsOptions,
+) -> Result<StatsReport, AnalysisError> {
     if options.bins_per_decade == 0 {
-        return Err("--bins-per-decade must be ≥ 1 (got 0)".into());
+        return Err(AnalysisError::Bins);
     }
     if set.avalanches.is_empty() {
-        return Err(format!(
+        return Err(AnalysisError::Empty(format!(
             "{} holds no avalanche (no tick with a rupture)",
             set.scenario
-        ));
+        )));
     }
     let [sizes, durations, waiting] = quantities(set, &options.window);
     if sizes.is_empty() {
-        return Err(format!(
+        return Err(AnalysisError::Empty(format!(
             "no avalanche of {} lies in the window {} (the input spans ticks {}..{} and loads {}..{})",
             set.scenario,
             describe_window(&options.window),
@@ -496,7 +571,7 @@ pub fn statistics(set: &AvalancheSet, options: &StatsOptions) -> Result<StatsRep
                 .iter()
                 .map(|a| a.load)
                 .fold(f64::NEG_INFINITY, f64::max),
-        ));
+        )));
     }
     let sizes_report = analyse_quantity("size", &sizes, options)?;
     let scenario = set
@@ -614,7 +689,7 @@ pub fn apply_window_rule(
     set: &AvalancheSet,
     path: &Path,
     kind: WindowKind,
-) -> Result<(AvalancheSet, RuleWindows), String> {
+) -> Result<(AvalancheSet, RuleWindows), AnalysisError> {
     let ensemble = path.is_dir() && path.join("ensemble-spec.json").exists();
     let run_dir = |r: u64| {
         if ensemble {
@@ -645,7 +720,7 @@ pub fn apply_window_rule(
                 });
             }
             Err(WindowError::NoRupture) => without.push(r),
-            Err(e) => return Err(format!("--window needs the run's probes.csv: {e}")),
+            Err(e) => return Err(e.into()),
         }
     }
     let mut kept = set.clone();
@@ -720,10 +795,17 @@ fn hemmer_hansen(s: &Scenario, bins: &[LogBin]) -> Option<Reference> {
 
 /// Write `stats.json`, `size_distribution.png` and `size_ccdf.png` (plus
 /// the P(x) figures of durations and waiting times) into `dir`.
-pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, String> {
-    let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())? + "\n";
+pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, AnalysisError> {
+    let failed = |file: &str| {
+        let path = dir.join(file).display().to_string();
+        move |e: &dyn std::fmt::Display| AnalysisError::Output {
+            path,
+            what: e.to_string(),
+        }
+    };
+    let json = serde_json::to_string_pretty(report).map_err(|e| failed("stats.json")(&e))? + "\n";
     crate::output::fs::write_atomic(&dir.join("stats.json"), json.as_bytes())
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| failed("stats.json")(&e))?;
     let mut written = vec!["stats.json".to_string()];
     let reference = report
         .reference
@@ -737,7 +819,7 @@ pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, St
         reference,
         &title,
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| failed("size_distribution.png")(&e))?;
     written.push("size_distribution.png".into());
     for (q, file, x_desc) in [
         (&report.sizes, "size_ccdf.png", "avalanche size s"),
@@ -756,7 +838,7 @@ pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, St
             continue;
         }
         crate::output::plot::plot_ccdf(&dir.join(file), &q.ccdf, q.fit.as_ref(), &title, x_desc)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| failed(file)(&e))?;
         written.push(file.into());
     }
     Ok(written)

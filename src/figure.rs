@@ -166,10 +166,11 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             progress: opts.progress,
         };
         run_ensemble(&scenario, &ens)?;
-        let mut set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
+        let mut set =
+            AvalancheSet::from_ensemble(&dir).map_err(|e| EnsembleError::Input(e.to_string()))?;
         if let Some(kind) = opts.rule {
             set = analysis::apply_window_rule(&set, &dir, kind)
-                .map_err(EnsembleError::Input)?
+                .map_err(|e| EnsembleError::Input(e.to_string()))?
                 .0;
         }
         let [sizes, _, _] = analysis::quantities(&set, &window);
@@ -180,7 +181,7 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
             )));
         }
         let q = analysis::analyse_quantity("size", &sizes, &stats_opts)
-            .map_err(EnsembleError::Input)?;
+            .map_err(|e| EnsembleError::Input(e.to_string()))?;
         let plausible = q
             .goodness_of_fit
             .as_ref()
@@ -446,8 +447,8 @@ fn windowed_sizes(
     dir: &Path,
     rule: WindowKind,
 ) -> Result<(Vec<Vec<u64>>, usize), EnsembleError> {
-    let (kept, windows) =
-        analysis::apply_window_rule(set, dir, rule).map_err(EnsembleError::Input)?;
+    let (kept, windows) = analysis::apply_window_rule(set, dir, rule)
+        .map_err(|e| EnsembleError::Input(e.to_string()))?;
     let total = set.realizations + set.failed.len() as u64;
     let mut by: std::collections::BTreeMap<u64, Vec<u64>> = (0..total)
         .filter(|r| !set.failed.contains(r))
@@ -490,7 +491,8 @@ pub fn finite_size(opts: &FiniteSizeOptions) -> Result<FiniteSizeFigure, Ensembl
                 progress: opts.progress,
             };
             run_ensemble(&scenario, &ens)?;
-            let set = AvalancheSet::from_ensemble(&dir).map_err(EnsembleError::Input)?;
+            let set = AvalancheSet::from_ensemble(&dir)
+                .map_err(|e| EnsembleError::Input(e.to_string()))?;
             let (realizations, without_window) = windowed_sizes(&set, &dir, opts.rule)?;
             let pooled: Vec<u64> = realizations.iter().flatten().copied().collect();
             rows.push(SizeRow {

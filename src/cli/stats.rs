@@ -109,7 +109,7 @@ fn stats(
         report.avalanches_total = total;
         report.rule = rule;
     }
-    let written = analysis::write_outputs(&report, &dir).map_err(|e| Failure(1, e))?;
+    let written = analysis::write_outputs(&report, &dir).map_err(|e| Failure(1, e.to_string()))?;
     say!("{}", report.text().trim_end());
     say!("wrote {} in {}", written.join(", "), dir.display());
     // The statistics of a readable part are written; the status says they
