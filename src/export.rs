@@ -711,26 +711,14 @@ pub fn sidecar_of(path: &Path) -> PathBuf {
     path.with_file_name(format!("{stem}.columns.json"))
 }
 
-/// `path` made absolute, with symbolic links of its existing part resolved.
-fn resolved(path: &Path) -> PathBuf {
-    if let Ok(p) = std::fs::canonicalize(path) {
-        return p;
-    }
-    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    match (abs.parent(), abs.file_name()) {
-        (Some(parent), Some(name)) => resolved(parent).join(name),
-        _ => abs,
-    }
-}
-
 /// Check the outputs before anything is read or written: not the input log
 /// `log`, not a directory, known formats, existing directories, distinct
 /// files (CSV sidecars included), and no existing file unless `force`.
 pub fn check_outputs(log: &Path, opts: &ExportOptions) -> Result<(), ExportError> {
-    let input = resolved(log);
+    let input = crate::output::fs::resolved(log);
     let mut seen: Vec<PathBuf> = Vec::new();
     for table in std::iter::once(&opts.events).chain(&opts.ticks) {
-        let r = resolved(table);
+        let r = crate::output::fs::resolved(table);
         if r == input {
             return Err(ExportError::OntoInput(table.clone()));
         }
@@ -742,7 +730,7 @@ pub fn check_outputs(log: &Path, opts: &ExportOptions) -> Result<(), ExportError
             files.push(sidecar_of(table));
         }
         for path in files {
-            let r = resolved(&path);
+            let r = crate::output::fs::resolved(&path);
             if r == input {
                 return Err(ExportError::OntoInput(path));
             }

@@ -158,16 +158,8 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
         let scenario =
             Scenario::load(name, &opts.sets).map_err(|e| EnsembleError::Input(e.to_string()))?;
         let dir = opts.out.join(name);
-        let ens = EnsembleOptions {
-            out: dir.clone(),
-            realizations: opts.realizations,
-            jobs: opts.jobs,
-            shard: None,
-            progress: opts.progress,
-        };
-        run_ensemble(&scenario, &ens)?;
         let mut set =
-            AvalancheSet::from_ensemble(&dir).map_err(|e| EnsembleError::Input(e.to_string()))?;
+            ensemble_avalanches(&scenario, &dir, opts.realizations, opts.jobs, opts.progress)?;
         if let Some(kind) = opts.rule {
             set = analysis::apply_window_rule(&set, &dir, kind)
                 .map_err(|e| EnsembleError::Input(e.to_string()))?
@@ -483,16 +475,8 @@ pub fn finite_size(opts: &FiniteSizeOptions) -> Result<FiniteSizeFigure, Ensembl
         for &size in &opts.sizes {
             let scenario = scaled_scenario(name, increment, size, &opts.sets)?;
             let dir = opts.out.join(name).join(format!("L{size}"));
-            let ens = EnsembleOptions {
-                out: dir.clone(),
-                realizations: opts.realizations,
-                jobs: opts.jobs,
-                shard: None,
-                progress: opts.progress,
-            };
-            run_ensemble(&scenario, &ens)?;
-            let set = AvalancheSet::from_ensemble(&dir)
-                .map_err(|e| EnsembleError::Input(e.to_string()))?;
+            let set =
+                ensemble_avalanches(&scenario, &dir, opts.realizations, opts.jobs, opts.progress)?;
             let (realizations, without_window) = windowed_sizes(&set, &dir, opts.rule)?;
             let pooled: Vec<u64> = realizations.iter().flatten().copied().collect();
             rows.push(SizeRow {
@@ -611,4 +595,23 @@ fn write_finite_size(out: &Path, figure: &FiniteSizeFigure) -> Result<(), Ensemb
     write_atomic(&json_path, json.as_bytes()).map_err(|e| io(&json_path, e.to_string()))?;
     let md = out.join("finite_size.md");
     write_atomic(&md, figure.table().as_bytes()).map_err(|e| io(&md, e.to_string()))
+}
+
+/// Run (or resume) the ensemble of `scenario` in `dir` and read its merged avalanches.
+fn ensemble_avalanches(
+    scenario: &Scenario,
+    dir: &std::path::Path,
+    realizations: u64,
+    jobs: usize,
+    progress: bool,
+) -> Result<AvalancheSet, EnsembleError> {
+    let ens = EnsembleOptions {
+        out: dir.to_path_buf(),
+        realizations,
+        jobs,
+        shard: None,
+        progress,
+    };
+    run_ensemble(scenario, &ens)?;
+    AvalancheSet::from_ensemble(dir).map_err(|e| EnsembleError::Input(e.to_string()))
 }

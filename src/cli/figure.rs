@@ -102,17 +102,7 @@ impl Subcommand for Args {
             .filter(|p| !p.failed.is_empty())
             .map(|p| format!("{} {:?}", p.scenario, p.failed))
             .collect();
-        if failed.is_empty() {
-            Ok(ExitCode::SUCCESS)
-        } else {
-            Err(Failure(
-                1,
-                format!(
-                    "the kernel stopped realizations {} with an error (see their summary.json); they are left out of the fits",
-                    failed.join(", ")
-                ),
-            ))
-        }
+        left_out(&failed, "they are left out of the fits")
     }
 
     fn touched(&self) -> Touched {
@@ -183,17 +173,7 @@ impl Args {
                     .map(move |row| format!("{} L = {} {:?}", r.scenario, row.size, row.failed))
             })
             .collect();
-        if failed.is_empty() {
-            Ok(ExitCode::SUCCESS)
-        } else {
-            Err(Failure(
-                1,
-                format!(
-                    "the kernel stopped realizations {} with an error (see their summary.json); they are left out",
-                    failed.join(", ")
-                ),
-            ))
-        }
+        left_out(&failed, "they are left out")
     }
 
     /// `--ticks` and `--loads`: one window for all three rates, or three, slow to fast.
@@ -222,5 +202,22 @@ impl Args {
             })
             .collect::<Result<Vec<_>, _>>()
             .map_err(bad_input)
+    }
+}
+
+/// Success, or exit 1 naming the realizations the kernel stopped with an
+/// error (`failed`, one entry per figure panel or row), which `what` says
+/// the figure did without.
+fn left_out(failed: &[String], what: &str) -> Result<ExitCode, Failure> {
+    if failed.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure(
+            1,
+            format!(
+                "the kernel stopped realizations {} with an error (see their summary.json); {what}",
+                failed.join(", ")
+            ),
+        ))
     }
 }

@@ -10,7 +10,7 @@
 
 use std::fmt;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use tracing::field::{Field, Visit};
 use tracing::span::{Attributes, Id};
@@ -184,9 +184,9 @@ pub fn check_json_path(path: Option<&Path>, touched: &Touched) -> Result<(), Fai
     let Some(path) = path else {
         return Ok(());
     };
-    let target = resolved(path);
+    let target = rupture::output::fs::resolved(path);
     for f in &touched.files {
-        if resolved(f) == target {
+        if rupture::output::fs::resolved(f) == target {
             return Err(bad_input(format!(
                 "--log-json {}: is also an input or output of this command; choose another file",
                 path.display()
@@ -194,7 +194,7 @@ pub fn check_json_path(path: Option<&Path>, touched: &Touched) -> Result<(), Fai
         }
     }
     for d in &touched.dirs {
-        let d = resolved(d);
+        let d = rupture::output::fs::resolved(d);
         if d.is_dir() && target.starts_with(&d) || d == target {
             return Err(bad_input(format!(
                 "--log-json {}: lies in {}, which this command reads or writes; choose a file outside it",
@@ -210,16 +210,4 @@ pub fn check_json_path(path: Option<&Path>, touched: &Touched) -> Result<(), Fai
         )));
     }
     Ok(())
-}
-
-/// `path` made absolute, with symbolic links of its existing part resolved.
-fn resolved(path: &Path) -> PathBuf {
-    if let Ok(p) = std::fs::canonicalize(path) {
-        return p;
-    }
-    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    match (abs.parent(), abs.file_name()) {
-        (Some(parent), Some(name)) => resolved(parent).join(name),
-        _ => abs,
-    }
 }

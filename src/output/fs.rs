@@ -35,6 +35,18 @@ impl FsError {
     }
 }
 
+/// `path` made absolute, with symbolic links of its existing part resolved.
+pub fn resolved(path: &Path) -> PathBuf {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return p;
+    }
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    match (abs.parent(), abs.file_name()) {
+        (Some(parent), Some(name)) => resolved(parent).join(name),
+        _ => abs,
+    }
+}
+
 /// The temporary sibling `<path>.<pid>.tmp` used by [`write_atomic`].
 pub fn tmp_sibling(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
