@@ -12,8 +12,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::kernel::EndReason;
 use crate::kernel::log::{LogWriter, read_log};
+use crate::kernel::{EndReason, RunEnd};
 use crate::output::rundir::{
     DirLock, ResumeError, RunDirError, RunFiles, RunFilesSpec, RunTarget, unexpected_entry,
     write_series,
@@ -110,91 +110,234 @@ pub fn output_dir(scenario: &Scenario, opts: &RunOptions) -> PathBuf {
 
 /// Run `scenario` into its output directory. A run that the kernel stops on
 /// an error still writes a complete log and a summary with `status = failed`.
+///
+/// This is the whole of `rupture run`: a [`RunDir`] around
+/// [`Simulation::run_logged`].
 pub fn run_to_dir(scenario: Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
-    let dir = output_dir(&scenario, opts);
     let mut sim = Simulation::new(scenario)?;
-    let target = RunTarget::prepare(&dir, opts.force)?;
-    let summary = write_run(&mut sim, &target.work, &dir, opts)?;
-    target.commit()?;
-    Ok(summary)
+    let mut dir = RunDir::create(&sim, opts)?;
+    let end = sim.run_logged(&mut dir.log, &mut dir.files)?;
+    dir.finish(&sim, end)
 }
 
-/// Continue the run that a killed `rupture run` left in `dir` (no
-/// summary.json; events.rlog readable up to its last complete frame). The
-/// run is re-simulated from its log header and disorder; every frame the log
-/// holds must be reproduced byte for byte, the rest is appended, and every
-/// other output is written anew, so the directory ends as an uninterrupted
-/// run of the same scenario and seed would leave it.
+/// Continue the run that a killed `rupture run` left in `dir`: see
+/// [`RunDir::resume`].
 pub fn resume_dir(dir: &Path, opts: &RunOptions) -> Result<Summary, RunError> {
-    if !dir.is_dir() {
-        return Err(RunDirError::NotADirectory {
-            path: dir.to_path_buf(),
-        }
-        .into());
-    }
-    let lock = DirLock::acquire(dir)?;
-    if dir.join("summary.json").exists() {
-        return Err(RunError::Resume(ResumeError::Complete(
-            dir.display().to_string(),
-        )));
-    }
-    let log_path = dir.join("events.rlog");
-    let contents = match read_log(&log_path) {
-        Ok(c) => Some(c),
-        // Killed while writing its first frames: nothing was simulated yet,
-        // and the resolved scenario.toml (written first) starts it afresh.
-        Err(e) if header_cut_short(&log_path, &e) => None,
-        Err(e) => return Err(ResumeError::from(e).into()),
-    };
-    if let Some(e) = unexpected_entry(dir)? {
-        return Err(RunDirError::NotARunDir {
-            path: dir.to_path_buf(),
-            why: format!("it contains {}, which rupture does not write", e.display()),
-        }
-        .into());
-    }
-    let mut sim = match &contents {
-        Some(c) => Simulation::from_log(c, opts.allow).map_err(|e| ResumeError::Header {
-            path: log_path.display().to_string(),
-            message: e.to_string(),
-        })?,
-        None => {
-            let path = dir.join("scenario.toml");
-            let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-            Simulation::new(Scenario::from_toml(&text, &path.display().to_string())?)?
-        }
-    };
-    // Everything but the log and the lock is written anew.
-    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
-        let entry = entry.map_err(io_err(dir))?;
-        let name = entry.file_name();
-        if name == "events.rlog" || name == crate::output::rundir::LOCK_FILE {
-            continue;
-        }
-        let path = entry.path();
-        if entry.file_type().map_err(io_err(&path))?.is_dir() {
-            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
-        } else {
-            std::fs::remove_file(&path).map_err(io_err(&path))?;
-        }
-    }
-    let log = match &contents {
-        Some(c) => {
-            tracing::info!(
-                ticks = c.ticks.len(),
-                "resuming {}: re-simulating the logged ticks, then appending",
-                dir.display()
-            );
-            LogWriter::resume(&log_path, c).map_err(io_err(&log_path))?
-        }
-        None => {
-            std::fs::remove_file(&log_path).map_err(io_err(&log_path))?;
-            LogWriter::create(&log_path).map_err(io_err(&log_path))?
-        }
-    };
+    let (mut sim, mut run) = RunDir::resume(dir, opts)?;
+    let end = sim.run_logged(&mut run.log, &mut run.files)?;
+    run.finish(&sim, end)
+}
+
+/// Run `scenario` into a directory the caller has locked (and emptied but
+/// for the lock file): an ensemble's realization.
+pub fn run_in_locked_dir(
+    scenario: Scenario,
+    lock: DirLock,
+    opts: &RunOptions,
+) -> Result<Summary, RunError> {
+    let mut sim = Simulation::new(scenario)?;
     let target = RunTarget::locked(lock);
-    let summary = write_run_into(&mut sim, log, &target.work, dir, opts)?;
-    Ok(summary)
+    let log_path = target.work.join("events.rlog");
+    let log = LogWriter::create(&log_path).map_err(io_err(&log_path))?;
+    let dir = target.dir.clone();
+    let mut dir = RunDir::open(&sim, target, dir, log, opts)?;
+    let end = sim.run_logged(&mut dir.log, &mut dir.files)?;
+    dir.finish(&sim, end)
+}
+
+/// A run directory while a run writes it: the lock (and under `--force` the
+/// replacement being written beside the old run), the open event log and the
+/// other outputs. A run is [`RunDir::create`] (or [`RunDir::resume`]), then
+/// [`Simulation::run_logged`] into [`RunDir::log`] and [`RunDir::files`],
+/// then [`RunDir::finish`]. Dropped without `finish`, a `--force` run leaves
+/// the old run in place.
+pub struct RunDir {
+    target: RunTarget,
+    dir: PathBuf,
+    /// The event log being written.
+    pub log: LogWriter,
+    /// The CSV, station and progress outputs, fed tick by tick.
+    pub files: RunFiles,
+    started: Instant,
+    lean: bool,
+}
+
+impl RunDir {
+    /// Claim the output directory of `sim`'s scenario for a new run (see
+    /// [`RunTarget::prepare`]), write its resolved `scenario.toml` and open
+    /// its outputs.
+    pub fn create(sim: &Simulation, opts: &RunOptions) -> Result<Self, RunError> {
+        let dir = output_dir(&sim.scenario, opts);
+        let target = RunTarget::prepare(&dir, opts.force)?;
+        let log_path = target.work.join("events.rlog");
+        let log = LogWriter::create(&log_path).map_err(io_err(&log_path))?;
+        Self::open(sim, target, dir, log, opts)
+    }
+
+    /// Reopen the run that a killed `rupture run` left in `dir` (no
+    /// summary.json; events.rlog readable up to its last complete frame),
+    /// with its simulation rebuilt from the log's header and disorder. The
+    /// run then re-simulates: every frame the log holds must be reproduced
+    /// byte for byte, the rest is appended, and every other output is
+    /// written anew, so the directory ends as an uninterrupted run of the
+    /// same scenario and seed would leave it.
+    pub fn resume(dir: &Path, opts: &RunOptions) -> Result<(Simulation, Self), RunError> {
+        if !dir.is_dir() {
+            return Err(RunDirError::NotADirectory {
+                path: dir.to_path_buf(),
+            }
+            .into());
+        }
+        let lock = DirLock::acquire(dir)?;
+        if dir.join("summary.json").exists() {
+            return Err(RunError::Resume(ResumeError::Complete(
+                dir.display().to_string(),
+            )));
+        }
+        let log_path = dir.join("events.rlog");
+        let contents = match read_log(&log_path) {
+            Ok(c) => Some(c),
+            // Killed while writing its first frames: nothing was simulated yet,
+            // and the resolved scenario.toml (written first) starts it afresh.
+            Err(e) if header_cut_short(&log_path, &e) => None,
+            Err(e) => return Err(ResumeError::from(e).into()),
+        };
+        if let Some(e) = unexpected_entry(dir)? {
+            return Err(RunDirError::NotARunDir {
+                path: dir.to_path_buf(),
+                why: format!("it contains {}, which rupture does not write", e.display()),
+            }
+            .into());
+        }
+        let sim = match &contents {
+            Some(c) => Simulation::from_log(c, opts.allow).map_err(|e| ResumeError::Header {
+                path: log_path.display().to_string(),
+                message: e.to_string(),
+            })?,
+            None => {
+                let path = dir.join("scenario.toml");
+                let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+                Simulation::new(Scenario::from_toml(&text, &path.display().to_string())?)?
+            }
+        };
+        // Everything but the log and the lock is written anew.
+        for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+            let entry = entry.map_err(io_err(dir))?;
+            let name = entry.file_name();
+            if name == "events.rlog" || name == crate::output::rundir::LOCK_FILE {
+                continue;
+            }
+            let path = entry.path();
+            if entry.file_type().map_err(io_err(&path))?.is_dir() {
+                std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
+            } else {
+                std::fs::remove_file(&path).map_err(io_err(&path))?;
+            }
+        }
+        let log = match &contents {
+            Some(c) => {
+                tracing::info!(
+                    ticks = c.ticks.len(),
+                    "resuming {}: re-simulating the logged ticks, then appending",
+                    dir.display()
+                );
+                LogWriter::resume(&log_path, c).map_err(io_err(&log_path))?
+            }
+            None => {
+                std::fs::remove_file(&log_path).map_err(io_err(&log_path))?;
+                LogWriter::create(&log_path).map_err(io_err(&log_path))?
+            }
+        };
+        let run = Self::open(&sim, RunTarget::locked(lock), dir.to_path_buf(), log, opts)?;
+        Ok((sim, run))
+    }
+
+    /// Write `scenario.toml` into the target and open the other outputs;
+    /// `dir` is the output directory as the user named it.
+    fn open(
+        sim: &Simulation,
+        target: RunTarget,
+        dir: PathBuf,
+        log: LogWriter,
+        opts: &RunOptions,
+    ) -> Result<Self, RunError> {
+        let started = Instant::now();
+        let work = &target.work;
+        crate::output::fs::write_atomic(&work.join("scenario.toml"), sim.scenario_toml.as_bytes())?;
+        let files = RunFiles::create(
+            work,
+            RunFilesSpec {
+                observable_names: sim.handler.observable_names(),
+                progress: opts.progress,
+                planned_ticks: sim.scenario.drive().planned_ticks(),
+                series: sim.handler.series_name().is_some(),
+                stations: if opts.lean {
+                    Vec::new()
+                } else {
+                    sim.scenario.stations()
+                },
+                drop_maps: !opts.lean,
+            },
+        )?;
+        Ok(Self {
+            target,
+            dir,
+            log,
+            files,
+            started,
+            lean: opts.lean,
+        })
+    }
+
+    /// Close the outputs after the run ended with `end`: the series and
+    /// figures, `summary.json`, and under `--force` the swap of the new run
+    /// into place.
+    pub fn finish(self, sim: &Simulation, end: RunEnd) -> Result<Summary, RunError> {
+        let Self {
+            target,
+            dir,
+            log,
+            files,
+            started,
+            lean,
+        } = self;
+        let work = &target.work;
+        let log_path = log.path().to_path_buf();
+        let totals = files.finish(sim.handler.as_ref(), !lean)?;
+        let log_bytes = log.finish().map_err(io_err(&log_path))?;
+        if let (Some(name), Some(rows)) = (sim.handler.series_name(), &totals.series) {
+            write_series_and_figures(work, name, sim, rows, &totals.sizes, !lean)?;
+        }
+
+        let (status, error) = match &end.reason {
+            EndReason::Error(m) => ("failed", Some(m.clone())),
+            _ => ("completed", None),
+        };
+        let header = sim.header();
+        let summary = Summary {
+            scenario: sim.scenario.scenario.name.clone(),
+            solver: header.model.clone(),
+            seed: header.seed,
+            ticks: end.ticks,
+            avalanches: end.avalanches,
+            events: end.events,
+            max_avalanche: totals.max_avalanche,
+            wall_seconds: started.elapsed().as_secs_f64(),
+            status: status.into(),
+            end_reason: end.reason.name().into(),
+            error,
+            final_digest: format!("{:016x}", end.final_digest),
+            scenario_hash: format!("{:016x}", header.scenario_hash),
+            log_bytes,
+            avalanches_fnv64: totals.avalanches_fnv64,
+            out_dir: dir.display().to_string(),
+            crate_version: header.crate_version,
+        };
+        let json = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
+        crate::output::fs::write_atomic(&work.join("summary.json"), json.as_bytes())?;
+        target.commit()?;
+        Ok(summary)
+    }
 }
 
 /// True when `err` says the log ends inside its preamble, header or
@@ -208,94 +351,6 @@ fn header_cut_short(path: &Path, err: &crate::kernel::log::LogError) -> bool {
         }
         _ => false,
     }
-}
-
-/// Run `scenario` into a directory the caller has locked (and emptied but
-/// for the lock file): an ensemble's realization.
-pub fn run_in_locked_dir(
-    scenario: Scenario,
-    lock: DirLock,
-    opts: &RunOptions,
-) -> Result<Summary, RunError> {
-    let mut sim = Simulation::new(scenario)?;
-    let target = RunTarget::locked(lock);
-    let dir = target.dir.clone();
-    write_run(&mut sim, &target.work, &dir, opts)
-}
-
-/// Run `sim` writing its files into `work`; `dir` is the output directory
-/// the files end up in (the same, or the one `work` replaces).
-fn write_run(
-    sim: &mut Simulation,
-    work: &Path,
-    dir: &Path,
-    opts: &RunOptions,
-) -> Result<Summary, RunError> {
-    let log_path = work.join("events.rlog");
-    let log = LogWriter::create(&log_path).map_err(io_err(&log_path))?;
-    write_run_into(sim, log, work, dir, opts)
-}
-
-/// [`write_run`] into an open log (new, or resumed).
-fn write_run_into(
-    sim: &mut Simulation,
-    mut log: LogWriter,
-    work: &Path,
-    dir: &Path,
-    opts: &RunOptions,
-) -> Result<Summary, RunError> {
-    let started = Instant::now();
-    let log_path = log.path().to_path_buf();
-    crate::output::fs::write_atomic(&work.join("scenario.toml"), sim.scenario_toml.as_bytes())?;
-    let mut files = RunFiles::create(
-        work,
-        RunFilesSpec {
-            observable_names: sim.handler.observable_names(),
-            progress: opts.progress,
-            planned_ticks: sim.scenario.drive().planned_ticks(),
-            series: sim.handler.series_name().is_some(),
-            stations: if opts.lean {
-                Vec::new()
-            } else {
-                sim.scenario.stations()
-            },
-            drop_maps: !opts.lean,
-        },
-    )?;
-    let end = sim.run_logged(&mut log, &mut files)?;
-    let totals = files.finish(sim.handler.as_ref(), !opts.lean)?;
-    let log_bytes = log.finish().map_err(io_err(&log_path))?;
-    if let (Some(name), Some(rows)) = (sim.handler.series_name(), &totals.series) {
-        write_series_and_figures(work, name, sim, rows, &totals.sizes, !opts.lean)?;
-    }
-
-    let (status, error) = match &end.reason {
-        EndReason::Error(m) => ("failed", Some(m.clone())),
-        _ => ("completed", None),
-    };
-    let header = sim.header();
-    let summary = Summary {
-        scenario: sim.scenario.scenario.name.clone(),
-        solver: header.model.clone(),
-        seed: header.seed,
-        ticks: end.ticks,
-        avalanches: end.avalanches,
-        events: end.events,
-        max_avalanche: totals.max_avalanche,
-        wall_seconds: started.elapsed().as_secs_f64(),
-        status: status.into(),
-        end_reason: end.reason.name().into(),
-        error,
-        final_digest: format!("{:016x}", end.final_digest),
-        scenario_hash: format!("{:016x}", header.scenario_hash),
-        log_bytes,
-        avalanches_fnv64: totals.avalanches_fnv64,
-        out_dir: dir.display().to_string(),
-        crate_version: header.crate_version,
-    };
-    let json = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
-    crate::output::fs::write_atomic(&work.join("summary.json"), json.as_bytes())?;
-    Ok(summary)
 }
 
 /// Write the per-tick series (`<name>.csv`) with the observables of the

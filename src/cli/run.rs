@@ -1,14 +1,17 @@
 //! `rupture run`: one scenario into a run directory, or `--resume` a killed run.
 //!
 //! The scenario is loaded and checked (memory, ticks) before anything is
-//! touched; [`rupture::run::run_to_dir`] then builds the simulation, runs the
-//! kernel's scheduler into the event log and writes the other outputs.
+//! touched. Then the whole run is three calls: [`RunDir::create`] claims
+//! the output directory, [`Simulation::run_logged`] runs the kernel's
+//! scheduler (`kernel/scheduler.rs`) into the event log and the other
+//! outputs, and [`RunDir::finish`] writes the summary.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use rupture::run::{RunOptions, Summary, resume_dir, run_to_dir};
+use rupture::run::{RunDir, RunOptions, Summary};
 use rupture::scenario::DEFAULT_SCENARIO;
+use rupture::simulation::{RunError, Simulation};
 
 use super::{Context, Failure, Subcommand, Touched, load_scenario};
 
@@ -46,16 +49,11 @@ impl Subcommand for Args {
             lean: false,
             allow: ctx.allow,
         };
-        let summary = match &self.resume {
-            Some(dir) => resume_dir(dir, &opts),
-            None => {
-                let source = self.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO);
-                let s = load_scenario(source, &self.sets, self.seed)?;
-                ctx.check_resources(&s, 1)?;
-                run_to_dir(s, &opts)
-            }
-        }
-        .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
+        let (mut sim, mut dir) = self.start(ctx, &opts)?;
+        let end = sim
+            .run_logged(&mut dir.log, &mut dir.files)
+            .map_err(failure)?;
+        let summary = dir.finish(&sim, end).map_err(failure)?;
         report(&summary)
     }
 
@@ -66,6 +64,27 @@ impl Subcommand for Args {
             replaces: self.force,
         }
     }
+}
+
+impl Args {
+    /// The simulation and its claimed output directory: a new run of the
+    /// scenario (loaded and resource-checked first), or the killed run to resume.
+    fn start(&self, ctx: &Context, opts: &RunOptions) -> Result<(Simulation, RunDir), Failure> {
+        if let Some(dir) = &self.resume {
+            return RunDir::resume(dir, opts).map_err(failure);
+        }
+        let source = self.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO);
+        let s = load_scenario(source, &self.sets, self.seed)?;
+        ctx.check_resources(&s, 1)?;
+        let sim = Simulation::new(s).map_err(failure)?;
+        let dir = RunDir::create(&sim, opts).map_err(failure)?;
+        Ok((sim, dir))
+    }
+}
+
+/// A run's error with its exit status.
+fn failure(e: RunError) -> Failure {
+    Failure(e.exit_code(), e.to_string())
 }
 
 /// Print what a run did; exit 1 when the kernel stopped it.

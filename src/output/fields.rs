@@ -424,7 +424,7 @@ pub fn plot_truss_map(
             mask.len()
         )));
     }
-    let scale = ColorScale::new(lo, hi).map_err(invalid)?;
+    let scale = ColorScale::new(lo, hi).map_err(|e| invalid(e.to_string()))?;
     let Some(domain) = Domain::around(&s.points) else {
         return Err(invalid(
             "the snapshot has no points, so there is no domain to draw".into(),
@@ -458,9 +458,37 @@ pub fn plot_truss_map(
     };
     write_atomic_via(path, |tmp| {
         let root = BitMapBackend::new(tmp, (MAP_WIDTH, height)).into_drawing_area();
-        map.draw(&root).map_err(plot_error)?;
+        map.draw(&root).map_err(|e| plot_error(e.0))?;
         root.present().map_err(|e| plot_error(e.to_string()))
     })
+}
+
+/// Why a color scale [lo, hi] cannot be drawn.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+enum ScaleError {
+    /// An end is NaN or infinite.
+    #[error("the color scale [{0}, {1}] is not finite")]
+    NotFinite(f64, f64),
+    /// lo > hi.
+    #[error("the color scale [{0}, {1}] has lo > hi")]
+    Reversed(f64, f64),
+    /// hi − lo overflows.
+    #[error("the color scale [{0}, {1}] is too wide for f64")]
+    TooWide(f64, f64),
+}
+
+/// A failure inside plotters while drawing, kept as its message: plotters'
+/// errors are generic over the drawing backend (and not `'static`), so they
+/// cannot be carried as a source.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct DrawError(String);
+
+impl DrawError {
+    /// The error of a plotters call.
+    fn of(e: &dyn Display) -> Self {
+        Self(e.to_string())
+    }
 }
 
 /// A validated color scale [lo, hi] over the viridis map.
@@ -474,15 +502,15 @@ struct ColorScale {
 
 impl ColorScale {
     /// Checks the range and widens a degenerate one (see [`plot_truss_map`]).
-    fn new(lo: f64, hi: f64) -> Result<Self, String> {
+    fn new(lo: f64, hi: f64) -> Result<Self, ScaleError> {
         if !(lo.is_finite() && hi.is_finite()) {
-            return Err(format!("the color scale [{lo}, {hi}] is not finite"));
+            return Err(ScaleError::NotFinite(lo, hi));
         }
         if lo > hi {
-            return Err(format!("the color scale [{lo}, {hi}] has lo > hi"));
+            return Err(ScaleError::Reversed(lo, hi));
         }
         if !(hi - lo).is_finite() {
-            return Err(format!("the color scale [{lo}, {hi}] is too wide for f64"));
+            return Err(ScaleError::TooWide(lo, hi));
         }
         let magnitude = lo.abs().max(hi.abs());
         if hi - lo <= 1e-12 * magnitude {
@@ -621,9 +649,8 @@ impl TrussMap<'_> {
     fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
-    ) -> Result<MapGeometry, String> {
-        let err = |e: &dyn Display| e.to_string();
-        root.fill(&WHITE).map_err(|e| err(&e))?;
+    ) -> Result<MapGeometry, DrawError> {
+        root.fill(&WHITE).map_err(|e| DrawError::of(&e))?;
         let (top, body) = root.split_vertically(TITLE_HEIGHT);
         if !self.title.trim().is_empty() {
             let style = ("sans-serif", 24)
@@ -632,7 +659,7 @@ impl TrussMap<'_> {
                 .pos(Pos::new(HPos::Center, VPos::Center));
             let (w, h) = top.dim_in_pixel();
             top.draw_text(self.title, &style, ((w / 2) as i32, (h / 2) as i32))
-                .map_err(|e| err(&e))?;
+                .map_err(|e| DrawError::of(&e))?;
         }
         let (map_area, bar_area) = body.split_horizontally(MAP_WIDTH - BAR_COLUMN_WIDTH);
         let geometry = self.draw_map(&map_area)?;
@@ -644,8 +671,7 @@ impl TrussMap<'_> {
     fn draw_map<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
-    ) -> Result<MapGeometry, String> {
-        let err = |e: &dyn Display| e.to_string();
+    ) -> Result<MapGeometry, DrawError> {
         let builder = || {
             let mut b = ChartBuilder::on(area);
             b.margin(CHART_MARGIN)
@@ -657,7 +683,7 @@ impl TrussMap<'_> {
         // draws nothing), then fit the axis ranges to it at equal aspect.
         let plot_px = builder()
             .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-            .map_err(|e| err(&e))?
+            .map_err(|e| DrawError::of(&e))?
             .plotting_area()
             .get_pixel_range();
         let width = plot_px.0.len() as u32;
@@ -665,7 +691,7 @@ impl TrussMap<'_> {
         let (xr, yr) = self.domain.equal_aspect_ranges(width, height);
         let mut chart = builder()
             .build_cartesian_2d(xr.clone(), yr.clone())
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
         let (x_span, y_span) = (xr.end - xr.start, yr.end - yr.start);
         chart
             .configure_mesh()
@@ -680,7 +706,7 @@ impl TrussMap<'_> {
             .axis_desc_style(("sans-serif", 18))
             .label_style(("sans-serif", 15))
             .draw()
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
 
         let s = self.snapshot;
         let plot_px = chart.plotting_area().get_pixel_range();
@@ -689,12 +715,12 @@ impl TrussMap<'_> {
         let line_width_sub = line_width_subpixels(s, px_per_mm);
         let image = self.render_lines(width, height, (xr.clone(), yr.clone()), line_width_sub)?;
         let element = BitMapElement::with_owned_buffer((0, 0), (width, height), image)
-            .ok_or("the truss image buffer has the wrong size")?;
+            .ok_or_else(|| DrawError("the truss image buffer has the wrong size".into()))?;
         chart
             .plotting_area()
             .strip_coord_spec()
             .draw(&element)
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
 
         let point = |i: usize| (s.points[i][0], s.points[i][1]);
         let midpoints_px = s
@@ -723,8 +749,7 @@ impl TrussMap<'_> {
         height: u32,
         (xr, yr): (Range<f64>, Range<f64>),
         line_width_sub: u32,
-    ) -> Result<Vec<u8>, String> {
-        let err = |e: &dyn Display| e.to_string();
+    ) -> Result<Vec<u8>, DrawError> {
         let k = SUPERSAMPLING as usize;
         let (w, h) = (width as usize, height as usize);
         let (sw, sh) = (w * k, h * k);
@@ -734,7 +759,7 @@ impl TrussMap<'_> {
                 BitMapBackend::with_buffer(&mut fine, (sw as u32, sh as u32)).into_drawing_area();
             let mut chart = ChartBuilder::on(&area)
                 .build_cartesian_2d(xr, yr)
-                .map_err(|e| err(&e))?;
+                .map_err(|e| DrawError::of(&e))?;
             let s = self.snapshot;
             // Undefined values first, then by increasing value, so that the
             // largest values stay visible where lines cross.
@@ -753,8 +778,8 @@ impl TrussMap<'_> {
                         .stroke_width(line_width_sub);
                     PathElement::new(vec![point(a), point(b)], style)
                 }))
-                .map_err(|e| err(&e))?;
-            area.present().map_err(|e| err(&e))?;
+                .map_err(|e| DrawError::of(&e))?;
+            area.present().map_err(|e| DrawError::of(&e))?;
         }
         let mut coarse = vec![0u8; w * h * 3];
         let samples = (k * k) as u32;
@@ -783,8 +808,7 @@ impl TrussMap<'_> {
     fn draw_color_bar<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
-    ) -> Result<(), String> {
-        let err = |e: &dyn Display| e.to_string();
+    ) -> Result<(), DrawError> {
         let ColorScale { lo, hi } = self.scale;
         let span = hi - lo;
         let mut bar = ChartBuilder::on(area)
@@ -794,7 +818,7 @@ impl TrussMap<'_> {
             .margin_right(5)
             .set_label_area_size(LabelAreaPosition::Right, BAR_LABEL_AREA)
             .build_cartesian_2d(0.0..1.0, lo..hi)
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
@@ -805,7 +829,7 @@ impl TrussMap<'_> {
             .axis_desc_style(("sans-serif", 18))
             .label_style(("sans-serif", 15))
             .draw()
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
         let step = span / BAR_STEPS as f64;
         bar.draw_series((0..BAR_STEPS).map(|i| {
             let y0 = lo + step * i as f64;
@@ -813,12 +837,12 @@ impl TrussMap<'_> {
             let color = viridis((i as f64 + 0.5) / BAR_STEPS as f64);
             Rectangle::new([(0.0, y0), (1.0, y1)], color.filled())
         }))
-        .map_err(|e| err(&e))?;
+        .map_err(|e| DrawError::of(&e))?;
         bar.draw_series(std::iter::once(Rectangle::new(
             [(0.0, lo), (1.0, hi)],
             BLACK.stroke_width(1),
         )))
-        .map_err(|e| err(&e))?;
+        .map_err(|e| DrawError::of(&e))?;
 
         let any_nan = self
             .mask
@@ -833,13 +857,13 @@ impl TrussMap<'_> {
                 [(x, y - 7), (x + 14, y + 7)],
                 UNDEFINED_COLOR.filled(),
             ))
-            .map_err(|e| err(&e))?;
+            .map_err(|e| DrawError::of(&e))?;
             let style = ("sans-serif", 15)
                 .into_font()
                 .color(&BLACK)
                 .pos(Pos::new(HPos::Left, VPos::Center));
             area.draw_text("gray: NaN", &style, (x + 20, y))
-                .map_err(|e| err(&e))?;
+                .map_err(|e| DrawError::of(&e))?;
         }
         Ok(())
     }
