@@ -41,12 +41,13 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::kernel::ConfigError;
 use crate::kernel::digest::fnv64;
 use crate::kernel::log::read_log;
 use crate::output::fs::{FsError, write_atomic};
 use crate::output::rundir::{DirLock, LOCK_FILE, RunDirError, unexpected_entry};
 use crate::run::{RunOptions, Summary, run_in_locked_dir};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::RunError;
 use crate::stats::{self, PowerLawFit, SizeSummary};
 
@@ -75,9 +76,210 @@ pub fn realization_dir_name(index: u64) -> String {
 /// Errors of ensemble commands (exit code 2 for bad input, 1 for failures).
 #[derive(Debug, thiserror::Error)]
 pub enum EnsembleError {
-    /// Bad command-line input or an inconsistent output directory.
+    /// `--shard` is not `I/N` with 0 ≤ I < N.
+    #[error("--shard {0:?}: expected I/N with integers 0 ≤ I < N, e.g. 0/4")]
+    Shard(String),
+    /// A Slurm array variable is not a non-negative integer.
+    #[error("{name}={value:?} is not a non-negative integer")]
+    SlurmVariable {
+        /// The environment variable.
+        name: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// The Slurm array task is not one of the array's tasks.
+    #[error(
+        "Slurm array task {id} (min {min}) is not one of {count} tasks: use a contiguous --array=0-{} or pass --shard I/N",
+        .count.saturating_sub(1)
+    )]
+    SlurmTask {
+        /// SLURM_ARRAY_TASK_ID.
+        id: u64,
+        /// SLURM_ARRAY_TASK_MIN.
+        min: u64,
+        /// SLURM_ARRAY_TASK_COUNT.
+        count: u64,
+    },
+    /// SLURM_ARRAY_TASK_COUNT is 0.
+    #[error("SLURM_ARRAY_TASK_COUNT=0: no tasks")]
+    SlurmNoTasks,
+    /// `--realizations 0` or `--jobs 0`.
+    #[error("--{option} must be ≥ 1 (got 0)")]
+    Zero {
+        /// The option, without its dashes.
+        option: &'static str,
+    },
+    /// The scenario (or a realization's, from the spec) cannot be loaded.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The scenario fails its checks.
+    #[error("{name}: {source}")]
+    Invalid {
+        /// The scenario's name.
+        name: String,
+        /// The failed check.
+        source: ConfigError,
+    },
+    /// The worker threads cannot be started.
+    #[error("cannot start {jobs} threads: {source}")]
+    Threads {
+        /// `--jobs`.
+        jobs: usize,
+        /// rayon's error.
+        source: rayon::ThreadPoolBuildError,
+    },
+    /// `DIR/ensemble-spec.json` cannot be read.
+    #[error("{}: {source} (is {} an ensemble directory written by `rupture ensemble`?)", .path.display(), .dir.display())]
+    SpecUnreadable {
+        /// The spec file.
+        path: PathBuf,
+        /// The directory named.
+        dir: PathBuf,
+        /// The read error.
+        source: std::io::Error,
+    },
+    /// `DIR/ensemble-spec.json` is not an ensemble spec.
+    #[error("{}: not an ensemble spec: {source}", .path.display())]
+    SpecInvalid {
+        /// The spec file.
+        path: PathBuf,
+        /// The JSON error.
+        source: serde_json::Error,
+    },
+    /// The spec is of another format version.
+    #[error("{}: format {format} (this rupture reads format {ENSEMBLE_FORMAT})", .path.display())]
+    SpecFormat {
+        /// The spec file.
+        path: PathBuf,
+        /// Its format.
+        format: u32,
+    },
+    /// The output path exists and is not a directory.
+    #[error("{}: exists and is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    /// The output directory holds another ensemble.
+    #[error(
+        "{}: holds an ensemble of {scenario} (seed {seed}, scenario hash {hash}), not of this scenario (seed {new_seed}, hash {new_hash}); choose another --out",
+        .dir.display()
+    )]
+    OtherEnsemble {
+        /// The output directory.
+        dir: PathBuf,
+        /// Its ensemble's scenario.
+        scenario: String,
+        /// Its ensemble's seed.
+        seed: u64,
+        /// Its ensemble's scenario hash.
+        hash: String,
+        /// This ensemble's seed.
+        new_seed: u64,
+        /// This ensemble's scenario hash.
+        new_hash: String,
+    },
+    /// Fewer realizations than the directory's ensemble already has.
+    #[error(
+        "{}: holds an ensemble of {old} realizations; --realizations {new} would merge fewer and rewrite its ensemble.json; pass --realizations {old} (or more), or choose another --out",
+        .dir.display()
+    )]
+    FewerRealizations {
+        /// The output directory.
+        dir: PathBuf,
+        /// Realizations it holds.
+        old: u64,
+        /// Realizations asked for.
+        new: u64,
+    },
+    /// The output directory is not empty and holds no ensemble.
+    #[error("{}: exists, is not empty and is not an ensemble directory; choose another --out", .0.display())]
+    NotAnEnsembleDir(PathBuf),
+    /// The output directory (or its parent) cannot be created.
+    #[error("{}: cannot create the output directory: {source}", .dir.display())]
+    CreateDir {
+        /// The directory.
+        dir: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// `--out` has no directory name (`/`, `..`).
+    #[error("{}: --out needs a directory name", .0.display())]
+    NoDirName(PathBuf),
+    /// A directory's lock, or what an unfinished run left in it.
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// A realization's leftovers cannot be cleared.
+    #[error(transparent)]
+    Clear(RunError),
+    /// The merge found a realization incomplete.
+    #[error("{}: realization {index} is not complete", .dir.display())]
+    Incomplete {
+        /// The realization's directory.
+        dir: PathBuf,
+        /// The realization.
+        index: u64,
+    },
+    /// A realization's avalanches.csv has another header than realization 0's.
+    #[error("{}: header {header:?} differs from realization 0's {first:?}", .path.display())]
+    CsvHeader {
+        /// The CSV file.
+        path: PathBuf,
+        /// Its header.
+        header: String,
+        /// Realization 0's header.
+        first: String,
+    },
+    /// `merge` was given no directory.
+    #[error("merge needs at least one directory")]
+    NoInputs,
+    /// Two merge inputs are not shards of one ensemble.
+    #[error(
+        "{} holds {} realizations of {} (hash {}, seed {}) but {} holds {} of {} (hash {}, seed {}): not shards of one ensemble",
+        .dir.display(), .spec.realizations, .spec.scenario, .spec.scenario_hash, .spec.seed,
+        .first.display(), .first_spec.realizations, .first_spec.scenario, .first_spec.scenario_hash, .first_spec.seed
+    )]
+    NotShards {
+        /// The input that differs.
+        dir: PathBuf,
+        /// Its spec.
+        spec: Box<EnsembleSpec>,
+        /// The first input.
+        first: PathBuf,
+        /// Its spec.
+        first_spec: Box<EnsembleSpec>,
+    },
+    /// One seed gave two different runs in two inputs.
+    #[error(
+        "realization {index}: final digest {digest} in {} but {other} elsewhere: the same seed gave different runs (different rupture versions?)",
+        .dir.display()
+    )]
+    DigestMismatch {
+        /// The realization.
+        index: u64,
+        /// Its final digest in `dir`.
+        digest: String,
+        /// The input.
+        dir: PathBuf,
+        /// The digest elsewhere.
+        other: String,
+    },
+    /// Realizations complete in none of the merge inputs.
+    #[error(
+        "{} of {total} realizations are complete in none of the inputs: {}{} (run their shards, then merge again); nothing was written",
+        .missing.len(),
+        .missing.iter().take(20).map(u64::to_string).collect::<Vec<_>>().join(", "),
+        if .missing.len() > 20 { ", …" } else { "" }
+    )]
+    Missing {
+        /// The missing realizations.
+        missing: Vec<u64>,
+        /// Realizations of the ensemble.
+        total: u64,
+    },
+    /// A figure was asked for with inconsistent options.
     #[error("{0}")]
-    Input(String),
+    Figure(#[from] FigureInputError),
+    /// The avalanches of an ensemble cannot be loaded or windowed.
+    #[error(transparent)]
+    Analysis(Box<crate::analysis::AnalysisError>),
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io {
@@ -100,11 +302,36 @@ impl EnsembleError {
     /// Process exit status: 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            EnsembleError::Input(_) => 2,
-            EnsembleError::Run { source, .. } => source.exit_code(),
+            EnsembleError::Run { source, .. } | EnsembleError::Clear(source) => source.exit_code(),
             EnsembleError::Io { .. } => 1,
+            _ => 2,
         }
     }
+}
+
+impl From<crate::analysis::AnalysisError> for EnsembleError {
+    fn from(e: crate::analysis::AnalysisError) -> Self {
+        Self::Analysis(Box::new(e))
+    }
+}
+
+/// Options of a figure command that do not fit together.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FigureInputError {
+    /// `--window` given neither once nor once per rate.
+    #[error("give one window for all three rates or one per rate (got {0})")]
+    WindowCount(usize),
+    /// `--sizes` with fewer than two sizes.
+    #[error("--sizes needs at least two lattice sizes (got {0:?})")]
+    TooFewSizes(Vec<usize>),
+    /// No avalanche of a rate falls in its window.
+    #[error("{scenario}: no avalanche in the window {window}")]
+    EmptyWindow {
+        /// The rate's scenario.
+        scenario: String,
+        /// The window, described.
+        window: String,
+    },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> EnsembleError + '_ {
@@ -133,11 +360,7 @@ pub struct Shard {
 impl Shard {
     /// Parse `I/N` with 0 ≤ I < N.
     pub fn parse(text: &str) -> Result<Self, EnsembleError> {
-        let bad = || {
-            EnsembleError::Input(format!(
-                "--shard {text:?}: expected I/N with integers 0 ≤ I < N, e.g. 0/4"
-            ))
-        };
+        let bad = || EnsembleError::Shard(text.to_string());
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let index: u64 = i.trim().parse().map_err(|_| bad())?;
         let count: u64 = n.trim().parse().map_err(|_| bad())?;
@@ -153,10 +376,13 @@ impl Shard {
         else {
             return Ok(None);
         };
-        let num = |name: &str, v: &str| {
-            v.trim().parse::<u64>().map_err(|_| {
-                EnsembleError::Input(format!("{name}={v:?} is not a non-negative integer"))
-            })
+        let num = |name: &'static str, v: &str| {
+            v.trim()
+                .parse::<u64>()
+                .map_err(|_| EnsembleError::SlurmVariable {
+                    name,
+                    value: v.to_string(),
+                })
         };
         let id = num("SLURM_ARRAY_TASK_ID", &id)?;
         let count = num("SLURM_ARRAY_TASK_COUNT", &count)?;
@@ -164,16 +390,12 @@ impl Shard {
             Some(v) => num("SLURM_ARRAY_TASK_MIN", &v)?,
             None => 0,
         };
-        let index = id.checked_sub(min).filter(|&i| i < count).ok_or_else(|| {
-            EnsembleError::Input(format!(
-                "Slurm array task {id} (min {min}) is not one of {count} tasks: use a contiguous --array=0-{} or pass --shard I/N",
-                count.saturating_sub(1)
-            ))
-        })?;
+        let index = id
+            .checked_sub(min)
+            .filter(|&i| i < count)
+            .ok_or(EnsembleError::SlurmTask { id, min, count })?;
         if count == 0 {
-            return Err(EnsembleError::Input(
-                "SLURM_ARRAY_TASK_COUNT=0: no tasks".into(),
-            ));
+            return Err(EnsembleError::SlurmNoTasks);
         }
         Ok(Some(Shard { index, count }))
     }
@@ -218,8 +440,7 @@ impl EnsembleSpec {
 
     /// The scenario of realization `index`.
     pub fn realization(&self, index: u64) -> Result<Scenario, EnsembleError> {
-        let mut s = Scenario::from_toml(&self.scenario_toml, "ensemble-spec.json")
-            .map_err(|e| EnsembleError::Input(e.to_string()))?;
+        let mut s = Scenario::from_toml(&self.scenario_toml, "ensemble-spec.json")?;
         s.scenario.seed = realization_seed(self.seed, index);
         Ok(s)
     }
@@ -227,22 +448,22 @@ impl EnsembleSpec {
     /// Read `DIR/ensemble-spec.json`.
     pub fn read(dir: &Path) -> Result<Self, EnsembleError> {
         let path = dir.join("ensemble-spec.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            EnsembleError::Input(format!(
-                "{}: {e} (is {} an ensemble directory written by `rupture ensemble`?)",
-                path.display(),
-                dir.display()
-            ))
-        })?;
-        let spec: EnsembleSpec = serde_json::from_str(&text).map_err(|e| {
-            EnsembleError::Input(format!("{}: not an ensemble spec: {e}", path.display()))
-        })?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| EnsembleError::SpecUnreadable {
+                path: path.clone(),
+                dir: dir.to_path_buf(),
+                source,
+            })?;
+        let spec: EnsembleSpec =
+            serde_json::from_str(&text).map_err(|source| EnsembleError::SpecInvalid {
+                path: path.clone(),
+                source,
+            })?;
         if spec.format != ENSEMBLE_FORMAT {
-            return Err(EnsembleError::Input(format!(
-                "{}: format {} (this rupture reads format {ENSEMBLE_FORMAT})",
-                path.display(),
-                spec.format
-            )));
+            return Err(EnsembleError::SpecFormat {
+                path,
+                format: spec.format,
+            });
         }
         Ok(spec)
     }
@@ -598,35 +819,29 @@ fn complete_summary(dir: &Path, spec: &EnsembleSpec, index: u64) -> Option<Summa
 /// Create `dir` if needed and reconcile its spec with `spec`.
 fn prepare(dir: &Path, spec: &EnsembleSpec) -> Result<(), EnsembleError> {
     if dir.exists() && !dir.is_dir() {
-        return Err(EnsembleError::Input(format!(
-            "{}: exists and is not a directory",
-            dir.display()
-        )));
+        return Err(EnsembleError::NotADirectory(dir.to_path_buf()));
     }
     if dir.join("ensemble-spec.json").exists() {
         let old = EnsembleSpec::read(dir)?;
         if !old.same_ensemble(spec) {
-            return Err(EnsembleError::Input(format!(
-                "{}: holds an ensemble of {} (seed {}, scenario hash {}), not of this scenario (seed {}, hash {}); choose another --out",
-                dir.display(),
-                old.scenario,
-                old.seed,
-                old.scenario_hash,
-                spec.seed,
-                spec.scenario_hash
-            )));
+            return Err(EnsembleError::OtherEnsemble {
+                dir: dir.to_path_buf(),
+                scenario: old.scenario,
+                seed: old.seed,
+                hash: old.scenario_hash,
+                new_seed: spec.seed,
+                new_hash: spec.scenario_hash.clone(),
+            });
         }
         if old == *spec {
             return Ok(());
         }
         if spec.realizations < old.realizations {
-            return Err(EnsembleError::Input(format!(
-                "{}: holds an ensemble of {} realizations; --realizations {} would merge fewer and rewrite its ensemble.json; pass --realizations {} (or more), or choose another --out",
-                dir.display(),
-                old.realizations,
-                spec.realizations,
-                old.realizations
-            )));
+            return Err(EnsembleError::FewerRealizations {
+                dir: dir.to_path_buf(),
+                old: old.realizations,
+                new: spec.realizations,
+            });
         }
         tracing::warn!(
             "{}: extending the ensemble from {} to {} realizations",
@@ -641,16 +856,11 @@ fn prepare(dir: &Path, spec: &EnsembleSpec) -> Result<(), EnsembleError> {
             spec.realizations
         );
     } else if dir.is_dir() && std::fs::read_dir(dir).map_err(io(dir))?.next().is_some() {
-        return Err(EnsembleError::Input(format!(
-            "{}: exists, is not empty and is not an ensemble directory; choose another --out",
-            dir.display()
-        )));
+        return Err(EnsembleError::NotAnEnsembleDir(dir.to_path_buf()));
     }
-    std::fs::create_dir_all(dir).map_err(|e| {
-        EnsembleError::Input(format!(
-            "{}: cannot create the output directory: {e}",
-            dir.display()
-        ))
+    std::fs::create_dir_all(dir).map_err(|source| EnsembleError::CreateDir {
+        dir: dir.to_path_buf(),
+        source,
     })?;
     spec.write(dir)
 }
@@ -727,16 +937,19 @@ pub fn run_ensemble(
     opts: &EnsembleOptions,
 ) -> Result<EnsembleOutcome, EnsembleError> {
     if opts.realizations == 0 {
-        return Err(EnsembleError::Input(
-            "--realizations must be ≥ 1 (got 0)".into(),
-        ));
+        return Err(EnsembleError::Zero {
+            option: "realizations",
+        });
     }
     if opts.jobs == 0 {
-        return Err(EnsembleError::Input("--jobs must be ≥ 1 (got 0)".into()));
+        return Err(EnsembleError::Zero { option: "jobs" });
     }
     scenario
         .validate()
-        .map_err(|m| EnsembleError::Input(format!("{}: {m}", scenario.scenario.name)))?;
+        .map_err(|source| EnsembleError::Invalid {
+            name: scenario.scenario.name.clone(),
+            source,
+        })?;
     let spec = EnsembleSpec::new(scenario, opts.realizations);
     let dir = &opts.out;
     prepare(dir, &spec)?;
@@ -762,7 +975,10 @@ pub fn run_ensemble(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
         .build()
-        .map_err(|e| EnsembleError::Input(format!("cannot start {} threads: {e}", opts.jobs)))?;
+        .map_err(|source| EnsembleError::Threads {
+            jobs: opts.jobs,
+            source,
+        })?;
     // Stop handing out new realizations once one cannot run at all (a bad
     // directory, a full disk): the others would fail the same way.
     let abort = AtomicBool::new(false);
@@ -827,7 +1043,7 @@ pub fn run_ensemble(
 
     // The merge: under the ensemble directory's lock, by whichever process
     // finds every realization complete (the last one to finish).
-    let _merge_lock = DirLock::wait(dir).map_err(|e| EnsembleError::Input(e.to_string()))?;
+    let _merge_lock = DirLock::wait(dir)?;
     let missing: Vec<u64> = (0..spec.realizations)
         .filter(|&i| complete_summary(dir, &spec, i).is_none())
         .collect();
@@ -858,11 +1074,9 @@ pub fn write_merged(dir: &Path, spec: &EnsembleSpec) -> Result<EnsembleReport, E
     let mut solver = String::new();
     let (mut avalanches, mut events) = (0u64, 0u64);
     for i in 0..spec.realizations {
-        let s = complete_summary(dir, spec, i).ok_or_else(|| {
-            EnsembleError::Input(format!(
-                "{}: realization {i} is not complete",
-                dir.join(realization_dir_name(i)).display()
-            ))
+        let s = complete_summary(dir, spec, i).ok_or_else(|| EnsembleError::Incomplete {
+            dir: dir.join(realization_dir_name(i)),
+            index: i,
         })?;
         solver.clone_from(&s.solver);
         if s.status == "completed" {
@@ -876,10 +1090,11 @@ pub fn write_merged(dir: &Path, spec: &EnsembleSpec) -> Result<EnsembleReport, E
                     header = Some(head.to_string());
                 }
                 Some(h) if h != head => {
-                    return Err(EnsembleError::Input(format!(
-                        "{}: header {head:?} differs from realization 0's {h:?}",
-                        path.display()
-                    )));
+                    return Err(EnsembleError::CsvHeader {
+                        path,
+                        header: head.to_string(),
+                        first: h.clone(),
+                    });
                 }
                 Some(_) => {}
             }
@@ -958,27 +1173,18 @@ fn copy_tree(from: &Path, to: &Path) -> Result<(), EnsembleError> {
 /// into `out` and write the merged outputs. Fails, naming the missing
 /// realizations, unless every realization is complete in some input.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport, EnsembleError> {
-    let first = inputs
-        .first()
-        .ok_or_else(|| EnsembleError::Input("merge needs at least one directory".into()))?;
+    let first = inputs.first().ok_or(EnsembleError::NoInputs)?;
     let spec = EnsembleSpec::read(first)?;
     let mut specs = vec![spec.clone()];
     for d in &inputs[1..] {
         let s = EnsembleSpec::read(d)?;
         if s != spec {
-            return Err(EnsembleError::Input(format!(
-                "{} holds {} realizations of {} (hash {}, seed {}) but {} holds {} of {} (hash {}, seed {}): not shards of one ensemble",
-                d.display(),
-                s.realizations,
-                s.scenario,
-                s.scenario_hash,
-                s.seed,
-                first.display(),
-                spec.realizations,
-                spec.scenario,
-                spec.scenario_hash,
-                spec.seed
-            )));
+            return Err(EnsembleError::NotShards {
+                dir: d.clone(),
+                spec: Box::new(s),
+                first: first.clone(),
+                first_spec: Box::new(spec),
+            });
         }
         specs.push(s);
     }
@@ -1004,12 +1210,12 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport, EnsembleE
             let reference = existing.as_ref().or(source.as_ref().map(|x| &x.1));
             if let Some(e) = reference {
                 if e.final_digest != s.final_digest {
-                    return Err(EnsembleError::Input(format!(
-                        "realization {i}: final digest {} in {} but {} elsewhere: the same seed gave different runs (different rupture versions?)",
-                        s.final_digest,
-                        d.display(),
-                        e.final_digest,
-                    )));
+                    return Err(EnsembleError::DigestMismatch {
+                        index: i,
+                        digest: s.final_digest,
+                        dir: d.clone(),
+                        other: e.final_digest.clone(),
+                    });
                 }
                 continue;
             }
@@ -1022,26 +1228,22 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport, EnsembleE
         }
     }
     if !missing.is_empty() {
-        let list: Vec<String> = missing.iter().take(20).map(u64::to_string).collect();
-        return Err(EnsembleError::Input(format!(
-            "{} of {} realizations are complete in none of the inputs: {}{} (run their shards, then merge again); nothing was written",
-            missing.len(),
-            spec.realizations,
-            list.join(", "),
-            if missing.len() > 20 { ", …" } else { "" }
-        )));
+        return Err(EnsembleError::Missing {
+            missing,
+            total: spec.realizations,
+        });
     }
     // A new output directory is built beside it and renamed into place at
     // the end; an existing one (of the same ensemble) gains whole
     // realizations, each renamed into place.
     let (work, _lock) = if out_exists {
         prepare(out, &spec)?;
-        let lock = DirLock::acquire(out).map_err(|e| EnsembleError::Input(e.to_string()))?;
+        let lock = DirLock::acquire(out)?;
         (out.to_path_buf(), lock)
     } else {
         let work = merge_work_dir(out)?;
         prepare(&work, &spec)?;
-        let lock = DirLock::acquire(&work).map_err(|e| EnsembleError::Input(e.to_string()))?;
+        let lock = DirLock::acquire(&work)?;
         (work, lock)
     };
     let result = (|| {
@@ -1055,7 +1257,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport, EnsembleE
             let target = work.join(&name);
             if target.exists() {
                 // Not complete (checked above): what an unfinished run left.
-                clear_realization(&target).map_err(|e| EnsembleError::Input(e.to_string()))?;
+                clear_realization(&target).map_err(EnsembleError::Clear)?;
                 std::fs::remove_dir_all(&target).map_err(io(&target))?;
             }
             std::fs::rename(&tmp, &target).map_err(io(&target))?;
@@ -1081,15 +1283,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport, EnsembleE
 /// The sibling `.NAME.rupture-merge-PID` in which a new merge output is built.
 fn merge_work_dir(out: &Path) -> Result<PathBuf, EnsembleError> {
     let abs = std::path::absolute(out).map_err(io(out))?;
-    let name = abs.file_name().ok_or_else(|| {
-        EnsembleError::Input(format!("{}: --out needs a directory name", out.display()))
-    })?;
+    let name = abs
+        .file_name()
+        .ok_or_else(|| EnsembleError::NoDirName(out.to_path_buf()))?;
     let parent = abs.parent().unwrap_or(Path::new("/"));
-    std::fs::create_dir_all(parent).map_err(|e| {
-        EnsembleError::Input(format!(
-            "{}: cannot create the output directory: {e}",
-            parent.display()
-        ))
+    std::fs::create_dir_all(parent).map_err(|source| EnsembleError::CreateDir {
+        dir: parent.to_path_buf(),
+        source,
     })?;
     let mut n = std::ffi::OsString::from(".");
     n.push(name);

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::analysis::{self, AvalancheSet, StatsOptions, Window};
-use crate::ensemble::{EnsembleError, EnsembleOptions, run_ensemble};
+use crate::ensemble::{EnsembleError, EnsembleOptions, FigureInputError, run_ensemble};
 use crate::output::fs::write_atomic;
 use crate::scenario::Scenario;
 use crate::stats::window::WindowKind;
@@ -140,10 +140,7 @@ impl std::fmt::Display for InjectionRateFigure {
 /// Run (or reuse) the three ensembles and write `injection_rate.png` and `injection_rate.json`.
 pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure, EnsembleError> {
     if !(opts.windows.len() == 1 || opts.windows.len() == INJECTION_RATES.len()) {
-        return Err(EnsembleError::Input(format!(
-            "give one window for all three rates or one per rate (got {})",
-            opts.windows.len()
-        )));
+        return Err(FigureInputError::WindowCount(opts.windows.len()).into());
     }
     let stats_opts = StatsOptions {
         bootstrap: opts.bootstrap,
@@ -155,25 +152,22 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
     let mut bins = Vec::new();
     for (k, (name, increment)) in INJECTION_RATES.into_iter().enumerate() {
         let window = opts.windows[k.min(opts.windows.len() - 1)];
-        let scenario =
-            Scenario::load(name, &opts.sets).map_err(|e| EnsembleError::Input(e.to_string()))?;
+        let scenario = Scenario::load(name, &opts.sets)?;
         let dir = opts.out.join(name);
         let mut set =
             ensemble_avalanches(&scenario, &dir, opts.realizations, opts.jobs, opts.progress)?;
         if let Some(kind) = opts.rule {
-            set = analysis::apply_window_rule(&set, &dir, kind)
-                .map_err(|e| EnsembleError::Input(e.to_string()))?
-                .0;
+            set = analysis::apply_window_rule(&set, &dir, kind)?.0;
         }
         let [sizes, _, _] = analysis::quantities(&set, &window);
         if sizes.is_empty() {
-            return Err(EnsembleError::Input(format!(
-                "{name}: no avalanche in the window {}",
-                analysis::describe_window(&window)
-            )));
+            return Err(FigureInputError::EmptyWindow {
+                scenario: name.to_string(),
+                window: analysis::describe_window(&window),
+            }
+            .into());
         }
-        let q = analysis::analyse_quantity("size", &sizes, &stats_opts)
-            .map_err(|e| EnsembleError::Input(e.to_string()))?;
+        let q = analysis::analyse_quantity("size", &sizes, &stats_opts)?;
         let plausible = q
             .goodness_of_fit
             .as_ref()
@@ -439,8 +433,7 @@ fn windowed_sizes(
     dir: &Path,
     rule: WindowKind,
 ) -> Result<(Vec<Vec<u64>>, usize), EnsembleError> {
-    let (kept, windows) = analysis::apply_window_rule(set, dir, rule)
-        .map_err(|e| EnsembleError::Input(e.to_string()))?;
+    let (kept, windows) = analysis::apply_window_rule(set, dir, rule)?;
     let total = set.realizations + set.failed.len() as u64;
     let mut by: std::collections::BTreeMap<u64, Vec<u64>> = (0..total)
         .filter(|r| !set.failed.contains(r))
@@ -463,10 +456,7 @@ fn windowed_sizes(
 /// ([`crate::stats::moment_scaling`], bootstrap over realizations).
 pub fn finite_size(opts: &FiniteSizeOptions) -> Result<FiniteSizeFigure, EnsembleError> {
     if opts.sizes.len() < 2 {
-        return Err(EnsembleError::Input(format!(
-            "--sizes needs at least two lattice sizes (got {:?})",
-            opts.sizes
-        )));
+        return Err(FigureInputError::TooFewSizes(opts.sizes.clone()).into());
     }
     let mut rates = Vec::new();
     for (name, increment) in FINITE_SIZE_RATES {
@@ -549,7 +539,7 @@ pub fn scaled_scenario(
         format!("lattice.ny={size}"),
         format!("drive.increment={:e}", scaled_increment(increment, size)),
     ]);
-    Scenario::load(name, &all).map_err(|e| EnsembleError::Input(e.to_string()))
+    Ok(Scenario::load(name, &all)?)
 }
 
 /// `finite_size.png`: log10(s^τ P(s)) against log10(s/L^D), one curve per
@@ -613,5 +603,5 @@ fn ensemble_avalanches(
         progress,
     };
     run_ensemble(scenario, &ens)?;
-    AvalancheSet::from_ensemble(dir).map_err(|e| EnsembleError::Input(e.to_string()))
+    Ok(AvalancheSet::from_ensemble(dir)?)
 }

@@ -23,9 +23,49 @@ use std::process::Command;
 /// Errors of writing and submitting Slurm jobs (exit 2 for bad input, 1 when `sbatch` fails).
 #[derive(Debug, thiserror::Error)]
 pub enum SlurmError {
-    /// A bad flag value or an existing script file.
-    #[error("{0}")]
-    Input(String),
+    /// `--time` is not a Slurm time limit.
+    #[error(
+        "--time {0:?}: expected a Slurm time limit: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (digits only), or UNLIMITED"
+    )]
+    Time(String),
+    /// `--mem` is not a Slurm memory size.
+    #[error(
+        "--mem {0:?}: expected a whole number of megabytes or one with a unit K, M, G or T, e.g. 500M or 4G"
+    )]
+    Mem(String),
+    /// `--partition` or `--account` is not a Slurm name.
+    #[error(
+        "{flag} {value:?}: expected a name of letters, digits, '_', '.' and '-'{}",
+        if *.commas { " (several separated by commas)" } else { "" }
+    )]
+    Name {
+        /// The flag.
+        flag: &'static str,
+        /// Its value.
+        value: String,
+        /// Whether several names separated by commas are allowed.
+        commas: bool,
+    },
+    /// A count is 0.
+    #[error("--shards, --realizations and --jobs must be ≥ 1")]
+    ZeroCount,
+    /// `--out` is not valid UTF-8.
+    #[error("--out {}: not valid UTF-8, which a Slurm script cannot name", .0.display())]
+    OutNotUtf8(PathBuf),
+    /// `--out` is relative.
+    #[error("--out {0}: the scripts need an absolute path")]
+    OutRelative(String),
+    /// `--out` holds characters `#SBATCH --output` cannot.
+    #[error(
+        "--out {0:?}: Slurm's #SBATCH --output cannot hold a path with whitespace, quotes, backslashes or '%'; choose another folder"
+    )]
+    OutUnquotable(String),
+    /// The script path is a directory.
+    #[error("{}: is a directory, not a script file", .0.display())]
+    ScriptIsDir(PathBuf),
+    /// The script exists and `--force` was not given.
+    #[error("{} exists: not overwriting it (pass --force to replace the script)", .0.display())]
+    ScriptExists(PathBuf),
     /// A script or folder could not be written.
     #[error("{path}: {message}")]
     Io {
@@ -77,8 +117,8 @@ impl SlurmError {
     /// Process exit status: 2 for bad input, 1 when sbatch is missing or fails.
     pub fn exit_code(&self) -> u8 {
         match self {
-            SlurmError::Input(_) | SlurmError::Io { .. } => 2,
             SlurmError::Spawn { .. } | SlurmError::Sbatch { .. } | SlurmError::JobId { .. } => 1,
+            _ => 2,
         }
     }
 }
@@ -102,16 +142,12 @@ impl Resources {
         if let Some(t) = &self.time
             && !valid_time(t)
         {
-            return Err(SlurmError::Input(format!(
-                "--time {t:?}: expected a Slurm time limit: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (digits only), or UNLIMITED"
-            )));
+            return Err(SlurmError::Time(t.clone()));
         }
         if let Some(m) = &self.mem
             && !valid_mem(m)
         {
-            return Err(SlurmError::Input(format!(
-                "--mem {m:?}: expected a whole number of megabytes or one with a unit K, M, G or T, e.g. 500M or 4G"
-            )));
+            return Err(SlurmError::Mem(m.clone()));
         }
         for (flag, value, commas) in [
             ("--partition", &self.partition, true),
@@ -120,14 +156,11 @@ impl Resources {
             if let Some(v) = value
                 && !valid_name(v, commas)
             {
-                return Err(SlurmError::Input(format!(
-                    "{flag} {v:?}: expected a name of letters, digits, '_', '.' and '-'{}",
-                    if commas {
-                        " (several separated by commas)"
-                    } else {
-                        ""
-                    }
-                )));
+                return Err(SlurmError::Name {
+                    flag,
+                    value: v.clone(),
+                    commas,
+                });
             }
         }
         Ok(())
@@ -218,29 +251,21 @@ impl ArrayJob {
     /// (absolute) that an `#SBATCH --output` line can hold.
     pub fn validate(&self) -> Result<(), SlurmError> {
         if self.shards == 0 || self.realizations == 0 || self.jobs == 0 {
-            return Err(SlurmError::Input(
-                "--shards, --realizations and --jobs must be ≥ 1".into(),
-            ));
+            return Err(SlurmError::ZeroCount);
         }
         self.resources.validate()?;
-        let out = self.out.to_str().ok_or_else(|| {
-            SlurmError::Input(format!(
-                "--out {}: not valid UTF-8, which a Slurm script cannot name",
-                self.out.display()
-            ))
-        })?;
+        let out = self
+            .out
+            .to_str()
+            .ok_or_else(|| SlurmError::OutNotUtf8(self.out.clone()))?;
         if !self.out.is_absolute() {
-            return Err(SlurmError::Input(format!(
-                "--out {out}: the scripts need an absolute path"
-            )));
+            return Err(SlurmError::OutRelative(out.to_string()));
         }
         if out
             .chars()
             .any(|c| c.is_whitespace() || matches!(c, '%' | '\'' | '"' | '\\'))
         {
-            return Err(SlurmError::Input(format!(
-                "--out {out:?}: Slurm's #SBATCH --output cannot hold a path with whitespace, quotes, backslashes or '%'; choose another folder"
-            )));
+            return Err(SlurmError::OutUnquotable(out.to_string()));
         }
         Ok(())
     }
@@ -373,16 +398,10 @@ pub fn write_scripts(job: &ArrayJob, file: &Path, force: bool) -> Result<Scripts
     };
     for f in [&scripts.array, &scripts.merge] {
         if f.is_dir() {
-            return Err(SlurmError::Input(format!(
-                "{}: is a directory, not a script file",
-                f.display()
-            )));
+            return Err(SlurmError::ScriptIsDir(f.to_path_buf()));
         }
         if f.exists() && !force {
-            return Err(SlurmError::Input(format!(
-                "{} exists: not overwriting it (pass --force to replace the script)",
-                f.display()
-            )));
+            return Err(SlurmError::ScriptExists(f.to_path_buf()));
         }
     }
     let io = |path: &Path| {
