@@ -252,3 +252,56 @@ fn multi_branch_laws_run_through_their_branches() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// Paper Fig. 19: the debonding front "alternates periods of fast growth
+/// with periods of slow down". On `beam_fig19_low` the front speed (F1 of
+/// `solvers::beam::front`, windows of T_f/12) has at least two maxima and
+/// two minima, each minimum at least 15 % below the maxima beside it, and
+/// the turns are the same when the mesh and the time step are both halved
+/// (400 → 800 elements, Δt 10 → 5 µs): they are the physics, not the
+/// element-release staircase (whose steps are h/Δt-quantized). Measured
+/// (docs/results.md): minima 21–28 % below the maxima at every refinement
+/// up to 1600 elements and Δt = 2.5 µs; turn times agree to one grid step
+/// (w/2 = 0.26 ms), and the test allows one window w.
+#[test]
+fn fig19_front_speed_alternates_and_converges() {
+    use rupture::solvers::beam::front::{
+        TurnKind, front_speed, release_points, speed_turns, window_for,
+    };
+    let window = window_for(1.0, 1.0e6);
+    let turns_of = |sets: &[&str]| {
+        let ticks = run(common::builtin_with("beam_fig19_low", sets));
+        let releases = release_points(ticks.iter().map(|r| (r.time, r.observables[0])));
+        let speed = front_speed(&releases, window);
+        let largest = speed.iter().map(|p| p.1).fold(0.0, f64::max);
+        speed_turns(&speed, 6, 0.02 * largest)
+    };
+    let coarse = turns_of(&[]);
+    let fine = turns_of(&["beam.elements=800", "time.dt=5e-6"]);
+    for turns in [&coarse, &fine] {
+        let count = |k| turns.iter().filter(|t| t.kind == k).count();
+        assert!(
+            count(TurnKind::Fast) >= 2 && count(TurnKind::Slow) >= 2,
+            "{turns:?}"
+        );
+        for (i, t) in turns.iter().enumerate() {
+            if t.kind != TurnKind::Slow {
+                continue;
+            }
+            for n in [i.checked_sub(1), Some(i + 1)].into_iter().flatten() {
+                if let Some(f) = turns.get(n).filter(|f| f.kind == TurnKind::Fast) {
+                    assert!(t.speed < 0.85 * f.speed, "{t:?} next to {f:?}");
+                }
+            }
+        }
+    }
+    assert_eq!(coarse.len(), fine.len(), "{coarse:?}\n{fine:?}");
+    for (c, f) in coarse.iter().zip(&fine) {
+        assert_eq!(c.kind, f.kind);
+        assert!((c.time - f.time).abs() <= window, "{c:?} vs {f:?}");
+        assert!(
+            (c.speed - f.speed).abs() <= 0.05 * c.speed,
+            "{c:?} vs {f:?}"
+        );
+    }
+}

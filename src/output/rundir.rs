@@ -56,6 +56,8 @@ pub const RUN_FILES: &[&str] = &[
     "profiles.csv",
     "crack_length.png",
     "profiles.png",
+    "front_speed.csv",
+    "front_speed.png",
     "tip.csv",
     "cmod.png",
     "mouth_pressure.png",

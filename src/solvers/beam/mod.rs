@@ -24,6 +24,7 @@
 
 pub mod config;
 pub mod element;
+pub mod front;
 
 use rand_pcg::Pcg64;
 
@@ -389,12 +390,15 @@ impl crate::output::ModelOutput for Beam {
     }
 }
 
-/// Write `crack_length.png` (interface vs time) and `profiles.png` (v(x) at
-/// the stations, read back from `profiles.csv`) into a beam run directory.
+/// Write `crack_length.png` (interface vs time), the front speed over
+/// windows of `window` s (`front_speed.csv`, `front_speed.png`; see
+/// [`front`]) and `profiles.png` (v(x) at the stations, read back from
+/// `profiles.csv`) into a beam run directory.
 pub fn write_figures(
     dir: &std::path::Path,
     name: &str,
     rows: &[(f64, f64, Vec<f64>)],
+    window: f64,
 ) -> Result<(), crate::output::FigureError> {
     use crate::output::plot::{Band, Series, plot_series, plot_series_with_bands};
     let crack = Series {
@@ -410,6 +414,7 @@ pub fn write_figures(
         "time (s)",
         "x_i (m)",
     )?;
+    write_front_speed(dir, name, rows, window)?;
     let text = std::fs::read_to_string(dir.join("profiles.csv")).unwrap_or_default();
     let mut series: Vec<Series> = Vec::new();
     let mut times: Vec<f64> = Vec::new();
@@ -458,6 +463,59 @@ pub fn write_figures(
         "v (m)",
     )
     .map_err(crate::output::FigureError::from)
+}
+
+/// `front_speed.csv` (time, speed) and `front_speed.png`, with the turns
+/// of the speed (fast growth, slow-down) listed in the CSV's last column;
+/// nothing when fewer than two bonds released.
+fn write_front_speed(
+    dir: &std::path::Path,
+    name: &str,
+    rows: &[(f64, f64, Vec<f64>)],
+    window: f64,
+) -> Result<(), crate::output::FigureError> {
+    use crate::output::plot::{Series, plot_series};
+    let releases = front::release_points(rows.iter().map(|r| (r.0, r.2[0])));
+    let speed = front::front_speed(&releases, window);
+    if speed.len() < 2 {
+        tracing::info!("front_speed.png not written: fewer than two speed samples");
+        return Ok(());
+    }
+    // Turns: extreme within ±T_f/4 (6 grid points of w/2 = T_f/24), 2 % of
+    // the largest speed above (below) both ends of that neighbourhood.
+    let largest = speed.iter().map(|p| p.1).fold(0.0, f64::max);
+    let turns = front::speed_turns(&speed, 6, 0.02 * largest);
+    let mut csv = String::from("time,front_speed,turn\n");
+    for &(t, v) in &speed {
+        let turn = match turns.iter().find(|x| x.time == t).map(|x| x.kind) {
+            Some(front::TurnKind::Fast) => "fast",
+            Some(front::TurnKind::Slow) => "slow",
+            None => "",
+        };
+        csv += &format!("{t},{v},{turn}\n");
+    }
+    let path = dir.join("front_speed.csv");
+    crate::output::fs::write_atomic(&path, csv.as_bytes())?;
+    let line = Series {
+        name: format!("dx_i/dt over {:.3} ms", window * 1e3),
+        points: speed,
+        dashed: false,
+        color: 0,
+    };
+    let marks = Series {
+        name: "turns (fast / slow)".into(),
+        points: turns.iter().map(|t| (t.time, t.speed)).collect(),
+        dashed: true,
+        color: 1,
+    };
+    plot_series(
+        &dir.join("front_speed.png"),
+        &[line, marks],
+        &format!("{name}: front speed"),
+        "time (s)",
+        "front speed (m/s)",
+    )?;
+    Ok(())
 }
 
 /// Beam bytes per element (see [`crate::resources`]).
@@ -559,7 +617,8 @@ impl crate::solvers::Solver for BeamSetup {
         scenario_name: &str,
         series: crate::solvers::SeriesFigures<'_>,
     ) -> Result<(), crate::output::FigureError> {
-        write_figures(dir, scenario_name, series.rows)
+        let window = front::window_for(self.beam.rho_a, self.beam.foundation_stiffness);
+        write_figures(dir, scenario_name, series.rows, window)
     }
 
     fn memory_estimate(&self) -> crate::solvers::MemoryEstimate {
