@@ -3,10 +3,14 @@
 #
 #   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|fbm|runs|counts]...
 #
-# Sections (default: lattice, ensemble, fbm, runs; `counts` only when asked for):
+# Sections (default: lattice, default, ensemble, fbm, runs; `counts` only when asked for):
 #   lattice   `rupture bench lattice --ticks 10 --repeat 3` at L = 16, 32, 64
 #             (policy `all` and `extremal`) and L = 128 (`all`, --repeat 1
 #             --no-baseline)                                  ≈ 15 min
+#   default   the default run's own case (lattice_flux_dynamic is
+#             lattice_flux_smoke at L = 64, 120 ticks, dynamic) through
+#             `rupture bench lattice`, against the quasi-static twin of
+#             the same case                                   ≈ 2 min
 #   ensemble  `rupture bench ensemble` on the three Fig. 1 scenarios,
 #             8 realizations, 1 and 2 workers                 ≈ 5 min
 #   fbm       `rupture bench fbm` at 10⁶ and 10⁷ fibers (the run's log,
@@ -29,12 +33,12 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --quick) quick=1; shift ;;
         --only) sections+=("$2"); shift 2 ;;
-        *) echo "unknown argument $1 (valid: --quick, --only lattice|ensemble|fbm|runs|counts)" >&2; exit 2 ;;
+        *) echo "unknown argument $1 (valid: --quick, --only lattice|default|ensemble|fbm|runs|counts)" >&2; exit 2 ;;
     esac
 done
-[ ${#sections[@]} -gt 0 ] || sections=(lattice ensemble fbm runs)
+[ ${#sections[@]} -gt 0 ] || sections=(lattice default ensemble fbm runs)
 for s in "${sections[@]}"; do
-    case "$s" in lattice|ensemble|fbm|runs|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
+    case "$s" in lattice|default|ensemble|fbm|runs|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
 done
 command -v python3 >/dev/null || { echo "python3 is not installed" >&2; exit 2; }
 
@@ -68,6 +72,19 @@ if sys.argv[1] == "lattice":
         f(b["cpu_iteration_over_solve"], 2),
         f(b["speedup"], 1),
         f"{p['certified']} of {p['low_rank_solves']}",
+    ]
+elif sys.argv[1] == "default":
+    p = b["profile_incremental"]
+    n = p["solves"]
+    cells = [
+        sys.argv[2],
+        str(n),
+        f"{p['certified']} of {p['low_rank_solves']}",
+        str(p["refinement_steps"]),
+        f(b["iteration_ms_incremental"], 2),
+        f(1e3 * p["check_s"] / n, 2),
+        f(b["solve_ms"], 2),
+        f(b["iteration_over_solve"], 2),
     ]
 elif sys.argv[1] == "fbm":
     cells = [
@@ -124,6 +141,19 @@ if wanted lattice; then
         done
         lattice_row all --size 128 --ticks 10 --repeat 1 --no-baseline
     fi
+    echo
+fi
+
+if wanted default; then
+    echo "### The default run's case in rupture bench lattice"
+    echo
+    echo "| analysis | solves | low-rank solves certified | refinement steps | incremental ms/solve | of which checks and refinement | one solve, ms | incremental / one solve |"
+    echo "|---|---|---|---|---|---|---|---|"
+    if [ $quick = 1 ]; then size=8 ticks=4; else size=64 ticks=120; fi
+    for analysis in dynamic quasistatic; do
+        last_json "$exe" bench lattice --size $size --ticks $ticks --no-baseline \
+            --set "lattice.analysis=\"$analysis\"" | python3 "$tmp/row.py" default "$analysis"
+    done
     echo
 fi
 
