@@ -114,7 +114,7 @@ impl From<crate::ensemble::EnsembleError> for AnalysisError {
 const REFERENCE_MAX_SIZE: u64 = 2000;
 
 /// One avalanche: a drive tick with at least one rupture.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Avalanche {
     /// Realization index (0 for a single run).
     pub realization: u64,
@@ -147,6 +147,10 @@ pub struct AvalancheSet {
     pub avalanches: Vec<Avalanche>,
     /// True when a log is damaged or unfinished (its readable part is used).
     pub partial: bool,
+    /// `(realization, tick)` of the last tick of every run that ended in
+    /// total collapse (end reason `collapse`: no intact element carries
+    /// load), which `--exclude-final` drops ([`AvalancheSet::exclude_final`]).
+    pub collapses: Vec<(u64, u64)>,
 }
 
 impl AvalancheSet {
@@ -173,7 +177,32 @@ impl AvalancheSet {
             failed: Vec::new(),
             avalanches,
             partial: !contents.is_complete(),
+            collapses: contents
+                .end
+                .as_ref()
+                .filter(|e| e.reason == crate::kernel::EndReason::Collapse)
+                .map(|e| (0, e.ticks))
+                .into_iter()
+                .collect(),
         }
+    }
+
+    /// The set without its final total-collapse avalanches, and those
+    /// dropped. A run's final avalanche is dropped when the run ended in
+    /// total collapse (its log's end frame, or its `end_reason` in an
+    /// ensemble's `ensemble.json`, is `collapse`) and the avalanche is at
+    /// the run's last tick: the burst that broke the last intact elements
+    /// (a fiber bundle's final avalanche, which holds a finite fraction of
+    /// the system and is no sample of the avalanche law). Nothing else is
+    /// dropped, whatever its size; a run that ended otherwise keeps all.
+    pub fn exclude_final(mut self) -> (Self, Vec<Avalanche>) {
+        let finals = std::mem::take(&mut self.collapses);
+        let (dropped, kept) = self
+            .avalanches
+            .into_iter()
+            .partition(|a| finals.contains(&(a.realization, a.tick)));
+        self.avalanches = kept;
+        (self, dropped)
     }
 
     /// The avalanches of an ensemble directory (its merged `avalanches.csv`).
@@ -253,6 +282,7 @@ impl AvalancheSet {
                 ),
             });
         }
+        let collapses = collapsed_realizations(dir)?;
         Ok(AvalancheSet {
             scenario: spec.scenario.clone(),
             model,
@@ -261,6 +291,7 @@ impl AvalancheSet {
             failed,
             avalanches,
             partial: false,
+            collapses,
         })
     }
 
@@ -305,6 +336,29 @@ fn failed_realizations(dir: &Path) -> Result<Vec<u64>, AnalysisError> {
         .as_array()
         .and_then(|a| a.iter().map(|x| x.as_u64()).collect::<Option<Vec<u64>>>())
         .ok_or_else(|| content("no 'failed' list of realization indices".into()))
+}
+
+/// `(realization, last tick)` of the members of an ensemble's
+/// `ensemble.json` whose `end_reason` is `collapse`.
+fn collapsed_realizations(dir: &Path) -> Result<Vec<(u64, u64)>, AnalysisError> {
+    let path = dir.join("ensemble.json");
+    let text = read_merged(
+        &path,
+        "an ensemble directory is read after its merge, which writes it",
+    )?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| AnalysisError::Content {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    })?;
+    Ok(v["members"]
+        .as_array()
+        .map(|ms| {
+            ms.iter()
+                .filter(|m| m["end_reason"] == "collapse")
+                .filter_map(|m| Some((m["index"].as_u64()?, m["ticks"].as_u64()?)))
+                .collect()
+        })
+        .unwrap_or_default())
 }
 
 /// An inclusive tick range and/or load range; open ends are unbounded.
@@ -471,6 +525,10 @@ pub struct StatsReport {
     pub rule: Option<RuleWindows>,
     /// True when the log is damaged or unfinished (statistics of its readable part).
     pub partial_log: bool,
+    /// The final total-collapse avalanches left out by `--exclude-final`
+    /// (`None` without it; empty when no run ended in collapse).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excluded_final: Option<Vec<Avalanche>>,
 }
 
 /// Sizes, durations and waiting times of the avalanches in `window`.
@@ -600,6 +658,7 @@ pub fn statistics(
         reference,
         rule: None,
         partial_log: set.partial,
+        excluded_final: None,
     })
 }
 
@@ -812,15 +871,19 @@ pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, An
         .as_ref()
         .map(|r| (r.name.as_str(), r.points.as_slice()));
     let title = format!("{} ({})", report.scenario, report.model);
-    crate::output::plot::plot_size_distribution(
-        &dir.join("size_distribution.png"),
-        &report.sizes.bins,
-        report.sizes.fit.as_ref(),
-        reference,
-        &title,
-    )
-    .map_err(|e| failed("size_distribution.png")(&e))?;
-    written.push("size_distribution.png".into());
+    if let Some(why) = degenerate(report.sizes.bins.len(), "log bin") {
+        skip_figure(dir, "size_distribution.png", &why);
+    } else {
+        crate::output::plot::plot_size_distribution(
+            &dir.join("size_distribution.png"),
+            &report.sizes.bins,
+            report.sizes.fit.as_ref(),
+            reference,
+            &title,
+        )
+        .map_err(|e| failed("size_distribution.png")(&e))?;
+        written.push("size_distribution.png".into());
+    }
     for (q, file, x_desc) in [
         (&report.sizes, "size_ccdf.png", "avalanche size s"),
         (
@@ -834,7 +897,8 @@ pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, An
             "waiting time τ (ticks)",
         ),
     ] {
-        if q.ccdf.is_empty() {
+        if let Some(why) = degenerate(q.ccdf.len(), "distinct value") {
+            skip_figure(dir, file, &why);
             continue;
         }
         crate::output::plot::plot_ccdf(&dir.join(file), &q.ccdf, q.fit.as_ref(), &title, x_desc)
@@ -842,6 +906,28 @@ pub fn write_outputs(report: &StatsReport, dir: &Path) -> Result<Vec<String>, An
         written.push(file.into());
     }
     Ok(written)
+}
+
+/// Why a figure of `points` points (bins, distinct values) would say
+/// nothing: fewer than two of them. `None` when it is worth drawing.
+fn degenerate(points: usize, what: &str) -> Option<String> {
+    match points {
+        0 => Some(format!("no {what}s")),
+        1 => Some(format!("a single {what}")),
+        _ => None,
+    }
+}
+
+/// Leave the degenerate figure `file` out, with a log line saying why, and
+/// remove the one an earlier `stats` wrote there (it described other data).
+fn skip_figure(dir: &Path, file: &str, why: &str) {
+    tracing::warn!("{file} not drawn: {why}, nothing to plot");
+    let path = dir.join(file);
+    if path.is_file()
+        && let Err(e) = std::fs::remove_file(&path)
+    {
+        tracing::warn!("{}: stale figure not removed: {e}", path.display());
+    }
 }
 
 /// One line per fitted quantity.
@@ -945,6 +1031,16 @@ impl StatsReport {
             t += &r.text();
             t.push('\n');
         }
+        if let Some(ex) = &self.excluded_final {
+            let sizes: Vec<u64> = ex.iter().map(|a| a.size).collect();
+            t += &match sizes.as_slice() {
+                [] => "--exclude-final: no run ended in total collapse; nothing left out\n".into(),
+                _ => format!(
+                    "--exclude-final: left out {} final collapse avalanche(s), sizes {sizes:?}\n",
+                    sizes.len()
+                ),
+            };
+        }
         for q in [&self.sizes, &self.durations, &self.waiting_times] {
             t += &quantity_text(q);
             t.push('\n');
@@ -1024,6 +1120,7 @@ mod tests {
                 avalanche(1, 4, 0.2, 1),
             ],
             partial: false,
+            collapses: vec![(0, 9)],
         };
         let [s, d, w] = quantities(&set, &Window::default());
         assert_eq!(s, vec![3, 1, 2, 4, 1]);
@@ -1033,5 +1130,13 @@ mod tests {
         let [s, _, w] = quantities(&set, &window);
         assert_eq!(s, vec![1, 2, 1]);
         assert_eq!(w, vec![4]);
+        // --exclude-final drops realization 0's last-tick avalanche (its run
+        // ended in collapse at tick 9) and nothing of realization 1.
+        let (kept, dropped) = set.exclude_final();
+        assert_eq!(dropped, vec![avalanche(0, 9, 0.3, 2)]);
+        let [s, _, w] = quantities(&kept, &Window::default());
+        assert_eq!(s, vec![3, 1, 4, 1]);
+        assert_eq!(w, vec![3, 3]);
+        assert!(kept.collapses.is_empty());
     }
 }

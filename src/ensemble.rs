@@ -932,6 +932,20 @@ pub fn write_merged(dir: &Path, spec: &EnsembleSpec) -> Result<EnsembleReport, E
         csv = "realization\n".into();
     }
     let csv_path = dir.join("avalanches.csv");
+    let mut columns = vec![crate::output::columns::Column::new(
+        "realization",
+        "1",
+        "index of the realization (its directory rNNNNN)",
+    )];
+    if let Some(head) = &header {
+        let observables: Vec<String> = head.split(',').skip(6).map(str::to_string).collect();
+        columns.extend(crate::output::columns::avalanche_columns(
+            &report.solver,
+            &observables,
+        ));
+    }
+    crate::output::columns::write_sidecar(&csv_path, &report.solver, &columns)
+        .map_err(run_io(&csv_path))?;
     write_atomic(&csv_path, csv.as_bytes()).map_err(run_io(&csv_path))?;
     let json_path = dir.join("ensemble.json");
     let json = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";

@@ -705,11 +705,7 @@ pub fn columns_json(table: &Table) -> Vec<u8> {
     text.into_bytes()
 }
 
-/// The sidecar of a CSV output: `<stem>.columns.json` beside it.
-pub fn sidecar_of(path: &Path) -> PathBuf {
-    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
-    path.with_file_name(format!("{stem}.columns.json"))
-}
+pub use crate::output::columns::sidecar_of;
 
 /// Check the outputs before anything is read or written: not the input log
 /// `log`, not a directory, known formats, existing directories, distinct

@@ -576,6 +576,7 @@ fn write_finite_size(out: &Path, figure: &FiniteSizeFigure) -> Result<(), Ensemb
                     .collect(),
                 dashed: r == 1,
                 color: k,
+                marker: crate::output::plot::Marker::None,
             });
         }
     }

@@ -250,6 +250,7 @@ fn write_run_into(
     let mut files = RunFiles::create(
         work,
         RunFilesSpec {
+            model: sim.handler.model().to_string(),
             observable_names: sim.handler.observable_names(),
             progress: opts.progress,
             planned_ticks: sim.scenario.drive().planned_ticks(),
@@ -325,7 +326,15 @@ fn write_series_and_figures(
         }
     };
     let full = sim.handler.series_with_tick_and_load();
-    write_series(dir, name, &names, full, rows, twin.as_deref())?;
+    write_series(
+        dir,
+        sim.handler.model(),
+        name,
+        &names,
+        full,
+        rows,
+        twin.as_deref(),
+    )?;
     if !figures {
         return Ok(());
     }

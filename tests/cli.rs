@@ -1261,3 +1261,125 @@ fn stats_window_applies_the_rule_from_the_run_probes() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("probes.csv"), "{}", text(&o));
 }
+
+/// `stats --exclude-final` leaves out exactly the avalanche at the last tick
+/// of a run that ended in total collapse, and a figure of a single distinct
+/// value (every fiber-bundle tick ruptures, so every waiting time is 1) is
+/// not drawn but named in a log line.
+#[test]
+fn stats_exclude_final_drops_the_collapse_and_skips_degenerate_figures() {
+    let dir = tmp("exclude-final");
+    let run = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "fbm_local",
+        "--out",
+        s(&run),
+        "--set",
+        "fiber_bundle.fibers=2000",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["end_reason"], "collapse");
+    let csv = std::fs::read_to_string(run.join("avalanches.csv")).unwrap();
+    let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+    let (last_tick, last_size) = (
+        last[1].parse::<u64>().unwrap(),
+        last[4].parse::<u64>().unwrap(),
+    );
+    assert_eq!(last_tick, summary["ticks"].as_u64().unwrap());
+    let stats = |extra: &[&str]| {
+        let mut args = vec!["stats", s(&run), "--bootstrap", "0", "--quiet"];
+        args.extend_from_slice(extra);
+        let o = rupture(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("stats.json")).unwrap())
+                .unwrap();
+        (o, v)
+    };
+    let (o, all) = stats(&[]);
+    assert!(all.get("excluded_final").is_none());
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("waiting_ccdf.png not drawn: a single distinct value"),
+        "{}",
+        text(&o)
+    );
+    assert!(!run.join("waiting_ccdf.png").exists());
+    assert!(run.join("size_ccdf.png").is_file());
+    let (o, ex) = stats(&["--exclude-final"]);
+    let dropped = ex["excluded_final"].as_array().unwrap();
+    assert_eq!(dropped.len(), 1, "{}", text(&o));
+    assert_eq!(dropped[0]["tick"].as_u64(), Some(last_tick));
+    assert_eq!(dropped[0]["size"].as_u64(), Some(last_size));
+    let n = |v: &serde_json::Value| v["sizes"]["summary"]["count"].as_u64().unwrap();
+    assert_eq!(n(&ex), n(&all) - 1);
+    assert!(ex["sizes"]["summary"]["max"].as_u64().unwrap() < last_size);
+}
+
+/// `--quiet` is accepted wherever progress is shown: run (also with
+/// --resume), stats, ensemble and both figures.
+#[test]
+fn quiet_is_accepted_by_every_command_with_progress() {
+    let dir = tmp("quiet");
+    let run = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "fbm_local",
+        "--set",
+        "fiber_bundle.fibers=300",
+        "--out",
+        s(&run),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = rupture(&["run", "--resume", s(&run), "--quiet"]);
+    assert!(text(&o).contains("the run is complete"), "{}", text(&o));
+    let o = rupture(&["stats", s(&run), "--bootstrap", "0", "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let ens = dir.join("ens");
+    let o = rupture(&[
+        "ensemble",
+        "fbm_local",
+        "--realizations",
+        "2",
+        "--set",
+        "fiber_bundle.fibers=300",
+        "--out",
+        s(&ens),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = rupture(&[
+        "stats",
+        s(&ens),
+        "--bootstrap",
+        "0",
+        "--quiet",
+        "--exclude-final",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("left out 2 final collapse avalanche(s)"),
+        "{}",
+        text(&o)
+    );
+    // The figures: parsed with --quiet, stopped by a bad --jobs before any run.
+    for fig in ["injection-rate", "finite-size"] {
+        let o = rupture(&[
+            "figure",
+            fig,
+            "--quiet",
+            "--jobs",
+            "0",
+            "--out",
+            s(&dir.join(fig)),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(!text(&o).contains("--quiet"), "{fig}: {}", text(&o));
+        assert!(text(&o).contains("jobs"), "{fig}: {}", text(&o));
+    }
+}

@@ -46,7 +46,7 @@ fn one_or_two_workers_give_identical_ensembles_with_the_documented_seeds() {
     let (ra, rb) = (a.merged.unwrap(), b.merged.unwrap());
     assert_eq!(ra.realizations, 6);
     assert_eq!(rb.completed, 6);
-    for f in ["ensemble.json", "avalanches.csv"] {
+    for f in ["ensemble.json", "avalanches.csv", "avalanches.columns.json"] {
         assert_eq!(read(&dir.join("a"), f), read(&dir.join("b"), f), "{f}");
     }
     // Each realization is the plain run of the scenario with its derived seed:
@@ -76,6 +76,12 @@ fn one_or_two_workers_give_identical_ensembles_with_the_documented_seeds() {
     // The merged CSV holds every realization's rows behind its index.
     let csv = String::from_utf8(read(&dir.join("a"), "avalanches.csv")).unwrap();
     assert!(csv.starts_with("realization,avalanche,tick,"));
+    // Its units: the sidecar names the header's columns, each with a unit.
+    let sidecar = rupture::output::columns::read_sidecar(&dir.join("a").join("avalanches.csv"))
+        .expect("avalanches.columns.json");
+    let names: Vec<&str> = sidecar.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(names.join(","), csv.lines().next().unwrap());
+    assert!(sidecar.iter().all(|c| c.1.is_some()), "{sidecar:?}");
     assert_eq!(csv.lines().count() as u64, ra.avalanches + 1);
     let sizes: u64 = csv
         .lines()
@@ -147,7 +153,7 @@ fn merged_shards_equal_one_local_run() {
     let merged = dir.join("merged");
     let report = merge(&shard_dirs, &merged).unwrap();
     assert_eq!(report.realizations, 7);
-    for f in ["ensemble.json", "avalanches.csv"] {
+    for f in ["ensemble.json", "avalanches.csv", "avalanches.columns.json"] {
         assert_eq!(read(&local, f), read(&merged, f), "{f}");
     }
     for i in 0..7 {

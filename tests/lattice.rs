@@ -606,7 +606,7 @@ fn vtu_piece(path: &std::path::Path) -> (vtkio::model::UnstructuredGridPiece, Ve
         .point
         .iter()
         .find_map(|a| match a {
-            Attribute::DataArray(d) if d.name == "p" => d.data.clone().into_vec::<f64>(),
+            Attribute::DataArray(d) if d.name == "p_MPa" => d.data.clone().into_vec::<f64>(),
             _ => None,
         })
         .expect("a point array p");

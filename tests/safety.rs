@@ -584,12 +584,43 @@ fn every_file_a_run_writes_is_a_rupture_file() {
             assert!(o.status.success(), "{name}: {}", text(&o));
         }
         assert_eq!(unexpected_entry(&out).unwrap(), None, "{name}");
+        assert_every_csv_has_units(&out);
         // And so --force replaces it.
         let mut args = args.clone();
         args.push("--force");
         let o = rupture(&args);
         assert!(o.status.success(), "{name}: {}", text(&o));
     }
+}
+
+/// Every CSV in `dir` has its `<stem>.columns.json` sidecar, naming the
+/// header's columns in order, each with a unit (README, "Run directories").
+fn assert_every_csv_has_units(dir: &Path) {
+    let mut csvs = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "csv") {
+            continue;
+        }
+        csvs += 1;
+        let header = std::fs::read_to_string(&path).unwrap();
+        let header = header.lines().next().unwrap_or_default();
+        let cols = rupture::output::columns::read_sidecar(&path)
+            .unwrap_or_else(|| panic!("{}: no readable sidecar", path.display()));
+        let names: Vec<&str> = cols.iter().map(|c| c.0.as_str()).collect();
+        assert_eq!(names.join(","), header, "{}", path.display());
+        let unknown: Vec<&str> = cols
+            .iter()
+            .filter(|c| c.1.is_none())
+            .map(|c| c.0.as_str())
+            .collect();
+        assert!(
+            unknown.is_empty(),
+            "{}: no unit for {unknown:?}",
+            path.display()
+        );
+    }
+    assert!(csvs >= 3, "{}: only {csvs} CSV files", dir.display());
 }
 
 /// Files of a run directory as bytes, with `summary.json`'s wall time removed.

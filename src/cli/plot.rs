@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use rupture::output::plot::{Series, plot_series};
+use rupture::output::plot::{Marker, Series, plot_series};
 
 use super::{Context, Failure, Subcommand, Touched, bad_input};
 
@@ -23,9 +23,29 @@ pub struct Args {
     /// Run directories.
     #[arg(required = true)]
     runs: Vec<PathBuf>,
-    /// Output PNG.
-    #[arg(long, default_value = "crack_overlay.png")]
-    out: PathBuf,
+    /// Output PNG (default: `crack_overlay.png` beside the first run
+    /// directory, i.e. in its parent, never the current directory).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl Args {
+    /// Where the figure goes: `--out`, else `crack_overlay.png` beside the first run.
+    fn out(&self) -> PathBuf {
+        self.out
+            .clone()
+            .unwrap_or_else(|| beside(&self.runs[0], "crack_overlay.png"))
+    }
+}
+
+/// The file `name` in the directory that holds `run` (its parent; `..`
+/// joined on when `run` has no parent component, such as `.`).
+fn beside(run: &Path, name: &str) -> PathBuf {
+    match run.parent() {
+        Some(p) if !p.as_os_str().is_empty() && run.file_name().is_some() => p.join(name),
+        Some(_) if run.file_name().is_some() => PathBuf::from(name),
+        _ => run.join("..").join(name),
+    }
 }
 
 impl Subcommand for Args {
@@ -42,23 +62,25 @@ impl Subcommand for Args {
                 points: crack_front(&run.join("crack.csv"))?,
                 dashed: false,
                 color: k,
+                marker: Marker::None,
             });
         }
+        let out = self.out();
         plot_series(
-            &self.out,
+            &out,
             &series,
             "debonding front x_i(t)",
             "time (s)",
             "x_i (m)",
         )
         .map_err(|e| Failure(1, e.to_string()))?;
-        say!("wrote {}", self.out.display());
+        say!("wrote {}", out.display());
         Ok(ExitCode::SUCCESS)
     }
 
     fn touched(&self) -> Touched {
         Touched {
-            files: vec![self.out.clone()],
+            files: vec![self.out()],
             dirs: self.runs.clone(),
             replaces: false,
         }
@@ -88,4 +110,18 @@ fn crack_front(path: &Path) -> Result<Vec<(f64, f64)>, Failure> {
         )));
     }
     Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_overlay_goes_beside_the_first_run() {
+        let at = |run: &str| beside(Path::new(run), "o.png");
+        assert_eq!(at("runs/beam_fig19_low"), Path::new("runs/o.png"));
+        assert_eq!(at("/abs/runs/b/"), Path::new("/abs/runs/o.png"));
+        assert_eq!(at("."), Path::new("./../o.png"));
+        assert_eq!(at("/"), Path::new("/../o.png"));
+    }
 }

@@ -29,6 +29,9 @@ pub struct Args {
     /// Keep only avalanches in each run's window of the rule (rupture::stats::window): pre-peak (first rupture to the centre-pressure peak) or plateau (after the peak, before breakdown).
     #[arg(long, value_name = "pre-peak|plateau", conflicts_with_all = ["ticks", "loads"])]
     window: Option<WindowKind>,
+    /// Leave out each run's final avalanche when the run ended in total collapse (end reason `collapse`; the burst at its last tick that broke the last intact elements, as a fiber bundle's last avalanche does).
+    #[arg(long)]
+    exclude_final: bool,
     /// Bootstrap replicates for the goodness-of-fit p-value (0 skips it).
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
@@ -54,7 +57,9 @@ impl Subcommand for Args {
             seed: self.seed,
             progress: !self.quiet,
         };
-        in_pool(self.jobs, || stats(&self.path, &opts, self.window, ctx))?
+        in_pool(self.jobs, || {
+            stats(&self.path, &opts, self.window, self.exclude_final, ctx)
+        })?
     }
 
     fn touched(&self) -> Touched {
@@ -71,6 +76,7 @@ fn stats(
     path: &Path,
     opts: &StatsOptions,
     rule: Option<WindowKind>,
+    exclude_final: bool,
     ctx: &Context,
 ) -> Result<ExitCode, Failure> {
     let ensemble = path.is_dir() && path.join("ensemble-spec.json").exists();
@@ -89,6 +95,12 @@ fn stats(
         )
     };
     let total = set.avalanches.len();
+    let (set, excluded) = if exclude_final {
+        let (set, dropped) = set.exclude_final();
+        (set, Some(dropped))
+    } else {
+        (set, None)
+    };
     let (set, rule) = match rule {
         Some(kind) => {
             let (kept, windows) =
@@ -105,10 +117,11 @@ fn stats(
     )
     .map_err(bad_input)?;
     let mut report = analysis::statistics(&set, opts).map_err(bad_input)?;
+    report.avalanches_total = total;
     if rule.is_some() {
-        report.avalanches_total = total;
         report.rule = rule;
     }
+    report.excluded_final = excluded;
     let written = analysis::write_outputs(&report, &dir).map_err(|e| Failure(1, e.to_string()))?;
     say!("{}", report.text().trim_end());
     say!("wrote {} in {}", written.join(", "), dir.display());

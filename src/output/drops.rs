@@ -188,6 +188,26 @@ impl DropTracker {
     }
 }
 
+/// The columns of `drops.csv` for the watched observable `observable` of `model`.
+pub fn drop_columns(model: &str, observable: &str) -> Vec<super::columns::Column> {
+    use super::columns::{self, Column};
+    let time = columns::time_unit(model);
+    let value = |suffix: &str, description: &str| {
+        columns::observable(model, observable, description)
+            .renamed(&format!("{observable}{suffix}"))
+    };
+    vec![
+        Column::new("rank", "1", "rank of the drop, largest first"),
+        Column::new("before_tick", "1", "the tick before the drop"),
+        Column::new("after_tick", "1", "the tick after the drop"),
+        Column::new("before_time", time, "time of before_tick"),
+        Column::new("after_time", time, "time of after_tick"),
+        value("_before", "the watched value at before_tick"),
+        value("_after", "the watched value at after_tick"),
+        columns::observable(model, observable, "the drop, before minus after").renamed("drop"),
+    ]
+}
+
 /// Draw each pair of `pairs` (ranked) into `maps` on one colour scale per
 /// pair, over the line cells of `geometry`, and return the text of
 /// `drops.csv` (`rank,before_tick,after_tick,before_time,after_time,`

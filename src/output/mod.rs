@@ -10,7 +10,9 @@
 //! * [`plot`]: PNG figures (size distributions, CCDFs, time series).
 //! * [`drops`]: the largest drops of a watched observable during a run and
 //!   the maps before and after each (paper Fig. 13).
+//! * [`columns`]: the units of every CSV, in its `<stem>.columns.json` sidecar.
 
+pub mod columns;
 pub mod drops;
 pub mod fields;
 pub mod fs;

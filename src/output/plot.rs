@@ -501,8 +501,8 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc(panel.y_desc)
         .x_labels(12)
         .y_labels(12)
-        .x_label_formatter(&|v| format_tick(*v))
-        .y_label_formatter(&|v| format_tick(*v))
+        .x_label_formatter(&|v| format_tick(*v, (x_lo, x_hi)))
+        .y_label_formatter(&|v| format_tick(*v, (y_lo, y_hi)))
         .axis_desc_style(("sans-serif", 20))
         .label_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -809,15 +809,19 @@ fn draw_clipped_line<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Tick label: plain decimals for 0.001 ≤ v < 10⁵, otherwise 10ⁿ or m×10ⁿ with superscripts.
-/// Tick label on a linear axis: plain decimals between 10⁻³ and 10⁴ in
-/// magnitude, otherwise a short scientific form (1.5e6), so labels stay narrow.
-fn format_linear_tick(v: f64) -> String {
+/// Tick label on a linear axis spanning `range`: plain decimals when the
+/// axis stays between 10⁻³ and 10⁴ in magnitude, otherwise a short
+/// scientific form (1.5e6) for every label but 0, so labels stay narrow and
+/// one axis never mixes "5000" with "1e4".
+fn format_linear_tick(v: f64, range: (f64, f64)) -> String {
     if !v.is_finite() {
         return String::new();
     }
     let a = v.abs();
-    if a == 0.0 || (1e-3..1e4).contains(&a) {
+    let extent = range.0.abs().max(range.1.abs());
+    let plain = (1e-3..1e4).contains(&extent) || !extent.is_finite();
+    // Tick values within rounding of 0 are 0.
+    if a <= 1e-12 * extent || plain {
         let text = format!("{v:.4}");
         let text = text.trim_end_matches('0').trim_end_matches('.');
         return if text == "-0" {
@@ -832,10 +836,14 @@ fn format_linear_tick(v: f64) -> String {
     format!("{mantissa}e{exponent}")
 }
 
-fn format_tick(v: f64) -> String {
+/// Tick label on a logarithmic axis spanning `range`: plain decimals when
+/// the whole axis lies in [10⁻³, 10⁵), otherwise 10ⁿ or m×10ⁿ with
+/// superscripts for every label, so one axis never mixes "10000" with "10⁵".
+fn format_tick(v: f64, range: (f64, f64)) -> String {
     if !(v.is_finite() && v > 0.0) {
         return String::new();
     }
+    let plain_axis = range.0 >= 1e-3 * (1.0 - 1e-9) && range.1 < 1e5;
     let exponent = v.log10().floor();
     let mantissa = v / 10f64.powf(exponent);
     // Snap mantissas like 9.9999999 up to 10.
@@ -846,7 +854,7 @@ fn format_tick(v: f64) -> String {
     };
     let mantissa_text = format!("{mantissa:.1}");
     let mantissa_text = mantissa_text.trim_end_matches(".0");
-    if (-3.0..5.0).contains(&exponent) {
+    if plain_axis && (-3.0..5.0).contains(&exponent) {
         let decimals = if exponent < 0.0 {
             -exponent as usize
         } else {
@@ -882,12 +890,18 @@ mod tests {
 
     #[test]
     fn linear_ticks_stay_short() {
-        assert_eq!(format_linear_tick(0.0), "0");
-        assert_eq!(format_linear_tick(2.5), "2.5");
-        assert_eq!(format_linear_tick(-0.125), "-0.125");
-        assert_eq!(format_linear_tick(1600000.0), "1.6e6");
-        assert_eq!(format_linear_tick(0.000125), "1.25e-4");
-        assert_eq!(format_linear_tick(1e4), "1e4");
+        let small = (-1.0, 10.0);
+        assert_eq!(format_linear_tick(0.0, small), "0");
+        assert_eq!(format_linear_tick(2.5, small), "2.5");
+        assert_eq!(format_linear_tick(-0.125, small), "-0.125");
+        assert_eq!(format_linear_tick(1600000.0, (0.0, 2e6)), "1.6e6");
+        assert_eq!(format_linear_tick(0.000125, (0.0, 5e-4)), "1.25e-4");
+        // One axis, one form: no "5000" beside "1e4".
+        let wide = (0.0, 2e4);
+        assert_eq!(format_linear_tick(1e4, wide), "1e4");
+        assert_eq!(format_linear_tick(5000.0, wide), "5e3");
+        assert_eq!(format_linear_tick(0.0, wide), "0");
+        assert_eq!(format_linear_tick(1e-13, wide), "0");
     }
 
     use super::*;
@@ -1239,11 +1253,18 @@ mod tests {
         assert_eq!(fit_label(&fit), "α = 2.50 ± 0.02, s_min = 3");
         fit.alpha_stderr = 0.0017;
         assert_eq!(fit_label(&fit), "α = 2.501 ± 0.002, s_min = 3");
-        assert_eq!(format_tick(1.0), "1");
-        assert_eq!(format_tick(1000.0), "1000");
-        assert_eq!(format_tick(0.01), "0.01");
-        assert_eq!(format_tick(1e-6), "10⁻⁶");
-        assert_eq!(format_tick(2e7), "2×10⁷");
+        let plain = (0.5, 5e4);
+        assert_eq!(format_tick(1.0, plain), "1");
+        assert_eq!(format_tick(1000.0, plain), "1000");
+        assert_eq!(format_tick(0.01, (0.005, 1.0)), "0.01");
+        assert_eq!(format_tick(1e-6, (1e-7, 1.0)), "10⁻⁶");
+        assert_eq!(format_tick(2e7, (1.0, 1e8)), "2×10⁷");
+        // One axis, one form: no "10000" beside "10⁵".
+        let wide = (1.0, 3e5);
+        assert_eq!(format_tick(1e4, wide), "10⁴");
+        assert_eq!(format_tick(1e5, wide), "10⁵");
+        assert_eq!(format_tick(1.0, wide), "10⁰");
+        assert_eq!(format_tick(0.01, (1e-4, 0.5)), "10⁻²");
     }
 
     #[test]
@@ -1288,6 +1309,99 @@ pub struct Series {
     pub dashed: bool,
     /// Index into the palette, so a curve and its reference share a color.
     pub color: usize,
+    /// Markers along the curve (and on its legend swatch), so that curves
+    /// that lie on top of each other stay distinguishable.
+    pub marker: Marker,
+}
+
+/// The marker shape of a [`Series`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Marker {
+    /// A plain line.
+    #[default]
+    None,
+    /// Filled circles.
+    Circle,
+    /// Hollow squares.
+    Square,
+    /// Filled triangles.
+    Triangle,
+    /// Crosses.
+    Cross,
+    /// Hollow circles.
+    Ring,
+}
+
+/// Markers drawn per curve, evenly spaced in point index.
+const MARKERS_PER_CURVE: usize = 14;
+
+impl Marker {
+    /// The marker `k` of a sequence (none, then each shape in turn).
+    pub fn nth(k: usize) -> Marker {
+        const SHAPES: [Marker; 5] = [
+            Marker::Circle,
+            Marker::Square,
+            Marker::Triangle,
+            Marker::Cross,
+            Marker::Ring,
+        ];
+        SHAPES[k % SHAPES.len()]
+    }
+
+    /// The marker at point `at` (data or backend coordinates), in `color`.
+    fn at<C>(self, at: C, color: RGBColor) -> MarkerAt<C> {
+        MarkerAt {
+            at,
+            marker: self,
+            color,
+        }
+    }
+}
+
+/// A [`Marker`] at one point: a plotters element drawn in pixels around it.
+struct MarkerAt<C> {
+    at: C,
+    marker: Marker,
+    color: RGBColor,
+}
+
+impl<'a, C: 'a> plotters::element::PointCollection<'a, C> for &'a MarkerAt<C> {
+    type Point = &'a C;
+    type IntoIter = std::iter::Once<&'a C>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<C, DB: DrawingBackend> plotters::element::Drawable<DB> for MarkerAt<C> {
+    fn draw<I: Iterator<Item = plotters_backend::BackendCoord>>(
+        &self,
+        mut points: I,
+        backend: &mut DB,
+        _parent_dim: (u32, u32),
+    ) -> Result<(), plotters_backend::DrawingErrorKind<DB::ErrorType>> {
+        const R: i32 = 5;
+        let Some((x, y)) = points.next() else {
+            return Ok(());
+        };
+        let (fill, line) = (self.color.filled(), self.color.stroke_width(2));
+        match self.marker {
+            Marker::None => Ok(()),
+            Marker::Circle => backend.draw_circle((x, y), R as u32, &fill, true),
+            Marker::Ring => backend.draw_circle((x, y), R as u32, &line, false),
+            Marker::Square => {
+                backend.draw_rect((x - R + 1, y - R + 1), (x + R - 1, y + R - 1), &line, false)
+            }
+            Marker::Triangle => backend.fill_polygon(
+                vec![(x, y - R - 1), (x + R, y + R - 1), (x - R, y + R - 1)],
+                &fill,
+            ),
+            Marker::Cross => {
+                backend.draw_line((x - R, y - R), (x + R, y + R), &line)?;
+                backend.draw_line((x - R, y + R), (x + R, y - R), &line)
+            }
+        }
+    }
 }
 
 /// A qualitative palette (Tableau 10).
@@ -1392,8 +1506,8 @@ pub fn plot_series_with_bands(
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
-            .x_label_formatter(&|v| format_linear_tick(*v))
-            .y_label_formatter(&|v| format_linear_tick(*v))
+            .x_label_formatter(&|v| format_linear_tick(*v, (x0, x1)))
+            .y_label_formatter(&|v| format_linear_tick(*v, (y0, y1)))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| fail(&e))?;
@@ -1416,17 +1530,39 @@ pub fn plot_series_with_bands(
                 .copied()
                 .filter(|(x, y)| x.is_finite() && y.is_finite())
                 .collect();
+            let marks: Vec<(f64, f64)> = if s.marker == Marker::None || pts.is_empty() {
+                Vec::new()
+            } else {
+                // Evenly spaced in index, each curve's set shifted by a
+                // fraction of the spacing (by its colour), so that the
+                // markers of curves on top of each other alternate.
+                let step = (pts.len() / MARKERS_PER_CURVE).max(1);
+                let phase = (s.color * step / 3) % step;
+                pts.iter().skip(phase).step_by(step).copied().collect()
+            };
             let drawn = if s.dashed {
                 chart.draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
             } else {
                 chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))
             };
+            let (dashed, marker) = (s.dashed, s.marker);
             drawn
                 .map_err(|e| fail(&e))?
                 .label(s.name.clone())
                 .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    // The swatch is drawn as the curve is: dashed or solid,
+                    // with its marker.
+                    // (a solid swatch is two touching segments).
+                    let style = color.stroke_width(2);
+                    let [a, b] = if dashed { [7, 12] } else { [10, 10] };
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (a, 0)], style)
+                        + PathElement::new(vec![(b, 0), (20, 0)], style)
+                        + marker.at((10, 0), color)
                 });
+            chart
+                .draw_series(marks.into_iter().map(|p| marker.at(p, color)))
+                .map_err(|e| fail(&e))?;
         }
         chart
             .configure_series_labels()

@@ -34,6 +34,7 @@ use crate::kernel::log::MAGIC;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{SinkError, TickRecord, TickSink};
 use crate::output::ModelOutput;
+use crate::output::columns::{self, Column};
 use crate::output::drops::{DropPair, DropTracker};
 use crate::output::fs::{FsError, write_atomic};
 
@@ -47,21 +48,28 @@ pub const RUN_FILES: &[&str] = &[
     "events.rlog",
     "scenario.toml",
     "avalanches.csv",
+    "avalanches.columns.json",
     "summary.json",
     // series and figures of the solvers
     "probes.csv",
+    "probes.columns.json",
     "probes.png",
     "avalanche_sizes.png",
     "crack.csv",
+    "crack.columns.json",
     "profiles.csv",
+    "profiles.columns.json",
     "crack_length.png",
     "profiles.png",
     "tip.csv",
+    "tip.columns.json",
     "cmod.png",
     "mouth_pressure.png",
     "spectrum.csv",
+    "spectrum.columns.json",
     "spectrum.png",
     "drops.csv",
+    "drops.columns.json",
     // `rupture stats`
     "stats.json",
     "size_distribution.png",
@@ -577,6 +585,8 @@ enum DropState {
 /// How [`RunFiles`] writes a run.
 #[derive(Debug, Clone)]
 pub struct RunFilesSpec {
+    /// The model (`lattice`, `beam`, …), whose unit system the CSV sidecars name.
+    pub model: String,
     /// Names of the observables (the CSV columns after the avalanche columns).
     pub observable_names: Vec<String>,
     /// Show progress (a bar on a terminal, periodic lines otherwise).
@@ -605,9 +615,15 @@ pub struct RunTotals {
 }
 
 impl RunFiles {
-    /// Create `avalanches.csv` with its header in `work`.
+    /// Create `avalanches.csv` with its header and its sidecar
+    /// `avalanches.columns.json` (the units) in `work`.
     pub fn create(work: &Path, spec: RunFilesSpec) -> Result<Self, FsError> {
         let csv_path = work.join("avalanches.csv");
+        columns::write_sidecar(
+            &csv_path,
+            &spec.model,
+            &columns::avalanche_columns(&spec.model, &spec.observable_names),
+        )?;
         let mut csv = File::create(&csv_path).map_err(|e| FsError::new(&csv_path, e))?;
         let mut head = String::from("avalanche,tick,time,load,size,iterations");
         for name in &spec.observable_names {
@@ -638,6 +654,7 @@ impl RunFiles {
                 written: Vec::new(),
                 flow_written: Vec::new(),
                 profile_times: Vec::new(),
+                model: spec.model,
             },
             last_time: 0.0,
             drops: if spec.drop_maps {
@@ -674,7 +691,13 @@ impl RunFiles {
         }
         if let DropState::On(k, tracker) = std::mem::replace(&mut self.drops, DropState::Off) {
             let name = self.observable_names.get(k).cloned().unwrap_or_default();
-            if let Err(e) = write_drops(&self.stations.dir, handler, &name, tracker.finish()) {
+            if let Err(e) = write_drops(
+                &self.stations.dir,
+                &self.stations.model,
+                handler,
+                &name,
+                tracker.finish(),
+            ) {
                 tracing::warn!("drop maps not written: {e}");
             }
         }
@@ -803,6 +826,8 @@ struct Stations {
     flow_written: Vec<(f64, String)>,
     /// Times of the profiles written.
     profile_times: Vec<f64>,
+    /// The model, for the units of `profiles.csv`.
+    model: String,
 }
 
 impl Stations {
@@ -818,6 +843,24 @@ impl Stations {
             let mut text = if path.exists() {
                 String::new()
             } else {
+                let length = crate::export::units_of(&self.model).map_or("m", |u| u.length);
+                columns::write_sidecar(
+                    &path,
+                    &self.model,
+                    &[
+                        Column::new(
+                            "time",
+                            columns::time_unit(&self.model),
+                            "time of the station",
+                        ),
+                        Column::new("x", length, "position along the line"),
+                        Column::new(
+                            "v",
+                            length,
+                            "the profile at x: beam deflection, cohesive FEM crack opening",
+                        ),
+                    ],
+                )?;
                 "time,x,v\n".to_string()
             };
             for (x, v) in profile {
@@ -871,6 +914,7 @@ impl Stations {
 /// `dir/drops.csv` (nothing when there is no drop).
 fn write_drops<H: ModelOutput + ?Sized>(
     dir: &Path,
+    model: &str,
     handler: &H,
     observable: &str,
     pairs: Vec<DropPair>,
@@ -884,7 +928,13 @@ fn write_drops<H: ModelOutput + ?Sized>(
     let maps = dir.join("maps");
     std::fs::create_dir_all(&maps).map_err(|e| FsError::new(&maps, e))?;
     let csv = crate::output::drops::write_drop_maps(&maps, &geometry, observable, &pairs)?;
-    write_atomic(&dir.join("drops.csv"), csv.as_bytes())?;
+    let path = dir.join("drops.csv");
+    columns::write_sidecar(
+        &path,
+        model,
+        &crate::output::drops::drop_columns(model, observable),
+    )?;
+    write_atomic(&path, csv.as_bytes())?;
     Ok(())
 }
 
@@ -955,9 +1005,11 @@ impl Progress {
 
 /// Write the per-tick series `<name>.csv` into `dir`: tick, time, load (or
 /// only time when `with_tick_and_load` is false), the observables, and those
-/// of the no-damage twin (prefixed `ref_`) when there is one.
+/// of the no-damage twin (prefixed `ref_`) when there is one; the units of
+/// `model`'s columns go to its sidecar `<name>.columns.json`.
 pub fn write_series(
     dir: &Path,
+    model: &str,
     name: &str,
     names: &[String],
     with_tick_and_load: bool,
@@ -991,7 +1043,30 @@ pub fn write_series(
         }
         out.push('\n');
     }
-    write_atomic(&dir.join(format!("{name}.csv")), out.as_bytes())
+    let path = dir.join(format!("{name}.csv"));
+    let mut cols = Vec::new();
+    if full {
+        cols.push(Column::new("tick", "1", "drive tick (from 1)"));
+    }
+    cols.push(Column::new(
+        "time",
+        columns::time_unit(model),
+        "simulation time of the tick",
+    ));
+    if full {
+        let load = crate::export::units_of(model).map_or("1", |u| u.load);
+        cols.push(Column::new("load", load, "drive level of the tick"));
+    }
+    cols.extend(columns::observables(model, names));
+    if twin.is_some() {
+        for n in names {
+            let mut c = columns::observable(model, n, "the same observable in the no-damage twin");
+            c.name = format!("ref_{n}");
+            cols.push(c);
+        }
+    }
+    columns::write_sidecar(&path, model, &cols)?;
+    write_atomic(&path, out.as_bytes())
 }
 
 #[cfg(test)]

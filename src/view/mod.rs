@@ -540,7 +540,7 @@ struct CornerGrid {
 }
 
 fn corner_grid(s: &crate::output::fields::FieldSnapshot) -> Option<CornerGrid> {
-    let p = scalars(&s.point_scalars, "p")?;
+    let p = scalars(&s.point_scalars, "p_MPa")?;
     let axis = |c: usize| {
         let mut v: Vec<f64> = (0..p.len()).map(|k| s.points[k][c]).collect();
         v.sort_by(f64::total_cmp);
@@ -597,7 +597,7 @@ fn lattice_geometry(s: &crate::output::fields::FieldSnapshot) -> LatticeView {
             .iter()
             .flat_map(|l| [l[0] as u32, l[1] as u32])
             .collect(),
-        modulus: scalars(&s.cell_scalars, "E")
+        modulus: scalars(&s.cell_scalars, "E_MPa")
             .map(|e| e.iter().map(|&x| x as f32).collect())
             .unwrap_or_default(),
         grid: corner_grid(s).map(|g| g.grid),
@@ -614,7 +614,7 @@ fn lattice_frame(
     let mut p_range = [0.0, 0.0];
     let mut p_bytes = Vec::new();
     if l.grid.is_some()
-        && let (Some(g), Some(p)) = (corner_grid(s), scalars(&s.point_scalars, "p"))
+        && let (Some(g), Some(p)) = (corner_grid(s), scalars(&s.point_scalars, "p_MPa"))
     {
         let vals: Vec<f64> = g.nodes.iter().map(|&k| p[k]).collect();
         let (lo, hi) = finite_range(&vals);
@@ -631,8 +631,8 @@ fn lattice_frame(
             p_bytes.extend_from_slice(&q.to_le_bytes());
         }
     }
-    let e = scalars(&s.cell_scalars, "E").unwrap_or(&[]);
-    let stress = scalars(&s.cell_scalars, "abs_stress").unwrap_or(&[]);
+    let e = scalars(&s.cell_scalars, "E_MPa").unwrap_or(&[]);
+    let stress = scalars(&s.cell_scalars, "abs_stress_MPa").unwrap_or(&[]);
     let stress_max = stress
         .iter()
         .zip(e)

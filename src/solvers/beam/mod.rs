@@ -402,6 +402,7 @@ pub fn write_figures(
         points: rows.iter().map(|r| (r.0, r.2[0])).collect(),
         dashed: false,
         color: 0,
+        marker: crate::output::plot::Marker::None,
     };
     plot_series(
         &dir.join("crack_length.png"),
@@ -425,6 +426,7 @@ pub fn write_figures(
                 points: Vec::new(),
                 dashed: false,
                 color: series.len(),
+                marker: crate::output::plot::Marker::None,
             });
         }
         if let Some(s) = series.last_mut() {

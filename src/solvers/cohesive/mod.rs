@@ -833,6 +833,7 @@ pub fn write_figures(
         points: rows.iter().map(|r| (r.0, r.2[k])).collect(),
         dashed: false,
         color: 0,
+        marker: crate::output::plot::Marker::None,
     };
     let kgd = if cfg.injection > 0.0 {
         kgd_reference(cfg).ok()
@@ -853,6 +854,7 @@ pub fn write_figures(
             points: pts,
             dashed: true,
             color: 1,
+            marker: crate::output::plot::Marker::None,
         }
     };
     for (k, file, label, unit) in [
@@ -899,7 +901,17 @@ pub fn write_figures(
                         source,
                     }
                 })?;
-                crate::output::fs::write_atomic(&dir.join("spectrum.csv"), &text)?;
+                let path = dir.join("spectrum.csv");
+                use crate::output::columns::{Column, write_sidecar};
+                write_sidecar(
+                    &path,
+                    "cohesive",
+                    &[
+                        Column::new("frequency", "Hz", "frequency of the bin"),
+                        Column::new("amplitude", "Pa", &format!("amplitude of the {what}")),
+                    ],
+                )?;
+                crate::output::fs::write_atomic(&path, &text)?;
                 let s = Series {
                     name: what.into(),
                     points: spec
@@ -911,6 +923,7 @@ pub fn write_figures(
                         .collect(),
                     dashed: false,
                     color: 0,
+                    marker: crate::output::plot::Marker::None,
                 };
                 plot_series(
                     &dir.join("spectrum.png"),

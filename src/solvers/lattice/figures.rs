@@ -1,9 +1,10 @@
 //! Figures of a lattice run: probe pressures with the no-damage reference
-//! dashed (paper Figs. 9, 11), and avalanche size against tick.
+//! dashed (paper Figs. 9, 11), each probe with its own marker, and
+//! avalanche size against tick.
 
 use std::path::Path;
 
-use crate::output::plot::{Series, plot_series};
+use crate::output::plot::{Marker, Series, plot_series};
 
 /// One row of the per-tick series: time, load, observables.
 pub type Row = (f64, f64, Vec<f64>);
@@ -24,11 +25,16 @@ pub fn write_figures(
         }
         let color = series.len();
         let label = obs.trim_start_matches("p_");
+        // Each probe has its own marker shape and its markers are staggered
+        // along the curve, so probes whose curves coincide (C and D lie
+        // symmetrically about the injection point) stay distinguishable.
+        let marker = Marker::nth(color);
         series.push(Series {
             name: label.to_string(),
             points: rows.iter().map(|r| (r.0, r.2[k])).collect(),
             dashed: false,
             color,
+            marker,
         });
         if let Some(rf) = reference {
             series.push(Series {
@@ -40,6 +46,7 @@ pub fn write_figures(
                     .collect(),
                 dashed: true,
                 color,
+                marker: Marker::None,
             });
         }
     }
@@ -59,6 +66,7 @@ pub fn write_figures(
                 points,
                 dashed: false,
                 color: 3,
+                marker: Marker::None,
             }],
             &format!("{name}: avalanche size per tick"),
             "tick",

@@ -1178,11 +1178,11 @@ impl crate::output::ModelOutput for Lattice {
             points,
             lines,
             quads: Vec::new(),
-            point_scalars: vec![("p".into(), p)],
-            point_vectors: vec![("u".into(), u)],
+            point_scalars: vec![("p_MPa".into(), p)],
+            point_vectors: vec![("u_mm".into(), u)],
             cell_scalars: vec![
-                ("E".into(), self.stiffness.clone()),
-                ("abs_stress".into(), stress),
+                ("E_MPa".into(), self.stiffness.clone()),
+                ("abs_stress_MPa".into(), stress),
                 (
                     "damage".into(),
                     self.damage.iter().map(|&d| f64::from(d)).collect(),
@@ -1217,9 +1217,9 @@ impl crate::output::ModelOutput for Lattice {
             points,
             lines: Vec::new(),
             quads,
-            point_scalars: vec![("p".into(), self.trial_p.clone())],
-            point_vectors: vec![("u".into(), u)],
-            cell_scalars: vec![("p_cell".into(), cell_mean)],
+            point_scalars: vec![("p_MPa".into(), self.trial_p.clone())],
+            point_vectors: vec![("u_mm".into(), u)],
+            cell_scalars: vec![("p_cell_MPa".into(), cell_mean)],
         })
     }
 
