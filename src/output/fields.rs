@@ -1,8 +1,11 @@
-//! Snapshots of the lattice fields and their output for inspection.
+//! Snapshots of the fields and their output for inspection.
 //!
 //! A [`FieldSnapshot`] holds, for one time station, the node positions, the
-//! trusses as two-point line cells, and named point and cell arrays (nodal
-//! pressure, displacement, truss modulus, stress, damage, ...). It does not
+//! cells (the lattice's trusses as two-point lines and its flow cells as
+//! quads; the cohesive FEM's Q9 elements as biquadratic quads and its crack
+//! faces as quadratic edges, in VTK's node order), and named point and cell
+//! arrays (nodal pressure, displacement, truss modulus, stress, damage, ...,
+//! each name ending in its unit). It does not
 //! depend on the solver, so any stage of the simulation can fill one in.
 //!
 //! Three outputs are written from snapshots:
@@ -84,8 +87,8 @@ const VIRIDIS: [(u8, u8, u8); 11] = [
     (253, 231, 37),
 ];
 
-/// A snapshot of lattice fields at one time station, independent of the solver.
-#[derive(Debug, Clone)]
+/// A snapshot of fields at one time station, independent of the solver.
+#[derive(Debug, Clone, Default)]
 pub struct FieldSnapshot {
     /// Simulation time of the snapshot (written to the `.pvd`, not the `.vtu`).
     pub time: f64,
@@ -96,11 +99,20 @@ pub struct FieldSnapshot {
     /// Four-node quad cells (counter-clockwise index quadruples into
     /// `points`), written after the lines; the lattice's flow cells.
     pub quads: Vec<[usize; 4]>,
+    /// Nine-node biquadratic quads (`VTK_BIQUADRATIC_QUAD`, in VTK's node
+    /// order: four corners counter-clockwise, the mid-sides of edges 0–1,
+    /// 1–2, 2–3, 3–0, the centre), written after the quads; the cohesive
+    /// FEM's Q9 elements.
+    pub biquads: Vec<[usize; 9]>,
+    /// Three-node quadratic edges (`VTK_QUADRATIC_EDGE`: the two ends, then
+    /// the mid-side node), written last; the cohesive FEM's crack faces.
+    pub quadratic_edges: Vec<[usize; 3]>,
     /// Named nodal scalars, one value per point; NaN marks an undefined value.
     pub point_scalars: Vec<(String, Vec<f64>)>,
     /// Named nodal 2-D vectors, one per point; written with z = 0.
     pub point_vectors: Vec<(String, Vec<[f64; 2]>)>,
-    /// Named cell scalars, one value per cell: the lines, then the quads.
+    /// Named cell scalars, one value per cell: the lines, the quads, the
+    /// biquadratic quads, then the quadratic edges.
     pub cell_scalars: Vec<(String, Vec<f64>)>,
 }
 
@@ -137,6 +149,11 @@ pub enum FieldsError {
 }
 
 impl FieldSnapshot {
+    /// Cells of every kind.
+    pub fn cell_count(&self) -> usize {
+        self.lines.len() + self.quads.len() + self.biquads.len() + self.quadratic_edges.len()
+    }
+
     /// Check lengths and index ranges (every array matches points/cells; cell indices < points.len()).
     ///
     /// Also checked: the time and all point coordinates are finite, and array
@@ -146,7 +163,7 @@ impl FieldSnapshot {
     pub fn validate(&self) -> Result<(), FieldsError> {
         let invalid = |m: String| Err(FieldsError::Invalid(m));
         let n_points = self.points.len();
-        let n_cells = self.lines.len() + self.quads.len();
+        let n_cells = self.cell_count();
         if !self.time.is_finite() {
             return invalid(format!("the snapshot time {} is not finite", self.time));
         }
@@ -169,12 +186,29 @@ impl FieldSnapshot {
                 ));
             }
         }
-        for (k, quad) in self.quads.iter().enumerate() {
-            if let Some(&bad) = quad.iter().find(|&&i| i >= n_points) {
+        let cells = self
+            .quads
+            .iter()
+            .map(|c| ("quad", c.as_slice()))
+            .chain(
+                self.biquads
+                    .iter()
+                    .map(|c| ("biquadratic quad", c.as_slice())),
+            )
+            .chain(
+                self.quadratic_edges
+                    .iter()
+                    .map(|c| ("quadratic edge", c.as_slice())),
+            );
+        let mut counts = std::collections::HashMap::new();
+        for (kind, cell) in cells {
+            let k = counts.entry(kind).or_insert(0usize);
+            if let Some(&bad) = cell.iter().find(|&&i| i >= n_points) {
                 return invalid(format!(
-                    "quad {k} = {quad:?} refers to point {bad}, but there are only {n_points} points"
+                    "{kind} {k} = {cell:?} refers to point {bad}, but there are only {n_points} points"
                 ));
             }
+            *k += 1;
         }
         let mut point_names: Vec<&str> = Vec::new();
         for (name, values) in &self.point_scalars {
@@ -254,19 +288,35 @@ pub fn write_vtu(path: &Path, s: &FieldSnapshot) -> Result<(), FieldsError> {
 /// Converts a validated snapshot into vtkio's model of an inline unstructured grid.
 fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
     let points: Vec<f64> = s.points.iter().flat_map(|p| [p[0], p[1], 0.0]).collect();
-    let connectivity: Vec<u64> = s
+    // Cells in the order lines, quads, biquadratic quads, quadratic edges.
+    let cells: Vec<(&[usize], CellType)> = s
         .lines
         .iter()
-        .flat_map(|l| l.map(|i| i as u64))
-        .chain(s.quads.iter().flat_map(|q| q.map(|i| i as u64)))
+        .map(|c| (c.as_slice(), CellType::Line))
+        .chain(s.quads.iter().map(|c| (c.as_slice(), CellType::Quad)))
+        .chain(
+            s.biquads
+                .iter()
+                .map(|c| (c.as_slice(), CellType::BiquadraticQuad)),
+        )
+        .chain(
+            s.quadratic_edges
+                .iter()
+                .map(|c| (c.as_slice(), CellType::QuadraticEdge)),
+        )
         .collect();
-    let line_ends = 2 * s.lines.len() as u64;
-    let offsets: Vec<u64> = (1..=s.lines.len() as u64)
-        .map(|k| 2 * k)
-        .chain((1..=s.quads.len() as u64).map(|k| line_ends + 4 * k))
+    let connectivity: Vec<u64> = cells
+        .iter()
+        .flat_map(|(c, _)| c.iter().map(|&i| i as u64))
         .collect();
-    let mut types = vec![CellType::Line; s.lines.len()];
-    types.extend(std::iter::repeat_n(CellType::Quad, s.quads.len()));
+    let offsets: Vec<u64> = cells
+        .iter()
+        .scan(0u64, |end, (c, _)| {
+            *end += c.len() as u64;
+            Some(*end)
+        })
+        .collect();
+    let types: Vec<CellType> = cells.iter().map(|(_, t)| *t).collect();
     let scalars = || ElementType::Scalars {
         num_comp: 1,
         lookup_table: None,
@@ -323,25 +373,36 @@ fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
 /// they parse back to the same f64; file names must be non-empty and free of
 /// control characters. An empty `entries` gives a valid, empty collection.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<(), FieldsError> {
+    let parts: Vec<(f64, Vec<String>)> =
+        entries.iter().map(|(t, f)| (*t, vec![f.clone()])).collect();
+    write_pvd_parts(path, &parts)
+}
+
+/// [`write_pvd`] with several files per time, as the parts 0, 1, … of one
+/// dataset (ParaView reads them as the blocks of a multiblock: the cohesive
+/// FEM's continuum and its crack faces).
+pub fn write_pvd_parts(path: &Path, entries: &[(f64, Vec<String>)]) -> Result<(), FieldsError> {
     let invalid = |m: String| FieldsError::Invalid(format!("cannot write {}: {m}", path.display()));
     let mut xml = String::from(
         "<?xml version=\"1.0\"?>\n\
          <VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
-    for (i, (time, file)) in entries.iter().enumerate() {
+    for (i, (time, files)) in entries.iter().enumerate() {
         if !time.is_finite() {
             return Err(invalid(format!("entry {i} has a non-finite time {time}")));
         }
-        if file.is_empty() || file.chars().any(char::is_control) {
-            return Err(invalid(format!(
-                "entry {i} has an empty file name or one with control characters: {file:?}"
-            )));
+        for (part, file) in files.iter().enumerate() {
+            if file.is_empty() || file.chars().any(char::is_control) {
+                return Err(invalid(format!(
+                    "entry {i} has an empty file name or one with control characters: {file:?}"
+                )));
+            }
+            xml.push_str(&format!(
+                "    <DataSet timestep=\"{}\" group=\"\" part=\"{part}\" file=\"{}\"/>\n",
+                format_time(*time),
+                xml_escape(file)
+            ));
         }
-        xml.push_str(&format!(
-            "    <DataSet timestep=\"{}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
-            format_time(*time),
-            xml_escape(file)
-        ));
     }
     xml.push_str("  </Collection>\n</VTKFile>\n");
     write_atomic_with(path, |w, tmp| {
@@ -506,7 +567,7 @@ impl ColorScale {
 }
 
 /// The viridis color at t in [0, 1] (t is clamped; NaN gives the first color).
-fn viridis(t: f64) -> RGBColor {
+pub(crate) fn viridis(t: f64) -> RGBColor {
     let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
     let x = t * (VIRIDIS.len() - 1) as f64;
     let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
@@ -999,6 +1060,8 @@ mod tests {
             points,
             lines,
             quads: Vec::new(),
+            biquads: Vec::new(),
+            quadratic_edges: Vec::new(),
             point_scalars: vec![("p".into(), p)],
             point_vectors: vec![("u".into(), u)],
             cell_scalars: vec![
@@ -1158,6 +1221,63 @@ mod tests {
     }
 
     #[test]
+    fn biquadratic_quads_and_quadratic_edges_are_written_as_vtk_types_28_and_21() {
+        let dir = TempDir::new("vtu-q9");
+        let path = dir.path("q9.vtu");
+        // One Q9 element on a 3 × 3 node grid (row-major), in VTK's order.
+        let points = (0..9).map(|k| [(k % 3) as f64, (k / 3) as f64]).collect();
+        let s = FieldSnapshot {
+            points,
+            biquads: vec![[0, 2, 8, 6, 1, 5, 7, 3, 4]],
+            quadratic_edges: vec![[0, 2, 1]],
+            point_scalars: vec![("p_Pa".into(), (0..9).map(f64::from).collect())],
+            cell_scalars: vec![("c".into(), vec![1.0, 2.0])],
+            ..FieldSnapshot::default()
+        };
+        write_vtu(&path, &s).expect("write");
+        let piece = only_piece(vtkio::Vtk::import(&path).expect("import"));
+        let VertexNumbers::XML {
+            connectivity,
+            offsets,
+        } = &piece.cells.cell_verts
+        else {
+            panic!("XML cells expected");
+        };
+        assert_eq!(
+            piece.cells.types,
+            [CellType::BiquadraticQuad, CellType::QuadraticEdge]
+        );
+        assert_eq!(
+            piece
+                .cells
+                .types
+                .iter()
+                .map(|t| *t as u8)
+                .collect::<Vec<_>>(),
+            [28, 21]
+        );
+        assert_eq!(offsets, &[9, 12]);
+        assert_eq!(connectivity, &[0, 2, 8, 6, 1, 5, 7, 3, 4, 0, 2, 1]);
+        let mut bad = s.clone();
+        bad.biquads[0][4] = 9;
+        assert!(
+            matches!(bad.validate(), Err(FieldsError::Invalid(m)) if m.contains("biquadratic quad 0"))
+        );
+    }
+
+    #[test]
+    fn pvd_parts_list_every_file_of_a_time() {
+        let dir = TempDir::new("pvd-parts");
+        let path = dir.path("stations.pvd");
+        let entries = vec![(0.5, vec!["station_000.vtu".into(), "crack_000.vtu".into()])];
+        write_pvd_parts(&path, &entries).expect("write");
+        let text = fs::read_to_string(&path).expect("read");
+        parse_xml(&text).unwrap_or_else(|e| panic!("malformed pvd ({e}):\n{text}"));
+        assert!(text.contains("timestep=\"0.5\" group=\"\" part=\"0\" file=\"station_000.vtu\""));
+        assert!(text.contains("timestep=\"0.5\" group=\"\" part=\"1\" file=\"crack_000.vtu\""));
+    }
+
+    #[test]
     fn vtu_overwrites_and_handles_an_empty_snapshot() {
         let dir = TempDir::new("vtu-empty");
         let path = dir.path("empty.vtu");
@@ -1167,6 +1287,8 @@ mod tests {
             points: Vec::new(),
             lines: Vec::new(),
             quads: Vec::new(),
+            biquads: Vec::new(),
+            quadratic_edges: Vec::new(),
             point_scalars: vec![("p".into(), Vec::new())],
             point_vectors: Vec::new(),
             cell_scalars: vec![("E".into(), Vec::new())],
@@ -1588,6 +1710,8 @@ mod tests {
             points: Vec::new(),
             lines: Vec::new(),
             quads: Vec::new(),
+            biquads: Vec::new(),
+            quadratic_edges: Vec::new(),
             point_scalars: Vec::new(),
             point_vectors: Vec::new(),
             cell_scalars: Vec::new(),

@@ -11,8 +11,10 @@
 //! * [`drops`]: the largest drops of a watched observable during a run and
 //!   the maps before and after each (paper Fig. 13).
 //! * [`columns`]: the units of every CSV, in its `<stem>.columns.json` sidecar.
+//! * [`contours`]: PNG maps of a scalar on a grid with logarithmic contours.
 
 pub mod columns;
+pub mod contours;
 pub mod drops;
 pub mod fields;
 pub mod fs;
@@ -81,6 +83,21 @@ pub trait ModelOutput {
     /// the first as `fields/flow_NNN.vtu` (the lattice's Q4 flow cells as
     /// quads, so the pressure is contourable); `None` when the model has none.
     fn flow_snapshot(&self) -> Option<FieldSnapshot> {
+        None
+    }
+
+    /// A second block of the station's fields, written as
+    /// `fields/crack_NNN.vtu` and listed beside the station in
+    /// `fields/stations.pvd` as its part 1 (the cohesive FEM's crack faces);
+    /// `None` when the model has none.
+    fn crack_snapshot(&self) -> Option<FieldSnapshot> {
+        None
+    }
+
+    /// The pore pressure on a grid, drawn at each station as the
+    /// logarithmic contour map `maps/p_NNN.png` ([`contours`]); `None` when
+    /// the model has none.
+    fn pressure_grid(&self) -> Option<contours::GridField> {
         None
     }
 

@@ -101,9 +101,11 @@ fn is_subdir_file(sub: &str, name: &str) -> bool {
         "fields" => {
             name == "stations.pvd"
                 || name == "flow.pvd"
-                || name
-                    .strip_suffix(".vtu")
-                    .is_some_and(|stem| numbered(stem, "station_") || numbered(stem, "flow_"))
+                || name.strip_suffix(".vtu").is_some_and(|stem| {
+                    numbered(stem, "station_")
+                        || numbered(stem, "flow_")
+                        || numbered(stem, "crack_")
+                })
         }
         "maps" => name.strip_suffix(".png").is_some_and(|stem| {
             stem.rsplit_once('_').is_some_and(|(what, n)| {
@@ -813,6 +815,9 @@ pub enum StationError {
     /// A snapshot, collection or map could not be written.
     #[error(transparent)]
     Fields(#[from] crate::output::fields::FieldsError),
+    /// A contour map could not be written.
+    #[error(transparent)]
+    Contours(#[from] crate::output::contours::ContourError),
 }
 
 /// Field snapshots at time stations: `fields/station_NNN.vtu` listed in
@@ -821,7 +826,8 @@ struct Stations {
     times: Vec<f64>,
     next: usize,
     dir: PathBuf,
-    written: Vec<(f64, String)>,
+    /// The stations written (time, file names: the fields, then the crack faces when the model has them).
+    written: Vec<(f64, Vec<String>)>,
     /// The flow grids written (time, file name), when the model has them.
     flow_written: Vec<(f64, String)>,
     /// Times of the profiles written.
@@ -886,8 +892,27 @@ impl Stations {
         }
         let name = format!("station_{k:03}.vtu");
         crate::output::fields::write_vtu(&fields.join(&name), &snap)?;
-        self.written.push((snap.time, name));
-        crate::output::fields::write_pvd(&fields.join("stations.pvd"), &self.written)?;
+        let mut parts = vec![name];
+        if let Some(crack) = handler.crack_snapshot() {
+            let name = format!("crack_{k:03}.vtu");
+            crate::output::fields::write_vtu(&fields.join(&name), &crack)?;
+            parts.push(name);
+        }
+        self.written.push((snap.time, parts));
+        crate::output::fields::write_pvd_parts(&fields.join("stations.pvd"), &self.written)?;
+        if let Some(grid) = handler.pressure_grid() {
+            let path = maps.join(format!("p_{k:03}.png"));
+            // The time to 6 significant digits (no 0.0006150000000000001).
+            let t: f64 = format!("{:.5e}", snap.time).parse().unwrap_or(snap.time);
+            let title = format!("pore pressure, t = {t} s");
+            match crate::output::contours::plot_log_contours(&path, &grid, &title) {
+                Ok(()) => {}
+                Err(e @ crate::output::contours::ContourError::NothingPositive { .. }) => {
+                    tracing::warn!("{e}")
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
         if let Some(flow) = handler.flow_snapshot() {
             let name = format!("flow_{k:03}.vtu");
             crate::output::fields::write_vtu(&fields.join(&name), &flow)?;
@@ -1090,7 +1115,10 @@ mod tests {
             "maps/drop1_before_0210.png",
             "fields/flow_000.vtu",
             "fields/flow.pvd",
+            "fields/crack_000.vtu",
             "drops.csv",
+            "drops.columns.json",
+            "avalanches.columns.json",
             "probes.csv",
         ] {
             assert!(is_rupture_file(Path::new(f)), "{f}");
@@ -1106,6 +1134,8 @@ mod tests {
             "../events.rlog",
             "fields/station_.vtu",
             "fields/flow_.vtu",
+            "fields/crack_.vtu",
+            "notes.columns.json",
         ] {
             assert!(!is_rupture_file(Path::new(f)), "{f}");
         }

@@ -84,6 +84,7 @@ pub mod continuum;
 pub mod interface;
 pub mod kgd;
 pub mod mesh;
+mod output;
 pub mod system;
 
 #[cfg(test)]
@@ -758,6 +759,14 @@ impl crate::output::ModelOutput for Cohesive {
         Some(self.snapshot())
     }
 
+    fn crack_snapshot(&self) -> Option<crate::output::fields::FieldSnapshot> {
+        Some(self.crack_snapshot())
+    }
+
+    fn pressure_grid(&self) -> Option<crate::output::contours::GridField> {
+        Some(self.pressure_grid())
+    }
+
     /// The midpoint of each interface segment on the crack line (m): the
     /// midside node of its element edge; y = 0.
     fn element_positions(&self) -> Option<Vec<[f64; 2]>> {
@@ -767,54 +776,6 @@ impl crate::output::ModelOutput for Cohesive {
                 .map(|e| [m.grid_x(self.i_notch + 2 * e + 1), 0.0])
                 .collect(),
         )
-    }
-}
-
-impl Cohesive {
-    /// Fields for VTU output: element edges as line cells; u, p (bilinear from
-    /// the corners), σ′₁ and σ′_yy (nodal averages) at the nodes (SI units).
-    pub fn snapshot(&self) -> crate::output::fields::FieldSnapshot {
-        let m = &self.sys.mesh;
-        let points: Vec<[f64; 2]> = (0..m.nodes()).map(|n| m.node_xy(n)).collect();
-        let mut lines = Vec::new();
-        for j in 0..m.gy {
-            for i in 0..m.gx {
-                if j % 2 == 0 && i + 1 < m.gx {
-                    lines.push([m.node(i, j), m.node(i + 1, j)]);
-                }
-                if i % 2 == 0 && j + 1 < m.gy {
-                    lines.push([m.node(i, j), m.node(i, j + 1)]);
-                }
-            }
-        }
-        let pc = |i: usize, j: usize| self.trial_p[(j / 2) * (m.nex + 1) + i / 2];
-        let pressure: Vec<f64> = (0..m.nodes())
-            .map(|n| {
-                let (i, j) = (n % m.gx, n / m.gx);
-                let (i0, i1) = (i - i % 2, i + i % 2);
-                let (j0, j1) = (j - j % 2, j + j % 2);
-                0.25 * (pc(i0, j0) + pc(i1, j0) + pc(i0, j1) + pc(i1, j1))
-            })
-            .collect();
-        let stress = self.sys.nodal_stress(&self.trial_u);
-        let s1: Vec<f64> = stress.iter().map(|s| continuum::principal(*s).0).collect();
-        let syy: Vec<f64> = stress.iter().map(|s| s[1]).collect();
-        let u: Vec<[f64; 2]> = (0..m.nodes())
-            .map(|n| [self.trial_u[2 * n], self.trial_u[2 * n + 1]])
-            .collect();
-        crate::output::fields::FieldSnapshot {
-            time: self.time,
-            points,
-            lines,
-            quads: Vec::new(),
-            point_scalars: vec![
-                ("p".into(), pressure),
-                ("sigma1_eff".into(), s1),
-                ("sigma_yy_eff".into(), syy),
-            ],
-            point_vectors: vec![("u".into(), u)],
-            cell_scalars: Vec::new(),
-        }
     }
 }
 

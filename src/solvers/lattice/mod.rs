@@ -1178,6 +1178,8 @@ impl crate::output::ModelOutput for Lattice {
             points,
             lines,
             quads: Vec::new(),
+            biquads: Vec::new(),
+            quadratic_edges: Vec::new(),
             point_scalars: vec![("p_MPa".into(), p)],
             point_vectors: vec![("u_mm".into(), u)],
             cell_scalars: vec![
@@ -1217,6 +1219,8 @@ impl crate::output::ModelOutput for Lattice {
             points,
             lines: Vec::new(),
             quads,
+            biquads: Vec::new(),
+            quadratic_edges: Vec::new(),
             point_scalars: vec![("p_MPa".into(), self.trial_p.clone())],
             point_vectors: vec![("u_mm".into(), u)],
             cell_scalars: vec![("p_cell_MPa".into(), cell_mean)],

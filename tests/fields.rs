@@ -1,0 +1,177 @@
+//! The cohesive FEM's station fields as a user opens them (issue 22 item 7):
+//! real cells (VTK biquadratic quads in VTK's node order) with p on every
+//! node and no NaN, the crack faces as a second block listed in the .pvd,
+//! units in the array names, and the logarithmic pressure maps.
+//!
+//! With `RUPTURE_VTK_PYTHON` (an interpreter with the `vtk` package;
+//! `.ci/run` sets it to its venv) VTK's own reader reads the files and
+//! `vtkContourFilter` contours p (`tests/fields_vtk.py`); without it that
+//! part says it is skipped.
+
+#[path = "common/binary.rs"]
+mod binary;
+use binary::{Scratch, rupture, text};
+
+use std::path::Path;
+use vtkio::model::{Attribute, CellType, DataSet, Piece, UnstructuredGridPiece, VertexNumbers};
+
+fn piece(path: &Path) -> UnstructuredGridPiece {
+    let vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let DataSet::UnstructuredGrid { mut pieces, .. } = vtk.data else {
+        panic!("{}: not an unstructured grid", path.display());
+    };
+    let Piece::Inline(p) = pieces.remove(0) else {
+        panic!("{}: not an inline piece", path.display());
+    };
+    *p
+}
+
+fn point_array(p: &UnstructuredGridPiece, name: &str) -> Vec<f64> {
+    p.data
+        .point
+        .iter()
+        .find_map(|a| match a {
+            Attribute::DataArray(d) if d.name == name => d.data.clone().into_vec::<f64>(),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no point array {name}"))
+}
+
+/// The cells of a piece as (type, node list).
+fn cells(p: &UnstructuredGridPiece) -> Vec<(CellType, Vec<usize>)> {
+    let VertexNumbers::XML {
+        connectivity,
+        offsets,
+    } = &p.cells.cell_verts
+    else {
+        panic!("not XML connectivity");
+    };
+    let mut start = 0;
+    offsets
+        .iter()
+        .zip(&p.cells.types)
+        .map(|(&end, &t)| {
+            let nodes = connectivity[start as usize..end as usize]
+                .iter()
+                .map(|&i| i as usize)
+                .collect();
+            start = end;
+            (t, nodes)
+        })
+        .collect()
+}
+
+/// Distinct colours of a PNG (a blank image has one or two).
+fn png_colours(path: &Path) -> usize {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    let px = info.color_type.samples();
+    let mut colours: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    colours.len()
+}
+
+#[test]
+fn cohesive_stations_are_biquadratic_cells_with_crack_faces_and_pressure_maps() {
+    let dir = Scratch::new("fields", "kgd");
+    let out = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "kgd_cohesive_smoke",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "drive.end_time=2.0",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fields = out.join("fields");
+    let pvd = std::fs::read_to_string(fields.join("stations.pvd")).unwrap();
+    assert!(pvd.contains("part=\"0\" file=\"station_000.vtu\""), "{pvd}");
+    assert!(pvd.contains("part=\"1\" file=\"crack_000.vtu\""), "{pvd}");
+
+    let station = piece(&fields.join("station_000.vtu"));
+    let pts = station.points.clone().into_vec::<f64>().unwrap();
+    let xy = |n: usize| (pts[3 * n], pts[3 * n + 1]);
+    let cs = cells(&station);
+    // One biquadratic quad per element: the node grid is (2 nex + 1) × (2 ney + 1).
+    let distinct = |k: usize| {
+        let mut v: Vec<u64> = (0..pts.len() / 3)
+            .map(|n| pts[3 * n + k].to_bits())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v.len()
+    };
+    let (gx, gy) = (distinct(0), distinct(1));
+    assert_eq!(cs.len(), (gx - 1) / 2 * ((gy - 1) / 2));
+    assert!(
+        cs.iter()
+            .all(|(t, n)| *t == CellType::BiquadraticQuad && n.len() == 9)
+    );
+    let p = point_array(&station, "p_Pa");
+    assert!(p.iter().all(|v| v.is_finite()), "p_Pa has NaN or inf");
+    assert_eq!(point_array(&station, "u_m").len(), 3 * pts.len() / 3);
+    for (_, n) in &cs {
+        // VTK's order: corners counter-clockwise from the lower left, the
+        // mid-sides of edges 0-1, 1-2, 2-3, 3-0 at the edge midpoints, the centre.
+        let c: Vec<(f64, f64)> = n.iter().map(|&k| xy(k)).collect();
+        let (x0, y0, x1, y1) = (c[0].0, c[0].1, c[2].0, c[2].1);
+        assert!(x1 > x0 && y1 > y0);
+        assert_eq!([c[1], c[3]], [(x1, y0), (x0, y1)]);
+        let mid = |a: (f64, f64), b: (f64, f64)| (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
+        for (m, (a, b)) in [(4, (0, 1)), (5, (1, 2)), (6, (2, 3)), (7, (3, 0))] {
+            let (e, g) = (mid(c[a], c[b]), c[m]);
+            assert!(
+                (e.0 - g.0).abs() < 1e-12 && (e.1 - g.1).abs() < 1e-12,
+                "{c:?}"
+            );
+            // p at a mid-side node is the Q4 field there: the mean of the edge's corners.
+            let want = 0.5 * (p[n[a]] + p[n[b]]);
+            assert!((p[n[m]] - want).abs() <= 1e-12 * want.abs().max(1.0));
+        }
+        let want = 0.25 * (p[n[0]] + p[n[1]] + p[n[2]] + p[n[3]]);
+        assert!((p[n[8]] - want).abs() <= 1e-12 * want.abs().max(1.0));
+    }
+
+    let crack = piece(&fields.join("crack_000.vtu"));
+    let cc = cells(&crack);
+    assert!(!cc.is_empty());
+    let cpts = crack.points.clone().into_vec::<f64>().unwrap();
+    for (t, n) in &cc {
+        assert_eq!(*t, CellType::QuadraticEdge);
+        let x = |k: usize| cpts[3 * n[k]];
+        assert!(x(0) < x(2) && x(2) < x(1), "ends, then the mid-side node");
+        assert!(
+            n.iter().all(|&k| cpts[3 * k + 1] == 0.0),
+            "on the crack line y = 0"
+        );
+    }
+    let w = point_array(&crack, "opening_m");
+    assert!(w[0] > 0.0, "the mouth is open");
+    point_array(&crack, "p_Pa");
+
+    let map = out.join("maps/p_000.png");
+    assert!(png_colours(&map) > 10, "{} looks blank", map.display());
+
+    let Some(python) = std::env::var_os("RUPTURE_VTK_PYTHON") else {
+        eprintln!(
+            "skipped: set RUPTURE_VTK_PYTHON to a Python with vtk (.ci/run does) for the VTK reader check"
+        );
+        return;
+    };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fields_vtk.py");
+    let o = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(fields.join("station_000.vtu"))
+        .arg(fields.join("crack_000.vtu"))
+        .arg(cs.len().to_string())
+        .arg(cc.len().to_string())
+        .output()
+        .unwrap_or_else(|e| panic!("RUPTURE_VTK_PYTHON={python:?} does not start: {e}"));
+    assert!(o.status.success(), "VTK check: {}", text(&o));
+    eprintln!("VTK: {}", String::from_utf8_lossy(&o.stdout).trim());
+}
