@@ -406,6 +406,7 @@ pub fn write_figures(
         points: rows.iter().map(|r| (r.0, r.2[0])).collect(),
         dashed: false,
         color: 0,
+        marker: crate::output::plot::Marker::None,
     };
     plot_series(
         &dir.join("crack_length.png"),
@@ -430,6 +431,7 @@ pub fn write_figures(
                 points: Vec::new(),
                 dashed: false,
                 color: series.len(),
+                marker: crate::output::plot::Marker::None,
             });
         }
         if let Some(s) = series.last_mut() {
@@ -474,7 +476,7 @@ fn write_front_speed(
     rows: &[(f64, f64, Vec<f64>)],
     window: f64,
 ) -> Result<(), crate::output::FigureError> {
-    use crate::output::plot::{Series, plot_series};
+    use crate::output::plot::{Marker, Series, plot_series};
     let releases = front::release_points(rows.iter().map(|r| (r.0, r.2[0])));
     let speed = front::front_speed(&releases, window);
     if speed.len() < 2 {
@@ -496,17 +498,39 @@ fn write_front_speed(
     }
     let path = dir.join("front_speed.csv");
     crate::output::fs::write_atomic(&path, csv.as_bytes())?;
+    {
+        use crate::output::columns::{Column, write_sidecar};
+        write_sidecar(
+            &path,
+            "beam",
+            &[
+                Column::new("time", "s", "centre of the window"),
+                Column::new(
+                    "front_speed",
+                    "m/s",
+                    "dx_i/dt averaged over the window (src/solvers/beam/front.rs, F1)",
+                ),
+                Column::new(
+                    "turn",
+                    "1",
+                    "fast (a maximum of the speed), slow (a minimum) or empty",
+                ),
+            ],
+        )?;
+    }
     let line = Series {
         name: format!("dx_i/dt over {:.3} ms", window * 1e3),
         points: speed,
         dashed: false,
         color: 0,
+        marker: Marker::None,
     };
     let marks = Series {
         name: "turns (fast / slow)".into(),
         points: turns.iter().map(|t| (t.time, t.speed)).collect(),
         dashed: true,
         color: 1,
+        marker: Marker::Circle,
     };
     plot_series(
         &dir.join("front_speed.png"),
