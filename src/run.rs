@@ -324,8 +324,14 @@ fn write_series_and_figures(
             )
         }
     };
-    let full = sim.handler.series_with_tick_and_load();
-    write_series(dir, name, &names, full, rows, twin.as_deref())?;
+    let table = sim.handler.series_table();
+    match &table {
+        Some(t) => crate::output::rundir::write_series_table(dir, name, t)?,
+        None => {
+            let full = sim.handler.series_with_tick_and_load();
+            write_series(dir, name, &names, full, rows, twin.as_deref())?;
+        }
+    }
     if !figures {
         return Ok(());
     }
@@ -334,6 +340,7 @@ fn write_series_and_figures(
         rows,
         reference: twin.as_deref(),
         sizes,
+        table: table.as_ref(),
     };
     if let Err(e) =
         sim.scenario

@@ -73,6 +73,57 @@ fn kgd_smoke_follows_k1_k2_with_stepwise_advance() {
     );
 }
 
+/// `tip.csv` (issue 22 item 5, the paper's Fig. 5): one row per converged
+/// solve, i.e. the step's first solve (advance 0) and the re-solve after
+/// each of its advances, so a step with k advances has k + 1 rows at its
+/// time, numbered 0..=k; the last row of every step is the tick's
+/// equilibrium (the logged observables, bit for bit). In the start-up of
+/// the smoke some re-solves after an advance open the crack further and
+/// drop the mouth pressure (measured 16.7 and 10.8 kPa at t = 0.2 and
+/// 0.4 s): the downward jumps of Fig. 5; later advances release a segment
+/// that stays closed in the re-solve (docs/validation-kgd.md).
+fn tip_has_one_row_per_advance(tip: &str, ticks: &[rupture::kernel::TickRecord]) {
+    let mut lines = tip.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "step,advance,time,crack_length,cmod,mouth_pressure,notch_pressure,released_length,advance_angle_deg"
+        )
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let total: usize = ticks.iter().map(|t| t.events.len() + 1).sum();
+    assert_eq!(rows.len(), total, "one row per solve");
+    let mut k = 0;
+    let mut jumps = 0;
+    for t in ticks {
+        let step = &rows[k..k + t.events.len() + 1];
+        for (a, r) in step.iter().enumerate() {
+            assert_eq!((r[0], r[1], r[2]), (t.tick as f64, a as f64, t.time));
+        }
+        let last = step.last().unwrap();
+        // crack_length, cmod, mouth_pressure, notch_pressure, released_length
+        for (col, obs) in [(3, 0), (4, 1), (5, 2), (6, 5), (7, 6)] {
+            assert_eq!(
+                last[col], t.observables[obs],
+                "tick {} column {col}",
+                t.tick
+            );
+        }
+        for w in step.windows(2) {
+            if w[1][3] > w[0][3] + 1e-3 && w[1][5] < w[0][5] {
+                jumps += 1;
+            }
+        }
+        k += step.len();
+    }
+    assert!(
+        jumps > 0,
+        "no advance inside a step opened the crack and dropped p"
+    );
+}
+
 /// Two runs give byte-identical logs; the log replays to the same digest and
 /// `verify` re-runs it identically; one avalanche traces live; the first
 /// events are pinned by a snapshot; tip.csv has the documented columns.
@@ -97,7 +148,9 @@ fn cohesive_logs_are_deterministic_and_verify() {
     let (a, b) = (out("a"), out("b"));
     assert!(a == b, "byte-identical logs");
     let tip = std::fs::read_to_string(dir.join("a/tip.csv")).unwrap();
-    assert!(tip.starts_with("time,crack_length,cmod,mouth_pressure,advances"));
+    let log = rupture::kernel::log::read_log(&dir.join("a/events.rlog")).unwrap();
+    tip_has_one_row_per_advance(&tip, &log.ticks);
+    assert!(dir.join("a/fig5.png").is_file(), "missing fig5.png");
     for f in [
         "fields/stations.pvd",
         "fields/station_000.vtu",
@@ -106,8 +159,13 @@ fn cohesive_logs_are_deterministic_and_verify() {
     ] {
         assert!(dir.join("a").join(f).is_file(), "missing {f}");
     }
-    let log = rupture::kernel::log::read_log(&dir.join("a/events.rlog")).unwrap();
     assert!(log.ticks.iter().any(|t| !t.events.is_empty()));
+    // The built-in's step rule, Δt ≤ Δs/(2V): steps without advance (the
+    // paper's stepwise regime; at the former Δt = 0.5 s every step advanced).
+    assert!(
+        log.ticks.iter().any(|t| t.events.is_empty()),
+        "no step without advance"
+    );
     assert_eq!(
         replay::replay(&log, Default::default())
             .unwrap()
@@ -157,7 +215,14 @@ fn cohesive_logs_are_deterministic_and_verify() {
 #[test]
 fn kgd_smoke_conserves_the_injected_volume() {
     let stations = [1.0, 2.0, 3.0];
-    let s = smoke(&["drive.end_time=3.0", "cohesive.stations=[1.0, 2.0, 3.0]"]);
+    // Δt = 0.5 s, the smoke's former step, at which the numbers above were
+    // measured (with the built-in's 0.2 s: −3.9, −1.6, −1.8·10⁻³, the deficit
+    // depending also on where in a segment crossing a station falls).
+    let s = smoke(&[
+        "drive.dt=0.5",
+        "drive.end_time=3.0",
+        "cohesive.stations=[1.0, 2.0, 3.0]",
+    ]);
     let q = s.solver.cohesive().unwrap().injection;
     let (summary, _log, dir) = common::run_logged(s, "cohesive-mass");
     assert_eq!(summary.status, "completed");
@@ -273,11 +338,12 @@ fn dynamic_mechanical_smoke_opens_the_mouth() {
     assert!(last.observables[1] > 1e-7, "CMOD {}", last.observables[1]);
 }
 
-/// The real `kgd_cohesive` (0.1 m segments, Δt = 0.2 s, t ≤ 16 s): L and
+/// The real `kgd_cohesive` (0.1 m segments, Δt = 0.1 s, t ≤ 16 s): L and
 /// CMOD against K1–K2, p_cm against K3, over 4 s ≤ t ≤ 16 s. Measured
-/// (release, 198–327 s on a busy 2-core machine, 240 m domain): L/L_K1 − 1 in
-/// −0.4…+4.1 %, CMOD/CMOD_K2 − 1 in −1.2…+0.3 %, p_cm/p_K3 in 0.794–0.815;
-/// advances per step: 0 in 24 steps, 1 in 53, 2 in 3. Tolerances: L 8 %
+/// (release, 84 s CPU, 223 s wall on a busy 2-core machine, 240 m domain):
+/// L/L_K1 − 1 in −1.2…+2.9 %, CMOD/CMOD_K2 − 1 in −0.3…+0.8 %, p_cm/p_K3 in
+/// 0.804–0.821; advances per step: 0 in 101 steps, 1 in 59 (with the former
+/// Δt = 0.2 s: −0.4…+4.1 %, −1.2…+0.3 %, 0.794–0.815; 0 in 24, 1 in 53, 2 in 3). Tolerances: L 8 %
 /// (Δs = 0.1 m is 4 % of L at t = 4 s), CMOD 3 %, p_cm 25 %.
 /// Long: run with `cargo test --release --test cohesive -- --ignored`.
 #[test]
@@ -317,10 +383,14 @@ fn kgd_cohesive_full_against_k1_k2() {
             t.time
         );
     }
-    eprintln!("{multi} steps with several advances");
-    assert!(multi >= 1, "some steps with several advances");
+    // The stepwise regime of the step rule (Δt ≤ Δs/(2V) over the window):
+    // more steps without advance than with (measured 101 of 160); several
+    // advances in one step are checked on the smoke at Δt = 0.4 s.
+    let quiet = ticks.iter().filter(|t| t.observables[3] == 0.0).count();
+    eprintln!("{multi} steps with several advances, {quiet} without");
     assert!(
-        ticks.iter().any(|t| t.observables[3] == 0.0),
-        "steps without advance"
+        2 * quiet > ticks.len(),
+        "{quiet} of {} steps quiet",
+        ticks.len()
     );
 }

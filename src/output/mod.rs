@@ -56,6 +56,13 @@ pub trait ModelOutput {
         true
     }
 
+    /// The model's own series table, written as `<series_name>.csv` instead
+    /// of the per-tick observables (the cohesive FEM: one row per solve,
+    /// i.e. per advance inside a step); `None`: the per-tick series.
+    fn series_table(&self) -> Option<SeriesTable> {
+        None
+    }
+
     /// A line profile (x, value) at the current equilibrium, written at the
     /// time stations (the beam's deflection v(x)); `None` when the model has none.
     fn profile(&self) -> Option<Vec<(f64, f64)>> {
@@ -100,6 +107,15 @@ pub trait ModelOutput {
     fn element_positions(&self) -> Option<Vec<[f64; 2]>> {
         None
     }
+}
+
+/// A table of named columns, one row of values each ([`ModelOutput::series_table`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SeriesTable {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows, each with one value per column.
+    pub rows: Vec<Vec<f64>>,
 }
 
 /// One map of a field station: the snapshot's line cells colored by one

@@ -59,6 +59,7 @@ pub const RUN_FILES: &[&str] = &[
     "tip.csv",
     "cmod.png",
     "mouth_pressure.png",
+    "fig5.png",
     "spectrum.csv",
     "spectrum.png",
     "drops.csv",
@@ -989,6 +990,23 @@ pub fn write_series(
                 out += &format!(",{o}");
             }
         }
+        out.push('\n');
+    }
+    write_atomic(&dir.join(format!("{name}.csv")), out.as_bytes())
+}
+
+/// Write a model's own series table as `<name>.csv` into `dir` (the column
+/// names, then one line per row; floats in shortest round-trip form).
+pub fn write_series_table(
+    dir: &Path,
+    name: &str,
+    table: &super::SeriesTable,
+) -> Result<(), FsError> {
+    let mut out = table.columns.join(",");
+    out.push('\n');
+    for row in &table.rows {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+        out += &cells.join(",");
         out.push('\n');
     }
     write_atomic(&dir.join(format!("{name}.csv")), out.as_bytes())

@@ -187,6 +187,9 @@ pub struct SeriesFigures<'a> {
     pub reference: Option<&'a [SeriesRow]>,
     /// (tick, size) of every avalanche.
     pub sizes: &'a [(u64, u64)],
+    /// The model's own series table, when it writes one
+    /// ([`crate::output::ModelOutput::series_table`]).
+    pub table: Option<&'a crate::output::SeriesTable>,
 }
 
 /// The memory a model needs, estimated from its configuration alone

@@ -268,6 +268,55 @@ impl AdachiDetournayKgd {
     }
 }
 
+/// Toughness-dominated (zero-viscosity, K-vertex) KGD solution, PHYSICS.md
+/// (K5): ℓ = (E′Q₀t/(2√π K_IC))^{2/3}, uniform net pressure
+/// p = K_IC/√(πℓ), CMOD = 4 K_IC √ℓ/(E′√π).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ToughnessKgd {
+    /// Plane-strain modulus `E′` [Pa].
+    pub plane_strain_modulus: f64,
+    /// Fracture toughness `K_IC` [Pa·m^{1/2}].
+    pub toughness: f64,
+    /// Total injection rate `Q₀` (both wings), per unit thickness [m²/s].
+    pub total_injection_rate: f64,
+}
+
+impl ToughnessKgd {
+    /// Builds a validated solution (all parameters finite and > 0).
+    pub fn new(
+        plane_strain_modulus: f64,
+        toughness: f64,
+        total_injection_rate: f64,
+    ) -> Result<Self, KgdError> {
+        check_positive("plane_strain_modulus", plane_strain_modulus)?;
+        check_positive("toughness", toughness)?;
+        check_positive("total_injection_rate", total_injection_rate)?;
+        Ok(Self {
+            plane_strain_modulus,
+            toughness,
+            total_injection_rate,
+        })
+    }
+
+    /// Half-length ℓ(t) (K5) [m].
+    pub fn length(&self, t: f64) -> f64 {
+        let base = self.plane_strain_modulus * self.total_injection_rate * t
+            / (2.0 * std::f64::consts::PI.sqrt() * self.toughness);
+        base.powf(2.0 / 3.0)
+    }
+
+    /// Uniform net pressure K_IC/√(πℓ) [Pa].
+    pub fn net_pressure(&self, t: f64) -> f64 {
+        self.toughness / (std::f64::consts::PI * self.length(t)).sqrt()
+    }
+
+    /// Mouth opening 4 K_IC √ℓ/(E′√π) [m].
+    pub fn cmod(&self, t: f64) -> f64 {
+        4.0 * self.toughness * self.length(t).sqrt()
+            / (self.plane_strain_modulus * std::f64::consts::PI.sqrt())
+    }
+}
+
 /// Prefactors of the Adachi–Detournay solution rewritten in the paper's (K1)–(K3) form.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EquivalentPrefactors {
@@ -574,6 +623,22 @@ mod tests {
                 assert!(close(k.cmod(t), ad.cmod(t), 0.015));
             }
         }
+    }
+
+    /// K5's two forms agree: (E′Q₀t/(2√π K_IC))^{2/3} = 0.9324 (E′Q₀t/K′)^{2/3}
+    /// with K′ = 4(2/π)^{1/2} K_IC (0.9324 is rounded: 5·10⁻⁵), and the
+    /// volume balance of the elliptic LEFM crack, 2·(π/4)·CMOD·ℓ = Q₀t, holds.
+    #[test]
+    fn toughness_vertex_forms_and_volume() {
+        let k = ToughnessKgd::new(1.2e10, 2.0e6, 1e-4).unwrap();
+        let kp = 4.0 * (2.0 / std::f64::consts::PI).sqrt() * 2.0e6;
+        for t in [0.5, 7.0, 30.0] {
+            let alt = 0.9324 * (1.2e10 * 1e-4 * t / kp).powf(2.0 / 3.0);
+            assert!(close(k.length(t), alt, 5e-5), "{} vs {alt}", k.length(t));
+            let volume = 2.0 * std::f64::consts::FRAC_PI_4 * k.cmod(t) * k.length(t);
+            assert!(close(volume, 1e-4 * t, 1e-12), "{volume}");
+        }
+        assert!(ToughnessKgd::new(1.0, 0.0, 1.0).is_err());
     }
 
     #[test]

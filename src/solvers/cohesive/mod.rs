@@ -63,7 +63,8 @@
 //! rupture releases it into the cohesive zone (Δs = one element edge) and the
 //! kernel re-solves from the same start state (the same GN22 predictors), so
 //! any number of advances may happen in one time step (one drive tick), none
-//! in others. At each advance the direction normal to σ₁ at the tip node and
+//! in others; `tip.csv` has one row per solve ([`TIP_COLUMNS`]), so the state
+//! after every advance inside a step is recorded (paper Fig. 5, `fig5.png`). At each advance the direction normal to σ₁ at the tip node and
 //! its angle to the (fixed) path are recorded (observable
 //! `advance_angle_deg`). Thresholds are f_t for every segment; a released
 //! segment never heals, so `redraw_threshold` is `None`, and replays only
@@ -148,7 +149,27 @@ pub struct Cohesive {
     load: f64,
     advances: u32,
     last_angle: f64,
+    /// Time steps (drive ticks) applied so far.
+    step: u64,
+    /// One row per converged solve ([`TIP_COLUMNS`]): the step's first
+    /// solve (advance 0) and the re-solve after each advance inside it.
+    history: Vec<Vec<f64>>,
 }
+
+/// Columns of `tip.csv`, one row per converged solve: the step (drive tick),
+/// the advance index within the step (0: before any advance), the time and
+/// the state after that solve.
+pub const TIP_COLUMNS: [&str; 9] = [
+    "step",
+    "advance",
+    "time",
+    "crack_length",
+    "cmod",
+    "mouth_pressure",
+    "notch_pressure",
+    "released_length",
+    "advance_angle_deg",
+];
 
 /// Fractions θ of the softening tangent tried, in order, when the step
 /// matrix with the full tangent is not quasi-definite.
@@ -235,6 +256,8 @@ impl Cohesive {
             load: 0.0,
             advances: 0,
             last_angle: 0.0,
+            step: 0,
+            history: Vec::new(),
         };
         // Check the constraints once: an unsupported model fails here, not mid-run.
         model.step_solver();
@@ -520,6 +543,7 @@ impl Cohesive {
                 self.trial_u = guess;
                 self.has_trial = true;
                 self.finish_equilibrium(&inp);
+                self.record_solve();
                 return Ok(());
             }
             it += 1;
@@ -552,6 +576,26 @@ impl Cohesive {
         } else {
             None
         };
+    }
+
+    /// Append the converged state to the per-solve history (`tip.csv`).
+    fn record_solve(&mut self) {
+        self.history.push(vec![
+            self.step as f64,
+            f64::from(self.advances),
+            self.time,
+            self.crack_length(),
+            self.cmod(),
+            self.mouth_pressure(),
+            self.notch_pressure(),
+            self.released_length(),
+            self.last_angle,
+        ]);
+    }
+
+    /// Crack pressure at the notch tip (current equilibrium).
+    pub fn notch_pressure(&self) -> f64 {
+        self.trial_p[self.i_notch / 2]
     }
 
     /// (σ₁, angle of the advance direction to the path in degrees) at the tip.
@@ -633,6 +677,7 @@ impl Handler for Cohesive {
         self.time = time;
         self.load = load;
         self.advances = 0;
+        self.step += 1;
         Ok(())
     }
 
@@ -718,7 +763,7 @@ impl Handler for Cohesive {
             self.mouth_pressure(),
             f64::from(self.advances),
             self.last_angle,
-            self.trial_p[self.i_notch / 2],
+            self.notch_pressure(),
             self.released_length(),
         ]
     }
@@ -747,7 +792,16 @@ impl crate::output::ModelOutput for Cohesive {
     }
 
     fn series_with_tick_and_load(&self) -> bool {
-        false // tip.csv: time,crack_length,cmod,mouth_pressure,advances,advance_angle_deg,notch_pressure,released_length
+        false
+    }
+
+    /// `tip.csv`: one row per converged solve ([`TIP_COLUMNS`]), so that the
+    /// pressure after every advance inside a step is there (paper Fig. 5).
+    fn series_table(&self) -> Option<crate::output::SeriesTable> {
+        Some(crate::output::SeriesTable {
+            columns: TIP_COLUMNS.map(String::from).to_vec(),
+            rows: self.history.clone(),
+        })
     }
 
     fn profile(&self) -> Option<Vec<(f64, f64)>> {
@@ -926,6 +980,66 @@ pub fn write_figures(
     Ok(())
 }
 
+/// Write `fig5.png` (paper Fig. 5): the net crack-mouth pressure after every
+/// solve of `table` (`tip.csv`: several rows at one time when a step
+/// advances, so the drops at the advances are vertical), the notch-tip
+/// pressure, and the M-vertex and K-vertex net pressures (PHYSICS.md K4,
+/// K5 with E′ = 4G, the undrained incompressible medium; μ′ = 12μ,
+/// Q₀ = 2·injection, K_IC = (E′G_F)^{1/2}).
+pub fn write_fig5(
+    dir: &std::path::Path,
+    name: &str,
+    cfg: &CohesiveConfig,
+    table: &crate::output::SeriesTable,
+) -> Result<(), crate::output::FigureError> {
+    use crate::output::plot::{Series, plot_series};
+    let col = |c: &str| TIP_COLUMNS.iter().position(|n| *n == c).unwrap_or(0);
+    let (kt, km, kn) = (col("time"), col("mouth_pressure"), col("notch_pressure"));
+    let curve = |k: usize, label: &str, color: usize| Series {
+        name: label.into(),
+        points: table.rows.iter().map(|r| (r[kt], r[k])).collect(),
+        dashed: false,
+        color,
+    };
+    let e_prime = 4.0 * cfg.shear_modulus;
+    let q0 = 2.0 * cfg.injection;
+    let times: Vec<f64> = table
+        .rows
+        .iter()
+        .map(|r| r[kt])
+        .filter(|&t| t > 0.0)
+        .collect();
+    let mut series = vec![
+        curve(km, "mouth pressure (after every advance)", 0),
+        curve(kn, "notch-tip pressure", 2),
+    ];
+    if let Ok(m) = kgd::AdachiDetournayKgd::new(e_prime, cfg.viscosity, q0) {
+        series.push(Series {
+            name: "M-vertex (K4)".into(),
+            points: times.iter().map(|&t| (t, m.net_pressure(t))).collect(),
+            dashed: true,
+            color: 1,
+        });
+    }
+    let k_ic = (e_prime * cfg.law.fracture_energy()).sqrt();
+    if let Ok(k) = kgd::ToughnessKgd::new(e_prime, k_ic, q0) {
+        series.push(Series {
+            name: "K-vertex (K5)".into(),
+            points: times.iter().map(|&t| (t, k.net_pressure(t))).collect(),
+            dashed: true,
+            color: 3,
+        });
+    }
+    plot_series(
+        &dir.join("fig5.png"),
+        &series,
+        &format!("{name}: crack-mouth pressure at every advance (Fig. 5)"),
+        "time (s)",
+        "net pressure (Pa)",
+    )?;
+    Ok(())
+}
+
 /// Cohesive-FEM bytes per unknown and per log₂ of the unknown count (see [`crate::resources`]).
 pub const COHESIVE_BYTES: f64 = 300.0;
 
@@ -973,7 +1087,11 @@ impl crate::solvers::Solver for CohesiveConfig {
         scenario_name: &str,
         series: crate::solvers::SeriesFigures<'_>,
     ) -> Result<(), crate::output::FigureError> {
-        write_figures(dir, scenario_name, self, series.rows)
+        write_figures(dir, scenario_name, self, series.rows)?;
+        match series.table {
+            Some(table) if self.injection > 0.0 => write_fig5(dir, scenario_name, self, table),
+            _ => Ok(()),
+        }
     }
 
     fn memory_estimate(&self) -> crate::solvers::MemoryEstimate {
