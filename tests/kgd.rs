@@ -165,10 +165,14 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// quantize ℓ by 2–3 % of the final length, the reference prefactors agree
 /// to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
-/// Status: expected to FAIL until issue 22 item 1 is fixed. Measured for
-/// the first set with the cohesive-front length (120 m domain, t ≤ 10 s):
-/// ℓ +10.5 % (Δt = 0.5 s) and +7.5 % (Δt = 0.25 s) at t = 9.5 s, CMOD
-/// −4.5 % / −3.7 %, exponent 0.603 / 0.617 over 5–10 s (docs/validation-kgd.md).
+/// Status: expected to FAIL at these resolutions. Measured for the first
+/// set as written here (h = 0.1 m, Δt = 0.25 s, 124 s wall in release on a
+/// busy machine) over 20–40 s: ℓ worst +6.5 % (mean +5 %), CMOD −2.9 %,
+/// p −2.7 %, exponent 0.643. On the 120 m, t ≤ 10 s study
+/// (docs/validation-kgd.md, "Convergence in Δt and h") the errors shrink at
+/// first order in both Δt and h, towards ℓ ≈ +2 %, CMOD ≈ −2 %,
+/// p ≈ −1.4 %: the ℓ excess is a length offset ≈ 0.6 h plus ≈ 0.8 Δt/t of ℓ,
+/// so 5 % and an exponent within 0.02 need h ≲ 0.05 m at these lengths.
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
