@@ -216,12 +216,12 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: expected to FAIL until issue 22 item 2 is fully fixed: with the
-/// Newton step on the softening branch the first set now stops at t = 22.5 s
-/// ("did not converge in 200 iterations"; was 16.5 s; 43 s in release);
-/// with 0.05 m segments it runs to its end, within 0.9 %, 2.1 %, 4.6 % (ℓ,
-/// CMOD, mouth pressure) of the K-vertex over 15–30 s, exponent 0.654
-/// (docs/validation-kgd.md).
+/// Status: the first set runs to its end since the kink-limited correction
+/// (it stopped at t = 22.5 s in an exact 7-cycle of Newton on the law;
+/// docs/validation-kgd.md): within 1.6 %, 1.9 %, 4.2 % (ℓ, CMOD, mouth
+/// pressure) of the K-vertex over 15–30 s, but its exponent 0.645 misses
+/// 2/3 − 0.02 (0.654 with 0.05 m segments); expected to FAIL on that;
+/// sets 2 and 3 not measured yet.
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {

@@ -37,6 +37,14 @@
 //! contracts only by the ratio of the softening slope to the local stiffness
 //! per iteration: 0.9–0.99 in toughness-dominated KGD, issue 22 item 2). The
 //! cubic law stays a Picard update (its Newton tangent is unsymmetric).
+//! Newton on a piecewise-linear law can fall into a limit cycle (the
+//! toughness case with 0.1 m segments at t = 22.5 s: an exact 7-cycle in
+//! which the softening tangent, extrapolated past w_c, throws the whole
+//! cohesive zone open, the crack then closes everywhere and reopens); after
+//! `KINK_AFTER` (30) full corrections each correction therefore stops just
+//! past the first kink of the law (0, w_floor, w_max, w_c) that a crack-line
+//! node reaches ([`Cohesive::kink_fraction`]), and a limited step never
+//! counts as converged.
 //!
 //! # Advancement (the kernel's cascade, PHYSICS.md §1 and §4)
 //!
@@ -170,6 +178,10 @@ pub const TIP_COLUMNS: [&str; 9] = [
     "released_length",
     "advance_angle_deg",
 ];
+
+/// Crack iterations with full corrections before they are limited to the
+/// first kink of the cohesive law ([`Cohesive::kink_fraction`]).
+const KINK_AFTER: usize = 30;
 
 /// Fractions θ of the softening tangent tried, in order, when the step
 /// matrix with the full tangent is not quasi-definite.
@@ -481,7 +493,7 @@ impl Cohesive {
             };
             self.step_solver();
             let solver = self.solver.as_mut().expect("built above");
-            let (un, pn) = match solver.solve(&self.sys, &inp) {
+            let (mut un, mut pn) = match solver.solve(&self.sys, &inp) {
                 Ok(x) => x,
                 Err(
                     e @ (sparse::FactorError::WrongInertia { .. }
@@ -510,6 +522,23 @@ impl Cohesive {
                     .into());
                 }
             };
+            // After KINK_AFTER full steps without convergence (a limit cycle
+            // of Newton on the piecewise-linear law, docs/validation-kgd.md),
+            // each correction stops just past the first kink of the law that
+            // a crack-line node reaches, so the next iteration linearizes on
+            // the branch the node has entered.
+            let mut lambda = 1.0;
+            if it >= KINK_AFTER {
+                lambda = self.kink_fraction(&guess, &un);
+                if lambda < 1.0 {
+                    for (a, b) in un.iter_mut().zip(&guess) {
+                        *a = b + lambda * (*a - b);
+                    }
+                    for (a, b) in pn.iter_mut().zip(&self.trial_p) {
+                        *a = b + lambda * (*a - b);
+                    }
+                }
+            }
             let du = un
                 .iter()
                 .zip(&guess)
@@ -522,7 +551,8 @@ impl Cohesive {
                 .fold(0.0, f64::max);
             let umax = un.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             let pmax = pn.iter().fold(1.0f64, |a, x| a.max(x.abs()));
-            let converged = it > 0 && du <= tol * umax.max(1e-300) && dp <= tol * pmax;
+            let converged =
+                it > 0 && lambda == 1.0 && du <= tol * umax.max(1e-300) && dp <= tol * pmax;
             tracing::trace!(
                 time = step_time,
                 tip = self.i_tip,
@@ -576,6 +606,27 @@ impl Cohesive {
         } else {
             None
         };
+    }
+
+    /// The fraction λ ∈ (0, 1] of the correction from `from` to `to` at which
+    /// the first crack-line node (notch to tip) reaches a kink of the law on
+    /// its way, w = 0, w_floor, its w_max or w_c, pushed 10⁻⁶ past it (1: no
+    /// kink on the way). λ has a floor of 10⁻³ so that a node sitting on a
+    /// kink cannot stall the iteration.
+    fn kink_fraction(&self, from: &[f64], to: &[f64]) -> f64 {
+        let m = &self.sys.mesh;
+        let (wf, wc) = (self.law.w_floor(), self.law.critical_opening());
+        let mut lambda: f64 = 1.0;
+        for i in self.i_notch..self.i_tip {
+            let d = 2 * m.node(i, 0) + 1;
+            let (w0, w1) = (2.0 * from[d], 2.0 * to[d]);
+            for k in [0.0, wf, self.w_max[i], wc] {
+                if (w0 - k) * (w1 - k) < 0.0 {
+                    lambda = lambda.min((k - w0) / (w1 - w0) * (1.0 + 1e-6));
+                }
+            }
+        }
+        lambda.clamp(1e-3, 1.0)
     }
 
     /// Append the converged state to the per-solve history (`tip.csv`).
