@@ -172,7 +172,10 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// (docs/validation-kgd.md, "Convergence in Δt and h") the errors shrink at
 /// first order in both Δt and h, towards ℓ ≈ +2 %, CMOD ≈ −2 %,
 /// p ≈ −1.4 %: the ℓ excess is a length offset ≈ 0.6 h plus ≈ 0.8 Δt/t of ℓ,
-/// so 5 % and an exponent within 0.02 need h ≲ 0.05 m at these lengths.
+/// so 5 % and an exponent within 0.02 need h ≲ 0.05 m at these lengths:
+/// set 1 at h = 0.05 m (y: 0.025 m), Δt = 0.125 s passes (ℓ +4.2 %, CMOD
+/// −2.3 %, p −1.9 %, exponent 0.651; 266 s CPU), sets 2 and 3 (ℓ = 1.7–2.9 m
+/// in their windows) need finer h or longer runs.
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
@@ -220,8 +223,10 @@ fn m_vertex_three_parameter_sets() {
 /// (it stopped at t = 22.5 s in an exact 7-cycle of Newton on the law;
 /// docs/validation-kgd.md): within 1.6 %, 1.9 %, 4.2 % (ℓ, CMOD, mouth
 /// pressure) of the K-vertex over 15–30 s, but its exponent 0.645 misses
-/// 2/3 − 0.02 (0.654 with 0.05 m segments); expected to FAIL on that;
-/// sets 2 and 3 not measured yet.
+/// 2/3 − 0.02 (0.654 with 0.05 m segments); expected to FAIL on that.
+/// Set 2 reaches the 6 m path end at t = 23 s (its ℓ(30 s) = 7.0 m), within
+/// 2.3 / 1.1 / 2.8 % over 15–23 s, exponent 0.651; set 3 runs to 30 s within
+/// 2.5 / 2.0 / 4.3 %, exponent 0.645 (release, 32–45 s wall each).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
