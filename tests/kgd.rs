@@ -165,10 +165,17 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// quantize ℓ by 2–3 % of the final length, the reference prefactors agree
 /// to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
-/// Status: expected to FAIL until issue 22 item 1 is fixed. Measured for
-/// the first set with the cohesive-front length (120 m domain, t ≤ 10 s):
-/// ℓ +10.5 % (Δt = 0.5 s) and +7.5 % (Δt = 0.25 s) at t = 9.5 s, CMOD
-/// −4.5 % / −3.7 %, exponent 0.603 / 0.617 over 5–10 s (docs/validation-kgd.md).
+/// Status: expected to FAIL at these resolutions. Measured for the first
+/// set as written here (h = 0.1 m, Δt = 0.25 s, 124 s wall in release on a
+/// busy machine) over 20–40 s: ℓ worst +6.5 % (mean +5 %), CMOD −2.9 %,
+/// p −2.7 %, exponent 0.643. On the 120 m, t ≤ 10 s study
+/// (docs/validation-kgd.md, "Convergence in Δt and h") the errors shrink at
+/// first order in both Δt and h, towards ℓ ≈ +2 %, CMOD ≈ −2 %,
+/// p ≈ −1.4 %: the ℓ excess is a length offset ≈ 0.6 h plus ≈ 0.8 Δt/t of ℓ,
+/// so 5 % and an exponent within 0.02 need h ≲ 0.05 m at these lengths:
+/// set 1 at h = 0.05 m (y: 0.025 m), Δt = 0.125 s passes (ℓ +4.2 %, CMOD
+/// −2.3 %, p −1.9 %, exponent 0.651; 266 s CPU), sets 2 and 3 (ℓ = 1.7–2.9 m
+/// in their windows) need finer h or longer runs.
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
@@ -212,12 +219,14 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: expected to FAIL until issue 22 item 2 is fully fixed: with the
-/// Newton step on the softening branch the first set now stops at t = 22.5 s
-/// ("did not converge in 200 iterations"; was 16.5 s; 43 s in release);
-/// with 0.05 m segments it runs to its end, within 0.9 %, 2.1 %, 4.6 % (ℓ,
-/// CMOD, mouth pressure) of the K-vertex over 15–30 s, exponent 0.654
-/// (docs/validation-kgd.md).
+/// Status: the first set runs to its end since the kink-limited correction
+/// (it stopped at t = 22.5 s in an exact 7-cycle of Newton on the law;
+/// docs/validation-kgd.md): within 1.6 %, 1.9 %, 4.2 % (ℓ, CMOD, mouth
+/// pressure) of the K-vertex over 15–30 s, but its exponent 0.645 misses
+/// 2/3 − 0.02 (0.654 with 0.05 m segments); expected to FAIL on that.
+/// Set 2 reaches the 6 m path end at t = 23 s (its ℓ(30 s) = 7.0 m), within
+/// 2.3 / 1.1 / 2.8 % over 15–23 s, exponent 0.651; set 3 runs to 30 s within
+/// 2.5 / 2.0 / 4.3 %, exponent 0.645 (release, 32–45 s wall each).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {

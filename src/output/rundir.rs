@@ -68,6 +68,7 @@ pub const RUN_FILES: &[&str] = &[
     "tip.columns.json",
     "cmod.png",
     "mouth_pressure.png",
+    "fig5.png",
     "spectrum.csv",
     "spectrum.columns.json",
     "spectrum.png",
@@ -1093,6 +1094,42 @@ pub fn write_series(
             cols.push(c);
         }
     }
+    columns::write_sidecar(&path, model, &cols)?;
+    write_atomic(&path, out.as_bytes())
+}
+
+/// Write a model's own series table as `<name>.csv` into `dir` (the column
+/// names, then one line per row; floats in shortest round-trip form) with
+/// its `<name>.columns.json` sidecar: `step` and `advance` are counts,
+/// `time` the model's time, the other columns its observables.
+pub fn write_series_table(
+    dir: &Path,
+    model: &str,
+    name: &str,
+    table: &super::SeriesTable,
+) -> Result<(), FsError> {
+    let mut out = table.columns.join(",");
+    out.push('\n');
+    for row in &table.rows {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+        out += &cells.join(",");
+        out.push('\n');
+    }
+    let path = dir.join(format!("{name}.csv"));
+    let cols: Vec<Column> = table
+        .columns
+        .iter()
+        .map(|c| match c.as_str() {
+            "step" => Column::new("step", "1", "time step (drive tick, from 1) of the solve"),
+            "advance" => Column::new(
+                "advance",
+                "1",
+                "advance index within the step: 0 its first solve, k the re-solve after its k-th advance",
+            ),
+            "time" => Column::new("time", columns::time_unit(model), "simulation time of the step"),
+            n => columns::observable(model, n, "after this solve (docs/solvers.md)"),
+        })
+        .collect();
     columns::write_sidecar(&path, model, &cols)?;
     write_atomic(&path, out.as_bytes())
 }
