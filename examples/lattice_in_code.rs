@@ -70,6 +70,7 @@ pub fn flux_smoke() -> Scenario {
             end_time: None,
         }),
         solver: SolverConfig::Lattice(Box::new(lattice)),
+        checkpoint_every: None, // the solver's default interval of checkpoint frames
     }
 }
 

@@ -372,6 +372,32 @@ pub struct Scenario {
     pub drive: Option<DriveMode>,
     /// The solver and its configuration.
     pub solver: SolverConfig,
+    /// `output.checkpoint_every` as given; `None`: the solver's default
+    /// ([`Scenario::checkpoint_every`]).
+    pub checkpoint_every: Option<u64>,
+}
+
+/// `[output]` as the file holds it: the beam's station times and, for every
+/// solver, the checkpoint interval. Keys left out are left out of the
+/// resolved scenario too, so that a scenario without them keeps the hash
+/// (and the log header) it had before checkpoints existed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputFile {
+    /// Beam: the times at which v(x) profiles are written (s).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "station_list"
+    )]
+    pub stations: Option<Vec<f64>>,
+    /// A checkpoint frame in the log after every this many ticks (0: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every: Option<u64>,
+}
+
+fn station_list<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+    crate::units::list::<_, crate::units::si::Time>(d).map(Some)
 }
 
 /// A scenario file's tables, as TOML holds them.
@@ -401,9 +427,9 @@ pub struct ScenarioFile {
     /// Time stepping of a beam scenario.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<TimeConfig>,
-    /// Output stations of a beam scenario.
+    /// Output stations of a beam scenario; the checkpoint interval.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub output: Option<OutputConfig>,
+    pub output: Option<OutputFile>,
 }
 
 impl TryFrom<ScenarioFile> for Scenario {
@@ -411,6 +437,13 @@ impl TryFrom<ScenarioFile> for Scenario {
 
     /// The scenario of a file whose tables configure exactly its solver.
     fn try_from(f: ScenarioFile) -> Result<Self, ConfigError> {
+        let (output, checkpoint_every) = match f.output {
+            Some(o) => (
+                o.stations.map(|stations| OutputConfig { stations }),
+                o.checkpoint_every,
+            ),
+            None => (None, None),
+        };
         let solver = SolverConfig::from_sections(
             f.scenario.solver.0,
             SolverSections {
@@ -419,7 +452,7 @@ impl TryFrom<ScenarioFile> for Scenario {
                 beam: f.beam,
                 cohesive: f.cohesive,
                 time: f.time,
-                output: f.output,
+                output,
             },
         )?;
         Ok(Scenario {
@@ -431,6 +464,7 @@ impl TryFrom<ScenarioFile> for Scenario {
             cascade: f.cascade,
             drive: f.drive.map(DriveMode::try_from).transpose()?,
             solver,
+            checkpoint_every,
         })
     }
 }
@@ -459,7 +493,13 @@ impl From<Scenario> for ScenarioFile {
             beam,
             cohesive,
             time,
-            output,
+            output: match (output, s.checkpoint_every) {
+                (None, None) => None,
+                (o, checkpoint_every) => Some(OutputFile {
+                    stations: o.map(|o| o.stations),
+                    checkpoint_every,
+                }),
+            },
         }
     }
 }
@@ -556,6 +596,13 @@ impl Scenario {
         }
     }
 
+    /// Ticks between two checkpoint frames of the log (0: none):
+    /// `output.checkpoint_every`, or the solver's default.
+    pub fn checkpoint_every(&self) -> u64 {
+        self.checkpoint_every
+            .unwrap_or_else(|| self.solver.as_solver().default_checkpoint_every())
+    }
+
     /// Check every value; the message names the key and what would be valid.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let name = &self.scenario.name;
@@ -590,6 +637,15 @@ impl Scenario {
             ));
         }
         let solver = self.solver.as_solver();
+        if self.checkpoint_every.is_some_and(|n| n > 0) && !solver.has_checkpoints() {
+            return Err(ConfigError::rule(
+                "output.checkpoint_every",
+                format!(
+                    "the {} solver writes no checkpoints: output.checkpoint_every must be 0 (a resume re-simulates from tick 0)",
+                    solver.name()
+                ),
+            ));
+        }
         match (&self.drive, solver.implied_drive()) {
             (Some(d), None) => d.validate()?,
             (None, None) => {

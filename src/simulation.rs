@@ -14,7 +14,8 @@ use crate::kernel::digest::fnv64;
 use crate::kernel::log::{Frame, FrameRef, LogContents, LogHeader, LogWriter};
 use crate::kernel::rng::{self, Stream};
 use crate::kernel::{
-    EndReason, HandlerError, Kernel, KernelError, RunEnd, SinkError, TickRecord, TickSink,
+    Checkpoint, EndReason, HandlerError, Kernel, KernelError, RunEnd, SchedulerState, SinkError,
+    StateError, TickRecord, TickSink,
 };
 use crate::output::fs::FsError;
 use crate::output::rundir::{ResumeError, RunDirError};
@@ -181,6 +182,17 @@ impl Simulation {
         }
     }
 
+    /// Continue from `checkpoint` instead of from tick 0: the kernel's totals,
+    /// the rupture stream and the handler's state after its tick. The
+    /// simulation must be the one the checkpoint's log was written by
+    /// ([`Simulation::from_log`]).
+    pub fn restore(&mut self, checkpoint: &Checkpoint) -> Result<(), StateError> {
+        self.handler.restore_state(&checkpoint.handler)?;
+        self.kernel.restore(&checkpoint.scheduler);
+        self.rupture_rng = checkpoint.scheduler.rupture_rng.clone();
+        Ok(())
+    }
+
     /// Run to the end, handing every tick to `sink`.
     pub fn run(&mut self, sink: &mut dyn TickSink<dyn Model>) -> Result<RunEnd, KernelError> {
         let _span = tracing::info_span!(
@@ -194,8 +206,9 @@ impl Simulation {
     }
 
     /// Run into a log: header, disorder, one frame per tick (also handed to
-    /// `extra`), and the end frame — also when the kernel stops on an error,
-    /// whose message is then the end reason.
+    /// `extra`), a checkpoint frame every `output.checkpoint_every` ticks,
+    /// and the end frame — also when the kernel stops on an error, whose
+    /// message is then the end reason.
     pub fn run_logged(
         &mut self,
         log: &mut LogWriter,
@@ -203,6 +216,7 @@ impl Simulation {
     ) -> Result<RunEnd, RunError> {
         let path = log.path().to_path_buf();
         let io = |source| RunError::io(&path, source);
+        log.set_checkpoints(self.scenario.checkpoint_every());
         log.write_frame(&Frame::Header(self.header())).map_err(io)?;
         log.write_frame(FrameRef::Disorder(&self.disorder))
             .map_err(io)?;
@@ -221,7 +235,8 @@ impl Simulation {
     }
 }
 
-/// Hands each tick to the log, then to a second sink.
+/// Hands each tick to the log, then to a second sink; writes the log's
+/// checkpoint frames.
 struct Tee<'a>(&'a mut LogWriter, &'a mut dyn TickSink<dyn Model>);
 
 impl TickSink<dyn Model> for Tee<'_> {
@@ -236,5 +251,25 @@ impl TickSink<dyn Model> for Tee<'_> {
         handler: &(dyn Model + 'static),
     ) -> Result<(), SinkError> {
         self.1.observe(record, handler)
+    }
+
+    fn checkpoint_due(&self, record: &TickRecord) -> bool {
+        self.0.checkpoint_due(record.tick)
+    }
+
+    fn checkpoint(
+        &mut self,
+        scheduler: &SchedulerState,
+        handler: &(dyn Model + 'static),
+    ) -> Result<(), SinkError> {
+        let state = handler.save_state().map_err(SinkError::failed)?;
+        let checkpoint = Checkpoint {
+            scheduler: scheduler.clone(),
+            handler: state,
+        };
+        let path = self.0.path().to_path_buf();
+        self.0
+            .write_frame(FrameRef::Checkpoint(&checkpoint))
+            .map_err(|source| SinkError::failed(crate::kernel::log::AppendError { path, source }))
     }
 }

@@ -20,6 +20,7 @@
 
 use rand_pcg::Pcg64;
 
+use super::checkpoint::{HandlerState, StateError};
 use super::config::ConfigError;
 
 /// Index of a rupturable element (a fiber, a truss, a cohesive bond).
@@ -368,4 +369,22 @@ pub trait Handler {
 
     /// Digest of the complete physical state, for replay checks.
     fn state_digest(&self) -> u64;
+
+    /// The handler's full state between two ticks, for a checkpoint frame:
+    /// everything that a handler rebuilt from the scenario and the initial
+    /// disorder needs to continue bit for bit. The default: no checkpoints.
+    fn save_state(&self) -> Result<HandlerState, StateError> {
+        Err(StateError::Unsupported {
+            model: self.model().to_string(),
+        })
+    }
+
+    /// Continue from `state` (saved by [`Handler::save_state`] of the same
+    /// model, built from the same scenario and disorder).
+    fn restore_state(&mut self, state: &HandlerState) -> Result<(), StateError> {
+        let _ = state;
+        Err(StateError::Unsupported {
+            model: self.model().to_string(),
+        })
+    }
 }

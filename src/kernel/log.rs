@@ -6,7 +6,7 @@
 //! file   := magic "RUPTLOG\n" (8 bytes) · format version (u32 LE) · frame*
 //! frame  := payload length (u32 LE) · CRC-32 of payload (u32 LE) · payload
 //! payload:= bincode 2 (standard config, via serde) of a [`Frame`]
-//! frames := Header · Disorder · Tick* · End
+//! frames := Header · Disorder · (Tick · Checkpoint?)* · End
 //! ```
 //!
 //! # Guarantees
@@ -27,6 +27,14 @@
 //!   completed within `age` after its last commit (fewer than `bytes` of
 //!   them; by default 100 ms and 1 MiB) and the tick in progress; `run
 //!   --resume` re-simulates them.
+//! * A `Checkpoint` frame may follow a tick frame (every
+//!   `output.checkpoint_every` ticks): the scheduler's and the handler's
+//!   full state after that tick ([`super::checkpoint`]), checksummed like
+//!   every frame and committed at once. A log with checkpoints reads like
+//!   one without them (the events are the same); `run --resume` and `replay
+//!   --avalanche` restart from the last checkpoint at or before the tick
+//!   they need. A reader of an older rupture meets the checkpoint frame as
+//!   an undecodable frame and reads the log up to it.
 //! * `End` closes a complete log with the run's totals, end reason and final
 //!   state digest. A log without it is from a run that did not finish.
 //! * Nothing in the log depends on the wall clock, the thread count or the
@@ -42,6 +50,7 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::Checkpoint;
 use super::event::{RunEnd, TickRecord};
 use super::scheduler::{SinkError, TickSink};
 
@@ -88,6 +97,8 @@ pub enum Frame {
     Tick(TickRecord),
     /// The end of the run, always last.
     End(RunEnd),
+    /// The full state after the tick frame it follows.
+    Checkpoint(Checkpoint),
 }
 
 impl Frame {
@@ -98,6 +109,7 @@ impl Frame {
             Frame::Disorder(_) => "disorder".into(),
             Frame::Tick(t) => format!("tick {}", t.tick),
             Frame::End(_) => "end".into(),
+            Frame::Checkpoint(c) => format!("checkpoint after tick {}", c.tick()),
         }
     }
 }
@@ -115,6 +127,8 @@ pub enum FrameRef<'a> {
     Tick(&'a TickRecord),
     /// [`Frame::End`].
     End(&'a RunEnd),
+    /// [`Frame::Checkpoint`].
+    Checkpoint(&'a Checkpoint),
 }
 
 impl<'a> From<&'a Frame> for FrameRef<'a> {
@@ -124,6 +138,7 @@ impl<'a> From<&'a Frame> for FrameRef<'a> {
             Frame::Disorder(d) => FrameRef::Disorder(d),
             Frame::Tick(t) => FrameRef::Tick(t),
             Frame::End(e) => FrameRef::End(e),
+            Frame::Checkpoint(c) => FrameRef::Checkpoint(c),
         }
     }
 }
@@ -136,6 +151,7 @@ impl FrameRef<'_> {
             FrameRef::Disorder(_) => "disorder".into(),
             FrameRef::Tick(t) => format!("tick {}", t.tick),
             FrameRef::End(_) => "end".into(),
+            FrameRef::Checkpoint(c) => format!("checkpoint after tick {}", c.tick()),
         }
     }
 }
@@ -195,6 +211,8 @@ pub struct LogWriter {
     reproduced: u64,
     /// Scratch payload of a resumed frame under comparison.
     scratch: Vec<u8>,
+    /// A checkpoint frame after every this many ticks (0: none).
+    checkpoint_every: u64,
 }
 
 /// Frames that may be this large are streamed to the file in two encoding
@@ -209,6 +227,7 @@ fn frame_size_bound(frame: &FrameRef<'_>) -> usize {
     match frame {
         FrameRef::Disorder(d) => 16 + 8 * d.len(),
         FrameRef::Tick(t) => 64 + 8 * t.observables.len() + 64 * t.events.len(),
+        FrameRef::Checkpoint(c) => 256 + c.handler.bytes.len(),
         FrameRef::Header(_) | FrameRef::End(_) => 0,
     }
 }
@@ -241,7 +260,24 @@ impl LogWriter {
             expected,
             reproduced: 0,
             scratch: Vec::new(),
+            checkpoint_every: 0,
         }
+    }
+
+    /// Write a checkpoint frame after every `every` ticks (0: none).
+    pub fn with_checkpoints(mut self, every: u64) -> Self {
+        self.checkpoint_every = every;
+        self
+    }
+
+    /// [`LogWriter::with_checkpoints`] on a writer in use.
+    pub fn set_checkpoints(&mut self, every: u64) {
+        self.checkpoint_every = every;
+    }
+
+    /// True when a checkpoint frame is due after tick `tick`.
+    pub fn checkpoint_due(&self, tick: u64) -> bool {
+        self.checkpoint_every > 0 && tick.is_multiple_of(self.checkpoint_every)
     }
 
     /// Replace the commit bound (the default is [`CommitBound::DEFAULT`]).
@@ -254,6 +290,14 @@ impl LogWriter {
     /// after its last complete frame and expect the run to reproduce every
     /// frame up to there before anything is appended.
     pub fn resume(path: &Path, contents: &LogContents) -> std::io::Result<Self> {
+        Self::resume_after(path, contents, 0)
+    }
+
+    /// [`LogWriter::resume`] for a run restarted from its checkpoint after
+    /// tick `from` (0: from the start): the run writes the header and the
+    /// disorder again, then only the frames after that checkpoint, which
+    /// must reproduce those the log holds.
+    pub fn resume_after(path: &Path, contents: &LogContents, from: u64) -> std::io::Result<Self> {
         let keep = contents
             .damage
             .as_ref()
@@ -266,8 +310,16 @@ impl LogWriter {
             Frame::Disorder(contents.disorder.clone()),
         ]
         .into_iter()
-        .chain(contents.ticks.iter().cloned().map(Frame::Tick))
         .collect();
+        let mut checkpoints = contents.checkpoints.iter().peekable();
+        for t in contents.ticks.iter().filter(|t| t.tick > from) {
+            expected.push_back(Frame::Tick(t.clone()));
+            while let Some(c) = checkpoints.next_if(|c| c.tick() <= t.tick) {
+                if c.tick() == t.tick {
+                    expected.push_back(Frame::Checkpoint(c.clone()));
+                }
+            }
+        }
         if let Some(end) = &contents.end {
             expected.push_back(Frame::End(end.clone()));
         }
@@ -507,6 +559,8 @@ pub struct LogContents {
     pub disorder: Vec<f64>,
     /// The tick records, in order.
     pub ticks: Vec<TickRecord>,
+    /// The checkpoints, in order of their ticks (each after its tick's frame).
+    pub checkpoints: Vec<Checkpoint>,
     /// The end frame, if the run finished and the log is complete.
     pub end: Option<RunEnd>,
     /// Where the log stops being readable, if it does before its end.
@@ -519,6 +573,11 @@ impl LogContents {
     /// True when the log ends with an end frame and has no damage.
     pub fn is_complete(&self) -> bool {
         self.end.is_some() && self.damage.is_none()
+    }
+
+    /// The last checkpoint taken at or before tick `tick`.
+    pub fn checkpoint_at_or_before(&self, tick: u64) -> Option<&Checkpoint> {
+        self.checkpoints.iter().rev().find(|c| c.tick() <= tick)
     }
 }
 
@@ -651,6 +710,7 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
         header,
         disorder,
         ticks: Vec::new(),
+        checkpoints: Vec::new(),
         end: None,
         damage: None,
         bytes: bytes.len() as u64,
@@ -695,6 +755,18 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
                         contents.ticks.push(t);
                     }
                     Frame::End(e) => contents.end = Some(e),
+                    Frame::Checkpoint(c) => {
+                        let last = contents.ticks.last().map_or(0, |t| t.tick);
+                        let taken = contents.checkpoints.last().map(Checkpoint::tick);
+                        if c.tick() != last || last == 0 || taken == Some(last) {
+                            contents.damage = Some(damage(format!(
+                                "a checkpoint of tick {} after the frame of tick {last} (a checkpoint follows its tick's frame, once)",
+                                c.tick()
+                            )));
+                            break;
+                        }
+                        contents.checkpoints.push(c);
+                    }
                     Frame::Header(_) | Frame::Disorder(_) => {
                         contents.damage = Some(damage("a second header or disorder frame".into()));
                         break;
@@ -952,5 +1024,102 @@ mod tests {
             read_log_bytes(&b, "v"),
             Err(LogError::Version { found: 99, .. })
         ));
+    }
+
+    fn checkpoint(tick: u64, bytes: usize) -> Checkpoint {
+        use crate::kernel::checkpoint::{HandlerState, SchedulerState};
+        Checkpoint {
+            scheduler: SchedulerState {
+                ticks: tick,
+                avalanches: tick,
+                events: 2 * tick,
+                last_load: 0.1 * tick as f64,
+                observable_count: Some(1),
+                rupture_rng: crate::kernel::rng::stream(5, crate::kernel::rng::Stream::Rupture),
+            },
+            handler: HandlerState {
+                model: "test".into(),
+                version: 1,
+                bytes: (0..bytes).map(|k| (k * 7 + tick as usize) as u8).collect(),
+            },
+        }
+    }
+
+    /// A log with checkpoint frames reads back with its checkpoints; cut at
+    /// every offset inside a checkpoint frame it keeps the ticks before the
+    /// cut and the checkpoints complete before it, and reports the damage at
+    /// the frame's start; a resumed writer expects exactly the frames after
+    /// the checkpoint it restarts from.
+    #[test]
+    fn checkpoint_frames_read_back_and_cut_cleanly() {
+        let path = scratch_path("checkpoints");
+        let mut w = LogWriter::create(&path).unwrap().with_checkpoints(2);
+        w.write_frame(&Frame::Header(header(2))).unwrap();
+        w.write_frame(&Frame::Disorder(vec![0.25, 0.5])).unwrap();
+        let mut starts = Vec::new();
+        for n in 1..=5u64 {
+            w.append_tick(&tick(n, 1)).unwrap();
+            if w.checkpoint_due(n) {
+                starts.push((n, w.bytes()));
+                w.write_frame(FrameRef::Checkpoint(&checkpoint(n, 300)))
+                    .unwrap();
+            }
+        }
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let c = read_log_bytes(&bytes, "cp").unwrap();
+        assert_eq!(c.ticks.len(), 5);
+        assert_eq!(c.checkpoints, vec![checkpoint(2, 300), checkpoint(4, 300)]);
+        assert_eq!(c.checkpoint_at_or_before(3), Some(&checkpoint(2, 300)));
+        assert_eq!(c.checkpoint_at_or_before(1), None);
+        let (n, start) = starts[1];
+        let end = bytes.len() as u64 - {
+            // The frame of tick 5 follows the second checkpoint.
+            let mut t5 = Vec::new();
+            encode_into(&FrameRef::Tick(&tick(5, 1)), &mut t5).unwrap();
+            (FRAME_HEAD_LEN + t5.len()) as u64
+        };
+        for cut in start + 1..end {
+            let cut_c = read_log_bytes(&bytes[..cut as usize], "cut").unwrap();
+            assert_eq!(cut_c.ticks.len() as u64, n, "cut at {cut}");
+            assert_eq!(cut_c.checkpoints, vec![checkpoint(2, 300)], "cut at {cut}");
+            assert_eq!(cut_c.damage.as_ref().map(|d| d.offset), Some(start));
+        }
+        // Resuming after the checkpoint of tick 2 expects header, disorder,
+        // ticks 3 and 4, the checkpoint of tick 4, tick 5.
+        let c_full = read_log(&path).unwrap();
+        let r = LogWriter::resume_after(&path, &c_full, 2).unwrap();
+        let kinds: Vec<String> = r.expected.iter().map(Frame::kind).collect();
+        assert_eq!(
+            kinds,
+            [
+                "header",
+                "disorder",
+                "tick 3",
+                "tick 4",
+                "checkpoint after tick 4",
+                "tick 5"
+            ]
+        );
+        drop(r);
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+    }
+
+    /// A checkpoint that does not follow its own tick's frame is damage.
+    #[test]
+    fn a_misplaced_checkpoint_is_damage() {
+        let path = scratch_path("misplaced");
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write_frame(&Frame::Header(header(2))).unwrap();
+        w.write_frame(&Frame::Disorder(vec![0.25, 0.5])).unwrap();
+        w.append_tick(&tick(1, 1)).unwrap();
+        w.write_frame(FrameRef::Checkpoint(&checkpoint(3, 4)))
+            .unwrap();
+        w.finish().unwrap();
+        let c = read_log(&path).unwrap();
+        assert!(c.checkpoints.is_empty());
+        let d = c.damage.unwrap();
+        assert!(d.what.contains("checkpoint of tick 3"), "{}", d.what);
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
     }
 }

@@ -58,6 +58,7 @@
 //! `load`, `size`, `iterations`; the CLI stamps log lines with its `time`);
 //! each rupture is a TRACE event inside it.
 
+pub mod checkpoint;
 pub mod config;
 pub mod digest;
 pub mod event;
@@ -67,6 +68,7 @@ pub mod queue;
 pub mod rng;
 pub mod scheduler;
 
+pub use checkpoint::{Checkpoint, HandlerState, SchedulerState, StateError};
 pub use config::ConfigError;
 pub use event::{EndReason, RunEnd, RuptureEvent, TickRecord};
 pub use handler::{

@@ -6,6 +6,7 @@ use tracing::field::Empty;
 
 use rand_pcg::Pcg64;
 
+use super::checkpoint::SchedulerState;
 use super::event::{EndReason, RunEnd, RuptureEvent, TickRecord};
 use super::handler::{ErrorSource, Exceedance, Handler, HandlerError};
 use super::queue::{CascadeQueue, DriveTick};
@@ -211,6 +212,18 @@ pub trait TickSink<H: ?Sized = dyn Handler> {
     fn observe(&mut self, _record: &TickRecord, _handler: &H) -> Result<(), SinkError> {
         Ok(())
     }
+
+    /// True when the sink wants a checkpoint after the tick just observed.
+    fn checkpoint_due(&self, _record: &TickRecord) -> bool {
+        false
+    }
+
+    /// Take a checkpoint after the tick just observed: the scheduler's state
+    /// and the handler's, which the sink saves through the handler (the
+    /// kernel carries no handler state of its own).
+    fn checkpoint(&mut self, _scheduler: &SchedulerState, _handler: &H) -> Result<(), SinkError> {
+        Ok(())
+    }
 }
 
 /// Why a [`TickSink`] stopped the run.
@@ -373,6 +386,31 @@ impl Kernel {
         (self.ticks, self.avalanches, self.events)
     }
 
+    /// The scheduler's state between two ticks, with the rupture stream.
+    pub fn state(&self, rupture_rng: &Pcg64) -> SchedulerState {
+        SchedulerState {
+            ticks: self.ticks,
+            avalanches: self.avalanches,
+            events: self.events,
+            last_load: self.last_load,
+            observable_count: self.observable_count.map(|n| n as u64),
+            rupture_rng: rupture_rng.clone(),
+        }
+    }
+
+    /// Continue after the tick of `state` (a checkpoint); the rupture stream
+    /// to continue with is `state.rupture_rng`.
+    pub fn restore(&mut self, state: &SchedulerState) {
+        self.next_tick = None;
+        self.cascade = CascadeQueue::new();
+        self.report.clear();
+        self.ticks = state.ticks;
+        self.avalanches = state.avalanches;
+        self.events = state.events;
+        self.last_load = state.last_load;
+        self.observable_count = state.observable_count.map(|n| n as usize);
+    }
+
     /// Number of exceedances waiting in the cascade queue.
     pub fn cascade_len(&self) -> usize {
         self.cascade.len()
@@ -479,6 +517,13 @@ impl Kernel {
             )?;
             sink.record_tick(&record)
                 .and_then(|()| sink.observe(&record, handler))
+                .and_then(|()| {
+                    if sink.checkpoint_due(&record) {
+                        sink.checkpoint(&self.state(rupture_rng), handler)
+                    } else {
+                        Ok(())
+                    }
+                })
                 .map_err(|source| KernelError::Sink {
                     tick: record.tick,
                     source,

@@ -249,6 +249,17 @@ pub trait Solver {
     /// The memory one model needs.
     fn memory_estimate(&self) -> MemoryEstimate;
 
+    /// True when the solver's model saves and restores its state for
+    /// checkpoint frames ([`crate::kernel::Handler::save_state`]).
+    fn has_checkpoints(&self) -> bool {
+        false
+    }
+
+    /// Ticks between checkpoints when `output.checkpoint_every` is not given.
+    fn default_checkpoint_every(&self) -> u64 {
+        0
+    }
+
     /// Put the configuration into its tables of a scenario file.
     fn fill_sections(&self, sections: &mut SolverSections);
 }

@@ -31,7 +31,7 @@ use crate::disorder::ThresholdDistribution;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
     ConfigError, DriveError, ElementFault, ElementId, Exceedance, Handler, HandlerError,
-    RuptureOutcome, Trigger, most_exceeding_of,
+    HandlerState, RuptureOutcome, StateError, Trigger, most_exceeding_of,
 };
 
 /// Relative margin over the load below which a critical load x_i / f_i,
@@ -103,6 +103,22 @@ enum Sharing {
         critical: BTreeSet<(u64, u32)>,
         critical_of: Vec<u64>,
     },
+}
+
+/// Version of [`BundleState`], the fiber bundle's checkpoint layout.
+const STATE_VERSION: u32 = 1;
+
+/// What a checkpoint of the bundle holds: the broken set and the load. The
+/// rest is a function of them and of the thresholds (which never change:
+/// fibers do not anneal), rebuilt on restore exactly as the run left it.
+#[derive(Debug, Serialize, Deserialize)]
+struct BundleState {
+    /// Number of fibers (checked against the model).
+    fibers: u64,
+    /// Bit i of word i/64 is set when fiber i is intact.
+    intact: Vec<u64>,
+    /// The drive level of the last tick.
+    load: f64,
 }
 
 /// A fiber bundle as a kernel handler.
@@ -212,6 +228,51 @@ impl FiberBundle {
             });
         }
         Ok(i)
+    }
+
+    /// Rebuild the sharing state of the current broken set, as the run's
+    /// updates left it at the end of a tick: the global cursor at the first
+    /// intact fiber in threshold order; the ring linking each intact fiber
+    /// to its nearest intact neighbours, each with the critical load x_i/f_i
+    /// its last re-keying gave (x_i/f_i of the current gaps, and x_i itself,
+    /// = x_i/1, for a fiber whose neighbours never broke).
+    fn rebuild_sharing(&mut self) {
+        let n = self.thresholds.len();
+        match &mut self.sharing {
+            Sharing::Global { order, cursor } => {
+                *cursor = order
+                    .iter()
+                    .position(|&i| self.intact[i as usize])
+                    .unwrap_or(order.len());
+            }
+            Sharing::Local {
+                prev,
+                next,
+                critical,
+                ..
+            } => {
+                let alive: Vec<usize> = (0..n).filter(|&i| self.intact[i]).collect();
+                for (k, &i) in alive.iter().enumerate() {
+                    prev[i] = alive[(k + alive.len() - 1) % alive.len()] as u32;
+                    next[i] = alive[(k + 1) % alive.len()] as u32;
+                }
+                critical.clear();
+            }
+        }
+        if let Sharing::Local { .. } = self.sharing {
+            for i in (0..n).filter(|&i| self.intact[i]) {
+                let c = (self.thresholds[i] / self.factor(i)).to_bits();
+                if let Sharing::Local {
+                    critical,
+                    critical_of,
+                    ..
+                } = &mut self.sharing
+                {
+                    critical_of[i] = c;
+                    critical.insert((c, i as u32));
+                }
+            }
+        }
     }
 
     /// Re-key fiber i in the local critical-load set after its factor changed.
@@ -448,6 +509,40 @@ impl Handler for FiberBundle {
         }
         d.finish()
     }
+
+    fn save_state(&self) -> Result<HandlerState, StateError> {
+        let mut intact = vec![0u64; self.intact.len().div_ceil(64)];
+        for (i, _) in self.intact.iter().enumerate().filter(|(_, ok)| **ok) {
+            intact[i / 64] |= 1 << (i % 64);
+        }
+        let state = BundleState {
+            fibers: self.thresholds.len() as u64,
+            intact,
+            load: self.load,
+        };
+        HandlerState::encode(self.model(), STATE_VERSION, &state)
+    }
+
+    fn restore_state(&mut self, state: &HandlerState) -> Result<(), StateError> {
+        let s: BundleState = state.decode(self.model(), STATE_VERSION)?;
+        let n = self.thresholds.len();
+        if s.fibers != n as u64 || s.intact.len() != n.div_ceil(64) {
+            return Err(StateError::mismatch(
+                self.model(),
+                format!("{} fibers in the checkpoint, {n} in the model", s.fibers),
+            ));
+        }
+        if !s.load.is_finite() {
+            return Err(StateError::mismatch(self.model(), "a non-finite load"));
+        }
+        for i in 0..n {
+            self.intact[i] = s.intact[i / 64] >> (i % 64) & 1 == 1;
+        }
+        self.n_intact = self.intact.iter().filter(|&&ok| ok).count();
+        self.load = s.load;
+        self.rebuild_sharing();
+        Ok(())
+    }
 }
 
 impl crate::solvers::Model for FiberBundle {}
@@ -505,6 +600,11 @@ impl crate::solvers::Solver for FiberBundleConfig {
 
     fn fill_sections(&self, sections: &mut crate::solvers::SolverSections) {
         sections.fiber_bundle = Some(self.clone());
+    }
+
+    /// The bundle saves its broken set (N/8 bytes).
+    fn has_checkpoints(&self) -> bool {
+        true
     }
 }
 
