@@ -43,7 +43,7 @@ fn check(name: &str, sets: &[&str], every: u64) {
     let mut sets = sets.to_vec();
     sets.push(&every_set);
     let s = common::builtin_with(name, &sets);
-    let (summary, log, dir) = common::run_logged(s, &format!("ckpt-{name}"));
+    let (summary, log, dir) = common::run_logged(s, &format!("ckpt-{name}-{every}"));
     assert_eq!(summary.status, "completed", "{name}");
     assert_eq!(
         log.checkpoints.len() as u64,
@@ -72,4 +72,19 @@ fn a_solver_without_checkpoints_refuses_an_interval() {
     )
     .unwrap_err();
     assert!(e.message.contains("output.checkpoint_every"), "{e}");
+}
+
+#[test]
+fn the_quasi_static_lattice_continues_from_its_checkpoints() {
+    check("lattice_flux_smoke", &[], 7);
+    check("lattice_extremal_smoke", &[], 6);
+}
+
+#[test]
+fn the_dynamic_lattice_continues_from_its_checkpoints() {
+    check(
+        "lattice_flux_smoke",
+        &["lattice.analysis=\"dynamic\"", "drive.ticks=30"],
+        4,
+    );
 }

@@ -62,6 +62,50 @@ impl Update {
     }
 }
 
+/// One call that changed the solver since its last refactorization, as
+/// [`LowRankSolver::checkpoint`] records it for an exact rebuild.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum LowRankOp {
+    /// [`LowRankSolver::add_rank_one`] with these arguments.
+    Add {
+        /// The key of b.
+        key: u64,
+        /// b as given.
+        b: Vec<(usize, f64)>,
+        /// δ.
+        delta: f64,
+    },
+    /// A low-rank solve brought the new columns of W, the rows of G and the
+    /// LU of C up to date (in one batch: their rounding depends on it).
+    Prepare,
+}
+
+/// What a checkpoint needs to rebuild a [`LowRankSolver`] bit for bit: the
+/// base matrix of its last refactorization, the calls since, in order (so
+/// that the factor, W, G and the bordered LU of C are recomputed by the same
+/// operations on the same numbers), the refactor rule's counters and the
+/// last right-hand side (whose cached forward solve the rule looks at).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LowRankState {
+    /// Values of the base matrix.
+    pub base_values: Vec<f64>,
+    /// Its pattern (column pointers, row indices), when a refactorization
+    /// extended the pattern the solver was built with.
+    pub base_pattern: Option<(Vec<usize>, Vec<usize>)>,
+    /// The calls since the last refactorization.
+    pub ops: Vec<LowRankOp>,
+    /// The refactor rule's accumulated excess.
+    pub excess: f64,
+    /// Low-rank solves since the last refactorization.
+    pub low_rank_solves: u64,
+    /// The last right-hand side, when its forward solve is cached.
+    pub cached_rhs: Option<Vec<f64>>,
+    /// Entries of Bᵀ A₀⁻¹ r cached for it.
+    pub cached_dots: usize,
+    /// Numeric factorizations so far (a counter of the profile).
+    pub refactorizations: u64,
+}
+
 /// Exact solves of (A₀ + Σ δ_j b_j b_jᵀ) x = r on the factor of A₀ (Woodbury), refactoring when the accumulated rank makes that cheaper.
 pub struct LowRankSolver {
     base: SymMatrix,
@@ -111,6 +155,10 @@ pub struct LowRankSolver {
     certify: bool,
     /// Wall time per phase and counts (written, never read by the solver).
     profile: SolveProfile,
+    /// The calls since the last refactorization (for checkpoints).
+    history: Vec<LowRankOp>,
+    /// True once a refactorization extended the base pattern.
+    pattern_extended: bool,
 }
 
 impl fmt::Debug for LowRankSolver {
@@ -169,7 +217,82 @@ impl LowRankSolver {
             scales: None,
             certify: true,
             profile: SolveProfile::default(),
+            history: Vec::new(),
+            pattern_extended: false,
         }
+    }
+
+    /// The state a checkpoint keeps ([`LowRankState`]).
+    pub fn checkpoint(&self) -> LowRankState {
+        LowRankState {
+            base_values: self.base.values.clone(),
+            base_pattern: self
+                .pattern_extended
+                .then(|| (self.base.col_ptr.clone(), self.base.row_idx.clone())),
+            ops: self.history.clone(),
+            excess: self.excess,
+            low_rank_solves: self.low_rank_solves,
+            cached_rhs: self.f_cache.as_ref().map(|(r, _)| r.clone()),
+            cached_dots: self.by_cache.len(),
+            refactorizations: self.profile.refactorizations,
+        }
+    }
+
+    /// Continue from `state`: this solver must be freshly built on the
+    /// matrix the checkpointed one was built on (same pattern, same signs).
+    /// The base is refactored as the run's last refactorization did, and
+    /// the calls since are replayed in order.
+    pub fn restore(&mut self, state: &LowRankState) -> Result<(), FactorError> {
+        if !self.updates.is_empty() || !self.history.is_empty() {
+            return Err(FactorError::Pattern(
+                "restore: the solver is not freshly built".into(),
+            ));
+        }
+        if let Some((col_ptr, row_idx)) = &state.base_pattern {
+            let a = SymMatrix {
+                n: self.base.n,
+                col_ptr: col_ptr.clone(),
+                row_idx: row_idx.clone(),
+                values: state.base_values.clone(),
+            };
+            self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
+            self.base_narrow = NarrowPattern::new(&a);
+            self.base = a;
+            self.pattern_extended = true;
+        } else if !same_bits(&self.base.values, &state.base_values) {
+            if state.base_values.len() != self.base.values.len() {
+                return Err(FactorError::Pattern(format!(
+                    "restore: {} base values for a pattern of {}",
+                    state.base_values.len(),
+                    self.base.values.len()
+                )));
+            }
+            self.base.values.clone_from(&state.base_values);
+            self.factor.refactor(&self.base)?;
+        }
+        self.base_norm = self.factor.matrix_norm_inf();
+        for op in &state.ops {
+            match op {
+                LowRankOp::Add { key, b, delta } => self.add_rank_one(*key, b, *delta),
+                LowRankOp::Prepare => self.prepare_columns(),
+            }
+        }
+        self.excess = state.excess;
+        self.low_rank_solves = state.low_rank_solves;
+        self.f_cache = state
+            .cached_rhs
+            .as_ref()
+            .map(|r| (r.clone(), self.factor.forward(r)));
+        self.by_cache = match &self.f_cache {
+            Some((_, f)) => {
+                let mut dots = self.factor.w_dots(&self.w, f, 0);
+                dots.truncate(state.cached_dots);
+                dots
+            }
+            None => Vec::new(),
+        };
+        self.profile.refactorizations = state.refactorizations;
+        Ok(())
     }
 
     /// Dimension n.
@@ -193,6 +316,11 @@ impl LowRankSolver {
     /// (index ≥ n, non-finite value or δ, a known key with a different b) is
     /// discarded and reported as an error by the next [`LowRankSolver::solve`].
     pub fn add_rank_one(&mut self, key: u64, b: &[(usize, f64)], delta: f64) {
+        self.history.push(LowRankOp::Add {
+            key,
+            b: b.to_vec(),
+            delta,
+        });
         let n = self.base.n;
         if !delta.is_finite() {
             self.record_error(FactorError::NonFinite(format!(
@@ -406,7 +534,9 @@ impl LowRankSolver {
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
             self.base_narrow = NarrowPattern::new(&a);
             self.base = a;
+            self.pattern_extended = true;
         }
+        self.history.clear();
         self.base_norm = self.factor.matrix_norm_inf();
         self.updates.clear();
         self.terms.clear();
@@ -649,6 +779,27 @@ impl LowRankSolver {
     /// Bring W, G, the LU of C and the cached f = L⁻¹ Pᵀ r (kept across a
     /// cascade) up to date; false when C is (numerically) singular.
     fn prepare_low_rank(&mut self, r: &[f64]) -> bool {
+        self.history.push(LowRankOp::Prepare);
+        let mut t = Instant::now();
+        self.prepare_columns();
+        let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
+        let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
+        self.by_cache.extend(more);
+        self.profile.forward_s += lap(&mut t);
+        // det(A₀ + B S Bᵀ) = det(A₀)·det(C) (matrix determinant lemma): with a
+        // verified sign pattern, det(C) < 0 means an odd number of eigenvalues
+        // crossed zero, i.e. the inertia is wrong; the refactorization reports it.
+        let inertia_lost =
+            self.factor.signs.is_some() && self.cap.as_ref().is_some_and(|c| c.det_sign < 0.0);
+        if inertia_lost {
+            return false;
+        }
+        self.cap.is_some()
+    }
+
+    /// The right-hand-side-free part of [`LowRankSolver::prepare_low_rank`]:
+    /// the new columns of W and rows of G, and the bordered LU of C.
+    fn prepare_columns(&mut self) {
         let m = self.updates.len();
         let old = self.ready;
         let mut t = Instant::now();
@@ -668,10 +819,6 @@ impl LowRankSolver {
             self.ready = m;
             self.profile.gram_s += lap(&mut t);
         }
-        let f = Self::cached_forward(&mut self.f_cache, &mut self.by_cache, &self.factor, r);
-        let more = self.factor.w_dots(&self.w, f, self.by_cache.len());
-        self.by_cache.extend(more);
-        self.profile.forward_s += lap(&mut t);
         let mut cap = self.cap.take().unwrap_or_else(CapLu::empty);
         let (terms, g) = (&self.terms, &self.g);
         // C = I + S Eᵀ G E, E selecting the distinct column of each term.
@@ -683,15 +830,6 @@ impl LowRankSolver {
             self.cap = Some(cap);
         }
         self.profile.capacitance_s += lap(&mut t);
-        // det(A₀ + B S Bᵀ) = det(A₀)·det(C) (matrix determinant lemma): with a
-        // verified sign pattern, det(C) < 0 means an odd number of eigenvalues
-        // crossed zero, i.e. the inertia is wrong; the refactorization reports it.
-        let inertia_lost =
-            self.factor.signs.is_some() && self.cap.as_ref().is_some_and(|c| c.det_sign < 0.0);
-        if inertia_lost {
-            return false;
-        }
-        self.cap.is_some()
     }
 
     /// x = A₀⁻¹ (r − B t) with C t = S Bᵀ A₀⁻¹ r, for f = L⁻¹ Pᵀ r and

@@ -35,6 +35,6 @@ pub use capacitance::CAPACITANCE_RTOL;
 pub use cost::{BLOCK_COLUMN_WEIGHT, DENSE_FLOP_WEIGHT, FACTOR_FLOP_WEIGHT, FACTOR_SOLVE_EQUIV};
 pub use error::FactorError;
 pub use ldlt::{LdltFactor, PIVOT_RTOL};
-pub use lowrank::{ACCEPT_ETA, LowRankSolver, RefactorPolicy};
+pub use lowrank::{ACCEPT_ETA, LowRankOp, LowRankSolver, LowRankState, RefactorPolicy};
 pub use matrix::{SYMMETRY_RTOL, SymMatrix, TripletBuilder};
 pub use profile::SolveProfile;

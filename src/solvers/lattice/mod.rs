@@ -66,11 +66,11 @@ use crate::kernel::digest::Fnv64;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{
     DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
-    HandlerError, RuptureOutcome, Trigger, exceedance_from,
+    HandlerError, HandlerState, RuptureOutcome, StateError, Trigger, exceedance_from,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
-    FactorError, LdltFactor, LowRankSolver, RefactorPolicy, SymMatrix, TripletBuilder,
+    FactorError, LdltFactor, LowRankSolver, LowRankState, RefactorPolicy, SymMatrix, TripletBuilder,
 };
 
 use assembly::Entries;
@@ -87,6 +87,33 @@ enum PointLoad {
     Pressure { node: usize, value: f64 },
     SkeletonPressure { node: usize, value: f64 },
     Flux { node: usize, value: f64 },
+}
+
+/// Version of [`LatticeState`], the lattice's checkpoint layout.
+const STATE_VERSION: u32 = 1;
+
+/// What a checkpoint of the lattice holds: every field a tick changes. The
+/// mesh, the assembled Q, H, M, the loads and the probes follow from the
+/// scenario; the linear solver is rebuilt from its last refactorization and
+/// the updates since ([`LowRankState`]), so the run continues bit for bit.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct LatticeState {
+    stiffness: Vec<f64>,
+    damage: Vec<u32>,
+    thresholds: Vec<f64>,
+    grounded: Vec<bool>,
+    u: Vec<f64>,
+    p: Vec<f64>,
+    v: Vec<f64>,
+    acc: Vec<f64>,
+    trial_u: Vec<f64>,
+    trial_p: Vec<f64>,
+    has_trial: bool,
+    step_rhs: Option<Vec<f64>>,
+    time: f64,
+    load: f64,
+    broke_since_check: bool,
+    solver: LowRankState,
 }
 
 /// The lattice model and its state.
@@ -1044,6 +1071,76 @@ impl Handler for Lattice {
         d.f64(self.time).f64(self.load);
         d.finish()
     }
+
+    fn save_state(&self) -> Result<HandlerState, StateError> {
+        let state = LatticeState {
+            stiffness: self.stiffness.clone(),
+            damage: self.damage.clone(),
+            thresholds: self.thresholds.clone(),
+            grounded: self.grounded.clone(),
+            u: self.u.clone(),
+            p: self.p.clone(),
+            v: self.v.clone(),
+            acc: self.acc.clone(),
+            trial_u: self.trial_u.clone(),
+            trial_p: self.trial_p.clone(),
+            has_trial: self.has_trial,
+            step_rhs: self.step_rhs.clone(),
+            time: self.time,
+            load: self.load,
+            broke_since_check: self.broke_since_check,
+            solver: self.solver.checkpoint(),
+        };
+        HandlerState::encode(self.model(), STATE_VERSION, &state)
+    }
+
+    fn restore_state(&mut self, state: &HandlerState) -> Result<(), StateError> {
+        let s: LatticeState = state.decode(self.model(), STATE_VERSION)?;
+        let fits = |what: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(StateError::mismatch(
+                    "lattice",
+                    format!("{got} {what} in the checkpoint, {want} in the model"),
+                ))
+            }
+        };
+        let n_t = self.stiffness.len();
+        fits("stiffnesses", s.stiffness.len(), n_t)?;
+        fits("damage counts", s.damage.len(), n_t)?;
+        fits("thresholds", s.thresholds.len(), n_t)?;
+        fits("grounding flags", s.grounded.len(), self.grounded.len())?;
+        for (what, got, want) in [
+            ("displacements", s.u.len(), self.u.len()),
+            ("pressures", s.p.len(), self.p.len()),
+            ("velocities", s.v.len(), self.v.len()),
+            ("accelerations", s.acc.len(), self.acc.len()),
+            ("trial displacements", s.trial_u.len(), self.trial_u.len()),
+            ("trial pressures", s.trial_p.len(), self.trial_p.len()),
+        ] {
+            fits(what, got, want)?;
+        }
+        self.solver
+            .restore(&s.solver)
+            .map_err(|e| StateError::mismatch("lattice", format!("the linear solver: {e}")))?;
+        self.stiffness = s.stiffness;
+        self.damage = s.damage;
+        self.thresholds = s.thresholds;
+        self.grounded = s.grounded;
+        self.u = s.u;
+        self.p = s.p;
+        self.v = s.v;
+        self.acc = s.acc;
+        self.trial_u = s.trial_u;
+        self.trial_p = s.trial_p;
+        self.has_trial = s.has_trial;
+        self.step_rhs = s.step_rhs;
+        self.time = s.time;
+        self.load = s.load;
+        self.broke_since_check = s.broke_since_check;
+        Ok(())
+    }
 }
 
 impl crate::solvers::Model for Lattice {
@@ -1277,6 +1374,18 @@ impl crate::solvers::Solver for LatticeConfig {
 
     fn stations(&self) -> Vec<f64> {
         self.stations.clone()
+    }
+
+    /// The lattice saves its fields and its solver's updates since the last
+    /// refactorization.
+    fn has_checkpoints(&self) -> bool {
+        true
+    }
+
+    /// Every 100 ticks: at L = 64 (dynamic) a resume re-simulates at most
+    /// about half a minute.
+    fn default_checkpoint_every(&self) -> u64 {
+        100
     }
 
     /// The same lattice without damage (the paper's "fast consolidation"
