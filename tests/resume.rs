@@ -88,3 +88,8 @@ fn the_dynamic_lattice_continues_from_its_checkpoints() {
         4,
     );
 }
+
+#[test]
+fn the_beam_continues_from_its_checkpoints() {
+    check("beam_debond_dynamic", &["time.end=0.02"], 90);
+}

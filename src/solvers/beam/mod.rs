@@ -30,13 +30,35 @@ use rand_pcg::Pcg64;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
     DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
-    HandlerError, RuptureOutcome, Trigger, exceedance_from, scan_exceedances,
+    HandlerError, HandlerState, RuptureOutcome, StateError, Trigger, exceedance_from,
+    scan_exceedances,
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{LdltFactor, SymMatrix};
 
 pub use config::{BeamConfig, CohesiveLaw, OutputConfig, TimeConfig, TimeMode};
 use element::BeamMesh;
+
+/// Version of [`BeamState`], the beam's checkpoint layout.
+const STATE_VERSION: u32 = 1;
+
+/// What a checkpoint of the beam holds: the bonds' branches and thresholds,
+/// the GN22 state and the trial solution. The factor is not kept: it is a
+/// fresh factorization of the matrix the branches give, redone at the next
+/// equilibrium exactly as after a rupture.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct BeamState {
+    thresholds: Vec<f64>,
+    branch: Vec<usize>,
+    v: Vec<f64>,
+    vd: Vec<f64>,
+    va: Vec<f64>,
+    trial: Vec<f64>,
+    has_trial: bool,
+    time: f64,
+    load: f64,
+    interface: f64,
+}
 
 /// The beam and its state.
 pub struct Beam {
@@ -350,6 +372,51 @@ impl Handler for Beam {
         vec![tip, (tip - self.interface) / step]
     }
 
+    fn save_state(&self) -> Result<HandlerState, StateError> {
+        let state = BeamState {
+            thresholds: self.thresholds.clone(),
+            branch: self.branch.clone(),
+            v: self.v.clone(),
+            vd: self.vd.clone(),
+            va: self.va.clone(),
+            trial: self.trial.clone(),
+            has_trial: self.has_trial,
+            time: self.time,
+            load: self.load,
+            interface: self.interface,
+        };
+        HandlerState::encode(self.model(), STATE_VERSION, &state)
+    }
+
+    fn restore_state(&mut self, state: &HandlerState) -> Result<(), StateError> {
+        let s: BeamState = state.decode(self.model(), STATE_VERSION)?;
+        let n = self.mesh.dofs();
+        let bonds = self.mesh.elements;
+        let fits = [s.thresholds.len(), s.branch.len()] == [bonds; 2]
+            && [s.v.len(), s.vd.len(), s.va.len(), s.trial.len()] == [n; 4]
+            && s.branch.iter().all(|&b| b <= self.branches.len());
+        if !fits {
+            return Err(StateError::mismatch(
+                "beam",
+                format!(
+                    "the checkpoint's sizes or branches do not fit {bonds} elements with {n} DOFs"
+                ),
+            ));
+        }
+        self.thresholds = s.thresholds;
+        self.branch = s.branch;
+        self.v = s.v;
+        self.vd = s.vd;
+        self.va = s.va;
+        self.trial = s.trial;
+        self.has_trial = s.has_trial;
+        self.time = s.time;
+        self.load = s.load;
+        self.interface = s.interface;
+        self.factor = None;
+        Ok(())
+    }
+
     fn state_digest(&self) -> u64 {
         let mut d = Fnv64::new();
         for &b in &self.branch {
@@ -551,6 +618,11 @@ impl crate::solvers::Solver for BeamSetup {
         self.output
             .as_ref()
             .map_or_else(Vec::new, |o| o.stations.clone())
+    }
+
+    /// The beam saves its branches, thresholds and GN22 state.
+    fn has_checkpoints(&self) -> bool {
+        true
     }
 
     fn write_figures(
