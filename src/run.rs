@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::kernel::log::{LogWriter, read_log};
 use crate::kernel::{EndReason, RunEnd};
 use crate::output::rundir::{
-    DirLock, ResumeError, RunDirError, RunFiles, RunFilesSpec, RunTarget, unexpected_entry,
-    write_series,
+    DirLock, ResumeError, RunDirError, RunFiles, RunFilesSpec, RunTarget, SINK_STATE_FILE,
+    SinkState, unexpected_entry, write_series,
 };
 use crate::scenario::Scenario;
 use crate::simulation::{RunError, Simulation};
@@ -209,7 +209,7 @@ impl RunDir {
             }
             .into());
         }
-        let sim = match &contents {
+        let mut sim = match &contents {
             Some(c) => Simulation::from_log(c, opts.allow).map_err(|e| ResumeError::Header {
                 path: log_path.display().to_string(),
                 message: e.to_string(),
@@ -220,35 +220,49 @@ impl RunDir {
                 Simulation::new(Scenario::from_toml(&text, &path.display().to_string())?)?
             }
         };
-        // Everything but the log and the lock is written anew.
-        for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
-            let entry = entry.map_err(io_err(dir))?;
-            let name = entry.file_name();
-            if name == "events.rlog" || name == crate::output::rundir::LOCK_FILE {
-                continue;
-            }
-            let path = entry.path();
-            if entry.file_type().map_err(io_err(&path))?.is_dir() {
-                std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
-            } else {
-                std::fs::remove_file(&path).map_err(io_err(&path))?;
-            }
+        // The checkpoint to restart from: the last one in the log whose
+        // outputs' state was saved too (when the outputs observe fields).
+        let observes = !sim.scenario.stations().is_empty()
+            || sim.handler.drop_watch().is_some_and(|w| w.count > 0);
+        let sinks = SinkState::read(dir);
+        let checkpoint = contents.as_ref().and_then(|c| {
+            c.checkpoints
+                .iter()
+                .rev()
+                .find(|cp| !observes || sinks.as_ref().is_some_and(|s| s.tick == cp.tick()))
+        });
+        if let Some(cp) = checkpoint {
+            sim.restore(cp).map_err(|source| ResumeError::Checkpoint {
+                path: log_path.display().to_string(),
+                tick: cp.tick(),
+                source,
+            })?;
         }
+        let from = checkpoint.map_or(0, |cp| cp.tick());
+        let sinks = sinks.filter(|s| checkpoint.is_some() && s.tick == from);
+        clear_for_resume(dir, sinks.as_ref())?;
         let log = match &contents {
             Some(c) => {
                 tracing::info!(
-                    ticks = c.ticks.len(),
-                    "resuming {}: re-simulating the logged ticks, then appending",
-                    dir.display()
+                    from_tick = from,
+                    resimulated = c.ticks.len() as u64 - from,
+                    "resuming {}: re-simulating the {} logged ticks after tick {from}, then appending",
+                    dir.display(),
+                    c.ticks.len() as u64 - from
                 );
-                LogWriter::resume(&log_path, c).map_err(io_err(&log_path))?
+                LogWriter::resume_after(&log_path, c, from).map_err(io_err(&log_path))?
             }
             None => {
                 std::fs::remove_file(&log_path).map_err(io_err(&log_path))?;
                 LogWriter::create(&log_path).map_err(io_err(&log_path))?
             }
         };
-        let run = Self::open(&sim, RunTarget::locked(lock), dir.to_path_buf(), log, opts)?;
+        let mut run = Self::open(&sim, RunTarget::locked(lock), dir.to_path_buf(), log, opts)?;
+        if let Some(c) = &contents {
+            run.files
+                .resume_from(&c.ticks[..from as usize], sinks)
+                .map_err(|e| RunError::io(dir, std::io::Error::other(e.to_string())))?;
+        }
         Ok((sim, run))
     }
 
@@ -342,6 +356,62 @@ impl RunDir {
 
 /// True when `err` says the log ends inside its preamble, header or
 /// disorder frame (a kill right after the start), not that it is corrupt.
+/// Remove what a resume writes anew: everything but the log, the lock and,
+/// when the run restarts from a checkpoint with the outputs' state `sinks`,
+/// the field stations written before it (and `profiles.csv` cut to its
+/// length then), which the re-simulation does not write again.
+fn clear_for_resume(dir: &Path, sinks: Option<&SinkState>) -> Result<(), RunError> {
+    let kept_station = |name: &str| -> bool {
+        let Some(s) = sinks else { return false };
+        // `<stem>_NNN.<ext>` of a station before the checkpoint, and the collections.
+        if name == "stations.pvd" || name == "flow.pvd" {
+            return true;
+        }
+        let stem = name.split('.').next().unwrap_or("");
+        stem.rsplit_once('_')
+            .filter(|(base, _)| !base.starts_with("drop"))
+            .and_then(|(_, k)| k.parse::<usize>().ok())
+            .is_some_and(|k| k < s.next_station_file())
+    };
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let entry = entry.map_err(io_err(dir))?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name == "events.rlog"
+            || name == crate::output::rundir::LOCK_FILE
+            || name == SINK_STATE_FILE
+        {
+            continue;
+        }
+        let path = entry.path();
+        if entry.file_type().map_err(io_err(&path))?.is_dir() {
+            if sinks.is_some() && (name == "fields" || name == "maps") {
+                for e in std::fs::read_dir(&path).map_err(io_err(&path))? {
+                    let e = e.map_err(io_err(&path))?;
+                    if !kept_station(&e.file_name().to_string_lossy()) {
+                        let p = e.path();
+                        std::fs::remove_file(&p).map_err(io_err(&p))?;
+                    }
+                }
+                continue;
+            }
+            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
+        } else if let (Some(s), "profiles.csv") = (sinks, &*name) {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .map_err(io_err(&path))?;
+            f.set_len(s.profiles_bytes()).map_err(io_err(&path))?;
+            if s.profiles_bytes() == 0 {
+                std::fs::remove_file(&path).map_err(io_err(&path))?;
+            }
+        } else {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
+}
+
 fn header_cut_short(path: &Path, err: &crate::kernel::log::LogError) -> bool {
     use crate::kernel::log::{LogError, MAGIC};
     match err {

@@ -270,6 +270,11 @@ impl TickSink<dyn Model> for Tee<'_> {
         let path = self.0.path().to_path_buf();
         self.0
             .write_frame(FrameRef::Checkpoint(&checkpoint))
-            .map_err(|source| SinkError::failed(crate::kernel::log::AppendError { path, source }))
+            .map_err(|source| {
+                SinkError::failed(crate::kernel::log::AppendError { path, source })
+            })?;
+        // After the log frame: a kill in between leaves the outputs' state
+        // of an earlier checkpoint, which the resume then starts from.
+        self.1.checkpoint(scheduler, handler)
     }
 }

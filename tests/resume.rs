@@ -93,3 +93,257 @@ fn the_dynamic_lattice_continues_from_its_checkpoints() {
 fn the_beam_continues_from_its_checkpoints() {
     check("beam_debond_dynamic", &["time.end=0.02"], 90);
 }
+
+#[path = "common/binary.rs"]
+mod binary;
+use binary::{Scratch, rupture, text};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// Files of a run directory as bytes (but the lock file), with the wall
+/// time of `summary.json` removed.
+fn outputs(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_path_buf();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if rel == Path::new("summary.json") {
+                let mut v: serde_json::Value =
+                    serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+                v.as_object_mut().unwrap().remove("wall_seconds");
+                out.push((rel, v.to_string().into_bytes()));
+            } else if rel != Path::new(rupture::output::rundir::LOCK_FILE) {
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+fn assert_same(a: &[(PathBuf, Vec<u8>)], b: &[(PathBuf, Vec<u8>)], what: &str) {
+    let names = |v: &[(PathBuf, Vec<u8>)]| v.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(a), names(b), "{what}");
+    for (x, y) in a.iter().zip(b) {
+        assert!(x.1 == y.1, "{what}: {} differs", x.0.display());
+    }
+}
+
+/// (start, end, is a checkpoint) of every frame of a log.
+fn frames(log: &[u8]) -> Vec<(usize, usize, bool)> {
+    let mut out = Vec::new();
+    let mut at = 12;
+    while at + 8 <= log.len() {
+        let len = u32::from_le_bytes(log[at..at + 4].try_into().unwrap()) as usize;
+        let end = at + 8 + len;
+        let (frame, _): (rupture::kernel::log::Frame, usize) =
+            bincode::serde::decode_from_slice(&log[at + 8..end], bincode::config::standard())
+                .unwrap();
+        out.push((
+            at,
+            end,
+            matches!(frame, rupture::kernel::log::Frame::Checkpoint(_)),
+        ));
+        at = end;
+    }
+    out
+}
+
+/// The ticks a resume re-simulated, from its INFO line.
+fn resimulated(o: &std::process::Output) -> u64 {
+    let t = text(o);
+    let at = t
+        .find("resimulated=")
+        .unwrap_or_else(|| panic!("no resume line: {t}"));
+    t[at + 12..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect::<String>()
+        .parse()
+        .unwrap()
+}
+
+/// A kill -9 of a finished run: the log cut at `cut`, no summary, the CSV
+/// cut mid-row, the files written at the end gone.
+fn cut_run(dir: &Path, cut: usize) {
+    let log = dir.join("events.rlog");
+    let bytes = std::fs::read(&log).unwrap();
+    std::fs::write(&log, &bytes[..cut]).unwrap();
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+    let csv = dir.join("avalanches.csv");
+    let c = std::fs::read(&csv).unwrap();
+    std::fs::write(&csv, &c[..c.len() / 3]).unwrap();
+    for f in ["probes.csv", "probes.png", "crack.csv", "profiles.png"] {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
+}
+
+/// Cut the log of a finished run inside and right after checkpoint frames,
+/// resume, and compare every output with the uninterrupted run; the resume
+/// re-simulates only the ticks after the last complete checkpoint.
+fn resume_after_cuts(name: &str, sets: &[&str]) {
+    let scratch = Scratch::new("resume", name);
+    let out = scratch.join("run");
+    let mut args = vec!["run", name, "--out", out.to_str().unwrap(), "--quiet"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = rupture(&args);
+    assert!(o.status.success(), "{name}: {}", text(&o));
+    let whole = outputs(&out);
+    let log = std::fs::read(out.join("events.rlog")).unwrap();
+    let contents = rupture::kernel::log::read_log_bytes(&log, "log").unwrap();
+    let fr = frames(&log);
+    let checkpoints: Vec<(usize, usize)> = fr.iter().filter(|f| f.2).map(|f| (f.0, f.1)).collect();
+    assert!(
+        checkpoints.len() >= 2,
+        "{name}: {} checkpoints",
+        checkpoints.len()
+    );
+    let tick_of = |k: usize| contents.checkpoints[k].tick();
+    let ticks = contents.ticks.len() as u64;
+    // Inside the second checkpoint's head and payload (the first is the
+    // last complete one), right after it, and in the frame after it.
+    let (s2, e2) = checkpoints[1];
+    for (cut, from) in [
+        (s2 + 3, tick_of(0)),
+        (s2 + 8 + (e2 - s2 - 8) / 2, tick_of(0)),
+        (e2 - 1, tick_of(0)),
+        (e2, tick_of(1)),
+        (e2 + 5, tick_of(1)),
+    ] {
+        cut_run(&out, cut);
+        let o = rupture(&[
+            "--log",
+            "info",
+            "run",
+            "--resume",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{name}, cut at {cut}: {}", text(&o));
+        let logged = rupture::kernel::log::read_log_bytes(&log[..cut], "cut")
+            .unwrap()
+            .ticks
+            .len() as u64;
+        assert_eq!(
+            resimulated(&o),
+            logged - from,
+            "{name}, cut at {cut}: restarts from the checkpoint of tick {from}"
+        );
+        assert!(from > 0 && from < ticks);
+        assert_same(&outputs(&out), &whole, &format!("{name}, cut at {cut}"));
+    }
+}
+
+#[test]
+fn a_cut_log_resumes_from_its_last_complete_checkpoint() {
+    resume_after_cuts(
+        "fbm_local",
+        &["fiber_bundle.fibers=3000", "output.checkpoint_every=100"],
+    );
+    resume_after_cuts(
+        "lattice_flux_smoke",
+        &["output.checkpoint_every=9", "lattice.drop_maps=0"],
+    );
+    resume_after_cuts(
+        "lattice_flux_smoke",
+        &[
+            "lattice.analysis=\"dynamic\"",
+            "drive.ticks=30",
+            "output.checkpoint_every=7",
+            "lattice.drop_maps=0",
+        ],
+    );
+    resume_after_cuts(
+        "beam_debond_dynamic",
+        &[
+            "time.end=0.02",
+            "output.checkpoint_every=60",
+            "output.stations=[]",
+        ],
+    );
+}
+
+/// A real kill -9 at several moments of runs that write field stations and
+/// drop maps (whose state is saved beside the log at each checkpoint):
+/// the resumed directory equals the uninterrupted one.
+#[test]
+fn a_killed_run_with_stations_resumes_to_the_uninterrupted_outputs() {
+    for (name, sets, tag) in [
+        (
+            "lattice_flux_smoke",
+            vec![
+                "output.checkpoint_every=5",
+                "lattice.stations=[10.0, 25.0, 40.0]",
+            ],
+            "qs",
+        ),
+        (
+            "beam_debond_dynamic",
+            vec![
+                "time.end=0.03",
+                "output.checkpoint_every=40",
+                "output.stations=[0.005, 0.02]",
+            ],
+            "beam",
+        ),
+    ] {
+        let scratch = Scratch::new("resume-kill", tag);
+        let out = scratch.join("run");
+        let mut args = vec!["run", name, "--out", out.to_str().unwrap(), "--quiet"];
+        for s in &sets {
+            args.extend(["--set", s]);
+        }
+        let o = rupture(&args);
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        let whole = outputs(&out);
+        let n = std::fs::metadata(out.join("events.rlog")).unwrap().len();
+        let mut resumed_from_checkpoint = false;
+        for fraction in [0.25, 0.5, 0.8] {
+            std::fs::remove_dir_all(&out).unwrap();
+            let mut child = Command::new(env!("CARGO_BIN_EXE_rupture"))
+                .args(&args)
+                .env_remove("RUST_LOG")
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            let start = std::time::Instant::now();
+            while !std::fs::metadata(out.join("events.rlog"))
+                .is_ok_and(|m| m.len() as f64 > fraction * n as f64)
+            {
+                assert!(start.elapsed().as_secs() < 300, "the run never got there");
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+            child.kill().unwrap();
+            child.wait().unwrap();
+            if out.join("summary.json").exists() {
+                continue; // it finished first
+            }
+            let o = rupture(&[
+                "--log",
+                "info",
+                "run",
+                "--resume",
+                out.to_str().unwrap(),
+                "--quiet",
+            ]);
+            assert!(o.status.success(), "{name} at {fraction}: {}", text(&o));
+            resumed_from_checkpoint |= !text(&o).contains("after tick 0,");
+            assert_same(
+                &outputs(&out),
+                &whole,
+                &format!("{name} killed at {fraction}"),
+            );
+        }
+        assert!(
+            resumed_from_checkpoint,
+            "{name}: no resume started from a checkpoint"
+        );
+    }
+}

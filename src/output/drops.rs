@@ -33,7 +33,7 @@ use super::StationMap;
 use super::fields::{FieldSnapshot, FieldsError, plot_truss_map};
 
 /// One drop of the watched value: from `before` to `after`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DropSpan {
     /// Last tick before the decrease.
     pub before_tick: u64,
@@ -94,7 +94,7 @@ pub fn largest(mut drops: Vec<DropSpan>, k: usize) -> Vec<DropSpan> {
 }
 
 /// The state of one tick as the tracker keeps it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Frame {
     tick: u64,
     time: f64,
@@ -103,7 +103,7 @@ struct Frame {
 }
 
 /// A drop with the maps before and after it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DropPair {
     /// The drop.
     pub drop: DropSpan,
@@ -119,7 +119,7 @@ pub struct DropPair {
 
 /// Finds the `count` largest drops of a value while a run goes, keeping
 /// their maps (module docs).
-#[derive(Debug)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DropTracker {
     count: usize,
     prev: Option<Frame>,
@@ -227,7 +227,7 @@ pub fn write_drop_maps(
                 lo,
                 hi,
                 &title,
-                map.label,
+                &map.label,
             )?;
         }
         csv += &format!(
@@ -250,13 +250,13 @@ mod tests {
 
     fn map_of(tick: u64) -> StationMap {
         StationMap {
-            stem: "p",
+            stem: "p".into(),
             values: vec![tick as f64],
             mask: vec![true],
             lo: 0.0,
             hi: 1.0,
             title: String::new(),
-            label: "p",
+            label: "p".into(),
         }
     }
 

@@ -104,10 +104,10 @@ pub trait ModelOutput {
 
 /// One map of a field station: the snapshot's line cells colored by one
 /// value each, written as `maps/<stem>_NNN.png` ([`fields::plot_truss_map`]).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct StationMap {
     /// File stem (`E` gives `maps/E_000.png`, …).
-    pub stem: &'static str,
+    pub stem: String,
     /// One value per line cell of the snapshot.
     pub values: Vec<f64>,
     /// The line cells drawn (false: left out, e.g. broken trusses).
@@ -119,7 +119,7 @@ pub struct StationMap {
     /// Title of the map.
     pub title: String,
     /// Label of the color bar.
-    pub label: &'static str,
+    pub label: String,
 }
 
 /// Which observable's drops a run maps, and how many of the largest.

@@ -40,10 +40,15 @@ use crate::output::fs::{FsError, write_atomic};
 /// The lock file inside a locked directory.
 pub const LOCK_FILE: &str = ".rupture.lock";
 
+/// The output state of a run at its last checkpoint (field stations, drop
+/// maps), for `run --resume`; removed when the run finishes.
+pub const SINK_STATE_FILE: &str = "resume-outputs.bin";
+
 /// Files rupture writes at the top of a run directory (by `run`, `stats`
 /// and `view`). A test runs every solver and checks that it writes nothing else.
 pub const RUN_FILES: &[&str] = &[
     LOCK_FILE,
+    SINK_STATE_FILE,
     "events.rlog",
     "scenario.toml",
     "avalanches.csv",
@@ -533,6 +538,16 @@ pub enum ResumeError {
         /// Why.
         message: String,
     },
+    /// The log's last checkpoint cannot restore the model.
+    #[error("{path}: cannot resume from the checkpoint after tick {tick}: {source}")]
+    Checkpoint {
+        /// The log.
+        path: String,
+        /// The checkpoint's tick.
+        tick: u64,
+        /// Why.
+        source: crate::kernel::StateError,
+    },
 }
 
 /// One row of a per-tick series: time, load, observables.
@@ -564,7 +579,44 @@ pub struct RunFiles {
     observable_names: Vec<String>,
 }
 
+/// What a checkpoint of the run's outputs holds beyond what the logged tick
+/// records give: the field stations written and the drop tracker, which
+/// look at the model's fields (`SINK_STATE_FILE`, bincode).
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct SinkState {
+    /// The checkpoint's tick.
+    pub tick: u64,
+    next_station: usize,
+    written: Vec<(f64, String)>,
+    flow_written: Vec<(f64, String)>,
+    profile_times: Vec<f64>,
+    /// Bytes of `profiles.csv` at the checkpoint.
+    profiles_bytes: u64,
+    drops: DropState,
+}
+
+impl SinkState {
+    /// Read the state file of `dir`, if there is a whole one.
+    pub fn read(dir: &Path) -> Option<SinkState> {
+        let bytes = std::fs::read(dir.join(SINK_STATE_FILE)).ok()?;
+        bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+            .ok()
+            .map(|(s, _)| s)
+    }
+
+    /// Index of the first station not written at the checkpoint.
+    pub fn next_station_file(&self) -> usize {
+        self.written.len().max(self.profile_times.len())
+    }
+
+    /// Bytes of `profiles.csv` at the checkpoint.
+    pub fn profiles_bytes(&self) -> u64 {
+        self.profiles_bytes
+    }
+}
+
 /// Whether a run maps its largest drops.
+#[derive(serde::Serialize, serde::Deserialize)]
 enum DropState {
     /// No drop maps (a lean run, or a model that watches nothing).
     Off,
@@ -649,6 +701,35 @@ impl RunFiles {
         })
     }
 
+    /// True when the outputs look at the model's fields during the run
+    /// (stations, drop maps): a resume from a checkpoint needs their state.
+    pub fn observes_fields(&self) -> bool {
+        !self.stations.times.is_empty() || !matches!(self.drops, DropState::Off)
+    }
+
+    /// Continue after the checkpoint of tick `ticks.last()`: take the logged
+    /// tick records up to it (the CSV rows, series and totals they give) and
+    /// the stations and drops of `state` (needed when [`RunFiles::observes_fields`]).
+    pub fn resume_from(
+        &mut self,
+        ticks: &[TickRecord],
+        state: Option<SinkState>,
+    ) -> Result<(), SinkError> {
+        for t in ticks {
+            TickSink::<dyn ModelOutput>::record_tick(self, t)?;
+        }
+        if let Some(s) = state {
+            self.stations.next = s.next_station;
+            self.stations.written = s.written;
+            self.stations.flow_written = s.flow_written;
+            self.stations.profile_times = s.profile_times;
+            if !matches!(self.drops, DropState::Off) {
+                self.drops = s.drops;
+            }
+        }
+        Ok(())
+    }
+
     /// End the run's files: clear the progress display, write the final
     /// state as a station (unless `final_station` is false or the last
     /// station was written at it), and append the pending CSV lines.
@@ -679,6 +760,10 @@ impl RunFiles {
             }
         }
         self.flush_csv()?;
+        let state = self.stations.dir.join(SINK_STATE_FILE);
+        if state.exists() {
+            std::fs::remove_file(&state).map_err(|e| FsError::new(&state, e))?;
+        }
         Ok(RunTotals {
             max_avalanche: self.max_avalanche,
             avalanches_fnv64: format!("{:016x}", self.csv_hash.finish()),
@@ -741,6 +826,36 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
     fn observe(&mut self, r: &TickRecord, handler: &H) -> Result<(), SinkError> {
         self.observe_drops(r, handler);
         self.observe_stations(r, handler).map_err(SinkError::failed)
+    }
+
+    /// Write the stations' and drops' state (atomically) when the outputs
+    /// observe the fields; the CSV lines so far are appended first.
+    fn checkpoint(
+        &mut self,
+        scheduler: &crate::kernel::SchedulerState,
+        _handler: &H,
+    ) -> Result<(), SinkError> {
+        self.flush_csv().map_err(SinkError::failed)?;
+        if !self.observes_fields() {
+            return Ok(());
+        }
+        let profiles = self.stations.dir.join("profiles.csv");
+        let state = SinkState {
+            tick: scheduler.ticks,
+            next_station: self.stations.next,
+            written: self.stations.written.clone(),
+            flow_written: self.stations.flow_written.clone(),
+            profile_times: self.stations.profile_times.clone(),
+            profiles_bytes: std::fs::metadata(&profiles).map_or(0, |m| m.len()),
+            drops: match &self.drops {
+                DropState::Off => DropState::Off,
+                DropState::Pending => DropState::Pending,
+                DropState::On(k, t) => DropState::On(*k, t.clone()),
+            },
+        };
+        let bytes = bincode::serde::encode_to_vec(&state, bincode::config::standard())
+            .map_err(|e| SinkError::failed(std::io::Error::other(e.to_string())))?;
+        write_atomic(&self.stations.dir.join(SINK_STATE_FILE), &bytes).map_err(SinkError::failed)
     }
 
     fn record_tick(&mut self, r: &TickRecord) -> Result<(), SinkError> {
@@ -860,7 +975,7 @@ impl Stations {
                 map.lo,
                 map.hi,
                 &map.title,
-                map.label,
+                &map.label,
             )?;
         }
         Ok(())

@@ -1186,7 +1186,7 @@ impl Lattice {
             });
         let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
         crate::output::StationMap {
-            stem: "p",
+            stem: "p".into(),
             values,
             mask,
             lo,
@@ -1195,7 +1195,7 @@ impl Lattice {
                 "pore pressure p at t = {} s (broken trusses removed)",
                 self.time
             ),
-            label: "p (MPa)",
+            label: "p (MPa)".into(),
         }
     }
 }
@@ -1217,22 +1217,22 @@ impl crate::output::ModelOutput for Lattice {
         let t = snapshot.time;
         vec![
             crate::output::StationMap {
-                stem: "E",
+                stem: "E".into(),
                 values: modulus,
                 mask: mask.clone(),
                 lo: 0.0,
                 hi: self.cfg.modulus,
                 title: format!("truss modulus E at t = {t} s (broken trusses removed)"),
-                label: "E (MPa)",
+                label: "E (MPa)".into(),
             },
             crate::output::StationMap {
-                stem: "stress",
+                stem: "stress".into(),
                 values: stress,
                 mask,
                 lo: 0.0,
                 hi: smax,
                 title: format!("|σ| at t = {t} s (broken trusses removed)"),
-                label: "|σ| (MPa)",
+                label: "|σ| (MPa)".into(),
             },
             self.pressure_map(),
         ]
