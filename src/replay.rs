@@ -21,6 +21,14 @@ pub enum ReplayError {
     /// Applying the logged events failed.
     #[error("replaying the logged events: {0}")]
     Kernel(#[from] KernelError),
+    /// A checkpoint of the log cannot restore the model.
+    #[error("the checkpoint after tick {tick}: {source}")]
+    Checkpoint {
+        /// The checkpoint's tick.
+        tick: u64,
+        /// Why.
+        source: crate::kernel::StateError,
+    },
     /// There is no avalanche with that number.
     #[error("avalanche {asked} does not exist: the log holds avalanches 1 to {available}")]
     NoSuchAvalanche {
@@ -38,20 +46,47 @@ pub fn simulation_of(contents: &LogContents, allow: Allowances) -> Result<Simula
 }
 
 /// Rebuild the model by applying the logged ticks with `tick < before`
-/// (all ticks when `None`).
+/// (all ticks when `None`, from tick 0, so that every logged event is
+/// applied and checked).
 pub fn rebuild(
     contents: &LogContents,
     before: Option<u64>,
     allow: Allowances,
 ) -> Result<Simulation, ReplayError> {
+    Ok(rebuild_counted(contents, before, allow)?.0)
+}
+
+/// [`rebuild`] that, for a `before` tick, starts from the log's last
+/// checkpoint before it (the cost is the distance to it, not the tick
+/// count); also returns the ticks re-applied.
+pub fn rebuild_counted(
+    contents: &LogContents,
+    before: Option<u64>,
+    allow: Allowances,
+) -> Result<(Simulation, u64), ReplayError> {
     let mut sim = simulation_of(contents, allow)?;
-    for record in &contents.ticks {
+    let checkpoint = before
+        .and_then(|b| b.checked_sub(1))
+        .and_then(|t| contents.checkpoint_at_or_before(t));
+    let from = match checkpoint {
+        Some(cp) => {
+            sim.restore(cp).map_err(|source| ReplayError::Checkpoint {
+                tick: cp.tick(),
+                source,
+            })?;
+            cp.tick()
+        }
+        None => 0,
+    };
+    let mut applied = 0;
+    for record in contents.ticks.iter().filter(|r| r.tick > from) {
         if before.is_some_and(|b| record.tick >= b) {
             break;
         }
         sim.kernel.replay_tick(sim.handler.as_mut(), record)?;
+        applied += 1;
     }
-    Ok(sim)
+    Ok((sim, applied))
 }
 
 /// What `rupture replay LOG` reports.
@@ -310,6 +345,10 @@ pub struct AvalancheTrace {
     pub live: Option<TickRecord>,
     /// The first difference, `None` when the live avalanche equals the log.
     pub difference: Option<Difference>,
+    /// The checkpoint the state was rebuilt from (its tick; 0: the start).
+    pub from_tick: u64,
+    /// Logged ticks re-applied between it and the avalanche.
+    pub reapplied: u64,
 }
 
 impl std::fmt::Display for AvalancheTrace {
@@ -381,7 +420,18 @@ pub fn trace_avalanche(
             available: avalanches.len() as u64,
         });
     };
-    let mut sim = rebuild(contents, Some(logged.tick), allow)?;
+    let (mut sim, reapplied) = rebuild_counted(contents, Some(logged.tick), allow)?;
+    let from_tick = logged.tick - 1 - reapplied;
+    tracing::info!(
+        from_tick,
+        reapplied,
+        "avalanche {k}: rebuilt from {} with {reapplied} logged ticks",
+        if from_tick == 0 {
+            "the start".to_string()
+        } else {
+            format!("the checkpoint after tick {from_tick}")
+        }
+    );
     if let crate::kernel::DriveMode::QuasistaticExtremal { .. } = sim.scenario.drive() {
         // The live run asked for the trigger before this tick: so do we.
         sim.handler
@@ -427,6 +477,8 @@ pub fn trace_avalanche(
         logged: logged.clone(),
         live,
         difference,
+        from_tick,
+        reapplied,
     })
 }
 
@@ -470,9 +522,12 @@ impl std::fmt::Display for VerifyReport {
     }
 }
 
-/// Compares live ticks with the logged ones, stopping at the first difference.
+/// Compares live ticks (and the state at the logged checkpoints) with the
+/// logged ones, stopping at the first difference.
 struct Comparator<'a> {
     logged: &'a [TickRecord],
+    checkpoints: &'a [crate::kernel::Checkpoint],
+    next_checkpoint: usize,
     complete: bool,
     next: usize,
     events: u64,
@@ -480,7 +535,59 @@ struct Comparator<'a> {
     exhausted: bool,
 }
 
-impl<H: ?Sized> TickSink<H> for Comparator<'_> {
+impl TickSink<dyn crate::solvers::Model> for Comparator<'_> {
+    fn checkpoint_due(&self, record: &TickRecord) -> bool {
+        self.checkpoints
+            .get(self.next_checkpoint)
+            .is_some_and(|c| c.tick() == record.tick)
+    }
+
+    /// The live state must be the logged checkpoint's, byte for byte.
+    fn checkpoint(
+        &mut self,
+        scheduler: &crate::kernel::SchedulerState,
+        handler: &(dyn crate::solvers::Model + 'static),
+    ) -> Result<(), SinkError> {
+        let logged = &self.checkpoints[self.next_checkpoint];
+        self.next_checkpoint += 1;
+        let live = handler.save_state();
+        let what = if scheduler != &logged.scheduler {
+            Some((
+                "scheduler",
+                format!("{scheduler:?}"),
+                format!("{:?}", logged.scheduler),
+            ))
+        } else {
+            match live {
+                Ok(h) if h == logged.handler => None,
+                Ok(h) => Some((
+                    "model state",
+                    format!("{} bytes, version {}", h.bytes.len(), h.version),
+                    format!(
+                        "{} other bytes, version {}",
+                        logged.handler.bytes.len(),
+                        logged.handler.version
+                    ),
+                )),
+                Err(e) => Some(("model state", e.to_string(), "a checkpoint".into())),
+            }
+        };
+        match what {
+            None => Ok(()),
+            Some((field, live, logged_text)) => {
+                self.difference = Some(Difference {
+                    tick: logged.tick(),
+                    iteration: None,
+                    event: None,
+                    field: format!("checkpoint ({field})"),
+                    live,
+                    logged: logged_text,
+                });
+                Err(SinkError::Stop)
+            }
+        }
+    }
+
     fn record_tick(&mut self, live: &TickRecord) -> Result<(), SinkError> {
         let Some(logged) = self.logged.get(self.next) else {
             if self.complete {
@@ -578,6 +685,8 @@ pub fn verify(contents: &LogContents, allow: Allowances) -> Result<VerifyReport,
     }
     let mut cmp = Comparator {
         logged: &contents.ticks,
+        checkpoints: &contents.checkpoints,
+        next_checkpoint: 0,
         complete: contents.is_complete(),
         next: 0,
         events: 0,

@@ -347,3 +347,67 @@ fn a_killed_run_with_stations_resumes_to_the_uninterrupted_outputs() {
         );
     }
 }
+
+/// `replay --avalanche K` rebuilds the state from the last checkpoint
+/// before K's tick: it re-applies fewer than `checkpoint_every` ticks, and
+/// the live re-run still equals the log.
+#[test]
+fn an_avalanche_is_rebuilt_from_the_nearest_checkpoint() {
+    for (name, sets, every) in [
+        ("lattice_flux_smoke", vec!["output.checkpoint_every=7"], 7),
+        (
+            "lattice_extremal_smoke",
+            vec!["output.checkpoint_every=6"],
+            6,
+        ),
+        (
+            "fbm_local",
+            vec!["fiber_bundle.fibers=2000", "output.checkpoint_every=50"],
+            50,
+        ),
+    ] {
+        let s = common::builtin_with(name, &sets);
+        let (_, log, dir) = common::run_logged(s, &format!("ckpt-replay-{name}"));
+        let avalanches = log.ticks.iter().filter(|t| !t.events.is_empty()).count() as u64;
+        assert!(avalanches > 3, "{name}");
+        for k in [1, avalanches / 2, avalanches] {
+            let trace = rupture::replay::trace_avalanche(&log, k, Default::default()).unwrap();
+            assert!(trace.difference.is_none(), "{name} avalanche {k}");
+            let tick = trace.logged.tick;
+            let nearest = log
+                .checkpoints
+                .iter()
+                .map(|c| c.tick())
+                .filter(|&t| t < tick)
+                .max()
+                .unwrap_or(0);
+            assert_eq!(trace.from_tick, nearest, "{name} avalanche {k}");
+            assert_eq!(trace.reapplied, tick - 1 - nearest, "{name} avalanche {k}");
+            assert!(trace.reapplied < every, "{name} avalanche {k}");
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+/// `replay --verify` compares the live state with every logged checkpoint:
+/// identical for a clean log, a difference named at the checkpoint's tick
+/// for an edited one.
+#[test]
+fn verify_checks_the_checkpoints() {
+    let s = common::builtin_with("lattice_flux_smoke", &["output.checkpoint_every=10"]);
+    let (_, mut log, dir) = common::run_logged(s, "ckpt-verify");
+    let clean = rupture::replay::verify(&log, Default::default()).unwrap();
+    assert_eq!(clean.verdict, rupture::replay::Verdict::Identical);
+    let cp = &mut log.checkpoints[2];
+    let last = cp.handler.bytes.len() - 1;
+    cp.handler.bytes[last] ^= 1;
+    let edited = rupture::replay::verify(&log, Default::default()).unwrap();
+    match edited.verdict {
+        rupture::replay::Verdict::Differs(d) => {
+            assert_eq!(d.tick, 30);
+            assert!(d.field.contains("checkpoint"), "{}", d.field);
+        }
+        v => panic!("an edited checkpoint verified as {v:?}"),
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -1382,10 +1382,16 @@ impl crate::solvers::Solver for LatticeConfig {
         true
     }
 
-    /// Every 100 ticks: at L = 64 (dynamic) a resume re-simulates at most
-    /// about half a minute.
+    /// Every 100 dynamic or 1000 quasi-static ticks: at L = 64 a resume
+    /// then re-simulates at most about half a minute (0.25 s per dynamic
+    /// tick) or a minute (≤ 50 ms per quasi-static tick); a checkpoint is
+    /// about 7 MB at L = 64 (0.4 MB at L = 16) and written in about 0.05 s,
+    /// and the smoke runs (≤ 60 ticks) have none.
     fn default_checkpoint_every(&self) -> u64 {
-        100
+        match self.analysis {
+            Analysis::Dynamic => 100,
+            Analysis::Quasistatic => 1000,
+        }
     }
 
     /// The same lattice without damage (the paper's "fast consolidation"
