@@ -330,3 +330,73 @@ fn damaged_logs_are_reported_with_the_file_and_byte_offset_never_a_panic() {
         }
     }
 }
+
+#[path = "../fuzz/bodies/log_reader.rs"]
+mod log_reader_body;
+#[path = "../fuzz/bodies/scenario_parser.rs"]
+mod scenario_parser_body;
+
+/// The bodies of the cargo-fuzz targets (`fuzz/`, which needs nightly) on a
+/// small corpus: every built-in scenario and a few damaged variants of each,
+/// and a log with checkpoint frames cut at every 97th offset and with bytes
+/// flipped, and arbitrary byte strings.
+#[test]
+fn fuzz_bodies_on_a_corpus() {
+    for (name, text) in BUILTINS {
+        scenario_parser_body::scenario_parser(text.as_bytes());
+        let bytes = text.as_bytes();
+        for cut in (0..bytes.len()).step_by(53) {
+            scenario_parser_body::scenario_parser(&bytes[..cut]);
+        }
+        let doubled = format!("{text}\n{text}");
+        scenario_parser_body::scenario_parser(doubled.as_bytes());
+        let _ = name;
+    }
+    let dir = tmp("fuzz-bodies");
+    let out = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "fbm_local",
+        "--out",
+        s(&out),
+        "--quiet",
+        "--set",
+        "fiber_bundle.fibers=500",
+        "--set",
+        "output.checkpoint_every=20",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let log = std::fs::read(out.join("events.rlog")).unwrap();
+    assert!(
+        !rupture::kernel::log::read_log_bytes(&log, "corpus")
+            .unwrap()
+            .checkpoints
+            .is_empty()
+    );
+    log_reader_body::log_reader(&log);
+    for cut in (0..log.len()).step_by(97) {
+        log_reader_body::log_reader(&log[..cut]);
+    }
+    for i in (0..log.len()).step_by(89) {
+        let mut b = log.clone();
+        b[i] ^= 0xa5;
+        log_reader_body::log_reader(&b);
+    }
+    let mut lcg = 0x9e37_79b9_7f4a_7c15u64;
+    for n in 0..200 {
+        let bytes: Vec<u8> = (0..n * 3)
+            .map(|_| {
+                lcg = lcg
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (lcg >> 56) as u8
+            })
+            .collect();
+        log_reader_body::log_reader(&bytes);
+        let mut prefixed = rupture::kernel::log::MAGIC.to_vec();
+        prefixed.extend_from_slice(&1u32.to_le_bytes());
+        prefixed.extend_from_slice(&bytes);
+        log_reader_body::log_reader(&prefixed);
+        scenario_parser_body::scenario_parser(&bytes);
+    }
+}

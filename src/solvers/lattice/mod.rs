@@ -1382,14 +1382,14 @@ impl crate::solvers::Solver for LatticeConfig {
         true
     }
 
-    /// Every 100 dynamic or 1000 quasi-static ticks: at L = 64 a resume
-    /// then re-simulates at most about half a minute (0.25 s per dynamic
-    /// tick) or a minute (≤ 50 ms per quasi-static tick); a checkpoint is
-    /// about 7 MB at L = 64 (0.4 MB at L = 16) and written in about 0.05 s,
-    /// and the smoke runs (≤ 60 ticks) have none.
+    /// Every 250 dynamic or 1000 quasi-static ticks: at L = 64 a resume
+    /// then re-simulates at most about a minute (0.25 s per dynamic tick,
+    /// ≤ 50 ms per quasi-static one); a checkpoint is about 7 MB at L = 64
+    /// (0.4 MB at L = 16) and written in about 0.05 s, so the built-ins of
+    /// up to 120 dynamic ticks (the default run's log is 1.5 MB) have none.
     fn default_checkpoint_every(&self) -> u64 {
         match self.analysis {
-            Analysis::Dynamic => 100,
+            Analysis::Dynamic => 250,
             Analysis::Quasistatic => 1000,
         }
     }
