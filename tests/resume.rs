@@ -411,3 +411,30 @@ fn verify_checks_the_checkpoints() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A checkpoint of another state version, or of another model, is refused
+/// with a message that says so; it is never guessed at.
+#[test]
+fn an_unusable_checkpoint_is_refused_clearly() {
+    let s = common::builtin_with(
+        "fbm_local",
+        &["fiber_bundle.fibers=800", "output.checkpoint_every=40"],
+    );
+    let (_, log, dir) = common::run_logged(s, "ckpt-unusable");
+    let mut cp = log.checkpoints[0].clone();
+    cp.handler.version += 1;
+    let mut sim = Simulation::from_log(&log, Default::default()).unwrap();
+    let e = sim.restore(&cp).unwrap_err().to_string();
+    assert!(
+        e.contains("state version 2") && e.contains("reads version 1"),
+        "{e}"
+    );
+    let mut cp = log.checkpoints[0].clone();
+    cp.handler.model = "lattice".into();
+    let e = sim.restore(&cp).unwrap_err().to_string();
+    assert!(e.contains("lattice"), "{e}");
+    let mut cp = log.checkpoints[0].clone();
+    cp.handler.bytes.truncate(3);
+    assert!(sim.restore(&cp).is_err());
+    let _ = std::fs::remove_dir_all(dir);
+}
