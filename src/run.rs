@@ -281,6 +281,7 @@ impl RunDir {
         let files = RunFiles::create(
             work,
             RunFilesSpec {
+                model: sim.handler.model().to_string(),
                 observable_names: sim.handler.observable_names(),
                 progress: opts.progress,
                 planned_ticks: sim.scenario.drive().planned_ticks(),
@@ -377,9 +378,12 @@ fn clear_for_resume(dir: &Path, sinks: Option<&SinkState>) -> Result<(), RunErro
         let entry = entry.map_err(io_err(dir))?;
         let name = entry.file_name();
         let name = name.to_string_lossy();
+        // The column sidecar of a kept profiles.csv is written with its first line.
+        let kept_profiles = sinks.is_some_and(|s| s.profiles_bytes() > 0);
         if name == "events.rlog"
             || name == crate::output::rundir::LOCK_FILE
             || name == SINK_STATE_FILE
+            || (kept_profiles && name == "profiles.columns.json")
         {
             continue;
         }
@@ -450,7 +454,15 @@ fn write_series_and_figures(
         }
     };
     let full = sim.handler.series_with_tick_and_load();
-    write_series(dir, name, &names, full, rows, twin.as_deref())?;
+    write_series(
+        dir,
+        sim.handler.model(),
+        name,
+        &names,
+        full,
+        rows,
+        twin.as_deref(),
+    )?;
     if !figures {
         return Ok(());
     }

@@ -34,6 +34,7 @@ use crate::kernel::log::MAGIC;
 use crate::kernel::scheduler::TIME_TOLERANCE;
 use crate::kernel::{SinkError, TickRecord, TickSink};
 use crate::output::ModelOutput;
+use crate::output::columns::{self, Column};
 use crate::output::drops::{DropPair, DropTracker};
 use crate::output::fs::{FsError, write_atomic};
 
@@ -52,21 +53,31 @@ pub const RUN_FILES: &[&str] = &[
     "events.rlog",
     "scenario.toml",
     "avalanches.csv",
+    "avalanches.columns.json",
     "summary.json",
     // series and figures of the solvers
     "probes.csv",
+    "probes.columns.json",
     "probes.png",
     "avalanche_sizes.png",
     "crack.csv",
+    "crack.columns.json",
     "profiles.csv",
+    "profiles.columns.json",
     "crack_length.png",
     "profiles.png",
+    "front_speed.csv",
+    "front_speed.columns.json",
+    "front_speed.png",
     "tip.csv",
+    "tip.columns.json",
     "cmod.png",
     "mouth_pressure.png",
     "spectrum.csv",
+    "spectrum.columns.json",
     "spectrum.png",
     "drops.csv",
+    "drops.columns.json",
     // `rupture stats`
     "stats.json",
     "size_distribution.png",
@@ -98,9 +109,11 @@ fn is_subdir_file(sub: &str, name: &str) -> bool {
         "fields" => {
             name == "stations.pvd"
                 || name == "flow.pvd"
-                || name
-                    .strip_suffix(".vtu")
-                    .is_some_and(|stem| numbered(stem, "station_") || numbered(stem, "flow_"))
+                || name.strip_suffix(".vtu").is_some_and(|stem| {
+                    numbered(stem, "station_")
+                        || numbered(stem, "flow_")
+                        || numbered(stem, "crack_")
+                })
         }
         "maps" => name.strip_suffix(".png").is_some_and(|stem| {
             stem.rsplit_once('_').is_some_and(|(what, n)| {
@@ -587,7 +600,7 @@ pub struct SinkState {
     /// The checkpoint's tick.
     pub tick: u64,
     next_station: usize,
-    written: Vec<(f64, String)>,
+    written: Vec<(f64, Vec<String>)>,
     flow_written: Vec<(f64, String)>,
     profile_times: Vec<f64>,
     /// Bytes of `profiles.csv` at the checkpoint.
@@ -629,6 +642,8 @@ enum DropState {
 /// How [`RunFiles`] writes a run.
 #[derive(Debug, Clone)]
 pub struct RunFilesSpec {
+    /// The model (`lattice`, `beam`, …), whose unit system the CSV sidecars name.
+    pub model: String,
     /// Names of the observables (the CSV columns after the avalanche columns).
     pub observable_names: Vec<String>,
     /// Show progress (a bar on a terminal, periodic lines otherwise).
@@ -657,9 +672,15 @@ pub struct RunTotals {
 }
 
 impl RunFiles {
-    /// Create `avalanches.csv` with its header in `work`.
+    /// Create `avalanches.csv` with its header and its sidecar
+    /// `avalanches.columns.json` (the units) in `work`.
     pub fn create(work: &Path, spec: RunFilesSpec) -> Result<Self, FsError> {
         let csv_path = work.join("avalanches.csv");
+        columns::write_sidecar(
+            &csv_path,
+            &spec.model,
+            &columns::avalanche_columns(&spec.model, &spec.observable_names),
+        )?;
         let mut csv = File::create(&csv_path).map_err(|e| FsError::new(&csv_path, e))?;
         let mut head = String::from("avalanche,tick,time,load,size,iterations");
         for name in &spec.observable_names {
@@ -690,6 +711,7 @@ impl RunFiles {
                 written: Vec::new(),
                 flow_written: Vec::new(),
                 profile_times: Vec::new(),
+                model: spec.model,
             },
             last_time: 0.0,
             drops: if spec.drop_maps {
@@ -755,7 +777,13 @@ impl RunFiles {
         }
         if let DropState::On(k, tracker) = std::mem::replace(&mut self.drops, DropState::Off) {
             let name = self.observable_names.get(k).cloned().unwrap_or_default();
-            if let Err(e) = write_drops(&self.stations.dir, handler, &name, tracker.finish()) {
+            if let Err(e) = write_drops(
+                &self.stations.dir,
+                &self.stations.model,
+                handler,
+                &name,
+                tracker.finish(),
+            ) {
                 tracing::warn!("drop maps not written: {e}");
             }
         }
@@ -905,6 +933,9 @@ pub enum StationError {
     /// A snapshot, collection or map could not be written.
     #[error(transparent)]
     Fields(#[from] crate::output::fields::FieldsError),
+    /// A contour map could not be written.
+    #[error(transparent)]
+    Contours(#[from] crate::output::contours::ContourError),
 }
 
 /// Field snapshots at time stations: `fields/station_NNN.vtu` listed in
@@ -913,11 +944,14 @@ struct Stations {
     times: Vec<f64>,
     next: usize,
     dir: PathBuf,
-    written: Vec<(f64, String)>,
+    /// The stations written (time, file names: the fields, then the crack faces when the model has them).
+    written: Vec<(f64, Vec<String>)>,
     /// The flow grids written (time, file name), when the model has them.
     flow_written: Vec<(f64, String)>,
     /// Times of the profiles written.
     profile_times: Vec<f64>,
+    /// The model, for the units of `profiles.csv`.
+    model: String,
 }
 
 impl Stations {
@@ -933,6 +967,24 @@ impl Stations {
             let mut text = if path.exists() {
                 String::new()
             } else {
+                let length = crate::export::units_of(&self.model).map_or("m", |u| u.length);
+                columns::write_sidecar(
+                    &path,
+                    &self.model,
+                    &[
+                        Column::new(
+                            "time",
+                            columns::time_unit(&self.model),
+                            "time of the station",
+                        ),
+                        Column::new("x", length, "position along the line"),
+                        Column::new(
+                            "v",
+                            length,
+                            "the profile at x: beam deflection, cohesive FEM crack opening",
+                        ),
+                    ],
+                )?;
                 "time,x,v\n".to_string()
             };
             for (x, v) in profile {
@@ -958,8 +1010,27 @@ impl Stations {
         }
         let name = format!("station_{k:03}.vtu");
         crate::output::fields::write_vtu(&fields.join(&name), &snap)?;
-        self.written.push((snap.time, name));
-        crate::output::fields::write_pvd(&fields.join("stations.pvd"), &self.written)?;
+        let mut parts = vec![name];
+        if let Some(crack) = handler.crack_snapshot() {
+            let name = format!("crack_{k:03}.vtu");
+            crate::output::fields::write_vtu(&fields.join(&name), &crack)?;
+            parts.push(name);
+        }
+        self.written.push((snap.time, parts));
+        crate::output::fields::write_pvd_parts(&fields.join("stations.pvd"), &self.written)?;
+        if let Some(grid) = handler.pressure_grid() {
+            let path = maps.join(format!("p_{k:03}.png"));
+            // The time to 6 significant digits (no 0.0006150000000000001).
+            let t: f64 = format!("{:.5e}", snap.time).parse().unwrap_or(snap.time);
+            let title = format!("pore pressure, t = {t} s");
+            match crate::output::contours::plot_log_contours(&path, &grid, &title) {
+                Ok(()) => {}
+                Err(e @ crate::output::contours::ContourError::NothingPositive { .. }) => {
+                    tracing::warn!("{e}")
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
         if let Some(flow) = handler.flow_snapshot() {
             let name = format!("flow_{k:03}.vtu");
             crate::output::fields::write_vtu(&fields.join(&name), &flow)?;
@@ -986,6 +1057,7 @@ impl Stations {
 /// `dir/drops.csv` (nothing when there is no drop).
 fn write_drops<H: ModelOutput + ?Sized>(
     dir: &Path,
+    model: &str,
     handler: &H,
     observable: &str,
     pairs: Vec<DropPair>,
@@ -999,7 +1071,13 @@ fn write_drops<H: ModelOutput + ?Sized>(
     let maps = dir.join("maps");
     std::fs::create_dir_all(&maps).map_err(|e| FsError::new(&maps, e))?;
     let csv = crate::output::drops::write_drop_maps(&maps, &geometry, observable, &pairs)?;
-    write_atomic(&dir.join("drops.csv"), csv.as_bytes())?;
+    let path = dir.join("drops.csv");
+    columns::write_sidecar(
+        &path,
+        model,
+        &crate::output::drops::drop_columns(model, observable),
+    )?;
+    write_atomic(&path, csv.as_bytes())?;
     Ok(())
 }
 
@@ -1070,9 +1148,11 @@ impl Progress {
 
 /// Write the per-tick series `<name>.csv` into `dir`: tick, time, load (or
 /// only time when `with_tick_and_load` is false), the observables, and those
-/// of the no-damage twin (prefixed `ref_`) when there is one.
+/// of the no-damage twin (prefixed `ref_`) when there is one; the units of
+/// `model`'s columns go to its sidecar `<name>.columns.json`.
 pub fn write_series(
     dir: &Path,
+    model: &str,
     name: &str,
     names: &[String],
     with_tick_and_load: bool,
@@ -1106,7 +1186,30 @@ pub fn write_series(
         }
         out.push('\n');
     }
-    write_atomic(&dir.join(format!("{name}.csv")), out.as_bytes())
+    let path = dir.join(format!("{name}.csv"));
+    let mut cols = Vec::new();
+    if full {
+        cols.push(Column::new("tick", "1", "drive tick (from 1)"));
+    }
+    cols.push(Column::new(
+        "time",
+        columns::time_unit(model),
+        "simulation time of the tick",
+    ));
+    if full {
+        let load = crate::export::units_of(model).map_or("1", |u| u.load);
+        cols.push(Column::new("load", load, "drive level of the tick"));
+    }
+    cols.extend(columns::observables(model, names));
+    if twin.is_some() {
+        for n in names {
+            let mut c = columns::observable(model, n, "the same observable in the no-damage twin");
+            c.name = format!("ref_{n}");
+            cols.push(c);
+        }
+    }
+    columns::write_sidecar(&path, model, &cols)?;
+    write_atomic(&path, out.as_bytes())
 }
 
 #[cfg(test)]
@@ -1130,7 +1233,10 @@ mod tests {
             "maps/drop1_before_0210.png",
             "fields/flow_000.vtu",
             "fields/flow.pvd",
+            "fields/crack_000.vtu",
             "drops.csv",
+            "drops.columns.json",
+            "avalanches.columns.json",
             "probes.csv",
         ] {
             assert!(is_rupture_file(Path::new(f)), "{f}");
@@ -1146,6 +1252,8 @@ mod tests {
             "../events.rlog",
             "fields/station_.vtu",
             "fields/flow_.vtu",
+            "fields/crack_.vtu",
+            "notes.columns.json",
         ] {
             assert!(!is_rupture_file(Path::new(f)), "{f}");
         }
