@@ -56,7 +56,10 @@ use super::scheduler::{SinkError, TickSink};
 
 /// First eight bytes of every log.
 pub const MAGIC: &[u8; 8] = b"RUPTLOG\n";
-/// Version of the frame layout and payload types; bumped on any change.
+/// Version of the frame layout and payload types: bumped when an existing
+/// frame's layout changes. A new frame kind (the checkpoint) is not a bump:
+/// an older reader stops at it as at an undecodable frame, with every frame
+/// before it read (README, "The event log").
 pub const FORMAT_VERSION: u32 = 1;
 /// Largest frame payload written or read (512 MiB).
 pub const MAX_FRAME_LEN: usize = 512 << 20;
