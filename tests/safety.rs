@@ -594,7 +594,7 @@ fn every_file_a_run_writes_is_a_rupture_file() {
 }
 
 /// Every CSV in `dir` has its `<stem>.columns.json` sidecar, naming the
-/// header's columns in order, each with a unit (README, "Run directories").
+/// header's columns in order, each with a unit (docs/outputs.md).
 fn assert_every_csv_has_units(dir: &Path) {
     let mut csvs = 0;
     for e in std::fs::read_dir(dir).unwrap() {
@@ -743,7 +743,7 @@ fn a_killed_run_resumes_to_the_uninterrupted_outputs() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
 
-/// Group commit (README, the event log): a run killed at any moment leaves a
+/// Group commit (docs/event-log.md): a run killed at any moment leaves a
 /// log of whole frames up to its last commit (at most a cut last frame after
 /// it), which `run --resume` completes to the uninterrupted outputs. The kill
 /// points are log sizes drawn at random (a fixed LCG), on a bundle whose

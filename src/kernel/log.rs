@@ -59,7 +59,7 @@ pub const MAGIC: &[u8; 8] = b"RUPTLOG\n";
 /// Version of the frame layout and payload types: bumped when an existing
 /// frame's layout changes. A new frame kind (the checkpoint) is not a bump:
 /// an older reader stops at it as at an undecodable frame, with every frame
-/// before it read (README, "The event log").
+/// before it read (docs/event-log.md).
 pub const FORMAT_VERSION: u32 = 1;
 /// Largest frame payload written or read (512 MiB).
 pub const MAX_FRAME_LEN: usize = 512 << 20;

@@ -1,7 +1,7 @@
 //! Run directories: what counts as one, the files rupture writes into it, the
 //! lock that keeps a second process out, and the replacement of an old run.
 //!
-//! Contract (README, "Run directories"):
+//! Contract (docs/outputs.md):
 //!
 //! 1. A directory is a **run directory** when its `summary.json` parses as a
 //!    rupture summary *and* its `events.rlog` starts with the log magic.
