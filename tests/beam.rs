@@ -266,15 +266,13 @@ fn multi_branch_laws_run_through_their_branches() {
 #[test]
 fn fig19_front_speed_alternates_and_converges() {
     use rupture::solvers::beam::front::{
-        TurnKind, front_speed, release_points, speed_turns, window_for,
+        TurnKind, front_speed, release_points, run_turns, window_for,
     };
     let window = window_for(1.0, 1.0e6);
     let turns_of = |sets: &[&str]| {
         let ticks = run(common::builtin_with("beam_fig19_low", sets));
         let releases = release_points(ticks.iter().map(|r| (r.time, r.observables[0])));
-        let speed = front_speed(&releases, window);
-        let largest = speed.iter().map(|p| p.1).fold(0.0, f64::max);
-        speed_turns(&speed, 6, 0.02 * largest)
+        run_turns(&front_speed(&releases, window))
     };
     let coarse = turns_of(&[]);
     let fine = turns_of(&["beam.elements=800", "time.dt=5e-6"]);

@@ -140,6 +140,15 @@ pub fn speed_turns(speed: &[(f64, f64)], reach: usize, prominence: f64) -> Vec<T
     turns
 }
 
+/// The turns a run reports (`front_speed.csv`, its figure and the Fig. 19
+/// test): extreme within ±6 grid points (±T_f/4 with the window T_f/12),
+/// and 2 % of the largest speed above (below) both ends of that
+/// neighbourhood.
+pub fn run_turns(speed: &[(f64, f64)]) -> Vec<Turn> {
+    let largest = speed.iter().map(|p| p.1).fold(0.0, f64::max);
+    speed_turns(speed, 6, 0.02 * largest)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -550,10 +550,7 @@ fn write_front_speed(
         tracing::info!("front_speed.png not written: fewer than two speed samples");
         return Ok(());
     }
-    // Turns: extreme within ±T_f/4 (6 grid points of w/2 = T_f/24), 2 % of
-    // the largest speed above (below) both ends of that neighbourhood.
-    let largest = speed.iter().map(|p| p.1).fold(0.0, f64::max);
-    let turns = front::speed_turns(&speed, 6, 0.02 * largest);
+    let turns = front::run_turns(&speed);
     let mut csv = String::from("time,front_speed,turn\n");
     for &(t, v) in &speed {
         let turn = match turns.iter().find(|x| x.time == t).map(|x| x.kind) {
