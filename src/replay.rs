@@ -2,7 +2,7 @@
 //! live, or re-simulate a whole run and compare it event by event.
 
 use crate::kernel::log::{LogContents, LogDamage, LogHeader};
-use crate::kernel::scheduler::drive_tick;
+use crate::kernel::scheduler::{check_outcome, drive_tick};
 use crate::kernel::{
     KernelError, RunEnd, RuptureEvent, SinkError, ThresholdSource, TickRecord, TickSink,
 };
@@ -28,6 +28,19 @@ pub enum ReplayError {
         tick: u64,
         /// Why.
         source: crate::kernel::StateError,
+    },
+    /// The element state the logged events build differs from the checkpoint's.
+    #[error(
+        "the events up to tick {tick} give the element state {booked:016x}, but the checkpoint of tick {tick} holds {}",
+        restored.map_or("no element state".to_string(), |d| format!("{d:016x}"))
+    )]
+    CheckpointMismatch {
+        /// The checkpoint's tick.
+        tick: u64,
+        /// Digest of the element state built from the events.
+        booked: u64,
+        /// Digest of the checkpoint's element state.
+        restored: Option<u64>,
     },
     /// There is no avalanche with that number.
     #[error("avalanche {asked} does not exist: the log holds avalanches 1 to {available}")]
@@ -104,6 +117,12 @@ pub struct ReplaySummary {
     pub logged_end: Option<RunEnd>,
     /// Damage of the log, if any.
     pub damage: Option<LogDamage>,
+    /// The checkpoint tick the re-solve started from (`None`: from tick 0);
+    /// the events up to it were checked against the damage law without
+    /// solving ([`replay`]).
+    pub solved_from: Option<u64>,
+    /// Ticks re-solved.
+    pub solved_ticks: u64,
 }
 
 impl ReplaySummary {
@@ -116,13 +135,22 @@ impl ReplaySummary {
 }
 
 impl std::fmt::Display for ReplaySummary {
-    /// What `rupture replay LOG` prints: the totals and the final digest, compared with the logged one.
+    /// What `rupture replay LOG` prints: the totals, how they were rebuilt,
+    /// and the final digest, compared with the logged one.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
             "replayed: {} ticks, {} avalanches, {} events",
             self.ticks, self.avalanches, self.events
         )?;
+        match self.solved_from {
+            Some(t) => writeln!(
+                f,
+                "rebuilt: the events of ticks 1–{t} checked against the damage law without solving, and against the checkpoint of tick {t}; {} ticks re-solved from it",
+                self.solved_ticks
+            )?,
+            None => writeln!(f, "rebuilt: all {} ticks re-solved", self.solved_ticks)?,
+        }
         let digest = self.digest;
         match (self.digest_matches(), &self.logged_end) {
             (Some(true), _) => write!(
@@ -142,9 +170,46 @@ impl std::fmt::Display for ReplaySummary {
     }
 }
 
-/// Rebuild the final state from the logged events alone.
+/// Rebuild the final state from the logged events.
+///
+/// Where the log holds a checkpoint and the model books events without
+/// solving ([`crate::kernel::Handler::book_rupture`]), the events up to
+/// the last checkpoint are applied to the element state alone and checked
+/// against the damage law, that element state is compared with the
+/// checkpoint's, and only the ticks after the checkpoint are re-solved:
+/// the cost is the distance to the last checkpoint. Otherwise every tick is
+/// re-solved from tick 0. (`replay --verify` re-simulates the whole run.)
 pub fn replay(contents: &LogContents, allow: Allowances) -> Result<ReplaySummary, ReplayError> {
-    let sim = rebuild(contents, None, allow)?;
+    let booked = match contents.checkpoints.last() {
+        Some(last) => book_events(contents, last.tick(), allow)?.map(|d| (last, d)),
+        None => None,
+    };
+    let (sim, solved_from, solved_ticks) = match booked {
+        Some((cp, digest)) => {
+            let tick = cp.tick();
+            let mut sim = simulation_of(contents, allow)?;
+            sim.restore(cp)
+                .map_err(|source| ReplayError::Checkpoint { tick, source })?;
+            let restored = sim.handler.element_digest();
+            if restored != Some(digest) {
+                return Err(ReplayError::CheckpointMismatch {
+                    tick,
+                    booked: digest,
+                    restored,
+                });
+            }
+            let mut solved = 0;
+            for record in contents.ticks.iter().filter(|r| r.tick > tick) {
+                sim.kernel.replay_tick(sim.handler.as_mut(), record)?;
+                solved += 1;
+            }
+            (sim, Some(tick), solved)
+        }
+        None => {
+            let (sim, ticks) = rebuild_counted(contents, None, allow)?;
+            (sim, None, ticks)
+        }
+    };
     let (ticks, avalanches, events) = sim.kernel.totals();
     Ok(ReplaySummary {
         ticks,
@@ -153,7 +218,37 @@ pub fn replay(contents: &LogContents, allow: Allowances) -> Result<ReplaySummary
         digest: sim.handler.state_digest(),
         logged_end: contents.end.clone(),
         damage: contents.damage.clone(),
+        solved_from,
+        solved_ticks,
     })
+}
+
+/// Apply the logged events of ticks ≤ `until` to a fresh model's element
+/// state without solving, checking each outcome; the element digest at
+/// `until`, or `None` when the model cannot book events.
+fn book_events(
+    contents: &LogContents,
+    until: u64,
+    allow: Allowances,
+) -> Result<Option<u64>, ReplayError> {
+    let mut sim = simulation_of(contents, allow)?;
+    let handler = sim.handler.as_mut();
+    if handler.element_digest().is_none() {
+        return Ok(None);
+    }
+    for record in contents.ticks.iter().take_while(|r| r.tick <= until) {
+        for e in &record.events {
+            let Some(outcome) = handler.book_rupture(e.element, e.new_threshold) else {
+                return Ok(None);
+            };
+            let outcome = outcome.map_err(|source| KernelError::Handler {
+                tick: record.tick,
+                source,
+            })?;
+            check_outcome(record.tick, e, &outcome)?;
+        }
+    }
+    Ok(handler.element_digest())
 }
 
 /// The first difference between a live and a logged tick record.

@@ -438,3 +438,81 @@ fn an_unusable_checkpoint_is_refused_clearly() {
     assert!(sim.restore(&cp).is_err());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Plain `replay` of a lattice log with checkpoints checks every event up to
+/// the last checkpoint against the damage law without solving, compares the
+/// element state with that checkpoint's, and re-solves only the ticks after
+/// it; the result equals the full re-solve of the same log without its
+/// checkpoints. An edited event is named at its tick; an event missing from
+/// the log shows as a checkpoint that the events do not build.
+#[test]
+fn plain_replay_solves_only_after_the_last_checkpoint() {
+    use rupture::replay::{ReplayError, replay};
+    let s = common::builtin_with("lattice_flux_smoke", &["output.checkpoint_every=9"]);
+    let (_, log, dir) = common::run_logged(s, "ckpt-plain-replay");
+    let last = log.checkpoints.last().unwrap().tick();
+    let ticks = log.ticks.len() as u64;
+    assert!(last > 0 && last < ticks, "a checkpoint before the end");
+    let fast = replay(&log, Default::default()).unwrap();
+    assert_eq!(fast.digest_matches(), Some(true));
+    assert_eq!(fast.solved_from, Some(last));
+    assert_eq!(fast.solved_ticks, ticks - last);
+    let mut bare = log.clone();
+    bare.checkpoints.clear();
+    let full = replay(&bare, Default::default()).unwrap();
+    assert_eq!(full.solved_from, None);
+    assert_eq!(full.solved_ticks, ticks);
+    assert_eq!(
+        (full.digest, full.ticks, full.avalanches, full.events),
+        (fast.digest, fast.ticks, fast.avalanches, fast.events)
+    );
+
+    // An event's stiffness edited by one bit, before the checkpoint.
+    let mut edited = log.clone();
+    let at = edited
+        .ticks
+        .iter()
+        .position(|r| r.tick <= last && !r.events.is_empty())
+        .unwrap();
+    let tick = edited.ticks[at].tick;
+    let e = &mut edited.ticks[at].events[0];
+    e.stiffness_after = f64::from_bits(e.stiffness_after.to_bits() ^ 1);
+    match replay(&edited, Default::default()) {
+        Err(ReplayError::Kernel(k)) => {
+            assert!(k.to_string().contains(&format!("tick {tick}")), "{k}")
+        }
+        r => panic!("an edited event replayed as {r:?}"),
+    }
+
+    // An event dropped whose element is not ruptured again before the checkpoint.
+    let mut dropped = log.clone();
+    let upto: Vec<usize> = (0..dropped.ticks.len())
+        .filter(|&i| dropped.ticks[i].tick <= last)
+        .collect();
+    let (i, j) = upto
+        .iter()
+        .rev()
+        .flat_map(|&i| {
+            (0..dropped.ticks[i].events.len())
+                .rev()
+                .map(move |j| (i, j))
+        })
+        .find(|&(i, j)| {
+            let el = dropped.ticks[i].events[j].element;
+            let later_in_tick = dropped.ticks[i].events[j + 1..]
+                .iter()
+                .any(|e| e.element == el);
+            let later = upto
+                .iter()
+                .filter(|&&k| k > i)
+                .any(|&k| dropped.ticks[k].events.iter().any(|e| e.element == el));
+            !later_in_tick && !later
+        })
+        .unwrap();
+    dropped.ticks[i].events.remove(j);
+    match replay(&dropped, Default::default()) {
+        Err(ReplayError::CheckpointMismatch { tick, .. }) => assert_eq!(tick, last),
+        r => panic!("a dropped event replayed as {r:?}"),
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

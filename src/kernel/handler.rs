@@ -352,6 +352,28 @@ pub trait Handler {
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError>;
 
+    /// Apply a logged rupture to the element state alone (stiffness, damage,
+    /// threshold), leaving fields and solver untouched, so that a replay can
+    /// check the events without solving; the outcome must be the one
+    /// [`Handler::rupture`] gives. After it the handler serves only
+    /// [`Handler::element_digest`]. `None` (the default): the model has no
+    /// such split, and a replay re-solves.
+    fn book_rupture(
+        &mut self,
+        element: ElementId,
+        new_threshold: Option<f64>,
+    ) -> Option<Result<RuptureOutcome, HandlerError>> {
+        let _ = (element, new_threshold);
+        None
+    }
+
+    /// Digest of the element state the logged events determine (stiffness,
+    /// threshold, damage of every element); `None` where
+    /// [`Handler::book_rupture`] is `None`.
+    fn element_digest(&self) -> Option<u64> {
+        None
+    }
+
     /// True when the system has failed completely and the run should stop.
     fn is_collapsed(&self) -> bool;
 

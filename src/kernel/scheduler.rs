@@ -8,7 +8,7 @@ use rand_pcg::Pcg64;
 
 use super::checkpoint::SchedulerState;
 use super::event::{EndReason, RunEnd, RuptureEvent, TickRecord};
-use super::handler::{ErrorSource, Exceedance, Handler, HandlerError};
+use super::handler::{ErrorSource, Exceedance, Handler, HandlerError, RuptureOutcome};
 use super::queue::{CascadeQueue, DriveTick};
 
 /// Which exceeding elements rupture in one rupture iteration.
@@ -784,22 +784,7 @@ impl Kernel {
             while i < record.events.len() && record.events[i].iteration == iteration {
                 let e = &record.events[i];
                 let outcome = handler.rupture(e.element, e.new_threshold).map_err(h)?;
-                if outcome.damage_after != e.damage_after
-                    || outcome.stiffness_after.to_bits() != e.stiffness_after.to_bits()
-                {
-                    return Err(KernelError::Diverged {
-                        tick: n,
-                        iteration,
-                        what: format!(
-                            "element {}: replay gives damage {} stiffness {}, the log says damage {} stiffness {}",
-                            e.element,
-                            outcome.damage_after,
-                            outcome.stiffness_after,
-                            e.damage_after,
-                            e.stiffness_after
-                        ),
-                    });
-                }
+                check_outcome(n, e, &outcome)?;
                 i += 1;
             }
             handler.equilibrate().map_err(h)?;
@@ -812,6 +797,32 @@ impl Kernel {
         }
         Ok(())
     }
+}
+
+/// Check a replayed rupture of the logged event `e` at tick `tick`: the
+/// damage and the stiffness after it must equal the logged ones (bit for bit).
+pub fn check_outcome(
+    tick: u64,
+    e: &RuptureEvent,
+    outcome: &RuptureOutcome,
+) -> Result<(), KernelError> {
+    if outcome.damage_after != e.damage_after
+        || outcome.stiffness_after.to_bits() != e.stiffness_after.to_bits()
+    {
+        return Err(KernelError::Diverged {
+            tick,
+            iteration: e.iteration,
+            what: format!(
+                "element {}: replay gives damage {} stiffness {}, the log says damage {} stiffness {}",
+                e.element,
+                outcome.damage_after,
+                outcome.stiffness_after,
+                e.damage_after,
+                e.stiffness_after
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The drive tick a logged tick record was run at.

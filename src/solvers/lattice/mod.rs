@@ -342,6 +342,62 @@ impl Lattice {
     }
 
     /// The vector b of truss e on the free displacement unknowns.
+    /// The damage law of one rupture (PHYSICS.md §2): the truss's damage
+    /// count rises by one, its modulus falls by the factor (1 − D) or to zero
+    /// at `max_damages`, and a surviving truss takes the new threshold. Only
+    /// the element state changes; the solver's update is the caller's.
+    fn damage_truss(
+        &mut self,
+        element: ElementId,
+        new_threshold: Option<f64>,
+    ) -> Result<RuptureOutcome, HandlerError> {
+        let e = element as usize;
+        let err = |what: ElementFault| HandlerError::Element { element, what };
+        if e >= self.stiffness.len() {
+            return Err(err(ElementFault::NoSuch {
+                element: "truss",
+                model: "lattice",
+                count: self.stiffness.len(),
+            }));
+        }
+        if self.stiffness[e] <= 0.0 {
+            return Err(err(ElementFault::Gone {
+                element: "truss",
+                state: "broken",
+            }));
+        }
+        let damage = self.damage[e] + 1;
+        let breaks = damage >= self.cfg.max_damages;
+        let new_e = if breaks {
+            0.0
+        } else {
+            (1.0 - self.cfg.damage) * self.stiffness[e]
+        };
+        match (breaks, new_threshold) {
+            (false, Some(t)) if t.is_finite() && t >= 0.0 => self.thresholds[e] = t,
+            (true, None) => {}
+            (false, t) => {
+                return Err(err(ElementFault::NewThreshold {
+                    law: format!("damage {damage} needs a new finite threshold ≥ 0"),
+                    given: t,
+                }));
+            }
+            (true, Some(t)) => {
+                return Err(err(ElementFault::NewThreshold {
+                    law: format!("the truss breaks at damage {damage}"),
+                    given: Some(t),
+                }));
+            }
+        }
+        self.stiffness[e] = new_e;
+        self.damage[e] = damage;
+        self.broke_since_check |= breaks;
+        Ok(RuptureOutcome {
+            damage_after: damage,
+            stiffness_after: new_e,
+        })
+    }
+
     fn truss_vector(&self, e: usize) -> Vec<(usize, f64)> {
         let t = &self.mesh.trusses[e];
         let raw = [
@@ -983,59 +1039,35 @@ impl Handler for Lattice {
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError> {
         let e = element as usize;
-        let err = |what: ElementFault| HandlerError::Element { element, what };
-        if e >= self.stiffness.len() {
-            return Err(err(ElementFault::NoSuch {
-                element: "truss",
-                model: "lattice",
-                count: self.stiffness.len(),
-            }));
-        }
-        if self.stiffness[e] <= 0.0 {
-            return Err(err(ElementFault::Gone {
-                element: "truss",
-                state: "broken",
-            }));
-        }
-        let damage = self.damage[e] + 1;
-        let breaks = damage >= self.cfg.max_damages;
-        let new_e = if breaks {
-            0.0
-        } else {
-            (1.0 - self.cfg.damage) * self.stiffness[e]
-        };
-        match (breaks, new_threshold) {
-            (false, Some(t)) if t.is_finite() && t >= 0.0 => self.thresholds[e] = t,
-            (true, None) => {}
-            (false, t) => {
-                return Err(err(ElementFault::NewThreshold {
-                    law: format!("damage {damage} needs a new finite threshold ≥ 0"),
-                    given: t,
-                }));
-            }
-            (true, Some(t)) => {
-                return Err(err(ElementFault::NewThreshold {
-                    law: format!("the truss breaks at damage {damage}"),
-                    given: Some(t),
-                }));
-            }
-        }
+        let before = self.stiffness.get(e).copied();
+        let outcome = self.damage_truss(element, new_threshold)?;
+        let before = before.unwrap_or_default();
         let t = &self.mesh.trusses[e];
-        let delta = (new_e - self.stiffness[e]) * self.area / t.length;
+        let delta = (outcome.stiffness_after - before) * self.area / t.length;
         let b = self.truss_vector(e);
         if !b.is_empty() {
             self.solver.add_rank_one(e as u64, &b, delta);
         }
-        self.stiffness[e] = new_e;
-        self.damage[e] = damage;
         if self.moving_edges {
             self.step_rhs = None; // −K_fp u_p changed with the stiffness
         }
-        self.broke_since_check |= breaks;
-        Ok(RuptureOutcome {
-            damage_after: damage,
-            stiffness_after: new_e,
-        })
+        Ok(outcome)
+    }
+
+    fn book_rupture(
+        &mut self,
+        element: ElementId,
+        new_threshold: Option<f64>,
+    ) -> Option<Result<RuptureOutcome, HandlerError>> {
+        Some(self.damage_truss(element, new_threshold))
+    }
+
+    fn element_digest(&self) -> Option<u64> {
+        let mut d = Fnv64::new();
+        for (e, (&k, &t)) in self.stiffness.iter().zip(&self.thresholds).enumerate() {
+            d.f64(k).f64(t).u64(u64::from(self.damage[e]));
+        }
+        Some(d.finish())
     }
 
     fn is_collapsed(&self) -> bool {
