@@ -108,9 +108,9 @@ impl std::fmt::Display for InjectionRateFigure {
             match (&p.fit, &p.goodness_of_fit) {
                 (Some(fit), Some(b)) => writeln!(
                     f,
-                    "{}: {} realizations, {} avalanches; alpha = {:.3} ± {:.3}, s_min = {}, bootstrap p = {:.3} ({})",
+                    "{}: {}, {} avalanches; alpha = {:.3} ± {:.3}, s_min = {}, bootstrap p = {:.3} ({})",
                     p.scenario,
-                    p.realizations,
+                    realizations(p.realizations),
                     p.sizes.count,
                     fit.alpha,
                     fit.alpha_stderr,
@@ -201,14 +201,27 @@ pub fn injection_rate(opts: &InjectionRateOptions) -> Result<InjectionRateFigure
     Ok(figure)
 }
 
+/// "1 realization", "8 realizations".
+fn realizations(n: u64) -> String {
+    if n == 1 {
+        "1 realization".into()
+    } else {
+        format!("{n} realizations")
+    }
+}
+
 /// The panel notes: fit, p-value, verdicts, realizations.
 fn notes(p: &RatePanel) -> Vec<String> {
     let mut n = vec![format!(
-        "{} realizations, {} avalanches",
-        p.realizations, p.sizes.count
+        "{}, {} avalanches",
+        realizations(p.realizations),
+        p.sizes.count
     )];
     if !p.failed.is_empty() {
-        n.push(format!("{} failed realizations left out", p.failed.len()));
+        n.push(format!(
+            "{} left out (failed)",
+            realizations(p.failed.len() as u64)
+        ));
     }
     if let Some(kind) = p.rule {
         n.push(format!(

@@ -1468,9 +1468,21 @@ impl crate::solvers::Solver for LatticeConfig {
         } else {
             String::new()
         };
+        // The Woodbury columns held between refactorizations: at most
+        // `max_rank` of them, each at most n values (stored by supernodes,
+        // no per-entry index), plus the max_rank² capacitance matrix; the
+        // twin never damages, so it holds none.
+        let rank = if self.damage_enabled {
+            self.max_rank as f64
+        } else {
+            0.0
+        };
+        let columns = rank * (n + rank) * 8.0;
         crate::solvers::MemoryEstimate {
-            bytes: n * LATTICE_BYTES * n.max(2.0).log2() * factor,
-            basis: format!("{nx}×{ny} cells, {n} unknowns × {LATTICE_BYTES} B × log₂ n{twin_text}"),
+            bytes: n * LATTICE_BYTES * n.max(2.0).log2() * factor + columns,
+            basis: format!(
+                "{nx}×{ny} cells, {n} unknowns × {LATTICE_BYTES} B × log₂ n{twin_text}, + {rank} Woodbury columns × (n + {rank}) × 8 B"
+            ),
             elements: 20.0 * nx * ny * f64::from(self.max_damages),
         }
     }
