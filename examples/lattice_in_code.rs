@@ -54,6 +54,7 @@ pub fn flux_smoke() -> Scenario {
         stations: vec![],
         reference_twin: true,
         drop_maps: 2,
+        stop_at_breakdown: false,
     };
     Scenario {
         scenario: ScenarioMeta {

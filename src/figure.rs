@@ -539,14 +539,18 @@ pub fn finite_size(opts: &FiniteSizeOptions) -> Result<FiniteSizeFigure, Ensembl
     Ok(figure)
 }
 
-/// The built-in `name` at size L × L with the scaled increment, after the user's `sets`.
+/// The built-in `name` at size L × L with the scaled increment, stopping at
+/// breakdown (`lattice.stop_at_breakdown`: both windows of the rule end
+/// there, so the ticks after it would be solved for nothing), after the
+/// user's `sets` (which may turn the stop off).
 pub fn scaled_scenario(
     name: &str,
     increment: f64,
     size: usize,
     sets: &[String],
 ) -> Result<Scenario, EnsembleError> {
-    let mut all = sets.to_vec();
+    let mut all = vec!["lattice.stop_at_breakdown=true".to_string()];
+    all.extend(sets.iter().cloned());
     all.extend([
         format!("lattice.nx={size}"),
         format!("lattice.ny={size}"),

@@ -702,3 +702,54 @@ fn pressure_maps_flow_cells_and_drop_pairs_are_written() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `lattice.stop_at_breakdown` ends a run at the tick where the window
+/// rule's breakdown is known (end reason `breakdown`); up to there it is the
+/// run continued (the same avalanches.csv rows and probes.csv rows), and its
+/// pre-peak and plateau windows are the continued run's. A stopped run
+/// replays and verifies like any other.
+#[test]
+fn a_run_stopped_at_breakdown_keeps_the_windows_of_the_run_continued() {
+    use rupture::stats::window::run_dir_windows;
+    let sets = [
+        "lattice.nx=8",
+        "lattice.ny=8",
+        "drive.increment=2.5e-4",
+        "drive.ticks=600",
+    ];
+    let full = common::builtin_with("lattice_injection_qs_1e-3", &sets);
+    let mut stop_sets = sets.to_vec();
+    stop_sets.push("lattice.stop_at_breakdown=true");
+    let stopped = common::builtin_with("lattice_injection_qs_1e-3", &stop_sets);
+    let (fs, _, fdir) = common::run_logged(full, "stop-full");
+    let (ss, slog, sdir) = common::run_logged(stopped, "stop-at-breakdown");
+    assert_eq!(fs.end_reason, "schedule_end");
+    assert_eq!(ss.end_reason, "breakdown");
+    let (fw, sw) = (
+        run_dir_windows(&fdir).unwrap(),
+        run_dir_windows(&sdir).unwrap(),
+    );
+    assert_eq!(sw, fw);
+    let bd = fw.breakdown_tick.expect("the full run breaks down");
+    assert!(
+        ss.ticks >= bd && ss.ticks < fs.ticks,
+        "{} {bd} {}",
+        ss.ticks,
+        fs.ticks
+    );
+    for file in ["avalanches.csv", "probes.csv"] {
+        let a = std::fs::read_to_string(fdir.join(file)).unwrap();
+        let b = std::fs::read_to_string(sdir.join(file)).unwrap();
+        assert!(
+            a.starts_with(&b),
+            "{file}: the stopped run is not a prefix of the full run"
+        );
+        assert!(b.lines().count() > 10, "{file}");
+    }
+    let s = rupture::replay::replay(&slog, Default::default()).unwrap();
+    assert_eq!(s.digest_matches(), Some(true));
+    let v = rupture::replay::verify(&slog, Default::default()).unwrap();
+    assert_eq!(v.verdict, rupture::replay::Verdict::Identical);
+    let _ = std::fs::remove_dir_all(fdir);
+    let _ = std::fs::remove_dir_all(sdir);
+}

@@ -81,6 +81,22 @@ fn the_quasi_static_lattice_continues_from_its_checkpoints() {
 }
 
 #[test]
+fn a_lattice_stopping_at_breakdown_continues_from_its_checkpoints() {
+    // The breakdown watch is part of the checkpoint: every restored run
+    // stops at the same tick with the same end.
+    check(
+        "lattice_injection_qs_1e-3",
+        &[
+            "lattice.nx=8",
+            "lattice.ny=8",
+            "drive.increment=2.5e-4",
+            "lattice.stop_at_breakdown=true",
+        ],
+        10,
+    );
+}
+
+#[test]
 fn the_dynamic_lattice_continues_from_its_checkpoints() {
     check(
         "lattice_flux_smoke",

@@ -68,6 +68,9 @@ pub enum EndReason {
     Collapse,
     /// Quasi-static extremal drive: no intact element can be brought to its threshold.
     NoThreshold,
+    /// The handler's breakdown criterion was met ([`super::Handler::broke_down`];
+    /// e.g. `lattice.stop_at_breakdown`).
+    Breakdown,
     /// The run stopped on an error; the message says which tick and why.
     Error(String),
 }
@@ -79,6 +82,7 @@ impl EndReason {
             EndReason::ScheduleEnd => "schedule_end",
             EndReason::Collapse => "collapse",
             EndReason::NoThreshold => "no_threshold",
+            EndReason::Breakdown => "breakdown",
             EndReason::Error(_) => "error",
         }
     }

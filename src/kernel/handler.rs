@@ -377,6 +377,15 @@ pub trait Handler {
     /// True when the system has failed completely and the run should stop.
     fn is_collapsed(&self) -> bool;
 
+    /// True when the handler's own breakdown criterion has been met after
+    /// the ticks so far and the run should stop (ends with
+    /// `EndReason::Breakdown`). The kernel asks between ticks; a handler
+    /// must answer the same whether the ticks were run live, replayed or
+    /// continued from a checkpoint. Default: never.
+    fn broke_down(&mut self) -> bool {
+        false
+    }
+
     /// Names of the per-tick observables, in the order of [`Handler::observables`].
     fn observable_names(&self) -> Vec<String>;
 

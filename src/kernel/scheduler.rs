@@ -439,6 +439,9 @@ impl Kernel {
         if handler.is_collapsed() {
             return Ok(Plan::End(EndReason::Collapse));
         }
+        if handler.broke_down() {
+            return Ok(Plan::End(EndReason::Breakdown));
+        }
         let n = self.ticks + 1;
         match self.drive {
             DriveMode::Schedule {

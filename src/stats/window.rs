@@ -108,7 +108,7 @@ impl std::str::FromStr for WindowKind {
 }
 
 /// What ended the plateau.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Breakdown {
     /// The centre pressure fell below BREAKDOWN_PRESSURE × peak.
@@ -192,6 +192,86 @@ pub enum WindowError {
     Kind(String),
 }
 
+/// Steps 2 and 3 of the rule (module docs) fed one tick at a time: what a
+/// run that stops at breakdown (`lattice.stop_at_breakdown`) evaluates
+/// after each tick, and what [`run_windows`] applies to a finished run's
+/// series — one rule, so the windows of a stopped run are those of the
+/// same run continued. Every decision uses only the ticks seen so far.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct BreakdownWatch {
+    /// Ticks observed.
+    seen: usize,
+    /// Index (0-based, in observation order) of the running maximum.
+    max_at: usize,
+    /// The running maximum of the centre pressure.
+    max: f64,
+    /// Index of the confirmed peak, once the pressure fell PEAK_DROP below it.
+    peak: Option<usize>,
+    /// Before the peak is confirmed: the first tick after the running
+    /// maximum that would be a breakdown if that maximum is the peak.
+    candidate: Option<(usize, Breakdown)>,
+    /// Broken fraction of the previous tick.
+    last_broken: f64,
+    /// The breakdown (its index and cause), once known.
+    ended: Option<(usize, Breakdown)>,
+}
+
+impl BreakdownWatch {
+    /// Observe the next tick's centre pressure and broken fraction. Returns
+    /// the breakdown (its index in observation order and its cause) once it
+    /// is known, `None` before. The breakdown can be known a few ticks after
+    /// it happened: a tick after the running maximum that breaks ≥ 5 % of
+    /// the elements is a breakdown only once that maximum is confirmed as
+    /// the peak.
+    pub fn observe(&mut self, pressure: f64, broken_fraction: f64) -> Option<(usize, Breakdown)> {
+        if self.ended.is_some() {
+            return self.ended;
+        }
+        let i = self.seen;
+        self.seen += 1;
+        let jump = broken_fraction - self.last_broken;
+        self.last_broken = broken_fraction;
+        if self.peak.is_some() {
+            self.ended = self.cause(pressure, jump).map(|c| (i, c));
+            return self.ended;
+        }
+        if i == 0 {
+            (self.max_at, self.max) = (0, pressure);
+        }
+        if pressure > self.max {
+            (self.max_at, self.max, self.candidate) = (i, pressure, None);
+        } else {
+            if i > self.max_at && self.candidate.is_none() {
+                self.candidate = self.cause(pressure, jump).map(|c| (i, c));
+            }
+            // Peak: the running maximum at the first drop of PEAK_DROP below it.
+            if pressure < (1.0 - PEAK_DROP) * self.max {
+                self.peak = Some(self.max_at);
+                self.ended = self.candidate;
+            }
+        }
+        self.ended
+    }
+
+    /// Step 3's criterion at a tick after the (candidate) peak: the pressure
+    /// below BREAKDOWN_PRESSURE × peak, or one tick's jump of the broken
+    /// fraction of at least BREAKDOWN_BROKEN.
+    fn cause(&self, pressure: f64, jump: f64) -> Option<Breakdown> {
+        if pressure < BREAKDOWN_PRESSURE * self.max {
+            Some(Breakdown::Pressure)
+        } else if jump >= BREAKDOWN_BROKEN {
+            Some(Breakdown::Broken)
+        } else {
+            None
+        }
+    }
+
+    /// True once the breakdown is known.
+    pub fn broke_down(&self) -> bool {
+        self.ended.is_some()
+    }
+}
+
 /// Applies the rule (module docs) to a run's per-tick series, ordered by tick.
 pub fn run_windows(series: &[TickSample]) -> Result<RunWindows, WindowError> {
     for w in series.windows(2) {
@@ -204,17 +284,13 @@ pub fn run_windows(series: &[TickSample]) -> Result<RunWindows, WindowError> {
         .find(|t| t.avalanche > 0)
         .ok_or(WindowError::NoRupture)?
         .tick;
-    // Peak: running maximum at the first drop of PEAK_DROP below it.
-    let (mut max_at, mut confirmed) = (0usize, None);
-    for (i, t) in series.iter().enumerate() {
-        if t.pressure > series[max_at].pressure {
-            max_at = i;
-        } else if t.pressure < (1.0 - PEAK_DROP) * series[max_at].pressure {
-            confirmed = Some(max_at);
-            break;
-        }
-    }
-    let Some(peak) = confirmed else {
+    // Steps 2 and 3, tick by tick, as a run that stops at breakdown sees them.
+    let mut watch = BreakdownWatch::default();
+    let found = series
+        .iter()
+        .find_map(|t| watch.observe(t.pressure, t.broken_fraction));
+    let Some(peak) = watch.peak else {
+        let max_at = watch.max_at;
         let t = &series[max_at];
         return Ok(RunWindows {
             first_rupture,
@@ -230,19 +306,10 @@ pub fn run_windows(series: &[TickSample]) -> Result<RunWindows, WindowError> {
         });
     };
     let (peak_tick, peak_pressure) = (series[peak].tick, series[peak].pressure);
-    let mut breakdown = (Breakdown::EndOfRun, None);
-    for i in peak + 1..series.len() {
-        let t = &series[i];
-        let jump = t.broken_fraction - series[i - 1].broken_fraction;
-        if t.pressure < BREAKDOWN_PRESSURE * peak_pressure {
-            breakdown = (Breakdown::Pressure, Some(i));
-            break;
-        }
-        if jump >= BREAKDOWN_BROKEN {
-            breakdown = (Breakdown::Broken, Some(i));
-            break;
-        }
-    }
+    let breakdown = match found {
+        Some((i, cause)) => (cause, Some(i)),
+        None => (Breakdown::EndOfRun, None),
+    };
     let last = breakdown
         .1
         .map_or(series[series.len() - 1].tick, |i| series[i - 1].tick);
@@ -451,5 +518,86 @@ mod tests {
         assert!(matches!(run_windows(&quiet), Err(WindowError::NoRupture)));
         assert!("plateau".parse::<WindowKind>().is_ok());
         assert!("whole".parse::<WindowKind>().is_err());
+    }
+
+    /// The rule's steps 2 and 3 as two passes over the whole series (peak,
+    /// then breakdown from the tick after it): the direct reading of the
+    /// module docs, against which the tick-by-tick watch is checked.
+    fn two_pass(series: &[TickSample]) -> (Option<usize>, Option<(usize, Breakdown)>) {
+        let (mut max_at, mut confirmed) = (0usize, None);
+        for (i, t) in series.iter().enumerate() {
+            if t.pressure > series[max_at].pressure {
+                max_at = i;
+            } else if t.pressure < (1.0 - PEAK_DROP) * series[max_at].pressure {
+                confirmed = Some(max_at);
+                break;
+            }
+        }
+        let Some(peak) = confirmed else {
+            return (None, None);
+        };
+        let p = series[peak].pressure;
+        for i in peak + 1..series.len() {
+            let jump = series[i].broken_fraction - series[i - 1].broken_fraction;
+            if series[i].pressure < BREAKDOWN_PRESSURE * p {
+                return (Some(peak), Some((i, Breakdown::Pressure)));
+            }
+            if jump >= BREAKDOWN_BROKEN {
+                return (Some(peak), Some((i, Breakdown::Broken)));
+            }
+        }
+        (Some(peak), None)
+    }
+
+    /// On random pressure walks with random broken-fraction jumps (some
+    /// ≥ 5 % before the peak is confirmed), the watch finds the two-pass
+    /// peak and breakdown, and a series cut right after the watch knew the
+    /// breakdown (a run stopped there) has the windows of the whole series.
+    #[test]
+    fn the_tick_by_tick_watch_is_the_two_pass_rule_and_a_stopped_run_keeps_its_windows() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut with_breakdown = 0;
+        for _ in 0..3000 {
+            let n = rng.random_range(2..60);
+            let (mut p, mut b) = (rng.random_range(-0.5..1.0), 0.0);
+            let rows: Vec<(f64, f64, u64)> = (0..n)
+                .map(|_| {
+                    p += rng.random_range(-0.4..0.5);
+                    if rng.random_range(0.0..1.0) < 0.1 {
+                        b += rng.random_range(0.0..0.08);
+                    }
+                    (p, b, rng.random_range(0..3))
+                })
+                .collect();
+            let s = series(&rows);
+            let mut watch = BreakdownWatch::default();
+            let mut known = None;
+            for (i, t) in s.iter().enumerate() {
+                if let Some(bd) = watch.observe(t.pressure, t.broken_fraction) {
+                    known = Some((i, bd));
+                    break;
+                }
+            }
+            let (peak, breakdown) = two_pass(&s);
+            assert_eq!(watch.peak, peak, "{rows:?}");
+            assert_eq!(known.map(|k| k.1), breakdown, "{rows:?}");
+            if let (Ok(full), Some((at, _))) = (run_windows(&s), known) {
+                with_breakdown += 1;
+                match run_windows(&s[..=at]) {
+                    Ok(cut) => assert_eq!(cut, full, "{rows:?}"),
+                    // Only a run whose first rupture comes after its
+                    // breakdown (not a lattice under injection) loses it.
+                    Err(WindowError::NoRupture) => {
+                        assert!(full.first_rupture > s[at].tick, "{rows:?}")
+                    }
+                    Err(e) => panic!("{e} for {rows:?}"),
+                }
+            }
+        }
+        assert!(
+            with_breakdown > 300,
+            "{with_breakdown} series with a breakdown"
+        );
     }
 }

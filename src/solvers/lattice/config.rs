@@ -457,6 +457,14 @@ pub struct LatticeConfig {
     /// pair on one colour scale (paper Fig. 13). Default 2; 0 writes none.
     #[serde(default = "d_drop_maps")]
     pub drop_maps: usize,
+    /// Stop the run after the tick at which the breakdown of the analysis
+    /// windows' rule is known (`rupture::stats::window`: the centre pressure
+    /// below half its confirmed peak, or one avalanche breaking ≥ 5 % of the
+    /// trusses; end reason `breakdown`). The rule is causal, so the pre-peak
+    /// and plateau windows are those of the run continued. Default false
+    /// (left out of the resolved scenario when false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stop_at_breakdown: bool,
 }
 
 impl LatticeConfig {

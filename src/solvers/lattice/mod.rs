@@ -72,6 +72,7 @@ use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
     FactorError, LdltFactor, LowRankSolver, LowRankState, RefactorPolicy, SymMatrix, TripletBuilder,
 };
+use crate::stats::window::BreakdownWatch;
 
 use assembly::Entries;
 pub use config::LatticeConfig;
@@ -116,6 +117,18 @@ struct LatticeState {
     solver: LowRankState,
 }
 
+/// Version 2 of the checkpoint state, written when `stop_at_breakdown` is
+/// on: version 1 plus the breakdown watch (so the checkpoints of every other
+/// run keep version 1's bytes).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct WatchedLatticeState {
+    state: LatticeState,
+    watch: WatchState,
+}
+
+/// The checkpoint state version with the breakdown watch.
+const WATCHED_STATE_VERSION: u32 = 2;
+
 /// The lattice model and its state.
 pub struct Lattice {
     cfg: LatticeConfig,
@@ -154,6 +167,9 @@ pub struct Lattice {
     time: f64,
     load: f64,
     broke_since_check: bool,
+    /// `stop_at_breakdown`: the window rule's watch over the end state of
+    /// each tick (`None` when off).
+    watch: Option<Watch>,
 }
 
 /// A free node whose stiffness determinant is below this fraction of its
@@ -296,6 +312,7 @@ impl Lattice {
             time: 0.0,
             load: 0.0,
             broke_since_check: false,
+            watch: cfg.stop_at_breakdown.then(Watch::default),
             mesh,
             cfg,
         })
@@ -880,6 +897,10 @@ impl Handler for Lattice {
     }
 
     fn apply_drive(&mut self, time: f64, load: f64) -> Result<(), HandlerError> {
+        self.watch_tick_end();
+        if let Some(w) = &mut self.watch {
+            w.drives += 1;
+        }
         if !load.is_finite() {
             return Err(DriveError::NonFiniteLoad(load).into());
         }
@@ -1074,6 +1095,11 @@ impl Handler for Lattice {
         self.stiffness.iter().all(|&e| e == 0.0)
     }
 
+    fn broke_down(&mut self) -> bool {
+        self.watch_tick_end();
+        self.watch.as_ref().is_some_and(|w| w.rule.broke_down())
+    }
+
     fn observable_names(&self) -> Vec<String> {
         let mut names: Vec<String> = self.probes.iter().map(|(n, _)| n.clone()).collect();
         names.extend(self.probes.iter().map(|(n, _)| format!("u_{}", &n[2..])));
@@ -1123,11 +1149,28 @@ impl Handler for Lattice {
             broke_since_check: self.broke_since_check,
             solver: self.solver.checkpoint(),
         };
-        HandlerState::encode(self.model(), STATE_VERSION, &state)
+        match &self.watch {
+            None => HandlerState::encode(self.model(), STATE_VERSION, &state),
+            Some(w) => HandlerState::encode(
+                self.model(),
+                WATCHED_STATE_VERSION,
+                &WatchedLatticeState {
+                    state,
+                    watch: w.checkpoint(),
+                },
+            ),
+        }
     }
 
     fn restore_state(&mut self, state: &HandlerState) -> Result<(), StateError> {
-        let s: LatticeState = state.decode(self.model(), STATE_VERSION)?;
+        let (s, watch) = match self.watch {
+            None => (state.decode(self.model(), STATE_VERSION)?, None),
+            Some(_) => {
+                let w: WatchedLatticeState = state.decode(self.model(), WATCHED_STATE_VERSION)?;
+                (w.state, Some(w.watch))
+            }
+        };
+        let s: LatticeState = s;
         let fits = |what: &str, got: usize, want: usize| {
             if got == want {
                 Ok(())
@@ -1171,6 +1214,9 @@ impl Handler for Lattice {
         self.time = s.time;
         self.load = s.load;
         self.broke_since_check = s.broke_since_check;
+        if let (Some(w), Some(saved)) = (&mut self.watch, watch) {
+            w.restore(saved);
+        }
         Ok(())
     }
 }
@@ -1181,7 +1227,63 @@ impl crate::solvers::Model for Lattice {
     }
 }
 
+/// The breakdown watch of `stop_at_breakdown` and its tick counts: the end
+/// state of each tick is observed exactly once, before the next drive is
+/// applied or when the kernel asks [`Handler::broke_down`], whichever comes
+/// first, so live runs, replays and continued checkpoints see the same ticks.
+#[derive(Debug, Clone, Default)]
+struct Watch {
+    rule: BreakdownWatch,
+    /// Drives applied (ticks begun).
+    drives: u64,
+    /// Tick ends observed.
+    observed: u64,
+}
+
+/// The watch in a checkpoint: the rule's state, and whether the end of the
+/// checkpoint's tick is still to be observed.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct WatchState {
+    rule: BreakdownWatch,
+    pending: bool,
+}
+
+impl Watch {
+    /// The checkpoint form.
+    fn checkpoint(&self) -> WatchState {
+        WatchState {
+            rule: self.rule.clone(),
+            pending: self.drives > self.observed,
+        }
+    }
+
+    /// Continue from a checkpoint's watch (the model's counts restart there).
+    fn restore(&mut self, saved: WatchState) {
+        self.rule = saved.rule;
+        self.drives = u64::from(saved.pending);
+        self.observed = 0;
+    }
+}
+
 impl Lattice {
+    /// Feed the window rule's watch with the end state of the last tick if
+    /// it has not seen it: the centre pressure and the broken fraction, the
+    /// values of probes.csv's `p_centre` and `broken_fraction`.
+    fn watch_tick_end(&mut self) {
+        let Some(w) = &self.watch else { return };
+        if w.observed >= w.drives {
+            return;
+        }
+        let centre = self.probes[0].1;
+        let pressure = self.trial_p[centre];
+        let broken = self.stiffness.iter().filter(|&&e| e == 0.0).count();
+        let fraction = broken as f64 / self.stiffness.len() as f64;
+        if let Some(w) = &mut self.watch {
+            w.rule.observe(pressure, fraction);
+            w.observed = w.drives;
+        }
+    }
+
     /// The pore pressure at a point of the domain: the bilinear Q4 field of
     /// the flow element (the H layer of the three-layer element, PHYSICS.md
     /// §3) of the cell that holds the point, from its four corner pressures.
