@@ -1,12 +1,14 @@
 //! Numerics shared by the solvers: quadrature, shape functions, the GN22
 //! time integrator, sparse LDLᵀ factorizations with low-rank updates, and
-//! amplitude spectra of sampled signals.
+//! amplitude spectra of sampled signals, and unstructured
+//! P2 triangle meshes of cracked rectangles.
 
 pub mod gn22;
 pub mod quadrature;
 pub mod shape;
 pub mod sparse;
 pub mod spectrum;
+pub mod tri;
 
 /// Seeded uniform numbers for the numerics unit tests.
 #[cfg(test)]
