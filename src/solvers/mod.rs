@@ -12,6 +12,7 @@
 
 pub mod beam;
 pub mod cohesive;
+pub mod crack_path;
 pub mod fiber_bundle;
 pub mod lattice;
 
