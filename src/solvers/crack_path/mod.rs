@@ -3,9 +3,14 @@
 //! advanced by Δs normal to the maximum principal stress where the Rankine
 //! criterion is violated, the mesh rebuilt after each advance.
 //!
-//! The thin path, built so far: the mesh ([`crate::numerics::tri`]) and dry
-//! plane-strain elasticity on it ([`elastic`]).
+//! The thin path, built so far: the mesh ([`crate::numerics::tri`]), dry
+//! plane-strain elasticity on it ([`elastic`]) and the tip rule ([`tip`]:
+//! the stress read on a ring of radius r_c around the tip, the advance
+//! normal to σ₁ where the hoop stress peaks, Rankine against f_t), the same
+//! on any mesh. Checks against Sneddon and Erdogan & Sih:
+//! docs/validation-crack-path.md.
 
 pub mod elastic;
+pub mod tip;
 #[cfg(test)]
 mod verification;

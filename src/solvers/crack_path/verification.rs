@@ -3,6 +3,7 @@
 //! and Erdogan & Sih's kink angle.
 
 use super::elastic::{Elastic, Loading, Material};
+use super::tip::{self, TipRule};
 use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, TriMesh, generate};
 
 const MATERIAL: Material = Material {
@@ -163,5 +164,115 @@ fn griffith_table() {
             100.0 * e.near_tip,
             100.0 * e.cmod
         );
+    }
+}
+
+/// The kink of a straight crack of half-length a = 1 at angle β to a
+/// uniaxial tension σ_yy = 1 in a W × W plate, by the tip rule at ring
+/// radius r_c, h_tip = r_c/`rc_over_h`, grading 0.1 (elements of about
+/// r_c/4 on the ring for r_c/h_tip = 8): (kink at the end tip, kink at the
+/// start tip, hoop-maximum angle at the end tip, elements), degrees.
+fn inclined_kink(
+    beta_deg: f64,
+    width: f64,
+    ring_radius: f64,
+    rc_over_h: f64,
+) -> (f64, f64, f64, usize) {
+    let c = 0.5 * width;
+    let beta = beta_deg.to_radians();
+    let d = [beta.sin(), beta.cos()];
+    let domain = CrackedDomain {
+        width,
+        height: width,
+        crack: vec![[c - d[0], c - d[1]], [c, c], [c + d[0], c + d[1]]],
+    };
+    let h_tip = ring_radius / rc_over_h;
+    let sizing = MeshSizing {
+        h_tip,
+        h_crack: (4.0 * h_tip).min(0.1),
+        h_far: 0.1 * width,
+        grading: 0.1,
+        min_angle_deg: 25.0,
+    };
+    let mesh = generate(&domain, &sizing).unwrap();
+    let sol = Elastic::solve(
+        &mesh,
+        MATERIAL,
+        &Loading {
+            far_field: [0.0, 1.0, 0.0],
+            crack_pressure: 0.0,
+        },
+    )
+    .unwrap();
+    let rule = TipRule {
+        ring_radius,
+        samples: 360,
+        tensile_strength: 1.0,
+    };
+    let end = tip::evaluate(&sol, &mesh.tips[1], &rule).unwrap();
+    let start = tip::evaluate(&sol, &mesh.tips[0], &rule).unwrap();
+    (
+        end.kink.to_degrees(),
+        start.kink.to_degrees(),
+        end.hoop_angle.to_degrees(),
+        mesh.elements.len(),
+    )
+}
+
+/// Erdogan & Sih's angle for a crack at β to the load: K_II/K_I = cot β, in degrees.
+fn erdogan_sih_deg(beta_deg: f64) -> f64 {
+    tip::erdogan_sih(1.0 / beta_deg.to_radians().tan()).to_degrees()
+}
+
+/// The fast kink check at r_c = 0.02a, h_tip = r_c/8 (35 000 elements):
+/// β = 45° within 3° of Erdogan & Sih at both tips (measured +0.31°), and
+/// a crack normal to the load (β = 90°, pure mode I) goes straight (within
+/// 0.5°; measured −0.10° and −0.21°).
+#[test]
+fn kink_at_45_degrees_matches_erdogan_sih() {
+    let es = erdogan_sih_deg(45.0);
+    let (end, start, _, _) = inclined_kink(45.0, 40.0, 0.02, 8.0);
+    assert!(
+        (end - es).abs() < 3.0 && (start - es).abs() < 3.0,
+        "{end}, {start} vs {es}"
+    );
+    let (end, start, _, _) = inclined_kink(90.0, 40.0, 0.02, 8.0);
+    assert!(end.abs() < 0.5 && start.abs() < 0.5, "{end}, {start}");
+}
+
+/// Verification 2 of issue 23: β = 30°, 45°, 60° at r_c = 0.01a,
+/// h_tip = r_c/8 (54 000 elements each) within 3° of Erdogan & Sih at both
+/// tips (measured −2.54°, +0.12°, +1.92°; the bias is the T-stress read at
+/// r_c, falling as √r_c: docs/validation-crack-path.md).
+#[test]
+#[ignore = "three solves of 54 000 elements"]
+fn kink_angles_match_erdogan_sih() {
+    for beta in [30.0, 45.0, 60.0] {
+        let es = erdogan_sih_deg(beta);
+        let (end, start, _, _) = inclined_kink(beta, 40.0, 0.01, 8.0);
+        assert!(
+            (end - es).abs() < 3.0 && (start - es).abs() < 3.0,
+            "β = {beta}: {end}, {start} vs {es}"
+        );
+    }
+}
+
+/// The kink-angle table of docs/validation-crack-path.md (`--ignored --nocapture`).
+#[test]
+#[ignore = "prints the table of docs/validation-crack-path.md"]
+fn kink_table() {
+    println!(
+        "| β | Erdogan & Sih | r_c/a | elements | kink (normal to σ₁), end tip | start tip | hoop maximum θ* | error |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for beta in [30.0, 45.0, 60.0, 90.0] {
+        let es = erdogan_sih_deg(beta);
+        for rc in [0.04, 0.02, 0.01, 0.005] {
+            let (end, start, hoop, elements) = inclined_kink(beta, 40.0, rc, 8.0);
+            println!(
+                "| {beta}° | {es:.2}° | {rc} | {elements} | {end:.2}° | {start:.2}° | {hoop:.2}° | {:+.2}° |",
+                end - es
+            );
+        }
     }
 }
