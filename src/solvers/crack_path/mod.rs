@@ -7,10 +7,12 @@
 //! plane-strain elasticity on it ([`elastic`]) and the tip rule ([`tip`]:
 //! the stress read on a ring of radius r_c around the tip, the advance
 //! normal to σ₁ where the hoop stress peaks, Rankine against f_t), the same
-//! on any mesh. Checks against Sneddon and Erdogan & Sih:
-//! docs/validation-crack-path.md.
+//! on any mesh, and a dry quasi-static handler that advances the tips in
+//! the kernel's cascade and remeshes after every advance ([`model`]).
+//! Checks against Sneddon and Erdogan & Sih: docs/validation-crack-path.md.
 
 pub mod elastic;
+pub mod model;
 pub mod tip;
 #[cfg(test)]
 mod verification;
