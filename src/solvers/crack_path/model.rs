@@ -310,7 +310,7 @@ mod tests {
     use crate::kernel::{CascadeConfig, DriveMode, Kernel, TickRecord};
 
     /// A crack of half-length 1 at 45° to σ_yy in an 8 × 8 plate, Δs = 0.2.
-    fn setup() -> CrackPathSetup {
+    pub(super) fn setup() -> CrackPathSetup {
         let d = [std::f64::consts::FRAC_1_SQRT_2; 2];
         let ring_radius = 0.05;
         CrackPathSetup {
@@ -405,5 +405,42 @@ mod tests {
             );
         }
         assert!(of(0).count() >= 2 && of(1).count() >= 2);
+    }
+}
+
+/// The path table of docs/validation-crack-path.md: the 45° crack of
+/// `tests::setup` run until a tip nears the boundary (`--ignored --nocapture`).
+#[cfg(test)]
+#[test]
+#[ignore = "prints the path table of docs/validation-crack-path.md (about 40 remeshes)"]
+fn path_table() {
+    use crate::kernel::rng::{Stream, stream};
+    use crate::kernel::{CascadeConfig, DriveMode, Kernel};
+    let mut setup = tests::setup();
+    setup.max_advances = 200;
+    let mut model = CrackPath::new(setup);
+    let mut kernel = Kernel::new(
+        CascadeConfig::default(),
+        DriveMode::QuasistaticExtremal {
+            dt: 1.0,
+            max_ticks: Some(3),
+        },
+    );
+    let mut ticks = Vec::new();
+    kernel
+        .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+        .unwrap();
+    println!("| advance | tip | x | y | kink from the previous segment | load |");
+    println!("|---|---|---|---|---|---|");
+    for (i, a) in model.path().iter().enumerate() {
+        println!(
+            "| {} | {} | {:.3} | {:.3} | {:+.1}° | {:.4} |",
+            i + 1,
+            a.tip,
+            a.point[0],
+            a.point[1],
+            a.kink.to_degrees(),
+            a.load
+        );
     }
 }
