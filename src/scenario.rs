@@ -60,6 +60,7 @@ pub const BUILTINS: &[(&str, &str)] = &[
         "kgd_cohesive_smoke",
         include_str!("../scenarios/kgd_cohesive_smoke.toml"),
     ),
+    ("kgd_fig5", include_str!("../scenarios/kgd_fig5.toml")),
     (
         "fem_dynamic_mechanical",
         include_str!("../scenarios/fem_dynamic_mechanical.toml"),

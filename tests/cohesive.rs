@@ -263,6 +263,134 @@ fn kgd_smoke_conserves_the_injected_volume() {
     );
 }
 
+/// The one-wing fluid volume ∫₀^L w dx at each station of `profiles.csv`
+/// (Simpson on each quadratic element edge), as (t, V).
+fn station_volumes(dir: &std::path::Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("profiles.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let mut times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    times.dedup();
+    times
+        .iter()
+        .map(|&t| {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r[0] == t)
+                .map(|r| (r[1], r[2]))
+                .collect();
+            let v = pts
+                .windows(3)
+                .step_by(2)
+                .map(|e| (e[2].0 - e[0].0) / 6.0 * (e[0].1 + 4.0 * e[1].1 + e[2].1))
+                .sum();
+            (t, v)
+        })
+        .collect()
+}
+
+/// For every advance of `tip.csv` at t ≥ `from`: (t, Δp/p of the mouth
+/// pressure in the re-solve after the advance, Δp/p of the notch-tip
+/// pressure, the fixed-volume Griffith estimate −2Δℓ/ℓ).
+fn advance_jumps(dir: &std::path::Path, from: f64) -> Vec<(f64, f64, f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("tip.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // step, advance, time, crack_length, cmod, mouth_pressure, notch_pressure, …
+    rows.windows(2)
+        .filter(|w| w[1][1] > 0.0 && w[1][2] >= from)
+        .map(|w| {
+            let (a, b) = (&w[0], &w[1]);
+            let griffith = -2.0 * (b[3] - a[3]) / (0.5 * (a[3] + b[3]));
+            (b[2], b[5] / a[5] - 1.0, b[6] / a[6] - 1.0, griffith)
+        })
+        .collect()
+}
+
+/// Fig. 5 with the paper's insertion rule (`kgd_fig5`: `insertion =
+/// "extrinsic"`, Rankine at the tip node, Δs = 0.2 m, f_t = 3 MPa, l_ch =
+/// E′G_F/f_t² = Δs/4), after the start-up (1.5 s ≤ t ≤ 3 s): every
+/// advance drops the mouth and the notch-tip pressure in its re-solve at the
+/// same time, and by a size tied to the undrained response: the injected
+/// volume Q t is fixed in the re-solve (incompressible fluid, impermeable
+/// medium, incompressible constituents), and a uniformly loaded crack of
+/// length ℓ holding a fixed volume loses Δp/p = −2Δℓ/ℓ when it lengthens by
+/// Δℓ (V ∝ p ℓ²/E′). Measured: 0.25–0.31 of that estimate (docs/validation-kgd.md);
+/// asserted: between 0.1 and 1. With f_t = 1 MPa (l_ch = 2.4 Δs, a cohesive
+/// zone resolved over several segments, kgd_cohesive's law) the same
+/// advances move the front as far but leave the pressure almost unchanged
+/// (measured ≤ 0.03 of the estimate; asserted < 0.1): the jumps come from
+/// the segment being long against the cohesive zone. In both, steps without
+/// advance exist and the one-wing volume ∫w dx at t = 2 and 3 s is Q t less
+/// the first element row's discrete leak-off of
+/// `kgd_smoke_conserves_the_injected_volume`, which grows with the pressure
+/// and shrinks with the crack (f_t = 3 MPa: −1.1 % at 2 s, −0.5 % at 4 s,
+/// −0.07 % at 16 s; f_t = 1 MPa: −0.16 %, −0.17 % at 2, 3 s; asserted:
+/// under 2 %; a wrong convention for Q would be off by a factor of 2).
+#[test]
+fn kgd_fig5_advances_drop_the_pressure_and_conserve_mass() {
+    let run = |ft: &str, tag: &str| {
+        let s = common::builtin_with(
+            "kgd_fig5",
+            &[
+                "drive.end_time=3.0",
+                "cohesive.stations=[2.0, 3.0]",
+                &format!(
+                    "cohesive.law={{law=\"linear\",tensile_strength={ft},fracture_energy=20.0}}"
+                ),
+            ],
+        );
+        let q = s.solver.cohesive().unwrap().injection;
+        let (summary, log, dir) = common::run_logged(s, tag);
+        assert_eq!(summary.status, "completed");
+        assert!(
+            log.ticks.iter().any(|t| t.events.is_empty()),
+            "{tag}: no step without advance"
+        );
+        let volumes = station_volumes(&dir);
+        assert_eq!(volumes.len(), 2, "{tag}: two stations");
+        for (t, v) in volumes {
+            let rel = v / (q * t) - 1.0;
+            eprintln!("{tag}: t = {t}: V/(Q t) − 1 = {rel:e}");
+            assert!(rel.abs() < 2e-2, "{tag}: t = {t}: V/(Q t) − 1 = {rel}");
+        }
+        let jumps = advance_jumps(&dir, 1.5);
+        let _ = std::fs::remove_dir_all(&dir);
+        for j in &jumps {
+            eprintln!(
+                "{tag}: t = {:.2}: Δp/p mouth {:+.4}, notch {:+.4}, Griffith {:+.4}",
+                j.0, j.1, j.2, j.3
+            );
+            assert!(j.3 < -0.05, "{tag}: t = {}: the front did not advance", j.0);
+        }
+        assert!(jumps.len() >= 3, "{tag}: advances {jumps:?}");
+        jumps
+    };
+    for (t, mouth, notch, griffith) in run("3.0e6", "fig5-extrinsic") {
+        assert!(
+            mouth < 0.0 && notch < 0.0,
+            "t = {t}: no drop ({mouth}, {notch})"
+        );
+        let r = mouth / griffith;
+        assert!(
+            (0.1..=1.0).contains(&r),
+            "t = {t}: drop {mouth} is {r} of the Griffith estimate {griffith}"
+        );
+    }
+    for (t, mouth, _, griffith) in run("1.0e6", "fig5-resolved-zone") {
+        assert!(
+            (mouth / griffith).abs() < 0.1,
+            "t = {t}: Δp/p = {mouth} against the estimate {griffith}"
+        );
+    }
+}
+
 /// Bad input is an error naming the key, not a panic.
 #[test]
 fn bad_input_names_the_key() {

@@ -1440,11 +1440,50 @@ pub struct Band {
     pub color: usize,
 }
 
+/// Points drawn as markers only (no line through them), with a legend entry.
+#[derive(Debug, Clone)]
+pub struct Marks {
+    /// Legend label.
+    pub name: String,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+    /// Index into the palette.
+    pub color: usize,
+    /// The marker shape (every point gets one).
+    pub marker: Marker,
+}
+
 /// [`plot_series`] with shaded x-intervals behind the curves.
 pub fn plot_series_with_bands(
     path: &Path,
     series: &[Series],
     bands: &[Band],
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), PlotError> {
+    plot_linear(path, series, bands, &[], title, x_label, y_label)
+}
+
+/// [`plot_series`] with point sets drawn as markers only on top of the curves.
+pub fn plot_series_with_marks(
+    path: &Path,
+    series: &[Series],
+    marks: &[Marks],
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), PlotError> {
+    plot_linear(path, series, &[], marks, title, x_label, y_label)
+}
+
+/// The linear-axes chart behind [`plot_series`], [`plot_series_with_bands`]
+/// and [`plot_series_with_marks`].
+fn plot_linear(
+    path: &Path,
+    series: &[Series],
+    bands: &[Band],
+    marks: &[Marks],
     title: &str,
     x_label: &str,
     y_label: &str,
@@ -1456,6 +1495,7 @@ pub fn plot_series_with_bands(
     let finite: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
+        .chain(marks.iter().flat_map(|m| m.points.iter().copied()))
         .filter(|(x, y)| x.is_finite() && y.is_finite())
         .collect();
     if finite.is_empty() {
@@ -1563,6 +1603,119 @@ pub fn plot_series_with_bands(
             chart
                 .draw_series(marks.into_iter().map(|p| marker.at(p, color)))
                 .map_err(|e| fail(&e))?;
+        }
+        for m in marks {
+            let color = PALETTE[m.color % PALETTE.len()];
+            let marker = m.marker;
+            chart
+                .draw_series(
+                    m.points
+                        .iter()
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .map(|&p| marker.at(p, color)),
+                )
+                .map_err(|e| fail(&e))?
+                .label(m.name.clone())
+                .legend(move |(x, y)| marker.at((x + 10, y), color));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| fail(&e))?;
+        root.present().map_err(|e| fail(&e))
+    })
+}
+
+/// Writes a log-log PNG of several curves (e.g. amplitude spectra): points
+/// with non-positive or non-finite coordinates are left out, the axes span
+/// the remaining points (widened to whole decades when they span less than two).
+pub fn plot_series_loglog(
+    path: &Path,
+    series: &[Series],
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), PlotError> {
+    let fail = |e: &dyn Display| PlotError::Drawing {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let positive: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|&p| is_positive_point(p))
+        .collect();
+    if positive.is_empty() {
+        return Err(PlotError::EmptyInput {
+            path: path.to_path_buf(),
+        });
+    }
+    if !path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return Err(PlotError::NotPng {
+            path: path.to_path_buf(),
+        });
+    }
+    if !font_registered() {
+        return Err(PlotError::Font {
+            path: path.to_path_buf(),
+        });
+    }
+    let (x_min, x_max) = log_extent(positive.iter().map(|p| p.0));
+    let (y_min, y_max) = log_extent(positive.iter().map(|p| p.1));
+    let (x_lo, x_hi) = widen(x_min / 1.2, x_max * 1.2);
+    let (y_lo, y_hi) = widen(y_min / 2.0, y_max * 2.0);
+    let plottable = |v: f64| (AXIS_LIMIT.recip()..=AXIS_LIMIT).contains(&v);
+    if ![x_lo, x_hi, y_lo, y_hi].into_iter().all(plottable) {
+        return Err(PlotError::Range {
+            path: path.to_path_buf(),
+        });
+    }
+    write_atomic_via(path, |file| {
+        let root = BitMapBackend::new(file, (WIDTH, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())
+            .map_err(|e| fail(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|v| format_tick(*v, (x_lo, x_hi)))
+            .y_label_formatter(&|v| format_tick(*v, (y_lo, y_hi)))
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(200, 200, 200))
+            .draw()
+            .map_err(|e| fail(&e))?;
+        for s in series {
+            let color = PALETTE[s.color % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|&p| is_positive_point(p))
+                .collect();
+            let drawn = if s.dashed {
+                chart.draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
+            } else {
+                chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            };
+            drawn
+                .map_err(|e| fail(&e))?
+                .label(s.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()

@@ -48,6 +48,32 @@ pub enum Side {
     Top,
 }
 
+/// How a segment of the crack path is inserted into the cohesive zone
+/// (the advance rule, PHYSICS.md §4; `cohesive.insertion`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Insertion {
+    /// The cohesive law decides: the tip segment is released when the last
+    /// released node has passed the peak of the law; the released segment
+    /// then lies on the law's elastic branch (t < f_t) until the cohesive
+    /// zone crosses it (the default, the model of docs/validation-kgd.md).
+    #[default]
+    Intrinsic,
+    /// Secchi & Schrefler's insertion (paper §2, ref. [31]): the intact tip
+    /// segment is tied until the Rankine criterion at the tip node is
+    /// violated (σ′₁ > f_t, the same measure as the initiation at the
+    /// notch); it is then inserted at the peak traction f_t, so that its
+    /// faces only soften, and the step is re-solved at the same time.
+    Extrinsic,
+}
+
+impl Insertion {
+    /// True for the default (the key is then left out of the resolved scenario).
+    pub fn is_intrinsic(&self) -> bool {
+        *self == Insertion::Intrinsic
+    }
+}
+
 /// `[cohesive.mesh]`: the gradings along x (crack line) and y.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,6 +143,9 @@ pub struct CohesiveConfig {
     pub path_end: Option<f64>,
     /// The cohesive law.
     pub law: CohesiveLaw,
+    /// How the tip segment enters the cohesive zone: "intrinsic" (default) or "extrinsic".
+    #[serde(default, skip_serializing_if = "Insertion::is_intrinsic")]
+    pub insertion: Insertion,
     /// Injection rate Q into the wing (m²/s per unit thickness; the half model receives Q/2), times the drive level.
     #[serde(default, deserialize_with = "units::scalar::<_, units::si::PlaneFlux>")]
     pub injection: f64,

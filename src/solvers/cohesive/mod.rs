@@ -110,7 +110,7 @@ use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse;
 use crate::numerics::spectrum::{SpectrumOptions, amplitude_spectrum, write_spectrum_csv};
 
-pub use config::{Analysis, CohesiveConfig, EdgeKind, LeftEdge, Side};
+pub use config::{Analysis, CohesiveConfig, EdgeKind, Insertion, LeftEdge, Side};
 use interface::CohesiveLaw;
 use mesh::Mesh;
 use system::{Biot, Dofs, Entries, Material, StepInput, StepSolver};
@@ -681,11 +681,16 @@ impl Cohesive {
     ///   (σ′_yy = σ_yy + p, p = −σ_mean) and its nodal value is dominated by
     ///   the oscillation of the pore pressure between corner nodes
     ///   (docs/validation-kgd.md).
+    ///
+    /// With `insertion = "extrinsic"` (Secchi & Schrefler) the initiation
+    /// rule holds at every tip: σ₁ of the effective stress at the intact tip
+    /// node, so that a segment is inserted only once its tie carries more
+    /// than f_t, and its faces start on the softening branch.
     fn advance_stress(&self) -> Option<f64> {
         if self.i_tip >= self.i_end {
             return None;
         }
-        if self.i_tip == self.i_notch {
+        if self.i_tip == self.i_notch || self.cfg.insertion == Insertion::Extrinsic {
             return self.tip_rankine().map(|(s1, _)| s1);
         }
         let (ft, wf) = (self.law.strength(), self.law.w_floor());
@@ -991,10 +996,17 @@ pub fn write_figures(
                     color: 0,
                     marker: crate::output::plot::Marker::None,
                 };
-                plot_series(
+                // Log axes, so that peaks a decade apart in frequency and
+                // amplitude are both visible; the resolution Δf = 1/T is that
+                // of the record (no zero-padding: it interpolates, it does not
+                // resolve), with the Hann window.
+                crate::output::plot::plot_series_loglog(
                     &dir.join("spectrum.png"),
                     &[s],
-                    &format!("{name}: amplitude spectrum of the {what}"),
+                    &format!(
+                        "{name}: spectrum of the {what} (Hann, Δf = {:.0} Hz)",
+                        spec.bin_width()
+                    ),
                     "frequency (Hz)",
                     "amplitude (Pa)",
                 )?;
@@ -1007,9 +1019,10 @@ pub fn write_figures(
 
 /// Write `fig5.png` (paper Fig. 5): the net crack-mouth pressure after every
 /// solve of `table` (`tip.csv`: several rows at one time when a step
-/// advances, so the drops at the advances are vertical), the notch-tip
-/// pressure, and the M-vertex and K-vertex net pressures (PHYSICS.md K4,
-/// K5 with E′ = 4G, the undrained incompressible medium; μ′ = 12μ,
+/// advances, so the jumps at the advances are vertical), a marker at the
+/// re-solve after each advance, the notch-tip pressure, the paper's (K3)
+/// and the M-vertex and K-vertex net pressures (PHYSICS.md K3 with ν = ½,
+/// K4, K5 with E′ = 4G, the undrained incompressible medium; μ′ = 12μ,
 /// Q₀ = 2·injection, K_IC = (E′G_F)^{1/2}).
 pub fn write_fig5(
     dir: &std::path::Path,
@@ -1017,9 +1030,10 @@ pub fn write_fig5(
     cfg: &CohesiveConfig,
     table: &crate::output::SeriesTable,
 ) -> Result<(), crate::output::FigureError> {
-    use crate::output::plot::{Series, plot_series};
+    use crate::output::plot::{Marker, Marks, Series, plot_series_with_marks};
     let col = |c: &str| TIP_COLUMNS.iter().position(|n| *n == c).unwrap_or(0);
     let (kt, km, kn) = (col("time"), col("mouth_pressure"), col("notch_pressure"));
+    let ka = col("advance");
     let curve = |k: usize, label: &str, color: usize| Series {
         name: label.into(),
         points: table.rows.iter().map(|r| (r[kt], r[k])).collect(),
@@ -1036,9 +1050,21 @@ pub fn write_fig5(
         .filter(|&t| t > 0.0)
         .collect();
     let mut series = vec![
-        curve(km, "mouth pressure (after every advance)", 0),
+        curve(km, "mouth pressure (every solve)", 0),
         curve(kn, "notch-tip pressure", 2),
     ];
+    if let Ok(k3) = kgd_reference(cfg) {
+        series.push(Series {
+            name: "paper's (K3)".into(),
+            points: times
+                .iter()
+                .map(|&t| (t, k3.net_mouth_pressure(t)))
+                .collect(),
+            dashed: true,
+            color: 4,
+            marker: crate::output::plot::Marker::None,
+        });
+    }
     if let Ok(m) = kgd::AdachiDetournayKgd::new(e_prime, cfg.viscosity, q0) {
         series.push(Series {
             name: "M-vertex (K4)".into(),
@@ -1058,9 +1084,21 @@ pub fn write_fig5(
             marker: crate::output::plot::Marker::None,
         });
     }
-    plot_series(
+    let advances = Marks {
+        name: "mouth pressure after an advance".into(),
+        points: table
+            .rows
+            .iter()
+            .filter(|r| r[ka] > 0.0)
+            .map(|r| (r[kt], r[km]))
+            .collect(),
+        color: 0,
+        marker: Marker::Ring,
+    };
+    plot_series_with_marks(
         &dir.join("fig5.png"),
         &series,
+        &[advances],
         &format!("{name}: crack-mouth pressure at every advance (Fig. 5)"),
         "time (s)",
         "net pressure (Pa)",
