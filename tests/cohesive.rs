@@ -415,6 +415,17 @@ fn bad_input_names_the_key() {
         "{}",
         e.message
     );
+    let e = Scenario::from_toml_with(
+        text,
+        "bad",
+        &["cohesive.insertion=\"sideways\"".to_string()],
+    )
+    .unwrap_err();
+    assert!(
+        e.message.contains("intrinsic") && e.message.contains("extrinsic"),
+        "{}",
+        e.message
+    );
 }
 
 /// Dynamic hydraulic smoke (GN22, crack-mouth pressure ramp 5·10¹¹ Pa/s):

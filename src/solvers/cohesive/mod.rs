@@ -58,7 +58,7 @@
 //!   from σ′_n = −R/ℓ (R: the reaction of the symmetry constraint at the tip
 //!   node, ℓ its Simpson tributary length, which includes the pore pressure
 //!   through Q̃ = Q + F) and σ′_xx, σ′_xy averaged from the adjacent elements;
-//! * afterwards, by the cohesive law itself: the traction of the last
+//! * afterwards (`insertion = "intrinsic"`, the default), by the cohesive law itself: the traction of the last
 //!   released node (the midside node of the tip segment) on the law's
 //!   elastic branch, (f_t/w_floor) w, i.e. the advance happens when that
 //!   node has passed the peak of the law and the intact node ahead would
@@ -66,6 +66,12 @@
 //!   used there: on the ligament of an undrained incompressible medium the
 //!   effective stress has no singular part and its nodal value follows the
 //!   pore-pressure oscillation between corner nodes (docs/validation-kgd.md).
+//! * with `insertion = "extrinsic"` (Secchi & Schrefler, the paper's rule,
+//!   [`Insertion::Extrinsic`]): at every tip as at the notch, σ₁ at the
+//!   intact tip node; the segment is tied until then and enters the cohesive
+//!   zone at the peak traction f_t (the penalty branch below w_floor, of
+//!   stiffness f_t/w_floor = 10⁴ f_t²/G_F ≥ 2000 E′/Δs in the built-ins, is
+//!   the regularization of that rigid start), so its faces only soften.
 //!
 //! When the criterion holds, the tip segment exceeds its threshold f_t; its
 //! rupture releases it into the cohesive zone (Δs = one element edge) and the
