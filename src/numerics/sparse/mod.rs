@@ -13,7 +13,9 @@
 //! forward and backward kernels on faer's supernodal storage), `capacitance`
 //! (the bordered LU of C = I + S Eᵀ G E), `cost` (the flop model and its
 //! fitted weights), `lowrank` (the Woodbury solver, the refactor rule, the
-//! certificate), `profile` (phase timings) and `vector` (four-lane sums).
+//! certificate), `profile` (phase timings), `schur` (static condensation onto a small
+//! interface whose entries change: the cohesive FEM's crack line) and
+//! `vector` (four-lane sums).
 //!
 //! The derivation (the systems, Woodbury with the scaled capacitance, the
 //! sparse forward solves, the bordered LU, the certified-acceptance proof and
@@ -26,6 +28,7 @@ mod ldlt;
 mod lowrank;
 mod matrix;
 mod profile;
+mod schur;
 mod supernodal;
 #[cfg(test)]
 mod testing;
@@ -38,3 +41,4 @@ pub use ldlt::{LdltFactor, PIVOT_RTOL};
 pub use lowrank::{ACCEPT_ETA, LowRankOp, LowRankSolver, LowRankState, RefactorPolicy};
 pub use matrix::{SYMMETRY_RTOL, SymMatrix, TripletBuilder};
 pub use profile::SolveProfile;
+pub use schur::InterfaceSchur;

@@ -46,6 +46,12 @@
 //! node reaches ([`Cohesive::kink_fraction`]), and a limited step never
 //! counts as converged.
 //!
+//! The linear system of each iteration is solved either by refactoring
+//! the whole step matrix or, when the flop model says it is cheaper (the
+//! KGD meshes: 10⁸ flops per refactorization against 10⁶–10⁷ for the dense
+//! crack-line system), on the matrix condensed onto the crack path,
+//! factored once per run ([`system::CrackSystem`]; docs/performance.md).
+//!
 //! # Advancement (the kernel's cascade, PHYSICS.md §1 and §4)
 //!
 //! The interface ahead of the notch is cut into segments, one element edge
@@ -113,7 +119,7 @@ use crate::numerics::spectrum::{SpectrumOptions, amplitude_spectrum, write_spect
 pub use config::{Analysis, CohesiveConfig, EdgeKind, LeftEdge, Side};
 use interface::CohesiveLaw;
 use mesh::Mesh;
-use system::{Biot, Dofs, Entries, Material, StepInput, StepSolver};
+use system::{Biot, CrackSystem, Dofs, Entries, Material, StepInput, StepSolver};
 
 /// The KGD solution (K1–K3) a scenario is compared with: ν = 0.5, because
 /// an impermeable medium with incompressible constituents responds
@@ -150,6 +156,9 @@ pub struct Cohesive {
     trial_p: Vec<f64>,
     has_trial: bool,
     solver: Option<StepSolver>,
+    /// How the step matrix is solved, decided at the first solve
+    /// ([`Cohesive::choose_linear_path`]).
+    linear: LinearPath,
     /// Raw displacement DOFs with a prescribed edge velocity.
     moving: Vec<usize>,
     /// Effective stress (σ′_xx, σ′_n, σ′_xy) at the tip at the current equilibrium.
@@ -179,6 +188,17 @@ pub const TIP_COLUMNS: [&str; 9] = [
     "released_length",
     "advance_angle_deg",
 ];
+
+/// How the linear system of each crack iteration is solved.
+enum LinearPath {
+    /// Not decided yet (before the first solve).
+    Undecided,
+    /// Assemble and refactor the whole step matrix at every iteration.
+    Direct,
+    /// Through the step matrix condensed onto the crack path, factored once
+    /// for the run ([`CrackSystem`]).
+    Condensed(Box<CrackSystem>),
+}
 
 /// Crack iterations with full corrections before they are limited to the
 /// first kink of the cohesive law ([`Cohesive::kink_fraction`]).
@@ -263,6 +283,7 @@ impl Cohesive {
             trial_p: vec![0.0; np_raw],
             has_trial: false,
             solver: None,
+            linear: LinearPath::Undecided,
             moving,
             tip_stress: None,
             time: 0.0,
@@ -386,9 +407,57 @@ impl Cohesive {
     fn step_solver(&mut self) -> &mut StepSolver {
         if self.solver.is_none() {
             let dofs = Dofs::new(&self.u_fixed(), &self.p_fixed());
-            self.solver = Some(StepSolver::new(&self.sys, dofs, self.alpha, self.gamma));
+            self.solver = Some(match self.linear {
+                LinearPath::Condensed(_) => {
+                    StepSolver::without_matrix(&self.sys, dofs, self.alpha, self.gamma)
+                }
+                _ => StepSolver::new(&self.sys, dofs, self.alpha, self.gamma),
+            });
         }
         self.solver.as_mut().expect("just built")
+    }
+
+    /// Decide, once, how the crack iterations solve their linear systems.
+    /// The cohesive springs and the crack flow touch only the crack path's
+    /// u_y DOFs and the crack-line pressure nodes, and a release only frees
+    /// one more u_y on the path, so the rest of the step matrix is the same
+    /// for the whole run (fixed Δt). Condensed onto the path
+    /// ([`CrackSystem`], the continuum factored once), an iteration costs a
+    /// dense LDLᵀ of the m path unknowns (m³/3 flops) and one sparse solve;
+    /// a direct iteration refactors the whole matrix (Σ colcount² flops,
+    /// the factor's cost model). The cheaper one is taken, by that flop
+    /// count (deterministic: never by a clock).
+    fn choose_linear_path(&mut self) -> Result<(), sparse::FactorError> {
+        if !matches!(self.linear, LinearPath::Undecided) {
+            return Ok(());
+        }
+        let m = &self.sys.mesh;
+        let tip = self.i_tip;
+        self.i_tip = self.i_end;
+        let pattern = Dofs::new(&self.u_fixed(), &self.p_fixed());
+        self.i_tip = tip;
+        let u_line: Vec<usize> = (self.i_notch..self.i_end)
+            .map(|i| 2 * m.node(i, 0) + 1)
+            .filter(|&d| pattern.u[d].is_some())
+            .collect();
+        let p_line: Vec<usize> = (0..=self.i_end / 2)
+            .filter(|&k| pattern.p[k].is_some())
+            .collect();
+        let c = CrackSystem::new(&self.sys, pattern, &u_line, &p_line, self.alpha, self.gamma)?;
+        let dense = (c.interface_len() as f64).powi(3) / 3.0;
+        self.linear = if dense < c.schur().rest_factor().factor_flops() {
+            tracing::debug!(
+                interface = c.interface_len(),
+                dense_flops = dense,
+                sparse_flops = c.schur().rest_factor().factor_flops(),
+                "cohesive: crack iterations on the condensed crack-line system"
+            );
+            self.solver = None;
+            LinearPath::Condensed(Box::new(c))
+        } else {
+            LinearPath::Direct
+        };
+        Ok(())
     }
 
     /// Predictors (w, z) of the step from the committed state.
@@ -492,9 +561,15 @@ impl Cohesive {
                 springs: &springs,
                 crack_flow: &flow,
             };
-            self.step_solver();
-            let solver = self.solver.as_mut().expect("built above");
-            let (mut un, mut pn) = match solver.solve(&self.sys, &inp) {
+            let solved = self.choose_linear_path().and_then(|()| {
+                self.step_solver();
+                let solver = self.solver.as_mut().expect("built above");
+                match &mut self.linear {
+                    LinearPath::Condensed(c) => solver.solve_condensed(&self.sys, &inp, c),
+                    _ => solver.solve(&self.sys, &inp),
+                }
+            });
+            let (mut un, mut pn) = match solved {
                 Ok(x) => x,
                 Err(
                     e @ (sparse::FactorError::WrongInertia { .. }
@@ -565,10 +640,18 @@ impl Cohesive {
             self.trial_p = pn;
             guess = un;
             if converged {
+                let (sparse_solves, dense_factorizations) = match &self.linear {
+                    LinearPath::Condensed(c) => {
+                        (c.schur().sparse_solves(), c.schur().dense_factorizations())
+                    }
+                    _ => (0, 0),
+                };
                 tracing::debug!(
                     time = step_time,
                     tip = self.i_tip,
                     iterations = it,
+                    sparse_solves,
+                    dense_factorizations,
                     "cohesive crack iteration converged"
                 );
                 self.trial_u = guess;

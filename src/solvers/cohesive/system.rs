@@ -18,11 +18,14 @@
 //! without K_c, H_c is kept per DOF map; K_c and H_c are added into its values
 //! (their positions are in the pattern: diagonals, and neighbouring crack-line
 //! corners share an element), and the LDLᵀ is refactored numerically with the
-//! symbolic analysis kept.
+//! symbolic analysis kept ([`StepSolver::solve`]). Since K_c and H_c live on
+//! the crack line only, the KGD runs instead condense the matrix onto the
+//! crack path once ([`CrackSystem`], [`StepSolver::solve_condensed`]): the
+//! same solution to rounding, without any sparse refactorization.
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
 
-use crate::numerics::sparse::{FactorError, LdltFactor, SymMatrix, TripletBuilder};
+use crate::numerics::sparse::{FactorError, InterfaceSchur, LdltFactor, SymMatrix, TripletBuilder};
 
 use super::continuum;
 use super::interface;
@@ -47,6 +50,14 @@ fn merge(mut e: Entries) -> Entries {
 pub fn mul_add(a: &Entries, x: &[f64], y: &mut [f64]) {
     for &(i, j, v) in a {
         y[i] += v * x[j];
+    }
+}
+
+/// y += A x for entries A, skipped when x is zero (the prescribed values
+/// and predictors of most steps; adding v·0 changes no value of y).
+fn mul_add_nonzero(a: &Entries, x: &[f64], y: &mut [f64]) {
+    if x.iter().any(|&v| v != 0.0) {
+        mul_add(a, x, y);
     }
 }
 
@@ -274,44 +285,44 @@ pub struct StepSolver {
     alpha: f64,
     gamma: f64,
     scale: f64,
-    base: SymMatrix,
+    base: Option<SymMatrix>,
     factor: Option<LdltFactor>,
+}
+
+/// Right-hand side of one solve in raw numbering (module docs): the
+/// displacement rows r_u, the scaled pressure rows r_p, and the prescribed
+/// values ū, p̄ (zero at free DOFs).
+struct Rhs {
+    ru: Vec<f64>,
+    rp: Vec<f64>,
+    ubar: Vec<f64>,
+    pbar: Vec<f64>,
 }
 
 impl StepSolver {
     /// Build the matrix without springs and crack flow.
     pub fn new(sys: &Biot, dofs: Dofs, alpha: f64, gamma: f64) -> Self {
-        let scale = sys.mat.shear;
-        let mut b =
-            TripletBuilder::with_capacity(dofs.n, sys.k.len() + 2 * sys.q.len() + sys.h.len());
-        for &(i, j, v) in &sys.k {
-            if let (Some(a), Some(c)) = (dofs.u[i], dofs.u[j]) {
-                b.add(a, c, v);
-            }
-        }
-        if alpha != 0.0 {
-            for &(i, j, v) in &sys.m {
-                if let (Some(a), Some(c)) = (dofs.u[i], dofs.u[j]) {
-                    b.add(a, c, alpha * v);
-                }
-            }
-        }
-        for &(i, k, v) in &sys.q {
-            if let (Some(a), Some(c)) = (dofs.u[i], dofs.p[k]) {
-                b.add_sym(a, c, -scale * v);
-            }
-        }
-        for &(k, l, v) in &sys.h {
-            if let (Some(a), Some(c)) = (dofs.p[k], dofs.p[l]) {
-                b.add(a, c, -scale * scale * gamma * v);
-            }
-        }
+        let base = Some(step_matrix(sys, &dofs, alpha, gamma));
         Self {
             dofs,
             alpha,
             gamma,
-            scale,
-            base: b.build(),
+            scale: sys.mat.shear,
+            base,
+            factor: None,
+        }
+    }
+
+    /// The right-hand side and the reactions of a step for this DOF map
+    /// only, without a matrix of its own: its solves go through a
+    /// [`CrackSystem`] ([`StepSolver::solve_condensed`]).
+    pub fn without_matrix(sys: &Biot, dofs: Dofs, alpha: f64, gamma: f64) -> Self {
+        Self {
+            dofs,
+            alpha,
+            gamma,
+            scale: sys.mat.shear,
+            base: None,
             factor: None,
         }
     }
@@ -323,10 +334,12 @@ impl StepSolver {
         inp: &StepInput,
     ) -> Result<(Vec<f64>, Vec<f64>), FactorError> {
         let d = &self.dofs;
-        let (nu_raw, np_raw) = (d.u.len(), d.p.len());
         let (s, g) = (self.scale, self.gamma);
         // Matrix: base + springs + crack flow.
-        let mut a = self.base.clone();
+        let mut a = self
+            .base
+            .clone()
+            .ok_or_else(|| FactorError::Pattern("this step solver has no matrix".into()))?;
         for &(dof, k) in inp.springs {
             if let Some(i) = d.u[dof] {
                 let idx = a
@@ -353,7 +366,50 @@ impl StepSolver {
                 self.factor = Some(LdltFactor::new(&a, Some(signs))?);
             }
         }
-        // Right-hand side in raw numbering.
+        let rhs = self.rhs(sys, inp);
+        let mut x = gather(&self.dofs, &rhs);
+        if let Some(f) = &self.factor {
+            f.solve_in_place(&mut x);
+        }
+        self.scatter(&self.dofs, &rhs, &x)
+    }
+
+    /// [`StepSolver::solve`] through the condensed crack-line system `c`
+    /// (built for the same α, γ, with every crack-path DOF free): the DOFs
+    /// of the path this map prescribes (the intact ligament, u_y = 0) are
+    /// held at zero, the springs and the crack flow enter as its Δ.
+    pub fn solve_condensed(
+        &self,
+        sys: &Biot,
+        inp: &StepInput,
+        c: &mut CrackSystem,
+    ) -> Result<(Vec<f64>, Vec<f64>), FactorError> {
+        let (s, g) = (self.scale, self.gamma);
+        let rhs = self.rhs(sys, inp);
+        let active = c.active(&self.dofs, &rhs)?;
+        let mut delta = Vec::with_capacity(inp.springs.len() + inp.crack_flow.len());
+        for &(dof, k) in inp.springs {
+            if self.dofs.u[dof].is_some() {
+                let i = c.u_position(dof)?;
+                delta.push((i, i, k));
+            }
+        }
+        for &(k, l, v) in inp.crack_flow {
+            if let (Some(_), Some(_)) = (self.dofs.p[k], self.dofs.p[l]) {
+                delta.push((c.p_position(k)?, c.p_position(l)?, -s * s * g * v));
+            }
+        }
+        let mut x = gather(&c.pattern, &rhs);
+        c.schur.solve_in_place(&active, &delta, &mut x)?;
+        // x is in the pattern's numbering; read it back through that map.
+        self.scatter(&c.pattern, &rhs, &x)
+    }
+
+    /// The right-hand side of the module docs, in raw numbering.
+    fn rhs(&self, sys: &Biot, inp: &StepInput) -> Rhs {
+        let d = &self.dofs;
+        let (nu_raw, np_raw) = (d.u.len(), d.p.len());
+        let (s, g) = (self.scale, self.gamma);
         let ubar: Vec<f64> = (0..nu_raw)
             .map(|i| {
                 if d.u[i].is_none() {
@@ -380,13 +436,13 @@ impl StepSolver {
                 *t += self.alpha * ub;
             }
         }
-        mul_add(&sys.m, &tmp, &mut mz);
+        mul_add_nonzero(&sys.m, &tmp, &mut mz);
         let mut ku = vec![0.0; nu_raw];
-        mul_add(&sys.k, &ubar, &mut ku);
+        mul_add_nonzero(&sys.k, &ubar, &mut ku);
         for &(dof, k) in inp.springs {
             ku[dof] += k * ubar[dof];
         }
-        mul_add(&sys.q, &pbar, &mut ru);
+        mul_add_nonzero(&sys.q, &pbar, &mut ru);
         for i in 0..nu_raw {
             ru[i] -= mz[i] + ku[i];
         }
@@ -394,35 +450,39 @@ impl StepSolver {
         let wu: Vec<f64> = inp.w.iter().zip(&ubar).map(|(w, ub)| g * w + ub).collect();
         mul_t_add(&sys.q, &wu, &mut rp);
         let mut hp = vec![0.0; np_raw];
-        mul_add(&sys.h, &pbar, &mut hp);
-        mul_add(inp.crack_flow, &pbar, &mut hp);
+        mul_add_nonzero(&sys.h, &pbar, &mut hp);
+        mul_add_nonzero(inp.crack_flow, &pbar, &mut hp);
         for k in 0..np_raw {
             rp[k] = s * (rp[k] + g * hp[k]);
         }
-        let mut x = vec![0.0; d.n];
-        for i in 0..nu_raw {
-            if let Some(f) = d.u[i] {
-                x[f] = ru[i];
-            }
-        }
-        for k in 0..np_raw {
-            if let Some(f) = d.p[k] {
-                x[f] = rp[k];
-            }
-        }
-        if let Some(f) = &self.factor {
-            f.solve_in_place(&mut x);
-        }
+        Rhs { ru, rp, ubar, pbar }
+    }
+
+    /// Raw (u, p) from the solution `x` in the numbering of `map`: free
+    /// entries from x (p unscaled), prescribed ones from this map's ū, p̄.
+    fn scatter(
+        &self,
+        map: &Dofs,
+        rhs: &Rhs,
+        x: &[f64],
+    ) -> Result<(Vec<f64>, Vec<f64>), FactorError> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!(
                 "unknown {i} of the solution"
             )));
         }
-        let u = (0..nu_raw)
-            .map(|i| d.u[i].map_or(ubar[i], |f| x[f]))
+        let d = &self.dofs;
+        let u = (0..d.u.len())
+            .map(|i| match (d.u[i], map.u[i]) {
+                (Some(_), Some(f)) => x[f],
+                _ => rhs.ubar[i],
+            })
             .collect();
-        let p = (0..np_raw)
-            .map(|k| d.p[k].map_or(pbar[k], |f| s * x[f]))
+        let p = (0..d.p.len())
+            .map(|k| match (d.p[k], map.p[k]) {
+                (Some(_), Some(f)) => self.scale * x[f],
+                _ => rhs.pbar[k],
+            })
             .collect();
         Ok((u, p))
     }
@@ -449,5 +509,178 @@ impl StepSolver {
             r[i] -= qp[i] + inp.f_u[i];
         }
         r
+    }
+}
+
+/// The step matrix without springs and crack flow for a DOF map (module docs).
+fn step_matrix(sys: &Biot, dofs: &Dofs, alpha: f64, gamma: f64) -> SymMatrix {
+    let scale = sys.mat.shear;
+    let mut b = TripletBuilder::with_capacity(dofs.n, sys.k.len() + 2 * sys.q.len() + sys.h.len());
+    for &(i, j, v) in &sys.k {
+        if let (Some(a), Some(c)) = (dofs.u[i], dofs.u[j]) {
+            b.add(a, c, v);
+        }
+    }
+    if alpha != 0.0 {
+        for &(i, j, v) in &sys.m {
+            if let (Some(a), Some(c)) = (dofs.u[i], dofs.u[j]) {
+                b.add(a, c, alpha * v);
+            }
+        }
+    }
+    for &(i, k, v) in &sys.q {
+        if let (Some(a), Some(c)) = (dofs.u[i], dofs.p[k]) {
+            b.add_sym(a, c, -scale * v);
+        }
+    }
+    for &(k, l, v) in &sys.h {
+        if let (Some(a), Some(c)) = (dofs.p[k], dofs.p[l]) {
+            b.add(a, c, -scale * scale * gamma * v);
+        }
+    }
+    b.build()
+}
+
+/// The right-hand side in the free numbering of `map` (displacements first, then pressures).
+fn gather(map: &Dofs, rhs: &Rhs) -> Vec<f64> {
+    let mut x = vec![0.0; map.n];
+    for (i, f) in map.u.iter().enumerate() {
+        if let Some(f) = f {
+            x[*f] = rhs.ru[i];
+        }
+    }
+    for (k, f) in map.p.iter().enumerate() {
+        if let Some(f) = f {
+            x[*f] = rhs.rp[k];
+        }
+    }
+    x
+}
+
+/// The step matrix of a crack path, condensed onto the crack line
+/// ([`InterfaceSchur`]): with every DOF of the path free (the pattern), the
+/// continuum block A_RR, which the cohesive springs and the crack flow
+/// never touch, is factored once; a release of a ligament node only
+/// activates one more interface DOF, so nothing is refactored when the
+/// crack advances, and every iteration of the crack loop costs one dense
+/// LDLᵀ of the crack-line system and one or two sparse solves.
+pub struct CrackSystem {
+    /// DOF map with every interface DOF free.
+    pattern: Dofs,
+    /// Interface position of each raw u DOF and each pressure node (`None`: not on the interface).
+    pos_u: Vec<Option<usize>>,
+    pos_p: Vec<Option<usize>>,
+    schur: InterfaceSchur,
+}
+
+impl CrackSystem {
+    /// Condense the step matrix of `pattern` for (α, γ) onto the raw
+    /// displacement DOFs `u_line` and the pressure nodes `p_line`, all free
+    /// in `pattern`. The dense pivots are taken pressures first: the
+    /// crack-line pressures (negative pivots) are then eliminated before
+    /// the openings, so the sign check of the displacement pivots is
+    /// Sylvester's inertia condition of the whole step matrix (n_u positive,
+    /// n_p negative eigenvalues: In(A) = In(A_RR) + In(S)), the stiffness
+    /// the softening springs are checked against being the undrained one.
+    pub fn new(
+        sys: &Biot,
+        pattern: Dofs,
+        u_line: &[usize],
+        p_line: &[usize],
+        alpha: f64,
+        gamma: f64,
+    ) -> Result<Self, FactorError> {
+        let a = step_matrix(sys, &pattern, alpha, gamma);
+        let mut signs = vec![1i8; pattern.n];
+        signs[pattern.n_u..].iter_mut().for_each(|x| *x = -1);
+        let mut pos_u = vec![None; pattern.u.len()];
+        let mut pos_p = vec![None; pattern.p.len()];
+        let mut interface = Vec::with_capacity(u_line.len() + p_line.len());
+        let missing = |what: &str, i: usize| {
+            FactorError::Pattern(format!("crack-line {what} {i} is not free in the pattern"))
+        };
+        for &k in p_line {
+            let f = pattern
+                .p
+                .get(k)
+                .copied()
+                .flatten()
+                .ok_or_else(|| missing("pressure node", k))?;
+            pos_p[k] = Some(interface.len());
+            interface.push(f);
+        }
+        for &i in u_line {
+            let f = pattern
+                .u
+                .get(i)
+                .copied()
+                .flatten()
+                .ok_or_else(|| missing("DOF", i))?;
+            pos_u[i] = Some(interface.len());
+            interface.push(f);
+        }
+        let schur = InterfaceSchur::new(&a, &signs, &interface)?;
+        Ok(Self {
+            pattern,
+            pos_u,
+            pos_p,
+            schur,
+        })
+    }
+
+    /// Number of crack-line unknowns.
+    pub fn interface_len(&self) -> usize {
+        self.schur.interface_len()
+    }
+
+    /// The condensation behind it (counts, cost-model numbers).
+    pub fn schur(&self) -> &InterfaceSchur {
+        &self.schur
+    }
+
+    fn u_position(&self, dof: usize) -> Result<usize, FactorError> {
+        self.pos_u[dof]
+            .ok_or_else(|| FactorError::Pattern(format!("spring on DOF {dof} off the crack line")))
+    }
+
+    fn p_position(&self, k: usize) -> Result<usize, FactorError> {
+        self.pos_p[k].ok_or_else(|| {
+            FactorError::Pattern(format!(
+                "crack flow at pressure node {k} off the crack line"
+            ))
+        })
+    }
+
+    /// Which interface unknowns `dofs` leaves free. `dofs` must differ
+    /// from the pattern only by prescribing interface unknowns, and only at zero.
+    fn active(&self, dofs: &Dofs, rhs: &Rhs) -> Result<Vec<bool>, FactorError> {
+        let mut active = vec![true; self.interface_len()];
+        for (i, (&cur, &pat)) in dofs.u.iter().zip(&self.pattern.u).enumerate() {
+            match (cur, pat) {
+                (Some(_), Some(_)) | (None, None) => {}
+                (None, Some(_)) if self.pos_u[i].is_some() && rhs.ubar[i] == 0.0 => {
+                    active[self.pos_u[i].expect("checked")] = false;
+                }
+                _ => {
+                    return Err(FactorError::Pattern(format!(
+                        "DOF {i}: the condensed system holds only crack-line DOFs at zero"
+                    )));
+                }
+            }
+        }
+        for (k, (&cur, &pat)) in dofs.p.iter().zip(&self.pattern.p).enumerate() {
+            match (cur, pat) {
+                (Some(_), Some(_)) | (None, None) => {}
+                (None, Some(_)) if self.pos_p[k].is_some() && rhs.pbar[k] == 0.0 => {
+                    active[self.pos_p[k].expect("checked")] = false;
+                }
+                _ => {
+                    return Err(FactorError::Pattern(format!(
+                        "pressure node {k}: the condensed system holds only crack-line unknowns at zero"
+                    )));
+                }
+            }
+        }
+        Ok(active)
     }
 }
