@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The tables of docs/performance.md, measured anew and printed as Markdown.
 #
-#   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|fbm|runs|counts]...
+#   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|fbm|runs|cohesive|counts]...
 #
-# Sections (default: lattice, default, ensemble, fbm, runs; `counts` only when asked for):
+# Sections (default: lattice, default, ensemble, fbm, runs; `cohesive`, `counts` only when asked for):
 #   lattice   `rupture bench lattice --ticks 10 --repeat 3` at L = 16, 32, 64
 #             (policy `all` and `extremal`) and L = 128 (`all`, --repeat 1
 #             --no-baseline)                                  ≈ 15 min
@@ -18,6 +18,9 @@
 #   runs      whole commands timed: the default run, its `rupture view`,
 #             fbm_global, the seed-1 Fig. 1 run at 1e-4 and its replay,
 #             kgd_cohesive, `rupture figure injection-rate`   ≈ 20 min
+#   cohesive  `rupture --log debug run kgd_cohesive`: CPU time, converged
+#             solves, crack iterations, sparse and dense factorizations and
+#             sparse solves, counted from its debug lines ≈ 20 s CPU
 #   counts    benches/lattice-counts.sh (callgrind, needs valgrind) ≈ 7 min
 # --quick runs every selected section on small cases (seconds, not minutes)
 # to check that the script and its tables work; its numbers mean nothing.
@@ -33,12 +36,12 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --quick) quick=1; shift ;;
         --only) sections+=("$2"); shift 2 ;;
-        *) echo "unknown argument $1 (valid: --quick, --only lattice|default|ensemble|fbm|runs|counts)" >&2; exit 2 ;;
+        *) echo "unknown argument $1 (valid: --quick, --only lattice|default|ensemble|fbm|runs|cohesive|counts)" >&2; exit 2 ;;
     esac
 done
 [ ${#sections[@]} -gt 0 ] || sections=(lattice default ensemble fbm runs)
 for s in "${sections[@]}"; do
-    case "$s" in lattice|default|ensemble|fbm|runs|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
+    case "$s" in lattice|default|ensemble|fbm|runs|cohesive|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
 done
 command -v python3 >/dev/null || { echo "python3 is not installed" >&2; exit 2; }
 
@@ -221,6 +224,40 @@ if wanted runs; then
         echo
         python3 -c 'import os, sys; print(f"view.html of the first run: {os.path.getsize(sys.argv[1]) / 1e6:.1f} MB")' "$tmp/view.html"
     fi
+    echo
+fi
+
+if wanted cohesive; then
+    echo "### The cohesive FEM's crack iterations"
+    echo
+    if [ $quick = 1 ]; then scen=kgd_cohesive_smoke; else scen=kgd_cohesive; fi
+    python3 - "$exe" "$scen" "$tmp/cohesive" <<'PY'
+import re, resource, subprocess, sys
+exe, scen, out = sys.argv[1:4]
+before = resource.getrusage(resource.RUSAGE_CHILDREN)
+p = subprocess.run([exe, "--log", "debug", "run", scen, "--out", out, "--quiet"],
+                   capture_output=True, text=True, check=True)
+after = resource.getrusage(resource.RUSAGE_CHILDREN)
+cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+solves = iterations = 0
+sparse = dense = 0
+condensed = None
+for line in p.stderr.splitlines():
+    m = re.search(r"crack iteration converged .*iterations=(\d+) sparse_solves=(\d+) dense_factorizations=(\d+)", line)
+    if m:
+        solves += 1
+        iterations += int(m.group(1)) + 1
+        sparse, dense = int(m.group(2)), int(m.group(3))
+    m = re.search(r"condensed crack-line system interface=(\d+)", line)
+    if m:
+        condensed = int(m.group(1))
+print("| scenario | CPU time | converged solves | crack iterations | sparse refactorizations | dense crack-line factorizations | sparse solves |")
+print("|---|---|---|---|---|---|---|")
+if condensed is None:
+    print(f"| `{scen}` (direct) | {cpu:.1f} s | {solves} | {iterations} | {iterations} | 0 | {iterations} |")
+else:
+    print(f"| `{scen}` (condensed, {condensed} crack-line unknowns) | {cpu:.1f} s | {solves} | {iterations} | 0 (1 factorization) | {dense} | {sparse} |")
+PY
     echo
 fi
 

@@ -455,6 +455,12 @@ impl Cohesive {
             self.solver = None;
             LinearPath::Condensed(Box::new(c))
         } else {
+            tracing::debug!(
+                interface = c.interface_len(),
+                dense_flops = dense,
+                sparse_flops = c.schur().rest_factor().factor_flops(),
+                "cohesive: crack iterations refactor the whole step matrix"
+            );
             LinearPath::Direct
         };
         Ok(())

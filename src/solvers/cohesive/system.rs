@@ -684,3 +684,113 @@ impl CrackSystem {
         Ok(active)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::mesh::{Grading, Mesh};
+    use super::*;
+
+    /// The condensed crack-path system gives the direct solution (to
+    /// rounding) for a half-released path: cohesive springs of both signs
+    /// on the released openings, crack flow on the crack-line pressures, the
+    /// rest of the path held closed; and it reports a softening spring that
+    /// breaks the step matrix's inertia as the direct LDLᵀ does.
+    #[test]
+    fn condensed_crack_system_matches_the_direct_solve() {
+        let mesh = Mesh::new(&Grading::uniform(2.0, 10), &Grading::uniform(1.0, 5));
+        let mat = Material {
+            shear: 1e9,
+            nu: 0.2,
+            mobility: 1e-12,
+            density: 2000.0,
+        };
+        let sys = Biot::new(mesh.clone(), mat, true);
+        let (i_notch, i_end) = (2, 16);
+        let fixed = |tip: usize| {
+            let mut f = vec![false; mesh.u_dofs()];
+            for j in 0..mesh.gy {
+                for i in 0..mesh.gx {
+                    let n = mesh.node(i, j);
+                    f[2 * n] |= i == 0 || i + 1 == mesh.gx || j + 1 == mesh.gy;
+                    f[2 * n + 1] |= i + 1 == mesh.gx || j + 1 == mesh.gy || (j == 0 && i >= tip);
+                }
+            }
+            f
+        };
+        let p_fixed: Vec<bool> = (0..mesh.p_nodes())
+            .map(|k| k % (mesh.nex + 1) == mesh.nex)
+            .collect();
+        let (alpha, gamma) = (0.0, 0.1);
+        let pattern = Dofs::new(&fixed(i_end), &p_fixed);
+        let u_line: Vec<usize> = (i_notch..i_end).map(|i| 2 * mesh.node(i, 0) + 1).collect();
+        let p_line: Vec<usize> = (0..=i_end / 2).collect();
+        let mut c = CrackSystem::new(&sys, pattern, &u_line, &p_line, alpha, gamma).unwrap();
+        let tip = 9;
+        let dofs = Dofs::new(&fixed(tip), &p_fixed);
+        let springs: Vec<(usize, f64)> = (i_notch..tip)
+            .map(|i| (2 * mesh.node(i, 0) + 1, if i % 3 == 0 { -2e8 } else { 5e8 }))
+            .collect();
+        let mut flow = Entries::new();
+        for ex in 0..tip / 2 {
+            let h = 1e-9 * (ex + 1) as f64;
+            for (a, b, v) in [(0, 0, h), (0, 1, -h), (1, 0, -h), (1, 1, h)] {
+                flow.push((ex + a, ex + b, v));
+            }
+        }
+        let (nu, np) = (mesh.u_dofs(), mesh.p_nodes());
+        let mut f_u = vec![0.0; nu];
+        for &(d, _) in &springs {
+            f_u[d] = 1e4;
+        }
+        let mut f_p = vec![0.0; np];
+        f_p[0] = 1e-5;
+        let w: Vec<f64> = (0..nu).map(|i| 1e-6 * (i % 7) as f64).collect();
+        let zeros_u = vec![0.0; nu];
+        let zeros_p = vec![0.0; np];
+        let inp = StepInput {
+            f_u: &f_u,
+            f_p: &f_p,
+            z: &zeros_u,
+            w: &w,
+            u_presc: &zeros_u,
+            p_presc: &zeros_p,
+            springs: &springs,
+            crack_flow: &flow,
+        };
+        let mut direct = StepSolver::new(&sys, dofs.clone(), alpha, gamma);
+        let (u0, p0) = direct.solve(&sys, &inp).unwrap();
+        let light = StepSolver::without_matrix(&sys, dofs, alpha, gamma);
+        let (u1, p1) = light.solve_condensed(&sys, &inp, &mut c).unwrap();
+        let rel = |a: &[f64], b: &[f64]| {
+            let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            a.iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+                / scale
+        };
+        assert!(rel(&u0, &u1) < 1e-10, "u differs by {:e}", rel(&u0, &u1));
+        assert!(rel(&p0, &p1) < 1e-10, "p differs by {:e}", rel(&p0, &p1));
+        // The ligament stays closed in both.
+        for i in tip..i_end {
+            assert_eq!(u1[2 * mesh.node(i, 0) + 1], 0.0);
+        }
+        // A softening spring far beyond the medium's stiffness: both paths refuse it.
+        let mut soft = springs.clone();
+        soft[3].1 = -1e13;
+        let inp = StepInput {
+            springs: &soft,
+            ..inp
+        };
+        let e0 = direct.solve(&sys, &inp).unwrap_err();
+        let e1 = light.solve_condensed(&sys, &inp, &mut c).unwrap_err();
+        for e in [&e0, &e1] {
+            assert!(
+                matches!(
+                    e,
+                    FactorError::WrongInertia { .. } | FactorError::Singular { .. }
+                ),
+                "{e}"
+            );
+        }
+    }
+}
