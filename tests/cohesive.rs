@@ -340,7 +340,7 @@ fn dynamic_mechanical_smoke_opens_the_mouth() {
 
 /// The real `kgd_cohesive` (0.1 m segments, Δt = 0.1 s, t ≤ 16 s): L and
 /// CMOD against K1–K2, p_cm against K3, over 4 s ≤ t ≤ 16 s. Measured
-/// (release, 84 s CPU, 223 s wall on a busy 2-core machine, 240 m domain):
+/// (release, 15 s CPU, 45 s wall on a busy 2-core machine, 240 m domain):
 /// L/L_K1 − 1 in −1.2…+2.9 %, CMOD/CMOD_K2 − 1 in −0.3…+0.8 %, p_cm/p_K3 in
 /// 0.804–0.821; advances per step: 0 in 101 steps, 1 in 59 (with the former
 /// Δt = 0.2 s: −0.4…+4.1 %, −1.2…+0.3 %, 0.794–0.815; 0 in 24, 1 in 53, 2 in 3). Tolerances: L 8 %

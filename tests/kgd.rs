@@ -30,7 +30,6 @@ struct Set {
     injection: f64,
     strength: f64,
     energy: f64,
-    dt: f64,
     end: f64,
 }
 
@@ -63,9 +62,10 @@ impl Set {
         [l, 4.0 * p * l / self.e_prime(), p]
     }
 
-    /// The scenario: 0.1 m segments along a 6 m path, domain 240 m
-    /// (≥ 40 final lengths: finite-domain stiffening < 0.7 %), notch 0.2 m.
-    fn scenario(&self) -> Scenario {
+    /// The scenario at segment length `h` (y: h/2 over the first 0.3 m),
+    /// time step `dt` and path end `path_end`; domain 240 m (≥ 40 final
+    /// lengths: finite-domain stiffening < 0.7 %), notch 0.2 m.
+    fn scenario(&self, h: f64, dt: f64, path_end: f64) -> Scenario {
         let text = format!(
             r#"
 [scenario]
@@ -87,7 +87,7 @@ mobility = 1.0e-18
 density = 2400.0
 viscosity = {mu}
 notch = 0.2
-path_end = 6.0
+path_end = {path_end}
 injection = {q}
 law = {{ law = "linear", tensile_strength = {ft}, fracture_energy = {gf} }}
 right_edge = "clamped"
@@ -95,32 +95,53 @@ top_edge = "clamped"
 drained_edges = ["right", "top"]
 [cohesive.mesh.x]
 length = 240.0
-fine_length = 6.0
-fine_size = 0.1
+fine_length = {path_end}
+fine_size = {h}
 growth = 1.25
 [cohesive.mesh.y]
 length = 240.0
 fine_length = 0.3
-fine_size = 0.05
+fine_size = {hy}
 growth = 1.25
 "#,
-            dt = self.dt,
             end = self.end,
             g = self.shear,
             mu = self.viscosity,
             q = self.injection,
             ft = self.strength,
             gf = self.energy,
+            hy = 0.5 * h,
         );
         Scenario::from_toml(&text, "kgd_regime").unwrap()
     }
 }
 
-/// Run `set` and compare ℓ, CMOD and the mouth pressure with `vertex` over
-/// the second half of the run (after the start-up from the notch); the
-/// growth exponent of ℓ is fitted over the same window.
+/// The resolution of every regime run, one rule for all sets from the
+/// convergence study (docs/validation-kgd.md, "Convergence in Δt and h"):
+/// the method is first order in both, ℓ error ≈ e₀ + 0.6 h/ℓ + 0.8 Δt/t
+/// (e₀ ≈ +2 % the joint limit on the viscous set). With ℓ_w the vertex
+/// length at the window start t_w = end/2, h = ℓ_w/60 makes the h term 1 %
+/// and the built-ins' step rule Δt = h/(2V), V = (2/3) ℓ_w/t_w the tip speed
+/// there (Δt = t_w/80: 160 steps per run), makes the Δt term 1 %; both
+/// shrink later in the window. The path ends at 1.3 ℓ(end), so that the tip
+/// never reaches it inside the window. Returns (h, Δt, path end).
+fn resolution(set: &Set, vertex: fn(&Set, f64) -> [f64; 3]) -> (f64, f64, f64) {
+    let t_w = 0.5 * set.end;
+    let h = vertex(set, t_w)[0] / 60.0;
+    let dt = t_w / 80.0;
+    (h, dt, 1.3 * vertex(set, set.end)[0])
+}
+
+/// Run `set` at [`resolution`] and compare ℓ, CMOD and the mouth pressure
+/// with `vertex` over the window [end/2, end], the same rule for every set:
+/// by t = end/2 the crack is ≥ 10 notch lengths long and the start-up from
+/// the notch (initiation, the first segments) is over, and the window
+/// still spans a factor 2 in time, enough to fit the growth exponent of ℓ
+/// (least squares of ln ℓ on ln t over the window's steps).
 fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
-    let ticks = run_in_memory(set.scenario());
+    let (h, dt, path_end) = resolution(&set, vertex);
+    eprintln!("{name}: h = {h:.4} m, Δt = {dt:.4} s, path to {path_end:.2} m");
+    let ticks = run_in_memory(set.scenario(h, dt, path_end));
     let last = ticks.last().expect("ticks");
     assert!(
         (last.time - set.end).abs() < 1e-6,
@@ -161,21 +182,18 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 }
 
 /// Viscosity-dominated sets (K_m = 0.31, 0.16, 0.26). Tolerance 5 % in ℓ,
-/// CMOD and mouth pressure (issue 22's criterion: the 0.1 m segments
-/// quantize ℓ by 2–3 % of the final length, the reference prefactors agree
-/// to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
+/// CMOD and mouth pressure (issue 22's criterion; the reference prefactors
+/// agree to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
-/// Status: expected to FAIL at these resolutions. Measured for the first
-/// set as written here (h = 0.1 m, Δt = 0.25 s, 124 s wall in release on a
-/// busy machine) over 20–40 s: ℓ worst +6.5 % (mean +5 %), CMOD −2.9 %,
-/// p −2.7 %, exponent 0.643. On the 120 m, t ≤ 10 s study
-/// (docs/validation-kgd.md, "Convergence in Δt and h") the errors shrink at
-/// first order in both Δt and h, towards ℓ ≈ +2 %, CMOD ≈ −2 %,
-/// p ≈ −1.4 %: the ℓ excess is a length offset ≈ 0.6 h plus ≈ 0.8 Δt/t of ℓ,
-/// so 5 % and an exponent within 0.02 need h ≲ 0.05 m at these lengths:
-/// set 1 at h = 0.05 m (y: 0.025 m), Δt = 0.125 s passes (ℓ +4.2 %, CMOD
-/// −2.3 %, p −1.9 %, exponent 0.651; 266 s CPU), sets 2 and 3 (ℓ = 1.7–2.9 m
-/// in their windows) need finer h or longer runs.
+/// Status: expected to FAIL, on set 2's exponent. Measured at
+/// [`resolution`] (release, 81 s CPU for sets 1 and 2): set 1 (h = 0.046 m,
+/// Δt = 0.25 s) ℓ worst +4.8 % (at t_w; +3.3 % at the end), CMOD −2.6 %,
+/// p −2.4 %, exponent 0.649; set 2 (h = 0.028 m) ℓ +4.8 %, CMOD −2.7 %,
+/// p −2.5 %, exponent 0.646 (needs ≥ 0.6467); set 3 not reached (run alone
+/// through the CLI: docs/validation-kgd.md). The ℓ excess falls through the
+/// window (+4.8 → +3.3 %) like a length offset, which is what lowers the
+/// exponent: it needs a finer rule than h = ℓ_w/60, Δt = t_w/80 (not run:
+/// about 3× the CPU time).
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
@@ -186,7 +204,6 @@ fn m_vertex_three_parameter_sets() {
             injection: 5e-5,
             strength: 0.5e6,
             energy: 5.0,
-            dt: 0.25,
             end: 40.0,
         },
         Set {
@@ -195,7 +212,6 @@ fn m_vertex_three_parameter_sets() {
             injection: 2e-5,
             strength: 0.5e6,
             energy: 2.0,
-            dt: 0.25,
             end: 40.0,
         },
         Set {
@@ -204,7 +220,6 @@ fn m_vertex_three_parameter_sets() {
             injection: 1e-4,
             strength: 0.3e6,
             energy: 3.0,
-            dt: 0.1,
             end: 12.0,
         },
     ];
@@ -219,14 +234,13 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: the first set runs to its end since the kink-limited correction
-/// (it stopped at t = 22.5 s in an exact 7-cycle of Newton on the law;
-/// docs/validation-kgd.md): within 1.6 %, 1.9 %, 4.2 % (ℓ, CMOD, mouth
-/// pressure) of the K-vertex over 15–30 s, but its exponent 0.645 misses
-/// 2/3 − 0.02 (0.654 with 0.05 m segments); expected to FAIL on that.
-/// Set 2 reaches the 6 m path end at t = 23 s (its ℓ(30 s) = 7.0 m), within
-/// 2.3 / 1.1 / 2.8 % over 15–23 s, exponent 0.651; set 3 runs to 30 s within
-/// 2.5 / 2.0 / 4.3 %, exponent 0.645 (release, 32–45 s wall each).
+/// Status: passes at [`resolution`] (release, 114 s CPU for the three):
+/// set 1 (h = 0.046 m, Δt = 0.19 s) ℓ worst +2.3 %, CMOD 1.0 %, p 2.4 %,
+/// exponent 0.650; set 2 (h = 0.074 m, path now to 9.1 m: its ℓ(30 s) is
+/// 7.0 m, the former 6 m path ended its run at 23 s) 2.4 / 0.9 / 2.8 %,
+/// 0.650; set 3 (h = 0.031 m) 3.2 / 0.8 / 1.8 %, 0.647. The exponents'
+/// shortfall from 2/3 is the ℓ excess falling through the window (set 1:
+/// +2.3 → +1.2 %), a length offset of ≈ 0.2 l_ch (docs/validation-kgd.md).
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
@@ -237,7 +251,6 @@ fn k_vertex_three_parameter_sets() {
             injection: 5e-5,
             strength: 2e6,
             energy: 100.0,
-            dt: 0.5,
             end: 30.0,
         },
         Set {
@@ -246,7 +259,6 @@ fn k_vertex_three_parameter_sets() {
             injection: 1e-4,
             strength: 3e6,
             energy: 200.0,
-            dt: 0.5,
             end: 30.0,
         },
         Set {
@@ -255,7 +267,6 @@ fn k_vertex_three_parameter_sets() {
             injection: 3e-5,
             strength: 1.5e6,
             energy: 80.0,
-            dt: 0.5,
             end: 30.0,
         },
     ];
@@ -276,7 +287,6 @@ fn regime_numbers() {
         injection: 5e-5,
         strength: 0.5e6,
         energy: 5.0,
-        dt: 1.0,
         end: 1.0,
     };
     let tough = Set {
@@ -312,7 +322,6 @@ fn toughness_smoke_converges_and_follows_the_k_vertex() {
         injection: 5e-5,
         strength: 2e6,
         energy: 100.0,
-        dt: 0.5,
         end: 6.0,
     };
     let text = format!(
@@ -354,7 +363,7 @@ fine_length = 0.4
 fine_size = 0.1
 growth = 1.3
 "#,
-        dt = set.dt,
+        dt = 0.5,
         end = set.end,
         g = set.shear,
         mu = set.viscosity,
