@@ -120,15 +120,18 @@ growth = 1.25
 /// convergence study (docs/validation-kgd.md, "Convergence in Δt and h"):
 /// the method is first order in both, ℓ error ≈ e₀ + 0.6 h/ℓ + 0.8 Δt/t
 /// (e₀ ≈ +2 % the joint limit on the viscous set). With ℓ_w the vertex
-/// length at the window start t_w = end/2, h = ℓ_w/60 makes the h term 1 %
-/// and the built-ins' step rule Δt = h/(2V), V = (2/3) ℓ_w/t_w the tip speed
-/// there (Δt = t_w/80: 160 steps per run), makes the Δt term 1 %; both
-/// shrink later in the window. The path ends at 1.3 ℓ(end), so that the tip
+/// length at the window start t_w = end/2, h = ℓ_w/90 makes the h term
+/// 0.7 % and Δt = t_w/120 (240 steps per run; the built-ins' step rule
+/// Δt ≤ h/(2V), V = (2/3) ℓ_w/t_w the tip speed there, holds with a factor
+/// 1.5 to spare) makes the Δt term 0.7 %; both shrink later in the window.
+/// Both terms fall through the window and so lower the fitted exponent:
+/// at h = ℓ_w/60, Δt = t_w/80 (1 % each) the M sets missed it (0.645–0.649,
+/// docs/validation-kgd.md). The path ends at 1.3 ℓ(end), so that the tip
 /// never reaches it inside the window. Returns (h, Δt, path end).
 fn resolution(set: &Set, vertex: fn(&Set, f64) -> [f64; 3]) -> (f64, f64, f64) {
     let t_w = 0.5 * set.end;
-    let h = vertex(set, t_w)[0] / 60.0;
-    let dt = t_w / 80.0;
+    let h = vertex(set, t_w)[0] / 90.0;
+    let dt = t_w / 120.0;
     (h, dt, 1.3 * vertex(set, set.end)[0])
 }
 
@@ -185,15 +188,13 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// CMOD and mouth pressure (issue 22's criterion; the reference prefactors
 /// agree to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
-/// Status: expected to FAIL, on set 2's exponent. Measured at
-/// [`resolution`] (release, 81 s CPU for sets 1 and 2): set 1 (h = 0.046 m,
-/// Δt = 0.25 s) ℓ worst +4.8 % (at t_w; +3.3 % at the end), CMOD −2.6 %,
-/// p −2.4 %, exponent 0.649; set 2 (h = 0.028 m) ℓ +4.8 %, CMOD −2.7 %,
-/// p −2.5 %, exponent 0.646 (needs ≥ 0.6467); set 3 not reached (run alone
-/// through the CLI: docs/validation-kgd.md). The ℓ excess falls through the
-/// window (+4.8 → +3.3 %) like a length offset, which is what lowers the
-/// exponent: it needs a finer rule than h = ℓ_w/60, Δt = t_w/80 (not run:
-/// about 3× the CPU time).
+/// Status: passes at [`resolution`] (measured through the CLI on the same
+/// scenarios, release, 100–125 s CPU per set): ℓ / CMOD / p worst 3.7 /
+/// 2.3 / 1.9 %, 3.7 / 2.4 / 2.1 %, 3.7 / 2.3 / 2.0 %, exponents 0.652,
+/// 0.652, 0.650. At h = ℓ_w/60, Δt = t_w/80 the three sets had 4.8 % in ℓ
+/// and exponents 0.649, 0.646, 0.645 (the ℓ excess falls through the
+/// window like a length offset, which lowers the exponent;
+/// docs/validation-kgd.md, "Regime tests at one resolution rule").
 #[test]
 #[ignore]
 fn m_vertex_three_parameter_sets() {
@@ -234,13 +235,16 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: passes at [`resolution`] (release, 114 s CPU for the three):
-/// set 1 (h = 0.046 m, Δt = 0.19 s) ℓ worst +2.3 %, CMOD 1.0 %, p 2.4 %,
-/// exponent 0.650; set 2 (h = 0.074 m, path now to 9.1 m: its ℓ(30 s) is
-/// 7.0 m, the former 6 m path ended its run at 23 s) 2.4 / 0.9 / 2.8 %,
-/// 0.650; set 3 (h = 0.031 m) 3.2 / 0.8 / 1.8 %, 0.647. The exponents'
-/// shortfall from 2/3 is the ℓ excess falling through the window (set 1:
-/// +2.3 → +1.2 %), a length offset of ≈ 0.2 l_ch (docs/validation-kgd.md).
+/// Status: expected to FAIL on set 3's exponent. Measured at [`resolution`]
+/// (through the CLI on the same scenarios, release, 88–150 s CPU per set):
+/// ℓ / CMOD / p worst 2.5 / 0.7 / 1.9 %, 2.6 / 0.7 / 2.4 %, 3.7 / 0.6 / 1.5 %,
+/// exponents 0.653, 0.649, 0.644 (at h = ℓ_w/60, Δt = t_w/80: 0.650, 0.650,
+/// 0.647). Set 2's path now reaches 1.3 ℓ(end) = 9.1 m (the former 6 m ended
+/// its run at 23 s). The shortfall is the ℓ excess falling through the
+/// window, a cohesive-zone length offset ≈ 0.2 l_ch: the exponents order
+/// by l_ch/ℓ_w = 0.11, 0.12, 0.15, and refining h does not raise them
+/// (docs/validation-kgd.md). Set 3 needs l_ch/ℓ_w ≲ 0.12 (a longer run or
+/// a higher f_t at the same K_IC), not yet chosen and run.
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
