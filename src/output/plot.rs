@@ -1620,6 +1620,7 @@ fn plot_linear(
         }
         chart
             .configure_series_labels()
+            .position(emptiest_corner(series, marks, (x0, x1), (y0, y1)))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
@@ -1627,6 +1628,46 @@ fn plot_linear(
             .map_err(|e| fail(&e))?;
         root.present().map_err(|e| fail(&e))
     })
+}
+
+/// The legend's place in a linear plot: the corner whose quarter of the
+/// axes (45 % of each range) holds the fewest points of the curves, sampled
+/// along their segments, and of the marks; the upper right on a tie.
+fn emptiest_corner(
+    series: &[Series],
+    marks: &[Marks],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    use SeriesLabelPosition::{LowerLeft, LowerRight, UpperLeft, UpperRight};
+    let corners = [UpperRight, UpperLeft, LowerRight, LowerLeft];
+    let mut counts = [0usize; 4];
+    let mut add = |(x, y): (f64, f64)| {
+        let (u, v) = ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0));
+        if !(u.is_finite() && v.is_finite()) {
+            return;
+        }
+        let (right, left, top, bottom) = (u > 0.55, u < 0.45, v > 0.55, v < 0.45);
+        for (c, hit) in [top && right, top && left, bottom && right, bottom && left]
+            .into_iter()
+            .enumerate()
+        {
+            counts[c] += usize::from(hit);
+        }
+    };
+    for s in series {
+        for w in s.points.windows(2) {
+            let ((ax, ay), (bx, by)) = (w[0], w[1]);
+            for k in 0..8 {
+                let t = f64::from(k) / 8.0;
+                add((ax + t * (bx - ax), ay + t * (by - ay)));
+            }
+        }
+        s.points.last().copied().into_iter().for_each(&mut add);
+    }
+    marks.iter().flat_map(|m| m.points.iter().copied()).for_each(&mut add);
+    let best = (0..4).min_by_key(|&c| counts[c]).unwrap_or(0);
+    corners.into_iter().nth(best).unwrap_or(UpperRight)
 }
 
 /// Writes a log-log PNG of several curves (e.g. amplitude spectra): points
