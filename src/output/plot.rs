@@ -1477,6 +1477,21 @@ pub fn plot_series_with_marks(
     plot_linear(path, series, &[], marks, title, x_label, y_label)
 }
 
+/// The checks every figure writer makes before drawing: some points to
+/// draw (`empty` false), a `.png` path, and the registered font.
+fn check_input(path: &Path, empty: bool) -> Result<(), PlotError> {
+    if empty {
+        return Err(empty_error(path));
+    }
+    check_png(path)?;
+    if !font_registered() {
+        return Err(PlotError::Font {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(())
+}
+
 /// The linear-axes chart behind [`plot_series`], [`plot_series_with_bands`]
 /// and [`plot_series_with_marks`].
 fn plot_linear(
@@ -1498,24 +1513,7 @@ fn plot_linear(
         .chain(marks.iter().flat_map(|m| m.points.iter().copied()))
         .filter(|(x, y)| x.is_finite() && y.is_finite())
         .collect();
-    if finite.is_empty() {
-        return Err(PlotError::EmptyInput {
-            path: path.to_path_buf(),
-        });
-    }
-    if !path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        return Err(PlotError::NotPng {
-            path: path.to_path_buf(),
-        });
-    }
-    if !font_registered() {
-        return Err(PlotError::Font {
-            path: path.to_path_buf(),
-        });
-    }
+    check_input(path, finite.is_empty())?;
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in &finite {
         x0 = x0.min(x);
@@ -1689,24 +1687,7 @@ pub fn plot_series_loglog(
         .flat_map(|s| s.points.iter().copied())
         .filter(|&p| is_positive_point(p))
         .collect();
-    if positive.is_empty() {
-        return Err(PlotError::EmptyInput {
-            path: path.to_path_buf(),
-        });
-    }
-    if !path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        return Err(PlotError::NotPng {
-            path: path.to_path_buf(),
-        });
-    }
-    if !font_registered() {
-        return Err(PlotError::Font {
-            path: path.to_path_buf(),
-        });
-    }
+    check_input(path, positive.is_empty())?;
     let (x_min, x_max) = log_extent(positive.iter().map(|p| p.0));
     let (y_min, y_max) = log_extent(positive.iter().map(|p| p.1));
     let (x_lo, x_hi) = widen(x_min / 1.2, x_max * 1.2);
