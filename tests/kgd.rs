@@ -47,6 +47,10 @@ impl Set {
         let kp = 4.0 * (2.0 / std::f64::consts::PI).sqrt() * self.k_ic();
         kp / (self.e_prime().powi(3) * 12.0 * self.viscosity * self.q0()).powf(0.25)
     }
+    /// Hillerborg's characteristic length l_ch = E′G_F/f_t².
+    fn l_ch(&self) -> f64 {
+        self.e_prime() * self.energy / self.strength.powi(2)
+    }
     /// M-vertex (ℓ, CMOD, net mouth pressure) at t.
     fn m_vertex(&self, t: f64) -> [f64; 3] {
         let (e, mu, q) = (self.e_prime(), 12.0 * self.viscosity, self.q0());
@@ -188,10 +192,9 @@ fn compare(set: Set, vertex: fn(&Set, f64) -> [f64; 3], name: &str) {
 /// CMOD and mouth pressure (issue 22's criterion; the reference prefactors
 /// agree to 0.7 %, the finite domain adds < 0.7 %), exponent within 0.02 of 2/3.
 ///
-/// Status: passes at [`resolution`] (measured through the CLI on the same
-/// scenarios, release, 100–125 s CPU per set): ℓ / CMOD / p worst 3.7 /
-/// 2.3 / 1.9 %, 3.7 / 2.4 / 2.1 %, 3.7 / 2.3 / 2.0 %, exponents 0.652,
-/// 0.652, 0.650. At h = ℓ_w/60, Δt = t_w/80 the three sets had 4.8 % in ℓ
+/// Status: passes at [`resolution`] (this test, release, 377 s wall for
+/// the three sets): ℓ / CMOD / p worst 3.7 / 2.3 / 1.9 %, 3.7 / 2.4 /
+/// 2.1 %, 3.7 / 2.3 / 2.0 %, exponents 0.652, 0.652, 0.650. At h = ℓ_w/60, Δt = t_w/80 the three sets had 4.8 % in ℓ
 /// and exponents 0.649, 0.646, 0.645 (the ℓ excess falls through the
 /// window like a length offset, which lowers the exponent;
 /// docs/validation-kgd.md, "Regime tests at one resolution rule").
@@ -235,16 +238,16 @@ fn m_vertex_three_parameter_sets() {
 /// stop with "the crack iteration did not converge". Same tolerances as
 /// the M-vertex (the cohesive zone, ≈ 0.4 l_ch = 0.1–0.2 m, is 3–6 % of ℓ).
 ///
-/// Status: expected to FAIL on set 3's exponent. Measured at [`resolution`]
-/// (through the CLI on the same scenarios, release, 88–150 s CPU per set):
-/// ℓ / CMOD / p worst 2.5 / 0.7 / 1.9 %, 2.6 / 0.7 / 2.4 %, 3.7 / 0.6 / 1.5 %,
-/// exponents 0.653, 0.649, 0.644 (at h = ℓ_w/60, Δt = t_w/80: 0.650, 0.650,
-/// 0.647). Set 2's path now reaches 1.3 ℓ(end) = 9.1 m (the former 6 m ended
-/// its run at 23 s). The shortfall is the ℓ excess falling through the
-/// window, a cohesive-zone length offset ≈ 0.2 l_ch: the exponents order
-/// by l_ch/ℓ_w = 0.11, 0.12, 0.15, and refining h does not raise them
-/// (docs/validation-kgd.md). Set 3 needs l_ch/ℓ_w ≲ 0.12 (a longer run or
-/// a higher f_t at the same K_IC), not yet chosen and run.
+/// Every set must have l_ch/ℓ_w ≤ 0.125 (asserted): the K-vertex is the
+/// LEFM limit, and a cohesive zone offsets ℓ by ≈ 0.2 l_ch, which falls
+/// through the window and lowers the exponent. At 30 s set 3 had
+/// l_ch/ℓ_w = 0.15 and exponent 0.644 (sets 1, 2: 0.11, 0.12 and 0.653,
+/// 0.649; refining h did not raise it, docs/validation-kgd.md); it now runs
+/// to 50 s (0.109). Set 2's path reaches 1.3 ℓ(end) = 9.1 m.
+///
+/// Status: passes (this test, release, 381 s wall for the three sets):
+/// ℓ / CMOD / p worst 2.5 / 0.7 / 1.8 %, 2.6 / 0.7 / 2.4 %, 2.6 / 0.7 /
+/// 1.8 %, exponents 0.652, 0.649, 0.652.
 #[test]
 #[ignore]
 fn k_vertex_three_parameter_sets() {
@@ -271,11 +274,15 @@ fn k_vertex_three_parameter_sets() {
             injection: 3e-5,
             strength: 1.5e6,
             energy: 80.0,
-            end: 30.0,
+            end: 50.0,
         },
     ];
     for (k, s) in sets.iter().enumerate() {
         assert!(s.k_m() > 4.0, "set {k}: K_m = {}", s.k_m());
+        // The K-vertex is LEFM: the cohesive zone must be small against the
+        // crack over the whole window (PHYSICS.md §4, l_ch ≪ ℓ).
+        let ratio = s.l_ch() / Set::k_vertex(s, 0.5 * s.end)[0];
+        assert!(ratio <= 0.125, "set {k}: l_ch/ℓ_w = {ratio:.3}");
         compare(*s, Set::k_vertex, &format!("K{k}"));
     }
 }
