@@ -1663,7 +1663,10 @@ fn emptiest_corner(
         }
         s.points.last().copied().into_iter().for_each(&mut add);
     }
-    marks.iter().flat_map(|m| m.points.iter().copied()).for_each(&mut add);
+    marks
+        .iter()
+        .flat_map(|m| m.points.iter().copied())
+        .for_each(&mut add);
     let best = (0..4).min_by_key(|&c| counts[c]).unwrap_or(0);
     corners.into_iter().nth(best).unwrap_or(UpperRight)
 }
