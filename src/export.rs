@@ -35,6 +35,7 @@
 //! * lattice: the midpoint of the truss (mm);
 //! * beam: the centre of the bond's element along the beam (m), y = 0;
 //! * cohesive FEM: the midpoint of the interface segment on the crack line (m), y = 0;
+//! * crack path: the tip's position at the start, a tip of the initial notch (m);
 //! * fiber bundle: x = the fiber's index i, which is also its place on the
 //!   ring under local sharing (fibers i and i ± 1 mod N are neighbours), y = 0.
 //!
@@ -276,6 +277,19 @@ pub fn units_of(model: &str) -> Option<Units> {
             length: "m",
             position_meaning: "midpoint of the interface segment on the crack line (y = 0)",
         }),
+        "crack_path" => Some(Units {
+            system: "SI (m, kg, s, N, Pa)",
+            stress: "Pa",
+            stress_meaning: "largest principal stress σ₁ on the tip ring at the hoop-stress maximum",
+            threshold_meaning: "the tensile strength f_t",
+            stiffness: "1",
+            stiffness_meaning: "1 while the run goes on, 0 at the advance that ends it",
+            time: "s",
+            load: "1",
+            load_meaning: "drive level, multiplying the far-field stress",
+            length: "m",
+            position_meaning: "the tip's current position",
+        }),
         "fiber_bundle" => Some(Units {
             system: "dimensionless (loads per fiber, in the units of the thresholds)",
             stress: "1",
@@ -306,6 +320,12 @@ pub fn observable_unit(model: &str, name: &str) -> Option<&'static str> {
         ("cohesive", "advances") => Some("1"),
         ("cohesive", "advance_angle_deg") => Some("deg"),
         ("fiber_bundle", "intact_fraction") => Some("1"),
+        ("crack_path", "crack_length" | "x" | "y") => Some("m"),
+        ("crack_path", n) if n.starts_with("tip") && (n.ends_with("_x") || n.ends_with("_y")) => {
+            Some("m")
+        }
+        ("crack_path", "advances" | "tip" | "load") => Some("1"),
+        ("crack_path", "kink_deg") => Some("deg"),
         _ => None,
     }
 }

@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 use crate::kernel::{CascadeConfig, ConfigError, DriveMode};
 use crate::solvers::beam::{BeamConfig, OutputConfig, TimeConfig};
 use crate::solvers::cohesive::CohesiveConfig;
+use crate::solvers::crack_path::CrackPathConfig;
 use crate::solvers::fiber_bundle::FiberBundleConfig;
 use crate::solvers::lattice::LatticeConfig;
 use crate::solvers::{SOLVER_NAMES, SolverConfig, SolverSections};
@@ -76,6 +77,10 @@ pub const BUILTINS: &[(&str, &str)] = &[
     (
         "fem_dynamic_hydraulic_smoke",
         include_str!("../scenarios/fem_dynamic_hydraulic_smoke.toml"),
+    ),
+    (
+        "crack_path_kink",
+        include_str!("../scenarios/crack_path_kink.toml"),
     ),
     ("fbm_global", include_str!("../scenarios/fbm_global.toml")),
     ("fbm_local", include_str!("../scenarios/fbm_local.toml")),
@@ -425,6 +430,9 @@ pub struct ScenarioFile {
     /// The cohesive FEM (when `solver = "cohesive"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cohesive: Option<CohesiveConfig>,
+    /// The crack-path model (when `solver = "crack_path"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_path: Option<CrackPathConfig>,
     /// Time stepping of a beam scenario.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<TimeConfig>,
@@ -452,6 +460,7 @@ impl TryFrom<ScenarioFile> for Scenario {
                 lattice: f.lattice,
                 beam: f.beam,
                 cohesive: f.cohesive,
+                crack_path: f.crack_path,
                 time: f.time,
                 output,
             },
@@ -477,6 +486,7 @@ impl From<Scenario> for ScenarioFile {
             lattice,
             beam,
             cohesive,
+            crack_path,
             time,
             output,
         } = s.solver.sections();
@@ -493,6 +503,7 @@ impl From<Scenario> for ScenarioFile {
             lattice,
             beam,
             cohesive,
+            crack_path,
             time,
             output: match (output, s.checkpoint_every) {
                 (None, None) => None,

@@ -3,6 +3,11 @@
 //! node and no NaN, the crack faces as a second block listed in the .pvd,
 //! units in the array names, and the logarithmic pressure maps.
 //!
+//! The crack-path solver's stations (issue 23): one per remesh, its P2
+//! mesh as VTK quadratic triangles (22) with u and σ₁, the crack as a
+//! second block of quadratic edges (21) with the opening, and the σ₁ map
+//! with the crack drawn over it.
+//!
 //! With `RUPTURE_VTK_PYTHON` (an interpreter with the `vtk` package;
 //! `.ci/run` sets it to its venv) VTK's own reader reads the files and
 //! `vtkContourFilter` contours p (`tests/fields_vtk.py`); without it that
@@ -157,6 +162,16 @@ fn cohesive_stations_are_biquadratic_cells_with_crack_faces_and_pressure_maps() 
     let map = out.join("maps/p_000.png");
     assert!(png_colours(&map) > 10, "{} looks blank", map.display());
 
+    vtk_check(&[
+        fields.join("station_000.vtu").display().to_string(),
+        fields.join("crack_000.vtu").display().to_string(),
+        cs.len().to_string(),
+        cc.len().to_string(),
+    ]);
+}
+
+/// Run `rupture fields_vtk.py ARGS` with `RUPTURE_VTK_PYTHON`, or say it is skipped.
+fn vtk_check(args: &[String]) {
     let Some(python) = std::env::var_os("RUPTURE_VTK_PYTHON") else {
         eprintln!(
             "skipped: set RUPTURE_VTK_PYTHON to a Python with vtk (.ci/run does) for the VTK reader check"
@@ -166,12 +181,98 @@ fn cohesive_stations_are_biquadratic_cells_with_crack_faces_and_pressure_maps() 
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fields_vtk.py");
     let o = std::process::Command::new(&python)
         .arg(&script)
-        .arg(fields.join("station_000.vtu"))
-        .arg(fields.join("crack_000.vtu"))
-        .arg(cs.len().to_string())
-        .arg(cc.len().to_string())
+        .args(args)
         .output()
         .unwrap_or_else(|e| panic!("RUPTURE_VTK_PYTHON={python:?} does not start: {e}"));
     assert!(o.status.success(), "VTK check: {}", text(&o));
     eprintln!("VTK: {}", String::from_utf8_lossy(&o.stdout).trim());
+}
+
+/// `crack_path_kink`: a station after every remesh (the .pvd timestep is the
+/// number of advances before it), each a P2 mesh of quadratic triangles
+/// whose mid-side nodes sit at the edge midpoints, with u_m and σ₁, and a
+/// crack block of quadratic edges whose opening is positive (the crack is
+/// open under tension) and whose length grows by the advances; a σ₁ map per
+/// station that is not blank.
+#[test]
+fn crack_path_stations_are_quadratic_triangles_with_the_crack_and_a_stress_map() {
+    let dir = Scratch::new("fields", "crack-path");
+    let out = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "crack_path_kink",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fields = out.join("fields");
+    let pvd = std::fs::read_to_string(fields.join("stations.pvd")).unwrap();
+    let rows = std::fs::read_to_string(out.join("crack_path.csv")).unwrap();
+    let advances = rows.lines().count() - 1;
+    assert!(advances >= 4, "{rows}");
+    // The initial mesh, then one remesh per cascade iteration.
+    let stations = pvd.matches("part=\"0\"").count();
+    assert!(stations >= 3, "{pvd}");
+    assert!(pvd.contains("timestep=\"0\" group=\"\" part=\"0\" file=\"station_000.vtu\""));
+    assert!(pvd.contains(&format!(
+        "timestep=\"{advances}\" group=\"\" part=\"1\" file=\"crack_{:03}.vtu\"",
+        stations - 1
+    )));
+    let mut lengths = Vec::new();
+    for k in [0, stations - 1] {
+        let station = piece(&fields.join(format!("station_{k:03}.vtu")));
+        let pts = station.points.clone().into_vec::<f64>().unwrap();
+        let xy = |n: usize| [pts[3 * n], pts[3 * n + 1]];
+        let cs = cells(&station);
+        assert!(cs.len() > 1000, "{} cells", cs.len());
+        for (t, n) in &cs {
+            assert_eq!(*t, CellType::QuadraticTriangle);
+            let c: Vec<[f64; 2]> = n.iter().map(|&i| xy(i)).collect();
+            let area = (c[1][0] - c[0][0]) * (c[2][1] - c[0][1])
+                - (c[2][0] - c[0][0]) * (c[1][1] - c[0][1]);
+            assert!(area > 0.0, "counter-clockwise corners");
+            for (m, (a, b)) in [(3, (0, 1)), (4, (1, 2)), (5, (2, 0))] {
+                let mid = [0.5 * (c[a][0] + c[b][0]), 0.5 * (c[a][1] + c[b][1])];
+                assert!((mid[0] - c[m][0]).abs() < 1e-12 && (mid[1] - c[m][1]).abs() < 1e-12);
+            }
+        }
+        assert_eq!(point_array(&station, "u_m").len(), pts.len());
+        let s1 = point_array(&station, "sigma1_Pa");
+        assert!(s1.iter().all(|v| v.is_finite()));
+        let crack = piece(&fields.join(format!("crack_{k:03}.vtu")));
+        let cc = cells(&crack);
+        let cpts = crack.points.clone().into_vec::<f64>().unwrap();
+        let w = point_array(&crack, "opening_m");
+        let mut length = 0.0;
+        for (t, n) in &cc {
+            assert_eq!(*t, CellType::QuadraticEdge);
+            let p = |i: usize| [cpts[3 * n[i]], cpts[3 * n[i] + 1]];
+            length += (p(1)[0] - p(0)[0]).hypot(p(1)[1] - p(0)[1]);
+            assert!(w[n[2]] > 0.0, "open at every mid-side node");
+        }
+        lengths.push(length);
+        assert!(png_colours(&out.join(format!("maps/sigma1_{k:03}.png"))) > 10);
+        if k == stations - 1 {
+            vtk_check(&[
+                "--triangles".into(),
+                fields
+                    .join(format!("station_{k:03}.vtu"))
+                    .display()
+                    .to_string(),
+                fields
+                    .join(format!("crack_{k:03}.vtu"))
+                    .display()
+                    .to_string(),
+                cs.len().to_string(),
+                cc.len().to_string(),
+            ]);
+        }
+    }
+    // The notch is 2 m long; each advance adds Δs = 0.2 m.
+    assert!((lengths[0] - 2.0).abs() < 1e-9, "{lengths:?}");
+    assert!(
+        (lengths[1] - (2.0 + 0.2 * advances as f64)).abs() < 1e-9,
+        "{lengths:?}"
+    );
 }

@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
 """Read a cohesive-FEM station with VTK's own reader and contour its pressure.
 
-Usage: fields_vtk.py STATION.vtu CRACK.vtu ELEMENTS CRACK_EDGES
+Usage: fields_vtk.py [--triangles] STATION.vtu CRACK.vtu ELEMENTS CRACK_EDGES
+
+With --triangles (a crack-path station) the cells are VTK_QUADRATIC_TRIANGLE
+(22), the contoured array is sigma1_Pa and the crack block needs only
+opening_m; otherwise:
 
 Checks (exit status 1 with a message on failure), then prints one JSON line:
   * STATION.vtu: ELEMENTS cells, all VTK_BIQUADRATIC_QUAD (28), the point
@@ -34,39 +38,45 @@ def cell_types(grid):
 
 
 def main():
-    station, crack, elements, edges = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+    args = sys.argv[1:]
+    triangles = args[:1] == ["--triangles"]
+    if triangles:
+        args = args[1:]
+    station, crack, elements, edges = args[0], args[1], int(args[2]), int(args[3])
+    cell, scalar = (vtk.VTK_QUADRATIC_TRIANGLE, "sigma1_Pa") if triangles else (vtk.VTK_BIQUADRATIC_QUAD, "p_Pa")
+    crack_arrays = ("opening_m",) if triangles else ("opening_m", "p_Pa")
     reader, grid = read(station)
     if grid.GetNumberOfCells() != elements:
         sys.exit(f"{station}: {grid.GetNumberOfCells()} cells, expected {elements}")
-    if cell_types(grid) != {vtk.VTK_BIQUADRATIC_QUAD}:
-        sys.exit(f"{station}: cell types {cell_types(grid)}, expected {{28}}")
+    if cell_types(grid) != {cell}:
+        sys.exit(f"{station}: cell types {cell_types(grid)}, expected {{{cell}}}")
     pd = grid.GetPointData()
-    p = pd.GetArray("p_Pa")
+    p = pd.GetArray(scalar)
     u = pd.GetArray("u_m")
     if p is None or u is None or u.GetNumberOfComponents() != 3:
-        sys.exit(f"{station}: point arrays p_Pa and u_m (3 components) expected")
+        sys.exit(f"{station}: point arrays {scalar} and u_m (3 components) expected")
     pv = vtk_to_numpy(p)
     if any(math.isnan(v) for v in pv):
-        sys.exit(f"{station}: p_Pa has NaN")
+        sys.exit(f"{station}: {scalar} has NaN")
     lo, hi = float(pv.min()), float(pv.max())
     if not hi > lo:
-        sys.exit(f"{station}: p_Pa is constant ({lo})")
-    pd.SetActiveScalars("p_Pa")
+        sys.exit(f"{station}: {scalar} is constant ({lo})")
+    pd.SetActiveScalars(scalar)
     contour = vtk.vtkContourFilter()
     contour.SetInputConnection(reader.GetOutputPort())
-    contour.SetInputArrayToProcess(0, 0, 0, vtk.vtkDataObject.FIELD_ASSOCIATION_POINTS, "p_Pa")
+    contour.SetInputArrayToProcess(0, 0, 0, vtk.vtkDataObject.FIELD_ASSOCIATION_POINTS, scalar)
     contour.GenerateValues(5, lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))
     contour.Update()
     out = contour.GetOutput()
     lines = out.GetNumberOfLines() if hasattr(out, "GetNumberOfLines") else 0
     if out.GetNumberOfCells() == 0 or lines == 0:
-        sys.exit(f"{station}: vtkContourFilter on p_Pa gave {out.GetNumberOfCells()} cells, {lines} lines")
+        sys.exit(f"{station}: vtkContourFilter on {scalar} gave {out.GetNumberOfCells()} cells, {lines} lines")
     _, cgrid = read(crack)
     if cgrid.GetNumberOfCells() != edges:
         sys.exit(f"{crack}: {cgrid.GetNumberOfCells()} cells, expected {edges}")
     if edges and cell_types(cgrid) != {vtk.VTK_QUADRATIC_EDGE}:
         sys.exit(f"{crack}: cell types {cell_types(cgrid)}, expected {{21}}")
-    for name in ("opening_m", "p_Pa"):
+    for name in crack_arrays:
         if cgrid.GetPointData().GetArray(name) is None:
             sys.exit(f"{crack}: no point array {name}")
     json.dump(
@@ -74,7 +84,7 @@ def main():
             "vtk": vtk.vtkVersion.GetVTKVersion(),
             "cells": grid.GetNumberOfCells(),
             "points": grid.GetNumberOfPoints(),
-            "p_range": [lo, hi],
+            "range": [lo, hi],
             "contour_lines": lines,
             "contour_points": out.GetNumberOfPoints(),
             "crack_edges": cgrid.GetNumberOfCells(),

@@ -104,6 +104,11 @@ pub struct FieldSnapshot {
     /// 1–2, 2–3, 3–0, the centre), written after the quads; the cohesive
     /// FEM's Q9 elements.
     pub biquads: Vec<[usize; 9]>,
+    /// Six-node quadratic triangles (`VTK_QUADRATIC_TRIANGLE`: the three
+    /// corners counter-clockwise, then the mid-sides of edges 0–1, 1–2,
+    /// 2–0), written after the biquadratic quads; the crack-path solver's
+    /// P2 elements.
+    pub quadratic_triangles: Vec<[usize; 6]>,
     /// Three-node quadratic edges (`VTK_QUADRATIC_EDGE`: the two ends, then
     /// the mid-side node), written last; the cohesive FEM's crack faces.
     pub quadratic_edges: Vec<[usize; 3]>,
@@ -112,7 +117,7 @@ pub struct FieldSnapshot {
     /// Named nodal 2-D vectors, one per point; written with z = 0.
     pub point_vectors: Vec<(String, Vec<[f64; 2]>)>,
     /// Named cell scalars, one value per cell: the lines, the quads, the
-    /// biquadratic quads, then the quadratic edges.
+    /// biquadratic quads, the quadratic triangles, then the quadratic edges.
     pub cell_scalars: Vec<(String, Vec<f64>)>,
 }
 
@@ -151,7 +156,11 @@ pub enum FieldsError {
 impl FieldSnapshot {
     /// Cells of every kind.
     pub fn cell_count(&self) -> usize {
-        self.lines.len() + self.quads.len() + self.biquads.len() + self.quadratic_edges.len()
+        self.lines.len()
+            + self.quads.len()
+            + self.biquads.len()
+            + self.quadratic_triangles.len()
+            + self.quadratic_edges.len()
     }
 
     /// Check lengths and index ranges (every array matches points/cells; cell indices < points.len()).
@@ -194,6 +203,11 @@ impl FieldSnapshot {
                 self.biquads
                     .iter()
                     .map(|c| ("biquadratic quad", c.as_slice())),
+            )
+            .chain(
+                self.quadratic_triangles
+                    .iter()
+                    .map(|c| ("quadratic triangle", c.as_slice())),
             )
             .chain(
                 self.quadratic_edges
@@ -288,7 +302,8 @@ pub fn write_vtu(path: &Path, s: &FieldSnapshot) -> Result<(), FieldsError> {
 /// Converts a validated snapshot into vtkio's model of an inline unstructured grid.
 fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
     let points: Vec<f64> = s.points.iter().flat_map(|p| [p[0], p[1], 0.0]).collect();
-    // Cells in the order lines, quads, biquadratic quads, quadratic edges.
+    // Cells in the order lines, quads, biquadratic quads, quadratic
+    // triangles, quadratic edges.
     let cells: Vec<(&[usize], CellType)> = s
         .lines
         .iter()
@@ -298,6 +313,11 @@ fn snapshot_to_vtk(s: &FieldSnapshot) -> vtkio::Vtk {
             s.biquads
                 .iter()
                 .map(|c| (c.as_slice(), CellType::BiquadraticQuad)),
+        )
+        .chain(
+            s.quadratic_triangles
+                .iter()
+                .map(|c| (c.as_slice(), CellType::QuadraticTriangle)),
         )
         .chain(
             s.quadratic_edges
@@ -511,17 +531,104 @@ pub fn plot_truss_map(
         domain,
         title,
         label,
+        fill: &[],
+        overlay: &[],
+        length_unit: "mm",
     };
-    let height = map.image_height();
-    let plot_error = |message: String| FieldsError::Plot {
-        path: path.to_path_buf(),
-        message,
+    map.write(path)
+}
+
+/// Write a PNG map of the nodal field `values` (one per point) on the
+/// snapshot's quadratic triangles, with the polylines `overlay` (the crack
+/// path) drawn over it in white.
+///
+/// Each six-node triangle is drawn as its four sub-triangles of corner and
+/// mid-side nodes, each in the colour of the mean of its three nodes (a
+/// piecewise-constant picture of the P2 field at half the element size).
+/// The scale, the colour bar, the axes (in `length_unit`) and the file
+/// handling are those of [`plot_truss_map`]; NaN values are drawn gray.
+#[allow(clippy::too_many_arguments)]
+pub fn plot_triangle_map(
+    path: &Path,
+    s: &FieldSnapshot,
+    values: &[f64],
+    overlay: &[Vec<[f64; 2]>],
+    lo: f64,
+    hi: f64,
+    title: &str,
+    label: &str,
+    length_unit: &str,
+) -> Result<(), FieldsError> {
+    let invalid = |m: String| FieldsError::Invalid(format!("cannot plot {}: {m}", path.display()));
+    let is_png = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !is_png {
+        return Err(invalid("the file name must end in .png".into()));
+    }
+    s.validate().map_err(|e| invalid(e.to_string()))?;
+    if values.len() != s.points.len() {
+        return Err(invalid(format!(
+            "{} values given for {} points",
+            values.len(),
+            s.points.len()
+        )));
+    }
+    if overlay
+        .iter()
+        .flatten()
+        .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(invalid("an overlay point is not finite".into()));
+    }
+    let scale = ColorScale::new(lo, hi).map_err(|e| invalid(e.to_string()))?;
+    let Some(domain) = Domain::around(&s.points) else {
+        return Err(invalid(
+            "the snapshot has no points, so there is no domain to draw".into(),
+        ));
     };
-    write_atomic_via(path, |tmp| {
-        let root = BitMapBackend::new(tmp, (MAP_WIDTH, height)).into_drawing_area();
-        map.draw(&root).map_err(|e| plot_error(e.0))?;
-        root.present().map_err(|e| plot_error(e.to_string()))
-    })
+    if !domain.is_drawable() {
+        return Err(invalid(
+            "the mesh extent is too large to draw in f64".into(),
+        ));
+    }
+    if !crate::output::plot::font_registered() {
+        return Err(FieldsError::Plot {
+            path: path.to_path_buf(),
+            message: "the embedded DejaVu Sans font could not be registered".into(),
+        });
+    }
+    let map = TrussMap {
+        snapshot: s,
+        values: &[],
+        mask: &[],
+        scale,
+        domain,
+        title,
+        label,
+        fill: values,
+        overlay,
+        length_unit,
+    };
+    map.write(path)
+}
+
+impl TrussMap<'_> {
+    /// Draw the map into the PNG `path` (atomically).
+    fn write(&self, path: &Path) -> Result<(), FieldsError> {
+        let map = self;
+        let height = map.image_height();
+        let plot_error = |message: String| FieldsError::Plot {
+            path: path.to_path_buf(),
+            message,
+        };
+        write_atomic_via(path, |tmp| {
+            let root = BitMapBackend::new(tmp, (MAP_WIDTH, height)).into_drawing_area();
+            map.draw(&root).map_err(|e| plot_error(e.0))?;
+            root.present().map_err(|e| plot_error(e.to_string()))
+        })
+    }
 }
 
 /// Why a color scale [lo, hi] cannot be drawn.
@@ -679,6 +786,12 @@ struct TrussMap<'a> {
     title: &'a str,
     /// Text along the color bar.
     label: &'a str,
+    /// Nodal values filling the snapshot's quadratic triangles (empty: none drawn).
+    fill: &'a [f64],
+    /// Polylines drawn over everything in white (the crack path).
+    overlay: &'a [Vec<[f64; 2]>],
+    /// Unit of the axes.
+    length_unit: &'a str,
 }
 
 /// Where the map ended up on the image (used by the tests to probe pixels).
@@ -758,8 +871,8 @@ impl TrussMap<'_> {
             .configure_mesh()
             .disable_mesh()
             .set_all_tick_mark_size(5)
-            .x_desc("x (mm)")
-            .y_desc("y (mm)")
+            .x_desc(format!("x ({})", self.length_unit))
+            .y_desc(format!("y ({})", self.length_unit))
             .x_labels(8)
             .y_labels(8)
             .x_label_formatter(&|v| format_tick(*v, x_span))
@@ -822,6 +935,23 @@ impl TrussMap<'_> {
                 .build_cartesian_2d(xr, yr)
                 .map_err(|e| DrawError::of(&e))?;
             let s = self.snapshot;
+            if !self.fill.is_empty() {
+                // Corner and mid-side nodes of the four sub-triangles of a P2 triangle.
+                const SUB: [[usize; 3]; 4] = [[0, 3, 5], [3, 1, 4], [5, 4, 2], [3, 4, 5]];
+                let fill = self.fill;
+                chart
+                    .draw_series(s.quadratic_triangles.iter().flat_map(|t| {
+                        SUB.iter().map(move |sub| {
+                            let v = sub.iter().map(|&k| fill[t[k]]).sum::<f64>() / 3.0;
+                            let pts: Vec<(f64, f64)> = sub
+                                .iter()
+                                .map(|&k| (s.points[t[k]][0], s.points[t[k]][1]))
+                                .collect();
+                            Polygon::new(pts, self.scale.color(v).filled())
+                        })
+                    }))
+                    .map_err(|e| DrawError::of(&e))?;
+            }
             // Undefined values first, then by increasing value, so that the
             // largest values stay visible where lines cross.
             let mut drawn: Vec<usize> = (0..s.lines.len()).filter(|&i| self.mask[i]).collect();
@@ -838,6 +968,12 @@ impl TrussMap<'_> {
                         .color(self.values[i])
                         .stroke_width(line_width_sub);
                     PathElement::new(vec![point(a), point(b)], style)
+                }))
+                .map_err(|e| DrawError::of(&e))?;
+            chart
+                .draw_series(self.overlay.iter().map(|line| {
+                    let pts: Vec<(f64, f64)> = line.iter().map(|p| (p[0], p[1])).collect();
+                    PathElement::new(pts, WHITE.stroke_width(2 * SUPERSAMPLING))
                 }))
                 .map_err(|e| DrawError::of(&e))?;
             area.present().map_err(|e| DrawError::of(&e))?;
@@ -1085,6 +1221,7 @@ mod tests {
             lines,
             quads: Vec::new(),
             biquads: Vec::new(),
+            quadratic_triangles: Vec::new(),
             quadratic_edges: Vec::new(),
             point_scalars: vec![("p".into(), p)],
             point_vectors: vec![("u".into(), u)],
@@ -1312,6 +1449,7 @@ mod tests {
             lines: Vec::new(),
             quads: Vec::new(),
             biquads: Vec::new(),
+            quadratic_triangles: Vec::new(),
             quadratic_edges: Vec::new(),
             point_scalars: vec![("p".into(), Vec::new())],
             point_vectors: Vec::new(),
@@ -1735,6 +1873,7 @@ mod tests {
             lines: Vec::new(),
             quads: Vec::new(),
             biquads: Vec::new(),
+            quadratic_triangles: Vec::new(),
             quadratic_edges: Vec::new(),
             point_scalars: Vec::new(),
             point_vectors: Vec::new(),
@@ -1776,6 +1915,9 @@ mod tests {
             domain: Domain::around(&s.points).expect("domain"),
             title: "probe",
             label: "v",
+            fill: &[],
+            overlay: &[],
+            length_unit: "mm",
         };
         let (buf, g, height) = render(&map);
         let pixel = |(x, y): (i32, i32)| {

@@ -101,6 +101,26 @@ pub trait ModelOutput {
         None
     }
 
+    /// The stations of the tick just ended, when the model takes them itself
+    /// (the crack-path solver: the state after every remesh inside a tick),
+    /// each a field snapshot and its crack block, oldest first. `Some`
+    /// replaces the time stations and the final station (the last tick's
+    /// list ends with the end state); `None` (the default): the time stations.
+    fn tick_stations(&self) -> Option<&[(FieldSnapshot, FieldSnapshot)]> {
+        None
+    }
+
+    /// The maps of a triangle mesh's nodal fields a station draws from its
+    /// `snapshot` and `crack` block (one PNG each in `maps/`,
+    /// [`fields::plot_triangle_map`]); none by default.
+    fn field_maps(
+        &self,
+        _snapshot: &FieldSnapshot,
+        _crack: Option<&FieldSnapshot>,
+    ) -> Vec<FieldMap> {
+        Vec::new()
+    }
+
     /// The pore pressure on a grid, drawn at each station as the
     /// logarithmic contour map `maps/p_NNN.png` ([`contours`]); `None` when
     /// the model has none.
@@ -155,6 +175,28 @@ pub struct StationMap {
     pub title: String,
     /// Label of the color bar.
     pub label: String,
+}
+
+/// One map of a field station on a triangle mesh: a nodal field with
+/// polylines over it, written as `maps/<stem>_NNN.png` ([`fields::plot_triangle_map`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldMap {
+    /// File stem (`sigma1` gives `maps/sigma1_000.png`, …).
+    pub stem: String,
+    /// One value per point of the snapshot.
+    pub values: Vec<f64>,
+    /// Polylines drawn over the field (the crack).
+    pub overlay: Vec<Vec<[f64; 2]>>,
+    /// Bottom of the color scale.
+    pub lo: f64,
+    /// Top of the color scale.
+    pub hi: f64,
+    /// Title of the map.
+    pub title: String,
+    /// Label of the color bar.
+    pub label: String,
+    /// Unit of the axes.
+    pub length_unit: String,
 }
 
 /// Which observable's drops a run maps, and how many of the largest.

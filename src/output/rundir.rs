@@ -71,6 +71,9 @@ pub const RUN_FILES: &[&str] = &[
     "front_speed.png",
     "tip.csv",
     "tip.columns.json",
+    "crack_path.csv",
+    "crack_path.columns.json",
+    "crack_path.png",
     "cmod.png",
     "mouth_pressure.png",
     "fig5.png",
@@ -769,7 +772,9 @@ impl RunFiles {
             .last()
             .copied());
         let has_output = handler.field_snapshot().is_some() || handler.profile().is_some();
+        // A model that takes its own stations wrote its end state with its last tick.
         if has_output
+            && handler.tick_stations().is_none()
             && final_station
             && last_written != Some(final_time)
             && let Err(e) = self.stations.write(handler, final_time)
@@ -826,6 +831,12 @@ impl RunFiles {
         handler: &H,
     ) -> Result<(), StationError> {
         let st = &mut self.stations;
+        if let Some(list) = handler.tick_stations() {
+            for (snap, crack) in list {
+                st.write_snapshot(handler, snap.clone(), Some(crack.clone()))?;
+            }
+            return Ok(());
+        }
         let mut due = false;
         while st.next < st.times.len()
             && r.time >= st.times[st.next] - TIME_TOLERANCE * r.time.abs().max(1.0)
@@ -1003,6 +1014,17 @@ impl Stations {
         let Some(snap) = handler.field_snapshot() else {
             return Ok(());
         };
+        let crack = handler.crack_snapshot();
+        self.write_snapshot(handler, snap, crack)
+    }
+
+    /// Write one station's fields `snap` and crack block `crack`, and the maps of `handler` drawn from them.
+    fn write_snapshot<H: ModelOutput + ?Sized>(
+        &mut self,
+        handler: &H,
+        snap: crate::output::fields::FieldSnapshot,
+        crack: Option<crate::output::fields::FieldSnapshot>,
+    ) -> Result<(), StationError> {
         let k = self.written.len();
         let fields = self.dir.join("fields");
         let maps = self.dir.join("maps");
@@ -1012,10 +1034,23 @@ impl Stations {
         let name = format!("station_{k:03}.vtu");
         crate::output::fields::write_vtu(&fields.join(&name), &snap)?;
         let mut parts = vec![name];
-        if let Some(crack) = handler.crack_snapshot() {
+        if let Some(crack) = &crack {
             let name = format!("crack_{k:03}.vtu");
-            crate::output::fields::write_vtu(&fields.join(&name), &crack)?;
+            crate::output::fields::write_vtu(&fields.join(&name), crack)?;
             parts.push(name);
+        }
+        for map in handler.field_maps(&snap, crack.as_ref()) {
+            crate::output::fields::plot_triangle_map(
+                &maps.join(format!("{}_{k:03}.png", map.stem)),
+                &snap,
+                &map.values,
+                &map.overlay,
+                map.lo,
+                map.hi,
+                &map.title,
+                &map.label,
+                &map.length_unit,
+            )?;
         }
         self.written.push((snap.time, parts));
         crate::output::fields::write_pvd_parts(&fields.join("stations.pvd"), &self.written)?;
@@ -1236,6 +1271,9 @@ pub fn write_series_table(
         .iter()
         .map(|c| match c.as_str() {
             "step" => Column::new("step", "1", "time step (drive tick, from 1) of the solve"),
+            "advance" if model == "crack_path" => {
+                Column::new("advance", "1", "advance number over the run (from 1)")
+            }
             "advance" => Column::new(
                 "advance",
                 "1",

@@ -3,7 +3,7 @@
 //!
 //! The registry is [`SolverConfig`]: one variant per solver, holding its
 //! configuration (the scenario's `[fiber_bundle]`, `[lattice]`, `[beam]` with
-//! `[time]` and `[output]`, or `[cohesive]` section). Each configuration
+//! `[time]` and `[output]`, `[cohesive]` or `[crack_path]` section). Each configuration
 //! implements [`Solver`]: its checks, its initial disorder, its model, its
 //! figures, its memory estimate. [`SolverConfig::as_solver`] is the crate's
 //! only `match` on the kind of solver; the kernel never sees which one it
@@ -37,7 +37,7 @@ pub trait Model: Handler + ModelOutput {
 }
 
 /// The names `scenario.solver` may take, in the order messages list them.
-pub const SOLVER_NAMES: &[&str] = &["fiber_bundle", "lattice", "beam", "cohesive"];
+pub const SOLVER_NAMES: &[&str] = &["fiber_bundle", "lattice", "beam", "cohesive", "crack_path"];
 
 /// The solver of a scenario with its configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +51,8 @@ pub enum SolverConfig {
     Beam(beam::BeamSetup),
     /// Cohesive-zone FEM of a saturated porous medium ([`cohesive`]).
     Cohesive(cohesive::CohesiveConfig),
+    /// The dry quasi-static crack-path model on remeshed P2 triangles ([`crack_path`]).
+    CrackPath(crack_path::CrackPathConfig),
 }
 
 impl SolverConfig {
@@ -62,6 +64,7 @@ impl SolverConfig {
             SolverConfig::Lattice(c) => &**c,
             SolverConfig::Beam(c) => c,
             SolverConfig::Cohesive(c) => c,
+            SolverConfig::CrackPath(c) => c,
         }
     }
 
@@ -114,6 +117,7 @@ impl SolverConfig {
             lattice,
             beam,
             cohesive,
+            crack_path,
             time,
             output,
         } = sections;
@@ -124,6 +128,7 @@ impl SolverConfig {
             lattice.map(|c| SolverConfig::Lattice(Box::new(c))),
             beam.map(|beam| SolverConfig::Beam(beam::BeamSetup { beam, time, output })),
             cohesive.map(SolverConfig::Cohesive),
+            crack_path.map(SolverConfig::CrackPath),
         ]
         .into_iter()
         .flatten()
@@ -171,6 +176,8 @@ pub struct SolverSections {
     pub beam: Option<beam::BeamConfig>,
     /// `[cohesive]`.
     pub cohesive: Option<cohesive::CohesiveConfig>,
+    /// `[crack_path]`.
+    pub crack_path: Option<crack_path::CrackPathConfig>,
     /// `[time]` (beam).
     pub time: Option<beam::TimeConfig>,
     /// `[output]` (beam).

@@ -198,6 +198,14 @@ impl CrackedDomain {
         p[0] <= tol || p[1] <= tol || p[0] >= self.width - tol || p[1] >= self.height - tol
     }
 
+    /// The polyline's vertices that are tips (ends inside the domain, not on
+    /// its boundary), start end first: `[0, n − 1]` for a crack inside,
+    /// `[n − 1]` for an edge notch from its start, none for no crack.
+    pub fn tip_vertices(&self) -> Vec<usize> {
+        let tol = 1e-12 * self.width.max(self.height);
+        self.tip_ends(tol).into_iter().map(|(i, _)| i).collect()
+    }
+
     /// The crack ends inside the domain (tips): (vertex index, direction out of the crack).
     fn tip_ends(&self, tol: f64) -> Vec<(usize, [f64; 2])> {
         let c = &self.crack;

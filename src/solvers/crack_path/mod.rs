@@ -3,16 +3,96 @@
 //! advanced by Δs normal to the maximum principal stress where the Rankine
 //! criterion is violated, the mesh rebuilt after each advance.
 //!
-//! The thin path, built so far: the mesh ([`crate::numerics::tri`]), dry
-//! plane-strain elasticity on it ([`elastic`]) and the tip rule ([`tip`]:
-//! the stress read on a ring of radius r_c around the tip, the advance
-//! normal to σ₁ where the hoop stress peaks, Rankine against f_t), the same
-//! on any mesh, and a dry quasi-static handler that advances the tips in
-//! the kernel's cascade and remeshes after every advance ([`model`]).
-//! Checks against Sneddon and Erdogan & Sih: docs/validation-crack-path.md.
+//! Built so far: the mesh ([`crate::numerics::tri`]), dry plane-strain
+//! elasticity on it ([`elastic`]) and the tip rule ([`tip`]: the stress
+//! read on a ring of radius r_c around the tip, the advance normal to σ₁
+//! where the hoop stress peaks, Rankine against f_t), the same on any mesh,
+//! and a dry quasi-static handler that advances the tips in the kernel's
+//! cascade and remeshes after every advance ([`model`]), configured by the
+//! scenario's `[crack_path]` ([`config`]), with its outputs (`output.rs`:
+//! `crack_path.csv`, the VTU stations, the σ₁ maps). Checks against
+//! Sneddon, Erdogan & Sih and the edge crack: docs/validation-crack-path.md.
 
+pub mod config;
 pub mod elastic;
 pub mod model;
+mod output;
 pub mod tip;
 #[cfg(test)]
 mod verification;
+
+use rand_pcg::Pcg64;
+
+pub use config::{CrackPathConfig, FieldOutput, NotchAnchor};
+
+use crate::kernel::{ConfigError, DriveMode, HandlerError};
+use crate::solvers::{MemoryEstimate, Model, Solver, SolverSections};
+
+/// Crack-path bytes per unknown and per log₂ of the unknown count, for the
+/// factorization (see [`crate::resources`]; the cohesive FEM's measured figure).
+pub const CRACK_PATH_BYTES: f64 = 300.0;
+
+/// Bytes of one field station per element (points, P2 cells, five nodal
+/// arrays, the crack block): about 2 nodes per element, 9 values per node
+/// and 6 indices per cell.
+pub const STATION_BYTES_PER_ELEMENT: f64 = 2.0 * 9.0 * 8.0 + 6.0 * 8.0;
+
+impl crate::solvers::Model for model::CrackPath {}
+
+impl Solver for CrackPathConfig {
+    fn name(&self) -> &'static str {
+        "crack_path"
+    }
+
+    /// Both drives: the extremal drive is exact for the linear model
+    /// ([`model`]); a schedule raises the load tick by tick.
+    fn check(&self, _drive: &DriveMode) -> Result<(), ConfigError> {
+        self.validate()
+    }
+
+    /// f_t for every tip.
+    fn draw_disorder(&self, _rng: &mut Pcg64) -> Vec<f64> {
+        vec![self.tensile_strength; self.tips()]
+    }
+
+    fn build(
+        &self,
+        disorder: Vec<f64>,
+        _drive: &DriveMode,
+    ) -> Result<Box<dyn Model>, HandlerError> {
+        crate::disorder::check_thresholds(&disorder, self.tips(), "crack tips")?;
+        if let Some(&t) = disorder.iter().find(|&&t| t != self.tensile_strength) {
+            return Err(HandlerError::Config(ConfigError::rule(
+                "crack_path.tensile_strength",
+                format!(
+                    "every crack tip has the threshold f_t = {} (got {t})",
+                    self.tensile_strength
+                ),
+            )));
+        }
+        let model = model::CrackPath::new(self.setup())
+            .with_tick_snapshots(self.fields == FieldOutput::EveryRemesh);
+        Ok(Box::new(model))
+    }
+
+    fn memory_estimate(&self) -> MemoryEstimate {
+        let elements = self.element_estimate();
+        let n = 4.0 * elements;
+        let stations = match self.fields {
+            FieldOutput::EveryRemesh => f64::from(self.max_advances) + 1.0,
+            FieldOutput::End => 0.0,
+        };
+        MemoryEstimate {
+            bytes: n * CRACK_PATH_BYTES * n.max(2.0).log2()
+                + stations * elements * STATION_BYTES_PER_ELEMENT,
+            basis: format!(
+                "about {elements:.0} elements per remesh, {n:.0} unknowns × {CRACK_PATH_BYTES} B × log₂ n, plus {stations} field stations held within a tick × {STATION_BYTES_PER_ELEMENT} B per element"
+            ),
+            elements: f64::from(self.max_advances),
+        }
+    }
+
+    fn fill_sections(&self, sections: &mut SolverSections) {
+        sections.crack_path = Some(self.clone());
+    }
+}

@@ -2,8 +2,10 @@
 //! advance rule (§4) driven by the kernel's cascade (PHYSICS.md §1).
 //!
 //! * Rupturable element k is tip k of the initial crack (the polyline's
-//!   start end first); its threshold is f_t, kept after every advance
-//!   ([`Handler::redraw_threshold`] gives f_t and draws nothing).
+//!   start end first when it lies inside; an edge notch, whose start is its
+//!   mouth on the boundary, has one tip, its end); its threshold is f_t,
+//!   kept after every advance ([`Handler::redraw_threshold`] gives f_t and
+//!   draws nothing).
 //! * `equilibrate` rebuilds the mesh from the current polyline when it
 //!   changed (a global remesh, [`generate`]), solves the elastic problem at
 //!   unit load and evaluates the tip rule ([`tip::evaluate`]) at every tip.
@@ -21,6 +23,11 @@
 //!   advance is not made) or after `max_advances` advances in all; the
 //!   other ruptures of the same cascade iteration still apply, then no tip
 //!   exceeds any more.
+//!
+//! Output ([`crate::output::ModelOutput`], `output.rs` of this folder): the
+//! path table `crack_path.csv` ([`PATH_COLUMNS`], one row per advance) and,
+//! with `fields = "every-remesh"`, a field station after every remesh of a
+//! tick (the model keeps the snapshots of the current tick only).
 
 use super::elastic::{Elastic, Loading, Material};
 use super::tip::{self, TipRule, TipStress};
@@ -29,13 +36,15 @@ use crate::kernel::{
     ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
     RuptureOutcome, Trigger,
 };
-use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
+use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, TriMesh, generate};
+use crate::output::fields::FieldSnapshot;
 use rand_pcg::Pcg64;
 
 /// What the model is built from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrackPathSetup {
-    /// The rectangle and the initial crack polyline (both ends inside: two tips).
+    /// The rectangle and the initial crack polyline (an end inside the
+    /// domain is a tip, an end on its boundary a mouth).
     pub domain: CrackedDomain,
     /// The far-field stress (σ_xx, σ_yy, σ_xy) per unit drive load.
     pub far_field_per_load: [f64; 3],
@@ -62,22 +71,55 @@ pub struct Advance {
     pub load: f64,
     /// The kink of the new segment from the previous one (radians).
     pub kink: f64,
+    /// The drive tick (step) of the advance, from 1.
+    pub step: u64,
+    /// The simulation time of that tick.
+    pub time: f64,
+}
+
+/// Columns of `crack_path.csv`, one row per advance: its number (from 1),
+/// the drive tick and time, the load, the tip, the new tip position and
+/// the kink from the previous segment in degrees.
+pub const PATH_COLUMNS: [&str; 8] = [
+    "advance", "step", "time", "load", "tip", "x", "y", "kink_deg",
+];
+
+/// The mesh and the unit-load solution on it.
+#[derive(Debug, Clone)]
+pub(super) struct Solved {
+    /// The mesh of the current polyline.
+    pub(super) mesh: TriMesh,
+    /// Nodal displacement at unit load.
+    pub(super) u: Vec<[f64; 2]>,
+    /// Recovered nodal stress (σ_xx, σ_yy, σ_xy) at unit load.
+    pub(super) stress: Vec<[f64; 3]>,
 }
 
 /// The crack-path handler.
 #[derive(Debug, Clone)]
 pub struct CrackPath {
-    setup: CrackPathSetup,
-    crack: Vec<[f64; 2]>,
-    load: f64,
+    pub(super) setup: CrackPathSetup,
+    pub(super) crack: Vec<[f64; 2]>,
+    /// For each tip (element id), true when it is the polyline's start.
+    at_start: Vec<bool>,
+    pub(super) load: f64,
     time: f64,
-    /// The tip rule at unit load, for each tip (start end first); `None` until solved.
+    step: u64,
+    /// The tip rule at unit load, for each tip; empty until solved.
     unit: Vec<TipStress>,
-    /// The polyline `unit` was computed for.
+    /// The polyline `solved` was computed for.
     solved_for: Option<Vec<[f64; 2]>>,
+    pub(super) solved: Option<Solved>,
     advances: Vec<u32>,
     path: Vec<Advance>,
     collapsed: bool,
+    /// Keep a field snapshot after every remesh of the current tick.
+    pub(super) keep_tick_snapshots: bool,
+    /// The snapshots (fields, crack) of the current tick, oldest first.
+    pub(super) tick_snapshots: Vec<(FieldSnapshot, FieldSnapshot)>,
+    /// A remesh whose state no snapshot holds yet (the extremal drive's
+    /// first solve comes before the tick's drive is applied).
+    unseen_remesh: bool,
 }
 
 const MODEL: &str = "crack_path";
@@ -86,17 +128,35 @@ impl CrackPath {
     /// The model before its first solve.
     pub fn new(setup: CrackPathSetup) -> Self {
         let crack = setup.domain.crack.clone();
+        let at_start = setup
+            .domain
+            .tip_vertices()
+            .into_iter()
+            .map(|i| i == 0)
+            .collect::<Vec<_>>();
         CrackPath {
+            advances: vec![0; at_start.len()],
+            at_start,
             setup,
             crack,
             load: 0.0,
             time: 0.0,
+            step: 0,
             unit: Vec::new(),
             solved_for: None,
-            advances: vec![0; 2],
+            solved: None,
             path: Vec::new(),
             collapsed: false,
+            keep_tick_snapshots: false,
+            tick_snapshots: Vec::new(),
+            unseen_remesh: false,
         }
+    }
+
+    /// Keep a field snapshot after every remesh of a tick (`fields = "every-remesh"`).
+    pub fn with_tick_snapshots(mut self, keep: bool) -> Self {
+        self.keep_tick_snapshots = keep;
+        self
     }
 
     /// The current crack polyline.
@@ -109,19 +169,44 @@ impl CrackPath {
         &self.path
     }
 
-    /// The position of tip `k` (0: the polyline's start, 1: its end).
-    fn tip_point(&self, k: usize) -> [f64; 2] {
-        if k == 0 {
+    /// The number of tips (rupturable elements).
+    pub fn tip_count(&self) -> usize {
+        self.at_start.len()
+    }
+
+    /// The path as the rows of `crack_path.csv` ([`PATH_COLUMNS`]).
+    pub fn path_rows(&self) -> Vec<Vec<f64>> {
+        self.path
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                vec![
+                    (i + 1) as f64,
+                    a.step as f64,
+                    a.time,
+                    a.load,
+                    a.tip as f64,
+                    a.point[0],
+                    a.point[1],
+                    a.kink.to_degrees(),
+                ]
+            })
+            .collect()
+    }
+
+    /// The position of tip `k`.
+    pub(super) fn tip_point(&self, k: usize) -> [f64; 2] {
+        if self.at_start[k] {
             self.crack[0]
         } else {
             self.crack[self.crack.len() - 1]
         }
     }
 
-    /// Remesh and solve at unit load when the polyline changed.
-    fn solve_unit(&mut self) -> Result<(), HandlerError> {
+    /// Remesh and solve at unit load when the polyline changed; true when it did.
+    fn solve_unit(&mut self) -> Result<bool, HandlerError> {
         if self.solved_for.as_deref() == Some(&self.crack[..]) {
-            return Ok(());
+            return Ok(false);
         }
         let fail = |hint: &'static str, e: ErrorSource| {
             HandlerError::Equilibrium(EquilibriumError::Solve {
@@ -149,8 +234,11 @@ impl CrackPath {
             .map(|t| tip::evaluate(&sol, t, &self.setup.rule))
             .collect::<Result<_, _>>()
             .map_err(|e| fail("refine h_tip against the ring radius", ErrorSource::new(e)))?;
+        let (u, stress) = (sol.u.clone(), sol.recovered_stress());
+        drop(sol);
+        self.solved = Some(Solved { mesh, u, stress });
         self.solved_for = Some(self.crack.clone());
-        Ok(())
+        Ok(true)
     }
 
     /// σ₁(θ*) of tip k at the current load.
@@ -170,7 +258,7 @@ impl Handler for CrackPath {
     }
 
     fn element_count(&self) -> usize {
-        2
+        self.at_start.len()
     }
 
     fn apply_drive(&mut self, time: f64, load: f64) -> Result<(), HandlerError> {
@@ -179,11 +267,15 @@ impl Handler for CrackPath {
         }
         self.time = time;
         self.load = load;
+        self.step += 1;
+        self.tick_snapshots.clear();
         Ok(())
     }
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
-        self.solve_unit()?;
+        if self.solve_unit()? {
+            self.unseen_remesh = true;
+        }
         if self.collapsed {
             return Ok(None);
         }
@@ -199,7 +291,14 @@ impl Handler for CrackPath {
     }
 
     fn equilibrate(&mut self) -> Result<(), HandlerError> {
-        self.solve_unit()
+        if self.solve_unit()? {
+            self.unseen_remesh = true;
+        }
+        if self.keep_tick_snapshots && std::mem::take(&mut self.unseen_remesh) {
+            let snapshots = (self.snapshot(), self.crack_snapshot());
+            self.tick_snapshots.push(snapshots);
+        }
+        Ok(())
     }
 
     fn exceedances(&self, out: &mut Vec<Exceedance>) {
@@ -251,7 +350,7 @@ impl Handler for CrackPath {
         if !inside {
             self.collapsed = true;
         } else {
-            if k == 0 {
+            if self.at_start[k] {
                 self.crack.insert(0, q);
             } else {
                 self.crack.push(q);
@@ -261,6 +360,8 @@ impl Handler for CrackPath {
                 point: q,
                 load: self.load,
                 kink: self.unit[k].kink,
+                step: self.step,
+                time: self.time,
             });
             if self.path.len() >= self.setup.max_advances as usize {
                 self.collapsed = true;
@@ -277,9 +378,12 @@ impl Handler for CrackPath {
     }
 
     fn observable_names(&self) -> Vec<String> {
-        ["crack_length", "tip0_x", "tip0_y", "tip1_x", "tip1_y"]
-            .map(String::from)
-            .to_vec()
+        let mut names = vec!["crack_length".to_string(), "advances".to_string()];
+        for k in 0..self.tip_count() {
+            names.push(format!("tip{k}_x"));
+            names.push(format!("tip{k}_y"));
+        }
+        names
     }
 
     fn observables(&self) -> Vec<f64> {
@@ -288,8 +392,12 @@ impl Handler for CrackPath {
             .windows(2)
             .map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt())
             .sum();
-        let (a, b) = (self.tip_point(0), self.tip_point(1));
-        vec![length, a[0], a[1], b[0], b[1]]
+        let mut out = vec![length, self.path.len() as f64];
+        for k in 0..self.tip_count() {
+            let p = self.tip_point(k);
+            out.extend([p[0], p[1]]);
+        }
+        out
     }
 
     fn state_digest(&self) -> u64 {

@@ -1,0 +1,433 @@
+//! `[crack_path]` of a crack-path scenario (SI units: m, Pa): the cracked
+//! rectangle, its initial notch, the far-field stress per unit drive load,
+//! the skeleton, the tip rule, Δs and the mesh sizes.
+//!
+//! Sign convention: stresses are positive in tension (compression
+//! negative). `sigma_H` acts along the direction at `sigma_H_angle_deg`
+//! from the x axis (counter-clockwise), `sigma_h` normal to it; both are
+//! applied as tractions σ·n on the four sides, per unit drive load (no order
+//! between them is required). The notch angle `notch.angle_deg` is measured
+//! counter-clockwise from the x axis.
+
+use serde::{Deserialize, Serialize};
+
+use crate::kernel::ConfigError;
+use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing};
+use crate::units;
+
+use super::elastic::Material;
+use super::model::CrackPathSetup;
+use super::tip::TipRule;
+
+/// Which point of the notch `notch.x`, `notch.y` give.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NotchAnchor {
+    /// The notch's centre: a crack with two tips.
+    Centre,
+    /// The notch's mouth on an edge of the rectangle: an edge notch, one tip.
+    Mouth,
+}
+
+/// Which states a run writes as field stations (`crack_path.fields`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldOutput {
+    /// The state after every remesh (the default): `fields/station_NNN.vtu`,
+    /// `crack_NNN.vtu` and `maps/sigma1_NNN.png` per remesh.
+    #[default]
+    EveryRemesh,
+    /// The end state only (long runs: the model then keeps no snapshots).
+    End,
+}
+
+/// `[crack_path.notch]`: the initial straight crack.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NotchConfig {
+    /// What (x, y) is: the centre (two tips) or the mouth on an edge (one tip).
+    pub at: NotchAnchor,
+    /// x of the centre or mouth (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub x: f64,
+    /// y of the centre or mouth (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub y: f64,
+    /// Length of the notch (m): tip to tip, or mouth to tip.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub length: f64,
+    /// Direction from the x axis, counter-clockwise (degrees); from the mouth into the domain.
+    pub angle_deg: f64,
+}
+
+/// `[crack_path.mesh]`: the element sizes (m) of every remesh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshConfig {
+    /// Element size at a tip.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub h_tip: f64,
+    /// Element size along the crack.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub h_crack: f64,
+    /// Largest element size.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub h_far: f64,
+    /// Growth of the size per unit distance from the tip and the crack (dimensionless).
+    pub grading: f64,
+    /// Smallest interior angle the refinement enforces (degrees, in (0, 30]).
+    #[serde(default = "d_min_angle")]
+    pub min_angle_deg: f64,
+}
+
+/// `[crack_path]`: the dry quasi-static crack-path model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrackPathConfig {
+    /// Width W of the rectangle [0, W] × [0, H] (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub width: f64,
+    /// Height H (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub height: f64,
+    /// The initial notch.
+    pub notch: NotchConfig,
+    /// σ_H per unit drive load (Pa, tension positive), along `sigma_H_angle_deg`.
+    #[serde(
+        rename = "sigma_H",
+        default,
+        deserialize_with = "units::scalar::<_, units::si::Stress>"
+    )]
+    pub sigma_major: f64,
+    /// σ_h per unit drive load (Pa, tension positive), normal to σ_H.
+    #[serde(
+        rename = "sigma_h",
+        default,
+        deserialize_with = "units::scalar::<_, units::si::Stress>"
+    )]
+    pub sigma_minor: f64,
+    /// Direction of σ_H from the x axis, counter-clockwise (degrees).
+    #[serde(rename = "sigma_H_angle_deg", default)]
+    pub sigma_major_angle_deg: f64,
+    /// Young's modulus E of the skeleton (Pa).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Stress>")]
+    pub youngs_modulus: f64,
+    /// Poisson's ratio ν.
+    pub poisson: f64,
+    /// Tensile strength f_t (Pa): Rankine at the tip ring.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Stress>")]
+    pub tensile_strength: f64,
+    /// Radius r_c of the ring the tip rule reads the stress on (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub ring_radius: f64,
+    /// Samples on the ring.
+    #[serde(default = "d_samples")]
+    pub ring_samples: usize,
+    /// Advance length Δs (m).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
+    pub delta_s: f64,
+    /// The run ends after this many advances in all.
+    pub max_advances: u32,
+    /// Element sizes.
+    pub mesh: MeshConfig,
+    /// Field stations: "every-remesh" (default) or "end".
+    #[serde(default)]
+    pub fields: FieldOutput,
+}
+
+fn d_min_angle() -> f64 {
+    25.0
+}
+fn d_samples() -> usize {
+    360
+}
+
+/// Fewest ring samples accepted (the fit has 15 functions).
+pub const MIN_RING_SAMPLES: usize = 60;
+/// Most ring samples accepted.
+pub const MAX_RING_SAMPLES: usize = 100_000;
+/// Most advances a run may make.
+pub const MAX_ADVANCES: u32 = 100_000;
+
+impl CrackPathConfig {
+    /// Check every value; the message names the key and what would be valid.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |k: &str, v: f64| crate::checks::positive(&format!("crack_path.{k}"), v);
+        let fin = |k: &str, v: f64| crate::checks::finite(&format!("crack_path.{k}"), v);
+        pos("width", self.width)?;
+        pos("height", self.height)?;
+        pos("youngs_modulus", self.youngs_modulus)?;
+        pos("tensile_strength", self.tensile_strength)?;
+        pos("ring_radius", self.ring_radius)?;
+        pos("delta_s", self.delta_s)?;
+        fin("sigma_H", self.sigma_major)?;
+        fin("sigma_h", self.sigma_minor)?;
+        fin("sigma_H_angle_deg", self.sigma_major_angle_deg)?;
+        if self.sigma_major <= 0.0 && self.sigma_minor <= 0.0 {
+            return Err(ConfigError::rule(
+                "crack_path.sigma_H",
+                format!(
+                    "crack_path.sigma_H = {} and crack_path.sigma_h = {}: the dry model needs a tensile far field (one of them > 0; tension positive) to open the crack",
+                    self.sigma_major, self.sigma_minor
+                ),
+            ));
+        }
+        if !(self.poisson.is_finite() && self.poisson > -1.0 && self.poisson < 0.5) {
+            return Err(ConfigError::rule(
+                "crack_path.poisson",
+                format!(
+                    "crack_path.poisson must lie in (−1, 0.5) (got {})",
+                    self.poisson
+                ),
+            ));
+        }
+        if !(MIN_RING_SAMPLES..=MAX_RING_SAMPLES).contains(&self.ring_samples) {
+            return Err(ConfigError::rule(
+                "crack_path.ring_samples",
+                format!(
+                    "crack_path.ring_samples must lie in [{MIN_RING_SAMPLES}, {MAX_RING_SAMPLES}] (got {})",
+                    self.ring_samples
+                ),
+            ));
+        }
+        if self.max_advances == 0 || self.max_advances > MAX_ADVANCES {
+            return Err(ConfigError::rule(
+                "crack_path.max_advances",
+                format!(
+                    "crack_path.max_advances must lie in [1, {MAX_ADVANCES}] (got {})",
+                    self.max_advances
+                ),
+            ));
+        }
+        self.validate_mesh()?;
+        self.validate_notch()
+    }
+
+    fn validate_mesh(&self) -> Result<(), ConfigError> {
+        let m = &self.mesh;
+        let pos = |k: &str, v: f64| crate::checks::positive(&format!("crack_path.mesh.{k}"), v);
+        pos("h_tip", m.h_tip)?;
+        pos("h_crack", m.h_crack)?;
+        pos("h_far", m.h_far)?;
+        pos("grading", m.grading)?;
+        if !(m.min_angle_deg.is_finite() && m.min_angle_deg > 0.0 && m.min_angle_deg <= 30.0) {
+            return Err(ConfigError::rule(
+                "crack_path.mesh.min_angle_deg",
+                format!(
+                    "crack_path.mesh.min_angle_deg must lie in (0, 30] (got {}): Ruppert refinement terminates up to about 30°",
+                    m.min_angle_deg
+                ),
+            ));
+        }
+        if !(m.h_tip <= m.h_crack && m.h_crack <= m.h_far) {
+            return Err(ConfigError::rule(
+                "crack_path.mesh.h_tip",
+                format!(
+                    "crack_path.mesh needs h_tip ≤ h_crack ≤ h_far (got {}, {}, {})",
+                    m.h_tip, m.h_crack, m.h_far
+                ),
+            ));
+        }
+        // The tip rule needs elements of at most r_c/2 on its ring
+        // (tip::TipError::CoarseRing); the size field there is h_tip + g·r_c.
+        let on_ring = m.h_tip + m.grading * self.ring_radius;
+        if on_ring > 0.5 * self.ring_radius {
+            return Err(ConfigError::rule(
+                "crack_path.mesh.h_tip",
+                format!(
+                    "the mesh size on the tip ring, h_tip + grading·ring_radius = {on_ring}, must be ≤ ring_radius/2 = {} (the tip rule resolves the ring): lower crack_path.mesh.h_tip or grading, or raise ring_radius",
+                    0.5 * self.ring_radius
+                ),
+            ));
+        }
+        let elements = self.element_estimate();
+        if elements > MAX_ELEMENT_ESTIMATE {
+            return Err(ConfigError::rule(
+                "crack_path.mesh",
+                format!(
+                    "crack_path.mesh gives about {elements:.3e} elements per remesh (more than {MAX_ELEMENT_ESTIMATE:e}): raise h_tip, h_crack, h_far or grading"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_notch(&self) -> Result<(), ConfigError> {
+        let n = &self.notch;
+        crate::checks::finite("crack_path.notch.x", n.x)?;
+        crate::checks::finite("crack_path.notch.y", n.y)?;
+        crate::checks::positive("crack_path.notch.length", n.length)?;
+        crate::checks::finite("crack_path.notch.angle_deg", n.angle_deg)?;
+        let (w, h) = (self.width, self.height);
+        let tol = 1e-9 * w.max(h);
+        if n.at == NotchAnchor::Mouth {
+            let on_edge = n.x.abs() <= tol
+                || n.y.abs() <= tol
+                || (n.x - w).abs() <= tol
+                || (n.y - h).abs() <= tol;
+            let within = (-tol..=w + tol).contains(&n.x) && (-tol..=h + tol).contains(&n.y);
+            if !(on_edge && within) {
+                return Err(ConfigError::rule(
+                    "crack_path.notch.x",
+                    format!(
+                        "crack_path.notch.x, crack_path.notch.y = ({}, {}): with notch.at = \"mouth\" they must lie on an edge of the {w} × {h} rectangle (x = 0 or {w}, or y = 0 or {h}); use notch.at = \"centre\" for a crack inside",
+                        n.x, n.y
+                    ),
+                ));
+            }
+        }
+        // Every tip at least 2 r_c inside (the ring and the model's stop rule).
+        let margin = 2.0 * self.ring_radius;
+        for (k, p) in self.notch_points().iter().enumerate() {
+            let is_mouth = k == 0 && n.at == NotchAnchor::Mouth;
+            let inside = if is_mouth {
+                true
+            } else {
+                p[0] > margin && p[1] > margin && p[0] < w - margin && p[1] < h - margin
+            };
+            if !inside {
+                return Err(ConfigError::rule(
+                    "crack_path.notch",
+                    format!(
+                        "crack_path.notch: its tip at ({:.6}, {:.6}) must lie inside the {w} × {h} rectangle by more than 2·ring_radius = {margin} (check notch.x, notch.y, notch.length, notch.angle_deg)",
+                        p[0], p[1]
+                    ),
+                ));
+            }
+        }
+        if n.at == NotchAnchor::Mouth {
+            // The notch must run into the domain from its mouth.
+            let [p, q] = [self.notch_points()[0], self.notch_points()[1]];
+            let mid = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])];
+            let inside = mid[0] > 0.0 && mid[1] > 0.0 && mid[0] < w && mid[1] < h;
+            if !inside {
+                return Err(ConfigError::rule(
+                    "crack_path.notch.angle_deg",
+                    format!(
+                        "crack_path.notch.angle_deg = {} points out of the domain from the mouth at ({}, {})",
+                        n.angle_deg, n.x, n.y
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The notch as a polyline: [tip, centre, tip] for a centre notch
+    /// (a vertex at the centre), [mouth, tip] for an edge notch.
+    pub fn notch_points(&self) -> Vec<[f64; 2]> {
+        let n = &self.notch;
+        let (s, c) = n.angle_deg.to_radians().sin_cos();
+        match n.at {
+            NotchAnchor::Centre => {
+                let a = 0.5 * n.length;
+                vec![
+                    [n.x - a * c, n.y - a * s],
+                    [n.x, n.y],
+                    [n.x + a * c, n.y + a * s],
+                ]
+            }
+            NotchAnchor::Mouth => {
+                // The mouth snapped onto its edge, so that the mesher sees it on the boundary.
+                let (w, h) = (self.width, self.height);
+                let tol = 1e-9 * w.max(h);
+                let snap = |v: f64, hi: f64| {
+                    if v.abs() <= tol {
+                        0.0
+                    } else if (v - hi).abs() <= tol {
+                        hi
+                    } else {
+                        v
+                    }
+                };
+                let m = [snap(n.x, w), snap(n.y, h)];
+                vec![m, [m[0] + n.length * c, m[1] + n.length * s]]
+            }
+        }
+    }
+
+    /// Number of crack tips (rupturable elements): 2 for a centre notch, 1 for an edge notch.
+    pub fn tips(&self) -> usize {
+        match self.notch.at {
+            NotchAnchor::Centre => 2,
+            NotchAnchor::Mouth => 1,
+        }
+    }
+
+    /// The far-field stress (σ_xx, σ_yy, σ_xy) per unit load from σ_H, σ_h and the angle:
+    /// σ = σ_H e eᵀ + σ_h n nᵀ, e = (cos α, sin α), n = (−sin α, cos α).
+    pub fn far_field(&self) -> [f64; 3] {
+        let (s, c) = self.sigma_major_angle_deg.to_radians().sin_cos();
+        let (a, b) = (self.sigma_major, self.sigma_minor);
+        [
+            a * c * c + b * s * s,
+            a * s * s + b * c * c,
+            (a - b) * s * c,
+        ]
+    }
+
+    /// The skeleton: G = E/(2(1 + ν)).
+    pub fn material(&self) -> Material {
+        Material {
+            shear: self.youngs_modulus / (2.0 * (1.0 + self.poisson)),
+            nu: self.poisson,
+        }
+    }
+
+    /// The model's setup.
+    pub fn setup(&self) -> CrackPathSetup {
+        CrackPathSetup {
+            domain: CrackedDomain {
+                width: self.width,
+                height: self.height,
+                crack: self.notch_points(),
+            },
+            far_field_per_load: self.far_field(),
+            material: self.material(),
+            sizing: MeshSizing {
+                h_tip: self.mesh.h_tip,
+                h_crack: self.mesh.h_crack,
+                h_far: self.mesh.h_far,
+                grading: self.mesh.grading,
+                min_angle_deg: self.mesh.min_angle_deg,
+            },
+            rule: TipRule {
+                ring_radius: self.ring_radius,
+                samples: self.ring_samples,
+                tensile_strength: self.tensile_strength,
+            },
+            delta_s: self.delta_s,
+            max_advances: self.max_advances,
+        }
+    }
+
+    /// Elements of one mesh, estimated from the size field: the area
+    /// integral of 1/A(h(x)) (A(h) = √3/4 h², the mesher's area bound) over
+    /// the far field, a disc around each tip and a band along the crack
+    /// (the crack's length after `max_advances` advances), each taken alone,
+    /// so the sum is an overestimate by at most the overlaps.
+    pub fn element_estimate(&self) -> f64 {
+        let m = &self.mesh;
+        let area = |h: f64| 0.25 * 3f64.sqrt() * h * h;
+        let g = m.grading;
+        // ∫₀^R 2π r dr / A(h0 + g r) and ∫₀^R 2 dr / A(h0 + g r), R where h reaches h_far.
+        let disc = |h0: f64| {
+            let r = ((m.h_far - h0) / g).max(0.0);
+            let k = 4.0 / 3f64.sqrt();
+            // ∫ r/(h0 + g r)² dr = [ln(h0 + g r)/g² + h0/(g²(h0 + g r))]
+            let f = |r: f64| (h0 + g * r).ln() / (g * g) + h0 / (g * g * (h0 + g * r));
+            2.0 * std::f64::consts::PI * k * (f(r) - f(0.0))
+        };
+        let band = |h0: f64| {
+            let r = ((m.h_far - h0) / g).max(0.0);
+            let k = 4.0 / 3f64.sqrt();
+            2.0 * k * (1.0 / h0 - 1.0 / (h0 + g * r)) / g
+        };
+        let crack = self.notch.length + f64::from(self.max_advances) * self.delta_s;
+        let far = self.width * self.height / area(m.h_far);
+        far + self.tips() as f64 * disc(m.h_tip) + crack * band(m.h_crack)
+    }
+}
+
+/// Largest element estimate a scenario may give.
+pub const MAX_ELEMENT_ESTIMATE: f64 = 2.0e6;

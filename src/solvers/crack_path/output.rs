@@ -1,0 +1,171 @@
+//! The crack-path model's output: what a run directory gets from it.
+//!
+//! * `crack_path.csv` ([`super::model::PATH_COLUMNS`]): one row per advance.
+//! * [`CrackPath::snapshot`]: the current mesh as quadratic triangles
+//!   (`VTK_QUADRATIC_TRIANGLE` = 22, the element's own node order: three
+//!   corners counter-clockwise, then the mid-sides of edges 0–1, 1–2, 2–0;
+//!   both copies of a crack-face node are points), with point data `u_m`
+//!   (displacement), `sigma1_Pa` (the largest principal stress of the
+//!   recovered nodal stress) and `sigma_xx_Pa`, `sigma_yy_Pa`, `sigma_xy_Pa`,
+//!   all at the current load (the unit-load fields times the load: the
+//!   problem is linear).
+//! * [`CrackPath::crack_snapshot`]: the crack as a separate block, its mesh
+//!   edges as quadratic edges (`VTK_QUADRATIC_EDGE` = 21: the ends, then the
+//!   mid-side node) on the plus face, point data `opening_m` (u⁺ − u⁻ along
+//!   the polyline's left normal), cell data `segment` (the polyline segment:
+//!   0 … for the notch, then one per advance).
+//! * With `fields = "every-remesh"` the stations are the states after every
+//!   remesh ([`crate::output::ModelOutput::tick_stations`]); the `.pvd`
+//!   timestep of a station is the number of advances made before it (all
+//!   advances of a tick share the tick's time). With `fields = "end"` the run
+//!   writes the end state only.
+//! * Each station's map `maps/sigma1_NNN.png`: σ₁ on the mesh, the crack
+//!   drawn over it in white; the colour scale runs from −f_t to f_t (σ₁ is
+//!   singular at a tip, so the scale is saturated there by design).
+
+use super::model::{CrackPath, PATH_COLUMNS};
+use crate::output::fields::FieldSnapshot;
+use crate::output::{FieldMap, ModelOutput, SeriesTable};
+use crate::solvers::cohesive::continuum::principal;
+
+impl CrackPath {
+    /// The current mesh with u and the stresses at the current load.
+    pub fn snapshot(&self) -> FieldSnapshot {
+        let time = self.path().len() as f64;
+        let Some(sol) = &self.solved else {
+            return FieldSnapshot {
+                time,
+                ..FieldSnapshot::default()
+            };
+        };
+        let l = self.load;
+        let stress: Vec<[f64; 3]> = sol.stress.iter().map(|s| s.map(|v| l * v)).collect();
+        let component = |k: usize| stress.iter().map(|s| s[k]).collect::<Vec<f64>>();
+        FieldSnapshot {
+            time,
+            points: sol.mesh.nodes.clone(),
+            quadratic_triangles: sol.mesh.elements.clone(),
+            point_scalars: vec![
+                (
+                    "sigma1_Pa".into(),
+                    stress.iter().map(|s| principal(*s).0).collect(),
+                ),
+                ("sigma_xx_Pa".into(), component(0)),
+                ("sigma_yy_Pa".into(), component(1)),
+                ("sigma_xy_Pa".into(), component(2)),
+            ],
+            point_vectors: vec![(
+                "u_m".into(),
+                sol.u.iter().map(|u| [l * u[0], l * u[1]]).collect(),
+            )],
+            ..FieldSnapshot::default()
+        }
+    }
+
+    /// The crack's mesh edges with the opening at the current load.
+    pub fn crack_snapshot(&self) -> FieldSnapshot {
+        let time = self.path().len() as f64;
+        let Some(sol) = &self.solved else {
+            return FieldSnapshot {
+                time,
+                ..FieldSnapshot::default()
+            };
+        };
+        let m = &sol.mesh;
+        let mut points = Vec::with_capacity(3 * m.crack_edges.len());
+        let mut opening = Vec::with_capacity(3 * m.crack_edges.len());
+        let mut edges = Vec::with_capacity(m.crack_edges.len());
+        let mut segment = Vec::with_capacity(m.crack_edges.len());
+        for e in &m.crack_edges {
+            let (a, b) = (m.nodes[e.plus[0]], m.nodes[e.plus[2]]);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let n = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+            let first = points.len();
+            // VTK order: the two ends, then the mid-side node.
+            for k in [0, 2, 1] {
+                let (p, q) = (sol.u[e.plus[k]], sol.u[e.minus[k]]);
+                points.push(m.nodes[e.plus[k]]);
+                opening.push(self.load * ((p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1]));
+            }
+            edges.push([first, first + 1, first + 2]);
+            segment.push(e.segment as f64);
+        }
+        FieldSnapshot {
+            time,
+            points,
+            quadratic_edges: edges,
+            point_scalars: vec![("opening_m".into(), opening)],
+            cell_scalars: vec![("segment".into(), segment)],
+            ..FieldSnapshot::default()
+        }
+    }
+}
+
+impl ModelOutput for CrackPath {
+    fn series_name(&self) -> Option<&'static str> {
+        Some("crack_path")
+    }
+
+    fn series_with_tick_and_load(&self) -> bool {
+        false
+    }
+
+    /// `crack_path.csv`: one row per advance ([`PATH_COLUMNS`]).
+    fn series_table(&self) -> Option<SeriesTable> {
+        Some(SeriesTable {
+            columns: PATH_COLUMNS.map(String::from).to_vec(),
+            rows: self.path_rows(),
+        })
+    }
+
+    fn field_snapshot(&self) -> Option<FieldSnapshot> {
+        Some(self.snapshot())
+    }
+
+    fn crack_snapshot(&self) -> Option<FieldSnapshot> {
+        Some(CrackPath::crack_snapshot(self))
+    }
+
+    fn tick_stations(&self) -> Option<&[(FieldSnapshot, FieldSnapshot)]> {
+        self.keep_tick_snapshots
+            .then_some(self.tick_snapshots.as_slice())
+    }
+
+    /// σ₁ from −f_t to f_t with the crack drawn over it.
+    fn field_maps(&self, snapshot: &FieldSnapshot, crack: Option<&FieldSnapshot>) -> Vec<FieldMap> {
+        let Some((_, sigma1)) = snapshot
+            .point_scalars
+            .iter()
+            .find(|(n, _)| n == "sigma1_Pa")
+        else {
+            return Vec::new();
+        };
+        let overlay = crack
+            .map(|c| {
+                c.quadratic_edges
+                    .iter()
+                    .map(|e| vec![c.points[e[0]], c.points[e[2]], c.points[e[1]]])
+                    .collect()
+            })
+            .unwrap_or_default();
+        let f_t = self.setup.rule.tensile_strength;
+        vec![FieldMap {
+            stem: "sigma1".into(),
+            values: sigma1.clone(),
+            overlay,
+            lo: -f_t,
+            hi: f_t,
+            title: format!(
+                "largest principal stress, {} advances, load {:.4}",
+                snapshot.time, self.load
+            ),
+            label: "σ₁ (Pa)".into(),
+            length_unit: "m".into(),
+        }]
+    }
+
+    /// The current tip positions (m), by tip id.
+    fn element_positions(&self) -> Option<Vec<[f64; 2]>> {
+        Some((0..self.tip_count()).map(|k| self.tip_point(k)).collect())
+    }
+}

@@ -1,0 +1,255 @@
+//! The crack-path solver as a user runs it (issue 23): the `[crack_path]`
+//! section and its errors, the built-in `crack_path_kink` through the
+//! kernel (Erdogan & Sih's kink, `crack_path.csv`), deterministic logs,
+//! replay and `--verify`, and an edge notch (one tip).
+
+#[path = "common/binary.rs"]
+mod binary;
+mod common;
+use binary::{Scratch, rupture, text};
+
+use rupture::replay;
+
+/// Erdogan & Sih's kink for a crack at β to the load: K_II/K_I = cot β,
+/// θ = 2 arctan[(1 − √(1 + 8 (K_II/K_I)²)) / (4 K_II/K_I)] (degrees).
+fn erdogan_sih_deg(beta_deg: f64) -> f64 {
+    let r = 1.0 / beta_deg.to_radians().tan();
+    (2.0 * ((1.0 - (1.0 + 8.0 * r * r).sqrt()) / (4.0 * r)).atan()).to_degrees()
+}
+
+/// The rows of `crack_path.csv` as numbers, after checking its header.
+fn path_rows(csv: &str) -> Vec<Vec<f64>> {
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("advance,step,time,load,tip,x,y,kink_deg"),
+        "{csv}"
+    );
+    lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+/// The built-in, twice into run directories: byte-identical logs; the log
+/// replays to its final digest and `verify` re-runs it identically (also
+/// through the CLI); the event sequence is pinned by a reviewed snapshot;
+/// `crack_path.csv` has one row per rupture event, at the load of its tick,
+/// the advances alternate between the two tips, each first kink lies within
+/// 3° of Erdogan & Sih's −53.13° (r_c = 0.05a, docs/validation-crack-path.md:
+/// −51.3° and −52.0°), and each new tip lies Δs = 0.2 m from the one before.
+#[test]
+fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
+    let scenario = || common::builtin_with("crack_path_kink", &[]);
+    let (summary, log, dir) = common::run_logged(scenario(), "crack-path-a");
+    assert_eq!(summary.status, "completed");
+    let (_, _, dir_b) = common::run_logged(scenario(), "crack-path-b");
+    let a = std::fs::read(dir.join("events.rlog")).unwrap();
+    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
+    assert!(a == b, "byte-identical logs");
+
+    assert_eq!(
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
+        replay::Verdict::Identical
+    );
+    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("identical:"), "{}", text(&o));
+
+    let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
+    let rows = path_rows(&std::fs::read_to_string(dir.join("crack_path.csv")).unwrap());
+    assert_eq!(rows.len(), events.len());
+    assert!(rows.len() >= 4);
+    let es = erdogan_sih_deg(45.0);
+    for tip in [0.0, 1.0] {
+        let mine: Vec<&Vec<f64>> = rows.iter().filter(|r| r[4] == tip).collect();
+        assert!(mine.len() >= 2, "tip {tip}");
+        assert!(
+            (mine[0][7] - es).abs() < 3.0,
+            "tip {tip}: first kink {} vs {es}",
+            mine[0][7]
+        );
+        for w in mine.windows(2) {
+            let d = (w[1][5] - w[0][5]).hypot(w[1][6] - w[0][6]);
+            assert!((d - 0.2).abs() < 1e-12, "advance length {d}");
+            assert!(w[1][7].abs() < 5.0, "straight after the kink: {}", w[1][7]);
+        }
+    }
+    for (r, e) in rows.iter().zip(&events) {
+        let tick = &log.ticks[r[1] as usize - 1];
+        assert_eq!(r[3], tick.load);
+        assert_eq!(r[4], e.element as f64);
+    }
+    let lines: Vec<String> = log
+        .ticks
+        .iter()
+        .flat_map(|t| {
+            t.events.iter().map(move |e| {
+                format!(
+                    "tick {} load {:.6} it {} tip {} sigma1/f_t {:.4} advances {}",
+                    t.tick,
+                    t.load,
+                    e.iteration,
+                    e.element,
+                    e.stress / e.threshold,
+                    e.damage_after
+                )
+            })
+        })
+        .collect();
+    common::assert_snapshot("crack_path_kink_events", &lines);
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&dir_b);
+}
+
+/// An edge notch from the left edge (mouth on x = 0, at 30° into the
+/// domain) is one tip: one rupturable element, one tip column pair, a path
+/// that starts at the notch's tip and keeps its mouth on the edge.
+#[test]
+fn an_edge_notch_has_one_tip_and_runs() {
+    let s = common::builtin_with(
+        "crack_path_kink",
+        &[
+            "crack_path.notch={ at = \"mouth\", x = 0.0, y = 4.0, length = 1.0, angle_deg = 30.0 }",
+            "crack_path.max_advances=2",
+            "crack_path.fields=\"end\"",
+        ],
+    );
+    let mut sim = rupture::simulation::Simulation::new(s).unwrap();
+    assert_eq!(rupture::kernel::Handler::element_count(&*sim.handler), 1);
+    assert_eq!(
+        rupture::kernel::Handler::observable_names(&*sim.handler),
+        ["crack_length", "advances", "tip0_x", "tip0_y"]
+    );
+    let mut ticks = Vec::new();
+    sim.run(&mut ticks).unwrap();
+    let events: Vec<_> = ticks.iter().flat_map(|t| &t.events).collect();
+    assert_eq!(events.len(), 2, "two advances of the one tip");
+    assert!(events.iter().all(|e| e.element == 0));
+    let obs = rupture::kernel::Handler::observables(&*sim.handler);
+    assert!((obs[0] - 1.4).abs() < 1e-12, "length {}", obs[0]);
+    // The tip went on from (cos 30°, 4 + sin 30°), away from the mouth.
+    assert!(obs[2] > 30f64.to_radians().cos(), "{obs:?}");
+}
+
+/// A scenario file from the built-in with `from` replaced by `to`.
+fn variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_kink").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// `rupture validate` and `rupture run` refuse a bad `[crack_path]` with
+/// status 2 before writing anything; the message names the file and the key
+/// and says what would be valid.
+fn refused(tag: &str, body: &str, wants: &[&str]) {
+    let dir = Scratch::new("crack-path", tag);
+    let file = dir.join(format!("{tag}.toml"));
+    std::fs::write(&file, body).unwrap();
+    let o = rupture(&["validate", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let m = text(&o);
+    assert!(m.contains(file.to_str().unwrap()), "names the file: {m}");
+    for w in wants {
+        assert!(m.contains(w), "{tag}: wants {w:?} in {m}");
+    }
+    let out = dir.join("out");
+    let o = rupture(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(!out.exists(), "nothing written for a bad scenario");
+}
+
+#[test]
+fn bad_crack_path_values_are_refused_naming_the_key() {
+    refused(
+        "unknown",
+        &variant("delta_s = 0.2   ", "delta_s = 0.2\ndelta = 1.0   "),
+        &["unknown field `delta`", "`delta_s`", "line"],
+    );
+    refused(
+        "outside",
+        &variant(
+            "x = 4.0, y = 4.0, length = 2.0",
+            "x = 7.5, y = 4.0, length = 2.0",
+        ),
+        &[
+            "crack_path.notch",
+            "inside the 8 × 8 rectangle",
+            "2·ring_radius = 0.1",
+        ],
+    );
+    refused(
+        "mouth",
+        &variant("at = \"centre\", x = 4.0", "at = \"mouth\", x = 4.0"),
+        &["crack_path.notch.x", "on an edge", "notch.at = \"centre\""],
+    );
+    refused(
+        "mouth-out",
+        &variant(
+            "at = \"centre\", x = 4.0, y = 4.0, length = 2.0, angle_deg = 45.0",
+            "at = \"mouth\", x = 0.0, y = 4.0, length = 2.0, angle_deg = 180.0",
+        ),
+        &["crack_path.notch", "2·ring_radius"],
+    );
+    refused(
+        "anchor",
+        &variant("at = \"centre\"", "at = \"middle\""),
+        &["unknown variant `middle`", "centre", "mouth"],
+    );
+    refused(
+        "ring",
+        &variant("h_tip = 0.00625", "h_tip = 0.02"),
+        &["crack_path.mesh.h_tip", "ring_radius/2 = 0.025"],
+    );
+    refused(
+        "order",
+        &variant("h_crack = 0.05", "h_crack = 0.005"),
+        &["crack_path.mesh", "h_tip ≤ h_crack ≤ h_far"],
+    );
+    refused(
+        "angle",
+        &variant("min_angle_deg = 25.0", "min_angle_deg = 35.0"),
+        &["crack_path.mesh.min_angle_deg", "(0, 30]"],
+    );
+    refused(
+        "poisson",
+        &variant("poisson = 0.25", "poisson = 0.5"),
+        &["crack_path.poisson", "(−1, 0.5)"],
+    );
+    refused(
+        "modulus",
+        &variant("youngs_modulus = 1.0e10", "youngs_modulus = -1.0"),
+        &["crack_path.youngs_modulus", "> 0"],
+    );
+    refused(
+        "unit",
+        &variant("delta_s = 0.2   ", "delta_s = \"0.2 s\"   "),
+        &["delta_s", "length"],
+    );
+    refused(
+        "advances",
+        &variant("max_advances = 4", "max_advances = 0"),
+        &["crack_path.max_advances", "[1, 100000]"],
+    );
+    refused(
+        "compressive",
+        &variant("sigma_H = 1.0e6", "sigma_H = -1.0e6"),
+        &["crack_path.sigma_H", "tension positive"],
+    );
+    refused(
+        "fields",
+        &variant("delta_s = 0.2   ", "delta_s = 0.2\nfields = \"all\"   "),
+        &["unknown variant `all`", "every-remesh", "end"],
+    );
+}
