@@ -834,6 +834,84 @@ mod tests {
         assert_ne!(mouth.plus[0], mouth.minus[0], "the mouth has two nodes");
     }
 
+    /// An edge notch from the bottom edge, kinked once: the mesh covers the
+    /// rectangle, every crack vertex but the tip is duplicated up to the
+    /// boundary (the mouth included), the two mouth copies each close one
+    /// side's boundary edge, the faces are chains of constraint edges, and
+    /// the same input gives the same mesh.
+    #[test]
+    fn an_edge_notch_is_cut_up_to_the_boundary() {
+        let d = CrackedDomain {
+            width: 4.0,
+            height: 3.0,
+            crack: vec![[1.5, 0.0], [1.7, 0.8], [2.2, 1.3]],
+        };
+        assert_eq!(d.tip_vertices(), [2]);
+        let m = generate(&d, &sizing()).unwrap();
+        assert_eq!(m, generate(&d, &sizing()).unwrap(), "deterministic");
+        let total: f64 = (0..m.elements.len()).map(|e| m.triangle(e).area).sum();
+        assert!((total - 12.0).abs() < 1e-10 * 12.0, "area {total}");
+        assert_eq!(m.tips.len(), 1);
+        assert_eq!(m.tips[0].point, [2.2, 1.3]);
+        let (first, last) = (m.crack_edges[0], m.crack_edges[m.crack_edges.len() - 1]);
+        assert_eq!(m.nodes[first.plus[0]], [1.5, 0.0]);
+        assert_ne!(first.plus[0], first.minus[0], "the mouth has two nodes");
+        assert_eq!(last.plus[2], last.minus[2], "the tip has one");
+        assert_eq!(last.plus[2], m.tips[0].node);
+        for w in m.crack_edges.windows(2) {
+            assert_ne!(w[0].plus[2], w[0].minus[2], "face nodes duplicated");
+            assert_eq!(w[0].plus[2], w[1].plus[0]);
+            assert_eq!(w[0].minus[2], w[1].minus[0]);
+        }
+        // The bottom edge's boundary edges at the mouth: one ends at one copy,
+        // the next starts at the other; the perimeter is covered once.
+        let touching = |n: usize| -> Vec<&BoundaryEdge> {
+            m.boundary_edges
+                .iter()
+                .filter(|b| b.nodes[0] == n || b.nodes[2] == n)
+                .collect()
+        };
+        let (plus, minus) = (touching(first.plus[0]), touching(first.minus[0]));
+        assert_eq!(
+            (plus.len(), minus.len()),
+            (1, 1),
+            "one boundary edge per copy"
+        );
+        let at_mouth = [plus[0], minus[0]];
+        assert!(at_mouth.iter().all(|b| b.side == Side::Bottom));
+        let perimeter: f64 = m
+            .boundary_edges
+            .iter()
+            .map(|b| {
+                let (p, q) = (m.nodes[b.nodes[0]], m.nodes[b.nodes[2]]);
+                ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt()
+            })
+            .sum();
+        assert!((perimeter - 14.0).abs() < 1e-10);
+        // The segments are chains of mesh edges covering their length.
+        for (seg, s) in d.crack.windows(2).enumerate() {
+            let len = ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt();
+            let covered: f64 = m
+                .crack_edges
+                .iter()
+                .filter(|e| e.segment == seg)
+                .map(|e| {
+                    let (p, q) = (m.nodes[e.plus[0]], m.nodes[e.plus[2]]);
+                    ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt()
+                })
+                .sum();
+            assert!((covered - len).abs() < 1e-12, "segment {seg}");
+        }
+        // A crack inside has two tips, a crack from edge to edge none.
+        assert_eq!(centre_crack(30.0).tip_vertices(), [0, 3 - 1]);
+        let through = CrackedDomain {
+            width: 2.0,
+            height: 1.0,
+            crack: vec![[0.0, 0.5], [2.0, 0.5]],
+        };
+        assert!(through.tip_vertices().is_empty());
+    }
+
     #[test]
     fn bad_input_is_refused() {
         let mut d = centre_crack(30.0);

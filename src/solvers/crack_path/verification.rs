@@ -1,6 +1,6 @@
 //! Checks of the crack-path thin path against closed forms
-//! (docs/validation-crack-path.md): Sneddon's opening of a Griffith crack
-//! and Erdogan & Sih's kink angle.
+//! (docs/validation-crack-path.md): Sneddon's opening of a Griffith crack,
+//! Erdogan & Sih's kink angle and the edge crack's K_I.
 
 use super::elastic::{Elastic, Loading, Material};
 use super::tip::{self, TipRule};
@@ -274,5 +274,145 @@ fn kink_table() {
                 end - es
             );
         }
+    }
+}
+
+/// An edge crack of length a = 1 from the left edge at mid-height of a
+/// W × W plate under remote σ_yy = 1 on the top and bottom edges: the
+/// mesh (mouth on the edge, one tip) and the solution.
+fn edge_crack(width: f64, h_tip: f64) -> (TriMesh, Vec<([f64; 2], f64)>) {
+    let c = 0.5 * width;
+    let domain = CrackedDomain {
+        width,
+        height: width,
+        crack: vec![[0.0, c], [1.0, c]],
+    };
+    let sizing = MeshSizing {
+        h_tip,
+        h_crack: 2.5 * h_tip,
+        h_far: 0.1 * width,
+        grading: 0.2,
+        min_angle_deg: 25.0,
+    };
+    let mesh = generate(&domain, &sizing).unwrap();
+    let sol = Elastic::solve(
+        &mesh,
+        MATERIAL,
+        &Loading {
+            far_field: [0.0, 1.0, 0.0],
+            crack_pressure: 0.0,
+        },
+    )
+    .unwrap();
+    let profile = sol.opening_profile();
+    (mesh, profile)
+}
+
+/// K_I of an edge crack from its opening near the tip, by displacement
+/// extrapolation: the near-tip opening is w(r) = (8 K/E′) √(r/2π) (1 + O(r/a)),
+/// so K(r) = E′ w √(2π/r) / 8 is fitted by K₀ + K₁ r (least squares) over
+/// the crack's nodes at r ∈ [r_lo, r_hi] from the tip, and K₀ returned.
+fn k_from_opening(profile: &[([f64; 2], f64)], tip: [f64; 2], r_lo: f64, r_hi: f64) -> f64 {
+    let e_prime = MATERIAL.plane_strain_modulus();
+    let pts: Vec<(f64, f64)> = profile
+        .iter()
+        .map(|(p, w)| ((p[0] - tip[0]).hypot(p[1] - tip[1]), *w))
+        .filter(|&(r, _)| r >= r_lo && r <= r_hi)
+        .map(|(r, w)| {
+            (
+                r,
+                e_prime * w * (2.0 * std::f64::consts::PI / r).sqrt() / 8.0,
+            )
+        })
+        .collect();
+    let n = pts.len() as f64;
+    let (sr, sk) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mr, mk) = (sr / n, sk / n);
+    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |a, p| {
+        (a.0 + (p.0 - mr) * (p.1 - mk), a.1 + (p.0 - mr).powi(2))
+    });
+    mk - sxy / sxx * mr
+}
+
+/// The edge crack in a semi-infinite plate: K_I = 1.1215 σ √(πa).
+const EDGE_CRACK_FACTOR: f64 = 1.1215;
+
+/// Tada's factor F(α) of an edge crack in a plate of width W under remote
+/// tension, K_I = F σ √(πa), α = a/W (accurate to 0.5 % for any α; Tada,
+/// Paris & Irwin, The Stress Analysis of Cracks Handbook):
+/// F = √(2/(πα) tan(πα/2)) [0.752 + 2.02 α + 0.37 (1 − sin(πα/2))³] / cos(πα/2).
+fn tada_edge_factor(alpha: f64) -> f64 {
+    let b = 0.5 * std::f64::consts::PI * alpha;
+    (b.tan() / b).sqrt() * (0.752 + 2.02 * alpha + 0.37 * (1.0 - b.sin()).powi(3)) / b.cos()
+}
+
+/// An edge notch (mouth on the boundary, one tip) in an 80a × 80a plate:
+/// the mesh covers the plate, the crack's faces are duplicated up to the
+/// boundary (two mouth nodes, one tip node), and K_I from the opening near
+/// the tip is the edge crack's: 1.1215 σ √(πa) in a semi-infinite plate,
+/// times F(a/W)/F(0) = 1.0042 at a/W = 1/80 (Tada; 1.0092 at 1/40, and the
+/// W = 40a row of `edge_crack_table` is 0.66 % above the W = 80a one,
+/// which confirms the width correction).
+///
+/// Tolerance 2 % at h_tip = 0.01a: the discretization error of K from the
+/// opening, fitted over r ∈ [0.05a, 0.25a] beyond the √h-polluted tip
+/// elements, is −3.4, −1.5, −1.1, −0.7 % at h_tip = 0.04, 0.02, 0.01,
+/// 0.005a (`edge_crack_table`: converging, ratio 0.45–0.7 per halving),
+/// plus the 0.5 % of Tada's formula; the error must also shrink from
+/// h_tip = 0.02a to 0.01a.
+#[test]
+fn edge_crack_opening_gives_the_edge_crack_k() {
+    let (mesh, profile) = edge_crack(80.0, 0.01);
+    let area: f64 = (0..mesh.elements.len())
+        .map(|e| mesh.triangle(e).area)
+        .sum();
+    assert!((area - 6400.0).abs() < 1e-9 * 6400.0);
+    assert_eq!(mesh.tips.len(), 1);
+    let mouth = mesh.crack_edges[0];
+    assert_ne!(mouth.plus[0], mouth.minus[0], "two mouth nodes");
+    assert_eq!(mesh.nodes[mouth.plus[0]], [0.0, 40.0]);
+    let last = mesh.crack_edges[mesh.crack_edges.len() - 1];
+    assert_eq!(last.plus[2], last.minus[2], "one tip node");
+    assert!(
+        profile[0].1 > 0.0 && profile[0].0 == [0.0, 40.0],
+        "the mouth opens"
+    );
+    let exact = tada_edge_factor(1.0 / 80.0) * std::f64::consts::PI.sqrt();
+    assert!((tada_edge_factor(1e-9) / EDGE_CRACK_FACTOR - 1.0).abs() < 1e-3);
+    let err = |k: f64| k / exact - 1.0;
+    let fine = err(k_from_opening(&profile, [1.0, 40.0], 0.05, 0.25));
+    assert!(fine.abs() < 0.02, "K error {:+.2} %", 100.0 * fine);
+    let (_, coarse) = edge_crack(80.0, 0.02);
+    let coarse = err(k_from_opening(&coarse, [1.0, 40.0], 0.05, 0.25));
+    assert!(fine.abs() < coarse.abs(), "converges: {coarse} then {fine}");
+}
+
+/// K from the opening of the edge crack at four tip sizes and two fit
+/// windows, against Tada's finite-width value (`--ignored --nocapture`;
+/// docs/validation-crack-path.md).
+#[test]
+#[ignore = "prints the edge-crack table of docs/validation-crack-path.md"]
+fn edge_crack_table() {
+    println!(
+        "| W/a | h_tip/a | elements | K error, fit over r ∈ [0.05a, 0.25a] | fit over r ∈ [0.02a, 0.1a] |"
+    );
+    println!("|---|---|---|---|---|");
+    for (w, h) in [
+        (80.0, 0.04),
+        (80.0, 0.02),
+        (80.0, 0.01),
+        (80.0, 0.005),
+        (40.0, 0.01),
+    ] {
+        let exact = tada_edge_factor(1.0 / w) * std::f64::consts::PI.sqrt();
+        let (mesh, profile) = edge_crack(w, h);
+        let k1 = k_from_opening(&profile, [1.0, 0.5 * w], 0.05, 0.25);
+        let k2 = k_from_opening(&profile, [1.0, 0.5 * w], 0.02, 0.1);
+        println!(
+            "| {w} | {h} | {} | {:+.2} % | {:+.2} % |",
+            mesh.elements.len(),
+            100.0 * (k1 / exact - 1.0),
+            100.0 * (k2 / exact - 1.0)
+        );
     }
 }
