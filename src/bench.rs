@@ -5,6 +5,17 @@
 //! kernel ([`crate::solvers::fiber_bundle::records`]), in CPU time, with the
 //! peak resident memory per fiber of each.
 //!
+//! `bench crack-path` times the three parts of one step of the crack-path
+//! solver on the initial notch of a crack-path scenario (`crack_path_kink`
+//! with `--set` overrides): the remesh ([`generate`]: constrained Delaunay
+//! triangulation, refinement, P2 numbering), the elastic solve (assembly,
+//! LDLᵀ factorization, solve: [`Elastic::solve`]) and the tip rule (stress
+//! recovery and the ring fit at every tip), each the best CPU time of
+//! `--repeat` calls.
+//!
+//! [`generate`]: crate::numerics::tri::mesh::generate
+//! [`Elastic::solve`]: crate::solvers::crack_path::elastic::Elastic::solve
+//!
 //! `bench lattice` runs the same flux-driven lattice cascade twice, with the
 //! incremental (low-rank) solver and with a refactorization after every
 //! rupture iteration, and times one triangular solve on the same factor
@@ -59,6 +70,15 @@ pub enum BenchError {
     /// Arguments or a scenario this benchmark does not measure.
     #[error("{0}")]
     Usage(&'static str),
+    /// The crack-path mesh could not be made.
+    #[error(transparent)]
+    Mesh(#[from] crate::numerics::tri::mesh::MeshError),
+    /// The crack-path elastic problem could not be solved.
+    #[error(transparent)]
+    Elastic(#[from] crate::solvers::crack_path::elastic::ElasticError),
+    /// The tip rule could not be evaluated.
+    #[error(transparent)]
+    Tip(#[from] crate::solvers::crack_path::tip::TipError),
 }
 
 impl BenchError {
@@ -743,5 +763,128 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
         run_peak_bytes_per_fiber: run_peak,
         peak_reset,
         log_bytes,
+    })
+}
+
+/// Result of `rupture bench crack-path`.
+#[derive(Debug, Clone, Serialize)]
+pub struct CrackPathBench {
+    /// The scenario.
+    pub scenario: String,
+    /// Elements of the mesh.
+    pub elements: usize,
+    /// Nodes (P2, crack-face copies included).
+    pub nodes: usize,
+    /// Unknowns of the elastic system (2 per node).
+    pub unknowns: usize,
+    /// Calls of each part; every time is the best of them.
+    pub repeat: u32,
+    /// CPU ms of one remesh: triangulation, refinement, P2 numbering.
+    pub remesh_cpu_ms: Option<f64>,
+    /// CPU ms of one elastic solve: assembly, factorization, solve.
+    pub solve_cpu_ms: Option<f64>,
+    /// CPU ms of the tip rule at every tip (stress recovery, ring fit).
+    pub tip_rule_cpu_ms: Option<f64>,
+    /// remesh_cpu_ms / solve_cpu_ms.
+    pub remesh_per_solve: Option<f64>,
+    /// Wall ms of the same three parts (best of `repeat`).
+    pub wall_ms: [f64; 3],
+}
+
+impl std::fmt::Display for CrackPathBench {
+    /// What `rupture bench crack-path` prints before its JSON line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ms = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.1} ms"));
+        writeln!(
+            f,
+            "crack path ({}): {} elements, {} nodes, {} unknowns; best of {}",
+            self.scenario, self.elements, self.nodes, self.unknowns, self.repeat
+        )?;
+        writeln!(
+            f,
+            "CPU time: remesh {}, elastic solve (assembly, factorization, solve) {}, tip rule {}; remesh/solve {}",
+            ms(self.remesh_cpu_ms),
+            ms(self.solve_cpu_ms),
+            ms(self.tip_rule_cpu_ms),
+            self.remesh_per_solve
+                .map_or("—".to_string(), |r| format!("{r:.2}"))
+        )?;
+        write!(
+            f,
+            "wall time: remesh {:.1} ms, solve {:.1} ms, tip rule {:.1} ms",
+            self.wall_ms[0], self.wall_ms[1], self.wall_ms[2]
+        )
+    }
+}
+
+/// Time the remesh, the elastic solve and the tip rule of the crack-path
+/// scenario `name` (with `sets`) on its initial notch, `repeat` times each.
+pub fn bench_crack_path(
+    name: &str,
+    sets: &[String],
+    repeat: u32,
+) -> Result<CrackPathBench, BenchError> {
+    use crate::numerics::tri::mesh::generate;
+    use crate::solvers::crack_path::elastic::{Elastic, Loading};
+    use crate::solvers::crack_path::tip;
+
+    let s = Scenario::load(name, sets)?;
+    let config = s
+        .solver
+        .crack_path()
+        .ok_or(BenchError::Usage(
+            "bench crack-path needs a crack-path scenario",
+        ))?
+        .clone();
+    let setup = config.setup();
+    let loading = Loading {
+        far_field: setup.far_field_per_load,
+        crack_pressure: 0.0,
+    };
+    let repeat = repeat.max(1);
+    let mut best = [(f64::INFINITY, f64::INFINITY); 3];
+    let mut keep = |k: usize, cpu: Option<f64>, wall: f64| {
+        best[k].0 = best[k].0.min(cpu.unwrap_or(f64::NAN));
+        best[k].1 = best[k].1.min(wall);
+    };
+    let (mut elements, mut nodes) = (0, 0);
+    for _ in 0..repeat {
+        let (cpu0, start) = (process_cpu_ns(), Instant::now());
+        let mesh = generate(&setup.domain, &setup.sizing)?;
+        keep(
+            0,
+            cpu_ms(cpu0, process_cpu_ns()),
+            start.elapsed().as_secs_f64() * 1e3,
+        );
+        (elements, nodes) = (mesh.elements.len(), mesh.nodes.len());
+        let (cpu0, start) = (process_cpu_ns(), Instant::now());
+        let sol = Elastic::solve(&mesh, setup.material, &loading)?;
+        keep(
+            1,
+            cpu_ms(cpu0, process_cpu_ns()),
+            start.elapsed().as_secs_f64() * 1e3,
+        );
+        let (cpu0, start) = (process_cpu_ns(), Instant::now());
+        for t in &mesh.tips {
+            tip::evaluate(&sol, t, &setup.rule)?;
+        }
+        keep(
+            2,
+            cpu_ms(cpu0, process_cpu_ns()),
+            start.elapsed().as_secs_f64() * 1e3,
+        );
+    }
+    let cpu = |k: usize| Some(best[k].0).filter(|v| v.is_finite());
+    Ok(CrackPathBench {
+        scenario: s.scenario.name.clone(),
+        elements,
+        nodes,
+        unknowns: 2 * nodes,
+        repeat,
+        remesh_cpu_ms: cpu(0),
+        solve_cpu_ms: cpu(1),
+        tip_rule_cpu_ms: cpu(2),
+        remesh_per_solve: cpu(0).zip(cpu(1)).map(|(r, s)| r / s),
+        wall_ms: [best[0].1, best[1].1, best[2].1],
     })
 }

@@ -1,10 +1,13 @@
-//! `rupture bench lattice|ensemble|fbm`: performance measurements, printed, the last line as JSON.
+//! `rupture bench lattice|ensemble|fbm|crack-path`: performance measurements, printed, the last line as JSON.
 
 use std::process::ExitCode;
 
 use rupture::scenario::{self, Scenario};
 
 use super::{Context, Failure, Subcommand, bad_input};
+
+/// The scenario of `bench ensemble` when none is given.
+const DEFAULT_ENSEMBLE_SCENARIO: &str = "lattice_injection_qs_1e-4";
 
 /// Benchmarks `rupture bench` knows.
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -15,6 +18,8 @@ enum Target {
     Ensemble,
     /// The global fiber bundle: the full run vs its floor without the kernel.
     Fbm,
+    /// The crack-path solver: one remesh against one elastic solve.
+    CrackPath,
 }
 
 /// The arguments of `rupture bench`.
@@ -38,8 +43,8 @@ pub struct Args {
     /// `bench lattice`: skip the refactor-every-iteration baseline runs (no speedup; e.g. to count instructions under callgrind).
     #[arg(long)]
     no_baseline: bool,
-    /// `bench ensemble`: the scenario.
-    #[arg(long, default_value = "lattice_injection_qs_1e-4")]
+    /// `bench ensemble`: the scenario (`bench crack-path`: default crack_path_kink).
+    #[arg(long, default_value = DEFAULT_ENSEMBLE_SCENARIO)]
     scenario: String,
     /// `bench ensemble`: realizations per run.
     #[arg(long, default_value_t = 8)]
@@ -58,6 +63,7 @@ impl Subcommand for Args {
             Target::Lattice => self.lattice(ctx),
             Target::Ensemble => self.ensemble(ctx),
             Target::Fbm => self.fbm(ctx),
+            Target::CrackPath => self.crack_path(ctx),
         }
     }
 }
@@ -100,6 +106,22 @@ impl Args {
         let s = Scenario::load(&self.scenario, &self.sets).map_err(bad_input)?;
         ctx.check_resources(&s, jobs.min(realizations as usize) as u64)?;
         let b = rupture::bench::bench_ensemble(&self.scenario, &self.sets, realizations, jobs)
+            .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
+        say!("{b}");
+        say!("{}", serde_json::to_string(&b).unwrap_or_default());
+        Ok(ExitCode::SUCCESS)
+    }
+
+    /// `bench crack-path`: one remesh, one elastic solve and the tip rule.
+    fn crack_path(&self, ctx: &Context) -> Result<ExitCode, Failure> {
+        let name = if self.scenario == DEFAULT_ENSEMBLE_SCENARIO {
+            "crack_path_kink"
+        } else {
+            self.scenario.as_str()
+        };
+        let s = Scenario::load(name, &self.sets).map_err(bad_input)?;
+        ctx.check_resources(&s, 1)?;
+        let b = rupture::bench::bench_crack_path(name, &self.sets, self.repeat)
             .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());

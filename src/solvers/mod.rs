@@ -109,6 +109,15 @@ impl SolverConfig {
         }
     }
 
+    /// The crack-path model's configuration, when this is one.
+    pub fn crack_path(&self) -> Option<&crack_path::CrackPathConfig> {
+        if let SolverConfig::CrackPath(c) = self {
+            Some(c)
+        } else {
+            None
+        }
+    }
+
     /// The solver configured by the tables of a scenario file, for
     /// `scenario.solver = name`: exactly that solver's table must be there.
     pub fn from_sections(name: &str, sections: SolverSections) -> Result<Self, ConfigError> {
