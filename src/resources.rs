@@ -17,6 +17,7 @@
 //! | fiber bundle | [`FIBER_GLOBAL_BYTES`] / [`FIBER_LOCAL_BYTES`] per fiber | global 48 B/fiber (10⁶ → 10⁷ fibers: 60 MB → 489 MB, 2026-12-24, after the kernel's memory work of issue 26), local 213 B/fiber (10⁶ → 4·10⁶: 225 → 865 MB) |
 //! | lattice | [`LATTICE_BYTES`] · log₂ n per unknown, × [`TWIN_FACTOR`] with the reference twin, plus `max_rank` · (n + `max_rank`) · 8 B for the Woodbury columns held between refactorizations (none without damage) | `lattice_flux_dynamic`, 10 ticks, n = 2(2L+1)² + (L+1)²: L = 32, 64, 128 → 65, 220, 851 MB alone (5.8–5.7 KB = 330–380 B·log₂ n per unknown), 89, 317, 1184 MB with the twin (× 1.37–1.44); issue 20 reports 6.6 KB/unknown at L = 256. Whole runs grow with the columns: `lattice_injection_qs_1e-5` (no twin) scaled to L = 16, 32, 64 peaks at 44.7, 103.7, 499 MB (estimates 73, 171, 577 MB with the columns, 45, 84, 261 MB without them), L = 128 at 1.45 GB after 600 ticks (estimate 2.25 GB) |
 //! | cohesive FEM | [`COHESIVE_BYTES`] · log₂ n per unknown (u and p) | `fem_dynamic_hydraulic` meshes of 4 000, 20 000, 50 000 elements (37 k, 182 k, 453 k unknowns): 161 MB, 838 MB, 2.2 GB = 258–263 B·log₂ n |
+//! | crack path | [`CRACK_PATH_BYTES`] · log₂ n per unknown (4 per estimated element), plus one field station per advance ([`STATION_BYTES_PER_ELEMENT`]) with `fields = "every-remesh"` | `crack_path_kink` (8 013 elements, 33 k unknowns; estimate 153 MiB) 105 MB, with `crack_path.mesh.grading=0.1` (15 149 elements; estimate 295 MiB) 198 MB (2026-12-24) |
 //! | beam | [`BEAM_BYTES`] per element | `beam_fig19_mid`, 10⁴ and 10⁵ elements: 23 and 111 MB |
 //!
 //! plus [`BASE_BYTES`] for the binary, buffers and outputs. The log₂ n
@@ -44,6 +45,7 @@ use crate::kernel::scheduler::END_TIME_SLACK;
 use crate::scenario::Scenario;
 pub use crate::solvers::beam::BEAM_BYTES;
 pub use crate::solvers::cohesive::COHESIVE_BYTES;
+pub use crate::solvers::crack_path::{CRACK_PATH_BYTES, STATION_BYTES_PER_ELEMENT};
 pub use crate::solvers::fiber_bundle::{FIBER_GLOBAL_BYTES, FIBER_LOCAL_BYTES};
 pub use crate::solvers::lattice::{LATTICE_BYTES, TWIN_FACTOR};
 

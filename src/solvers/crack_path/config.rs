@@ -404,8 +404,10 @@ impl CrackPathConfig {
     /// Elements of one mesh, estimated from the size field: the area
     /// integral of 1/A(h(x)) (A(h) = √3/4 h², the mesher's area bound) over
     /// the far field, a disc around each tip and a band along the crack
-    /// (the crack's length after `max_advances` advances), each taken alone,
-    /// so the sum is an overestimate by at most the overlaps.
+    /// (the crack's length after `max_advances` advances), each taken alone.
+    /// The mesher's triangles are smaller than its area bound, so this
+    /// undercounts a little: 6 826 against the 8 013 elements of
+    /// `crack_path_kink`'s first mesh.
     pub fn element_estimate(&self) -> f64 {
         let m = &self.mesh;
         let area = |h: f64| 0.25 * 3f64.sqrt() * h * h;
