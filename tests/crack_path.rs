@@ -61,6 +61,17 @@ fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("identical:"), "{}", text(&o));
 
+    let sidecar: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("crack_path.columns.json")).unwrap(),
+    )
+    .unwrap();
+    let units: Vec<&str> = sidecar["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["unit"].as_str().expect("every column has a unit"))
+        .collect();
+    assert_eq!(units, ["1", "1", "s", "1", "1", "m", "m", "deg"]);
     let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
     let rows = path_rows(&std::fs::read_to_string(dir.join("crack_path.csv")).unwrap());
     assert_eq!(rows.len(), events.len());

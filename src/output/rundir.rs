@@ -1280,6 +1280,16 @@ pub fn write_series_table(
                 "advance index within the step: 0 its first solve, k the re-solve after its k-th advance",
             ),
             "time" => Column::new("time", columns::time_unit(model), "simulation time of the step"),
+            n if model == "crack_path" => {
+                let what = match n {
+                    "load" => "drive level of the advance",
+                    "tip" => "the tip that advanced (its element id)",
+                    "x" | "y" => "the tip's new position",
+                    "kink_deg" => "angle of the new segment from the previous one, counter-clockwise",
+                    _ => "at this advance (docs/solvers.md)",
+                };
+                columns::observable(model, n, what)
+            }
             n => columns::observable(model, n, "after this solve (docs/solvers.md)"),
         })
         .collect();
