@@ -3,12 +3,13 @@
 //! A [`FieldSnapshot`] holds, for one time station, the node positions, the
 //! cells (the lattice's trusses as two-point lines and its flow cells as
 //! quads; the cohesive FEM's Q9 elements as biquadratic quads and its crack
-//! faces as quadratic edges, in VTK's node order), and named point and cell
+//! faces as quadratic edges; the crack-path solver's P2 elements as
+//! quadratic triangles, in VTK's node order), and named point and cell
 //! arrays (nodal pressure, displacement, truss modulus, stress, damage, ...,
 //! each name ending in its unit). It does not
 //! depend on the solver, so any stage of the simulation can fill one in.
 //!
-//! Three outputs are written from snapshots:
+//! The outputs written from snapshots:
 //!
 //! * [`write_vtu`]: a VTK XML `UnstructuredGrid` file (`.vtu`) for ParaView,
 //!   written through `vtkio`. Every array is stored as inline base64 binary
@@ -23,7 +24,9 @@
 //! * [`write_pvd`]: a ParaView collection (`.pvd`) listing `.vtu` files with
 //!   their times, so that ParaView shows the series as an animation.
 //! * [`plot_truss_map`]: a PNG map of the trusses colored by one value per
-//!   truss, with broken trusses left out so that the crack shows as a gap.
+//!   truss, with broken trusses left out so that the crack shows as a gap;
+//!   [`plot_triangle_map`]: the same frame for a nodal field on quadratic
+//!   triangles, with polylines (the crack) drawn over it.
 //!
 //! Every file is written atomically by [`crate::output::fs`]: the content goes
 //! to a temporary file next to the target (`<path>.<pid>.tmp`, or
