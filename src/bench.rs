@@ -25,7 +25,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::kernel::TickRecord;
-use crate::numerics::sparse::{LdltFactor, SolveProfile};
+use crate::numerics::sparse::{LdltFactor, MemoryParts, SolveProfile};
 use crate::scenario::{Scenario, builtin};
 use crate::simulation::Simulation;
 use crate::solvers::lattice::Lattice;
@@ -118,6 +118,18 @@ pub struct LatticeBench {
     pub profile_incremental: SolveProfile,
     /// Wall time per solve of that repetition outside the linear solver (the lattice's exceedance scan, ruptures, right-hand sides; the kernel), ms.
     pub outside_solver_ms: f64,
+    /// Wall time per rupture event, incremental solver, refactorizations included (ms).
+    pub ms_per_event: f64,
+    /// CPU time per rupture event, incremental solver, refactorizations included (ms).
+    pub cpu_ms_per_event: Option<f64>,
+    /// Nonzeros of L (diagonal included) of the initial factor.
+    pub factor_nnz: usize,
+    /// Bytes of the initial factor's values (L and D as faer stores them).
+    pub factor_bytes: usize,
+    /// Heap bytes the incremental run's solver held at its end, by part (buffers keep their largest size, so this is their peak).
+    pub solver_memory: MemoryParts,
+    /// Peak resident set size during the first incremental run minus the resident set size before it (bytes).
+    pub run_rss_increment: Option<u64>,
 }
 
 impl std::fmt::Display for LatticeBench {
@@ -195,6 +207,41 @@ impl std::fmt::Display for LatticeBench {
                 crate::numerics::sparse::ACCEPT_ETA
             )?;
         }
+        let cpu_event = self
+            .cpu_ms_per_event
+            .map_or(String::new(), |c| format!(", CPU {c:.3} ms"));
+        write!(
+            f,
+            "\nper rupture event, refactorizations included: {:.3} ms{cpu_event} ({} events; {} refactorizations in the window, {:.1} ms each)",
+            self.ms_per_event,
+            self.events,
+            p.refactorizations,
+            if p.refactorizations > 0 {
+                p.refactor_s * 1e3 / p.refactorizations as f64
+            } else {
+                0.0
+            }
+        )?;
+        if p.refactorizations == 0 {
+            write!(
+                f,
+                "\nwarning: no refactorization in the window, so the cost per event is biased low; raise --ticks"
+            )?;
+        }
+        let mb = |b: usize| b as f64 / 1e6;
+        write!(
+            f,
+            "\nmemory: factor {:.1} MB ({} nonzeros of L); the run's peak resident set {}; its solver holds, by part:\n{}",
+            mb(self.factor_bytes),
+            self.factor_nnz,
+            self.run_rss_increment
+                .map_or("not measured".to_string(), |b| format!(
+                    "{:.1} MB ({:.2}× the factor)",
+                    mb(b as usize),
+                    b as f64 / self.factor_bytes as f64
+                )),
+            self.solver_memory
+        )?;
         Ok(())
     }
 }
@@ -258,9 +305,14 @@ struct TimedRun {
     cpu: Option<f64>,
     ticks: Vec<TickRecord>,
     profile: SolveProfile,
+    memory: MemoryParts,
+    /// Peak resident set size during the run minus the resident set size
+    /// before it (bytes; `None` where /proc or the peak reset is unavailable).
+    rss_increment: Option<u64>,
 }
 
 fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
+    let rss0 = rss_bytes().filter(|_| reset_peak_rss());
     let mut sim = Simulation::new(s)?;
     let mut ticks = Vec::new();
     let cpu0 = process_cpu_ns();
@@ -271,11 +323,17 @@ fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
     let profile = sim.handler.solve_profile().ok_or(BenchError::Usage(
         "the benchmark scenario did not build a model with a sparse solver",
     ))?;
+    let rss_increment = rss0
+        .zip(peak_rss_bytes())
+        .map(|(before, peak)| peak.saturating_sub(before));
+    let memory = sim.handler.solver_memory().unwrap_or_default();
     Ok(TimedRun {
         wall,
         cpu,
         ticks,
         profile,
+        memory,
+        rss_increment,
     })
 }
 
@@ -309,6 +367,7 @@ pub fn bench_lattice(
     let mut same_events = true;
     let mut run_inc: Vec<TickRecord> = Vec::new();
     let mut profile = SolveProfile::default();
+    let (mut solver_memory, mut run_rss_increment) = (MemoryParts::default(), None);
 
     // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
@@ -328,7 +387,12 @@ pub fn bench_lattice(
             cpu: c_inc,
             ticks: this_inc,
             profile: p_inc,
+            memory,
+            rss_increment,
         } = timed_run(inc.clone())?;
+        if r == 0 {
+            (solver_memory, run_rss_increment) = (memory, rss_increment);
+        }
         if w_inc < ms_inc {
             profile = p_inc;
         }
@@ -361,13 +425,21 @@ pub fn bench_lattice(
 
     let it_inc = ms_inc / solves as f64;
     let it_ref = baseline.then_some(ms_ref / solves as f64);
+    let events: u64 = run_inc.iter().map(|t| t.events.len() as u64).sum();
+    let per_event = |ms: f64| ms / events.max(1) as f64;
     Ok(LatticeBench {
+        ms_per_event: per_event(ms_inc),
+        cpu_ms_per_event: cpu_inc.map(per_event),
+        factor_nnz: factor.factor_nnz(),
+        factor_bytes: factor.factor_bytes(),
+        solver_memory,
+        run_rss_increment,
         size,
         dofs,
         ticks,
         repeat,
         iterations: solves,
-        events: run_inc.iter().map(|t| t.events.len() as u64).sum(),
+        events,
         iteration_ms_incremental: it_inc,
         iteration_ms_refactor: it_ref,
         solve_ms,
@@ -632,10 +704,19 @@ fn reset_peak_rss() -> bool {
 
 /// Peak resident set size of the process (VmHWM of /proc/self/status), bytes.
 fn peak_rss_bytes() -> Option<u64> {
+    status_kb("VmHWM:").map(|kb| kb * 1024)
+}
+
+/// Resident set size of the process now (VmRSS of /proc/self/status), bytes.
+fn rss_bytes() -> Option<u64> {
+    status_kb("VmRSS:").map(|kb| kb * 1024)
+}
+
+/// A `kB` field of /proc/self/status.
+fn status_kb(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    let line = status.lines().find(|l| l.starts_with(field))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }
 
 /// The avalanche sizes, in order, of a run directory's `avalanches.csv`.

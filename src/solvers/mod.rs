@@ -34,6 +34,12 @@ pub trait Model: Handler + ModelOutput {
     fn solve_profile(&self) -> Option<SolveProfile> {
         None
     }
+
+    /// Heap bytes held by the model's sparse solver, by part, for `rupture
+    /// bench`; `None` when the model has no such solver.
+    fn solver_memory(&self) -> Option<crate::numerics::sparse::MemoryParts> {
+        None
+    }
 }
 
 /// The names `scenario.solver` may take, in the order messages list them.

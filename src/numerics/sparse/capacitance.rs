@@ -48,6 +48,13 @@ pub(super) struct CapLu {
 }
 
 impl CapLu {
+    /// Heap bytes of this LU (the reserved rows and columns).
+    pub(super) fn bytes(&self) -> usize {
+        (self.capacity * self.capacity + 2 * self.capacity) * std::mem::size_of::<f64>()
+    }
+}
+
+impl CapLu {
     /// The factorization of a 0 × 0 matrix.
     pub(super) fn empty() -> Self {
         Self {

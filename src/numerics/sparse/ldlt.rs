@@ -21,6 +21,7 @@ use faer::{Conj, Mat, MatMut, Par, Side};
 
 use super::FactorError;
 use super::matrix::SymMatrix;
+use super::memory::{MemoryParts, vec_bytes};
 use super::supernodal::Blocks;
 
 /// A pivot d_k is treated as zero when |d_k| ≤ `PIVOT_RTOL` · max_j |A_kj| (row k of the factored matrix).
@@ -58,6 +59,8 @@ pub struct LdltFactor {
     /// faer's workspace for the numeric factorization, kept across
     /// refactorizations (several MB, page-faulted afresh if reallocated).
     scratch: MemBuffer,
+    /// Bytes of `scratch`.
+    scratch_bytes: usize,
 }
 
 impl fmt::Debug for LdltFactor {
@@ -152,15 +155,15 @@ impl LdltFactor {
         let max_col_count = col_counts.iter().copied().max().unwrap_or(0);
         let max_row_count = blocks.row_counts(n).into_iter().max().unwrap_or(0);
         let flops = col_counts.iter().map(|&c| (c as f64) * (c as f64)).sum();
-        let scratch = MemBuffer::new(
-            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-        );
+        let scratch_req =
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
+        let scratch = MemBuffer::new(scratch_req);
         let mut f = Self {
             n,
             col_ptr: a.col_ptr.clone(),
             row_idx: a.row_idx.clone(),
             values: Vec::new(),
-            spare: vec![0.0; symbolic.len_val()],
+            spare: Vec::new(),
             symbolic,
             signs,
             fwd,
@@ -174,22 +177,51 @@ impl LdltFactor {
             pivot_rtol,
             norm_inf: 0.0,
             scratch,
+            scratch_bytes: scratch_req.size_bytes(),
         };
-        (f.dinv, f.norm_inf) = f.numeric_into_spare(a)?;
-        std::mem::swap(&mut f.values, &mut f.spare);
+        let mut values = vec![0.0; f.symbolic.len_val()];
+        (f.dinv, f.norm_inf) = f.numeric_into(&mut values, a)?;
+        f.values = values;
         Ok(f)
     }
 
     /// Numeric refactorization of a matrix with the same pattern; on error the previous factorization is kept.
+    ///
+    /// It factors into a spare buffer of the factor's size and swaps it in
+    /// on success, so it holds two factors' values; where the previous
+    /// matrix is at hand, [`LdltFactor::refactor_in_place`] holds one.
     pub fn refactor(&mut self, a: &SymMatrix) -> Result<(), FactorError> {
+        self.check_pattern(a)?;
+        let mut spare = std::mem::take(&mut self.spare);
+        spare.resize(self.symbolic.len_val(), 0.0);
+        let res = self.numeric_into(&mut spare, a);
+        self.spare = spare;
+        (self.dinv, self.norm_inf) = res?;
+        std::mem::swap(&mut self.values, &mut self.spare);
+        Ok(())
+    }
+
+    /// Numeric refactorization of `a` (same pattern) into the factor's own
+    /// values, holding no second copy of them.  On error the factor is left
+    /// invalid: refactor it (e.g. from the previous matrix, which gives the
+    /// previous factor bit for bit) before its next solve.
+    pub fn refactor_in_place(&mut self, a: &SymMatrix) -> Result<(), FactorError> {
+        self.check_pattern(a)?;
+        self.spare = Vec::new();
+        let mut values = std::mem::take(&mut self.values);
+        values.resize(self.symbolic.len_val(), 0.0);
+        let res = self.numeric_into(&mut values, a);
+        self.values = values;
+        (self.dinv, self.norm_inf) = res?;
+        Ok(())
+    }
+
+    fn check_pattern(&self, a: &SymMatrix) -> Result<(), FactorError> {
         if a.n != self.n || a.col_ptr != self.col_ptr || a.row_idx != self.row_idx {
             return Err(FactorError::Pattern(
                 "refactor: matrix pattern differs from the analysed one".into(),
             ));
         }
-        self.spare.resize(self.symbolic.len_val(), 0.0);
-        (self.dinv, self.norm_inf) = self.numeric_into_spare(a)?;
-        std::mem::swap(&mut self.values, &mut self.spare);
         Ok(())
     }
 
@@ -235,6 +267,49 @@ impl LdltFactor {
         }
     }
 
+    /// Heap bytes held by this factorization, by part: the factor's values,
+    /// the spare buffer a refactorization writes into (so that a failed one
+    /// keeps the previous factor), the symbolic analysis, the copy of the
+    /// matrix pattern, the permutation, the supernodal view, D⁻¹ and faer's
+    /// factorization workspace.
+    pub fn memory(&self) -> MemoryParts {
+        let mut m = MemoryParts::default();
+        m.push("factor values (L, D)", vec_bytes(&self.values));
+        m.push(
+            "factor spare values (refactorization buffer)",
+            vec_bytes(&self.spare),
+        );
+        let idx = std::mem::size_of::<usize>();
+        let symbolic = match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => (s.col_ptr().len() + s.row_idx().len()) * idx,
+            SymbolicCholeskyRaw::Supernodal(s) => {
+                (s.supernode_begin().len()
+                    + s.col_ptr_for_row_idx().len()
+                    + s.col_ptr_for_val().len()
+                    + s.row_idx().len())
+                    * idx
+            }
+        } + self.symbolic.perm().map_or(0, |p| 2 * p.len() * idx);
+        m.push("symbolic analysis (faer)", symbolic);
+        m.push(
+            "matrix pattern copy, permutation",
+            vec_bytes(&self.col_ptr)
+                + vec_bytes(&self.row_idx)
+                + vec_bytes(&self.fwd)
+                + vec_bytes(&self.inv),
+        );
+        m.push("supernodal view (patterns, offsets)", self.blocks.bytes());
+        m.push("D⁻¹", vec_bytes(&self.dinv));
+        m.push("factorization workspace (faer)", self.scratch_bytes);
+        m
+    }
+
+    /// Bytes of the factor proper: the values of L and D (what a
+    /// factorization must hold at the least).
+    pub fn factor_bytes(&self) -> usize {
+        self.symbolic.len_val() * std::mem::size_of::<f64>()
+    }
+
     /// Number of nonzeros of L, diagonal included (cost model).
     pub fn factor_nnz(&self) -> usize {
         self.nnz_l
@@ -267,9 +342,13 @@ impl LdltFactor {
         self.norm_inf
     }
 
-    /// Numeric factorization of `a` into `self.spare`, followed by the pivot
-    /// checks; returns 1/D in pivot order and ‖A‖∞.
-    fn numeric_into_spare(&mut self, a: &SymMatrix) -> Result<(Vec<f64>, f64), FactorError> {
+    /// Numeric factorization of `a` into `values` (the factor's size),
+    /// followed by the pivot checks; returns 1/D in pivot order and ‖A‖∞.
+    fn numeric_into(
+        &mut self,
+        values: &mut [f64],
+        a: &SymMatrix,
+    ) -> Result<(Vec<f64>, f64), FactorError> {
         let n = self.n;
         if n == 0 {
             return Ok((Vec::new(), 0.0));
@@ -279,7 +358,7 @@ impl LdltFactor {
         let res = self
             .symbolic
             .factorize_numeric_ldlt(
-                &mut self.spare,
+                values,
                 a.faer_ref(),
                 Side::Upper,
                 LdltRegularization::default(),
@@ -300,7 +379,7 @@ impl LdltFactor {
                 value: 0.0,
             });
         }
-        let d = pivots(&self.symbolic, &self.spare);
+        let d = pivots(&self.symbolic, values);
         let scale = &scan.abs_max;
         for (k, &dk) in d.iter().enumerate() {
             let orig = self.fwd[k];
@@ -593,6 +672,22 @@ mod tests {
         assert!(
             rel_residual(&lat.a, &x, &r) <= 1e-12,
             "old factor still valid"
+        );
+        // In place: the failed factorization leaves no spare copy, and
+        // factoring the previous matrix again gives the old factor bit for bit.
+        let before = (f.values.clone(), f.dinv.clone());
+        assert!(matches!(
+            f.refactor_in_place(&z),
+            Err(FactorError::Singular { pivot: 9, .. })
+        ));
+        assert!(f.spare.is_empty());
+        f.refactor_in_place(&lat.a).unwrap();
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(same(&f.values, &before.0) && same(&f.dinv, &before.1));
+        assert_eq!(
+            f.memory()
+                .get("factor spare values (refactorization buffer)"),
+            0
         );
         // Numerically singular (not exactly zero): [[1, 1], [1, 1 + 1e-15]].
         let mut t = TripletBuilder::new(2);

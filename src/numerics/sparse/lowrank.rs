@@ -16,6 +16,7 @@ use super::capacitance::CapLu;
 use super::cost::{low_rank_costs, refactor_cost};
 use super::ldlt::LdltFactor;
 use super::matrix::{NarrowPattern, SymMatrix};
+use super::memory::{MemoryParts, vec_bytes};
 use super::profile::{SolveProfile, lap};
 use super::supernodal::{FactorScales, WStore};
 use super::vector::{MaxAbs4, max_abs, same_bits};
@@ -123,8 +124,6 @@ pub struct LowRankSolver {
     by_key: HashMap<u64, usize>,
     /// w_j = L⁻¹ Pᵀ b_j for j < `ready`, stored by supernodes.
     w: WStore,
-    /// Zero workspace (n × new columns) of the sparse forward solves.
-    ws: Vec<f64>,
     /// The previous base values, reused by the next same-pattern refactorization.
     spare_values: Vec<f64>,
     /// Residual buffers of the backward-error checks, kept across solves
@@ -181,6 +180,48 @@ enum LowRankOutcome {
 }
 
 impl LowRankSolver {
+    /// Heap bytes held by this solver, by part: the factorization's parts
+    /// ([`LdltFactor::memory`]), the base matrix and its narrow pattern, the
+    /// previous base values kept for the next refactorization, the Woodbury
+    /// columns W (stored by supernodes; their sparse forward solves work in
+    /// place there), G and the LU of C, and the cached vectors.
+    pub fn memory(&self) -> MemoryParts {
+        let mut m = self.factor.memory();
+        m.push(
+            "base matrix A₀ (+ narrow pattern)",
+            self.base.bytes() + self.base_narrow.as_ref().map_or(0, |p| p.bytes()),
+        );
+        m.push(
+            "previous base values (refactorization buffer)",
+            vec_bytes(&self.spare_values),
+        );
+        let w_vals: usize = self.w.val.iter().map(vec_bytes).sum();
+        let w_cols: usize = self.w.cols.iter().map(vec_bytes).sum();
+        m.push(
+            "Woodbury columns W",
+            w_vals + w_cols + 24 * (self.w.val.len() + self.w.cols.len()),
+        );
+        let g: usize = self.g.iter().map(vec_bytes).sum();
+        m.push(
+            "G and the LU of C",
+            g + self.cap.as_ref().map_or(0, |c| c.bytes()),
+        );
+        let updates: usize = self
+            .updates
+            .iter()
+            .map(|u| vec_bytes(&u.idx) + vec_bytes(&u.val))
+            .sum();
+        m.push(
+            "cached vectors (r, f, residuals), update columns",
+            self.f_cache
+                .as_ref()
+                .map_or(0, |(r, f)| vec_bytes(r) + vec_bytes(f))
+                + self.res_bufs.iter().map(vec_bytes).sum::<usize>()
+                + updates,
+        );
+        m
+    }
+
     /// Factor `a0` (see [`LdltFactor::new`] for `signs`) and start with no updates.
     pub fn new(
         a0: SymMatrix,
@@ -203,7 +244,6 @@ impl LowRankSolver {
             terms: Vec::new(),
             by_key: HashMap::new(),
             w: WStore::default(),
-            ws: Vec::new(),
             spare_values: Vec::new(),
             res_bufs: [Vec::new(), Vec::new()],
             ready: 0,
@@ -268,7 +308,7 @@ impl LowRankSolver {
                 )));
             }
             self.base.values.clone_from(&state.base_values);
-            self.factor.refactor(&self.base)?;
+            self.factor.refactor_in_place(&self.base)?;
         }
         self.base_norm = self.factor.matrix_norm_inf();
         for op in &state.ops {
@@ -522,10 +562,14 @@ impl LowRankSolver {
             // Same pattern: the folded values replace the base's in place (the
             // old ones become the next refactorization's buffer, so no n-sized
             // allocation), and are swapped back if the factorization fails.
+            // The factorization is done in place (one factor's values held,
+            // not two); if it fails, the previous base is swapped back and
+            // factored again, which restores the previous factor bit for bit.
             std::mem::swap(&mut self.base.values, &mut vals);
-            let res = self.factor.refactor(&self.base);
+            let res = self.factor.refactor_in_place(&self.base);
             if res.is_err() {
                 std::mem::swap(&mut self.base.values, &mut vals);
+                self.factor.refactor_in_place(&self.base)?;
             }
             self.spare_values = vals;
             res?;
@@ -808,7 +852,7 @@ impl LowRankSolver {
                 .iter()
                 .map(|u| (&u.idx[..], &u.val[..]))
                 .collect();
-            self.factor.forward_sparse(&cols, &mut self.ws, &mut self.w);
+            self.factor.forward_sparse(&cols, &mut self.w);
             self.profile.new_columns += (m - old) as u64;
             self.profile.columns_s += lap(&mut t);
             let rows = self.factor.gram_rows(&self.w, old);

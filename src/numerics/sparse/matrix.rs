@@ -171,6 +171,26 @@ pub(super) struct NarrowPattern {
     row_idx: RowIdx,
 }
 
+impl NarrowPattern {
+    /// Heap bytes of this pattern.
+    pub(super) fn bytes(&self) -> usize {
+        use super::memory::vec_bytes;
+        vec_bytes(&self.col_ptr)
+            + match &self.row_idx {
+                RowIdx::U16(v) => vec_bytes(v),
+                RowIdx::U32(v) => vec_bytes(v),
+            }
+    }
+}
+
+impl SymMatrix {
+    /// Heap bytes of this matrix (pattern and values).
+    pub(super) fn bytes(&self) -> usize {
+        use super::memory::vec_bytes;
+        vec_bytes(&self.col_ptr) + vec_bytes(&self.row_idx) + vec_bytes(&self.values)
+    }
+}
+
 /// Row indices of a [`NarrowPattern`], 16-bit when every one fits.
 #[derive(Debug, Clone)]
 enum RowIdx {

@@ -99,6 +99,17 @@ impl Blocks {
         })
     }
 
+    /// Heap bytes of this view.
+    pub(super) fn bytes(&self) -> usize {
+        use super::memory::vec_bytes;
+        vec_bytes(&self.begin)
+            + vec_bytes(&self.parent)
+            + vec_bytes(&self.of_col)
+            + vec_bytes(&self.pat_ptr)
+            + vec_bytes(&self.pat)
+            + vec_bytes(&self.val_off)
+    }
+
     pub(super) fn len(&self) -> usize {
         self.begin.len() - 1
     }
@@ -239,15 +250,18 @@ impl LdltFactor {
     /// the supernodes on the elimination-tree paths of each column are visited,
     /// and a supernode shared by several columns is processed once for all of
     /// them as a dense block (triangular solve, then the product with its
-    /// off-diagonal rows scattered to its ancestors).  `ws` is a workspace that
-    /// is all zero on entry and on exit.
-    pub(super) fn forward_sparse(
-        &self,
-        cols: &[(&[usize], &[f64])],
-        ws: &mut Vec<f64>,
-        w: &mut WStore,
-    ) {
-        let n = self.n;
+    /// off-diagonal rows scattered to its ancestors).
+    ///
+    /// The columns are computed in place in W's own storage: the slots of
+    /// every (supernode, column) pair of the reach are appended to `w` (zero)
+    /// before any arithmetic, the right-hand sides and the updates are
+    /// scattered into them, and a supernode's slot is final when it is
+    /// reached (its descendants come first: a parent's index is larger than
+    /// its children's).  So the work space is W's new entries themselves, not
+    /// an n-vector per column, and the arithmetic is the same operation for
+    /// operation as with a dense work vector (a slot starts at 0.0 and takes
+    /// the same sums in the same order).
+    pub(super) fn forward_sparse(&self, cols: &[(&[usize], &[f64])], w: &mut WStore) {
         let k = cols.len();
         let bl = &self.blocks;
         if w.cols.len() != bl.len() {
@@ -255,19 +269,52 @@ impl LdltFactor {
             w.cols = vec![Vec::new(); bl.len()];
             w.val = vec![Vec::new(); bl.len()];
         }
-        if ws.len() < n * k {
-            ws.resize(n * k, 0.0);
-        }
-        for (j, (idx, val)) in cols.iter().enumerate() {
-            for (&i, &v) in idx.iter().zip(*val) {
-                ws[j * n + self.inv[i]] += v;
-            }
-        }
         let idx: Vec<&[usize]> = cols.iter().map(|c| c.0).collect();
         let pairs = self.reach(&idx);
         let base = w.ncols;
+        // For each reached supernode: its first pair and the offset in
+        // w.val[s] where this call's columns begin.
+        let mut first = vec![NONE; bl.len()];
+        let mut end = vec![0usize; bl.len()];
+        let mut new_at = vec![0usize; bl.len()];
+        let mut g = 0;
+        while g < pairs.len() {
+            let s = pairs[g].0;
+            first[s] = g;
+            new_at[s] = w.val[s].len();
+            if w.cols[s].is_empty() {
+                w.touched.push(s);
+            }
+            let g0 = g;
+            while g < pairs.len() && pairs[g].0 == s {
+                w.cols[s].push(base + pairs[g].1);
+                g += 1;
+            }
+            end[s] = g;
+            let len = w.val[s].len() + bl.ncols(s) * (g - g0);
+            w.val[s].resize(len, 0.0);
+        }
+        // Offset in w.val[s] of row `begin[s]` of column j's slot (j reaches s).
+        let slot = |s: usize, j: usize| -> usize {
+            let c = pairs[first[s]..end[s]]
+                .binary_search_by(|&(_, jj)| jj.cmp(&j))
+                .expect("a column's path holds every supernode it updates");
+            new_at[s] + c * bl.ncols(s)
+        };
+        for (j, (ix, val)) in cols.iter().enumerate() {
+            for (&i, &v) in ix.iter().zip(*val) {
+                let r = self.inv[i];
+                let s = bl.of_col[r];
+                let at = slot(s, j) + r - bl.begin[s];
+                w.val[s][at] += v;
+            }
+        }
         let mut js: Vec<usize> = Vec::with_capacity(k);
         let mut tmp: Vec<f64> = Vec::new();
+        // Runs of a pattern's rows by supernode: (first row in the pattern, end, supernode).
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        // at[c · runs + r]: offset in the ancestor's storage of row 0 for column js[c] and run r.
+        let mut at: Vec<usize> = Vec::new();
         let mut g = 0;
         while g < pairs.len() {
             let s = pairs[g].0;
@@ -276,22 +323,36 @@ impl LdltFactor {
                 js.push(pairs[g].1);
                 g += 1;
             }
-            let (b0, nc, pat, vals) = bl.supernode(s, &self.values);
+            let (_, nc, pat, vals) = bl.supernode(s, &self.values);
             let plen = pat.len();
             let ks = js.len();
-            if w.cols[s].is_empty() {
-                w.touched.push(s);
+            runs.clear();
+            let mut q = 0;
+            while q < plen {
+                let t = bl.of_col[pat[q] as usize];
+                let q0 = q;
+                while q < plen && bl.of_col[pat[q] as usize] == t {
+                    q += 1;
+                }
+                runs.push((q0, q, t));
             }
-            // Gather this supernode's rows (they are final after the triangular
-            // solve: later supernodes only update ancestors) and clear them in ws.
-            let start = w.val[s].len();
+            at.clear();
             for &j in &js {
-                let rows = j * n + b0..j * n + b0 + nc;
-                w.val[s].extend_from_slice(&ws[rows.clone()]);
-                ws[rows].fill(0.0);
-                w.cols[s].push(base + j);
+                at.extend(runs.iter().map(|&(_, _, t)| slot(t, j) - bl.begin[t]));
             }
-            let x = &mut w.val[s][start..];
+            let nruns = runs.len();
+            // This supernode's slots, and its ancestors' storage to scatter into.
+            let (lo, hi) = w.val.split_at_mut(s + 1);
+            let x = &mut lo[s][new_at[s]..];
+            // Scatter −(L_pat · x_c) into column js[c]'s slots in the ancestors.
+            let mut scatter = |c: usize, row_value: &dyn Fn(usize) -> f64| {
+                for (&(q0, q1, t), &a) in runs.iter().zip(&at[c * nruns..(c + 1) * nruns]) {
+                    let dst = &mut hi[t - s - 1];
+                    for q in q0..q1 {
+                        dst[a + pat[q] as usize] -= row_value(q);
+                    }
+                }
+            };
             if nc * nc * ks + 2 * nc * plen * ks <= SMALL_BLOCK_FLOPS {
                 for c in 0..ks {
                     let xc = &mut x[c * nc..(c + 1) * nc];
@@ -304,10 +365,7 @@ impl LdltFactor {
                         for r in q + 1..nc {
                             xc[r] -= lq[r] * xq;
                         }
-                        let col = &mut ws[js[c] * n..(js[c] + 1) * n];
-                        for (&i, &l) in pat.iter().zip(&lq[nc..]) {
-                            col[i as usize] -= l * xq;
-                        }
+                        scatter(c, &|p| lq[nc + p] * xq);
                     }
                 }
                 continue;
@@ -315,7 +373,7 @@ impl LdltFactor {
             let blk = MatRef::from_column_major_slice(vals, nc + plen, nc);
             solve_unit_lower_triangular_in_place(
                 blk.subrows(0, nc),
-                MatMut::from_column_major_slice_mut(x, nc, ks),
+                MatMut::from_column_major_slice_mut(&mut x[..nc * ks], nc, ks),
                 Par::Seq,
             );
             if plen > 0 {
@@ -325,15 +383,13 @@ impl LdltFactor {
                     MatMut::from_column_major_slice_mut(&mut tmp, plen, ks),
                     Accum::Replace,
                     blk.subrows(nc, plen),
-                    MatRef::from_column_major_slice(x, nc, ks),
+                    MatRef::from_column_major_slice(&x[..nc * ks], nc, ks),
                     1.0,
                     Par::Seq,
                 );
-                for (c, &j) in js.iter().enumerate() {
-                    let col = &mut ws[j * n..(j + 1) * n];
-                    for (&i, &t) in pat.iter().zip(&tmp[c * plen..(c + 1) * plen]) {
-                        col[i as usize] -= t;
-                    }
+                for c in 0..ks {
+                    let tc = &tmp[c * plen..(c + 1) * plen];
+                    scatter(c, &|p| tc[p]);
                 }
             }
         }
@@ -743,12 +799,10 @@ mod tests {
                 let refs: Vec<(&[usize], &[f64])> =
                     cols.iter().map(|(i, v)| (&i[..], &v[..])).collect();
                 // Two batches (the second appended to the first), as in a cascade.
-                let mut ws = Vec::new();
                 let mut w = WStore::default();
-                f.forward_sparse(&refs[..4], &mut ws, &mut w);
+                f.forward_sparse(&refs[..4], &mut w);
                 let g_first = f.gram_rows(&w, 0);
-                f.forward_sparse(&refs[4..], &mut ws, &mut w);
-                assert!(ws.iter().all(|&v| v == 0.0), "workspace left dirty");
+                f.forward_sparse(&refs[4..], &mut w);
                 assert_eq!(w.ncols, cols.len());
                 let (wd, held) = dense_of(&f, &w);
                 // Full right-hand sides B (original order) and their solves.
@@ -928,11 +982,10 @@ mod tests {
                 .collect();
             let refs: Vec<(&[usize], &[f64])> =
                 cols.iter().map(|(i, v)| (&i[..], &v[..])).collect();
-            let mut ws = Vec::new();
             let mut w = WStore::default();
             time(&format!("forward_sparse {k}"), &mut || {
                 w.clear();
-                f.forward_sparse(&refs, &mut ws, &mut w);
+                f.forward_sparse(&refs, &mut w);
             });
             time(&format!("gram_rows {k}"), &mut || {
                 let _ = f.gram_rows(&w, 0);

@@ -1225,6 +1225,10 @@ impl crate::solvers::Model for Lattice {
     fn solve_profile(&self) -> Option<crate::numerics::sparse::SolveProfile> {
         Some(self.solver().profile())
     }
+
+    fn solver_memory(&self) -> Option<crate::numerics::sparse::MemoryParts> {
+        Some(self.solver().memory())
+    }
 }
 
 /// The breakdown watch of `stop_at_breakdown` and its tick counts: the end
