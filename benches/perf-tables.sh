@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The tables of docs/performance.md, measured anew and printed as Markdown.
 #
-#   bash benches/perf-tables.sh [--quick] [--only lattice|ensemble|fbm|runs|cohesive|counts]...
+#   bash benches/perf-tables.sh [--quick] [--only lattice|scaling|ensemble|fbm|runs|cohesive|counts]...
 #
 # Sections (default: lattice, default, ensemble, fbm, runs; `cohesive`, `counts` only when asked for):
 #   lattice   `rupture bench lattice --ticks 10 --repeat 3` at L = 16, 32, 64
@@ -21,6 +21,10 @@
 #   cohesive  `rupture --log debug run kgd_cohesive`: CPU time, converged
 #             solves, crack iterations, sparse and dense factorizations and
 #             sparse solves, counted from its debug lines ≈ 20 s CPU
+#   scaling   `rupture bench lattice --ticks 10 --repeat 1 --no-baseline` at
+#             L = 64, 128, 256 (≈ 4 min, 3 GB): CPU per rupture event with
+#             the refactorizations, per new column of W, memory against the
+#             factor (only when asked for)
 #   counts    benches/lattice-counts.sh (callgrind, needs valgrind) ≈ 7 min
 # --quick runs every selected section on small cases (seconds, not minutes)
 # to check that the script and its tables work; its numbers mean nothing.
@@ -36,12 +40,12 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --quick) quick=1; shift ;;
         --only) sections+=("$2"); shift 2 ;;
-        *) echo "unknown argument $1 (valid: --quick, --only lattice|default|ensemble|fbm|runs|cohesive|counts)" >&2; exit 2 ;;
+        *) echo "unknown argument $1 (valid: --quick, --only lattice|scaling|default|ensemble|fbm|runs|cohesive|counts)" >&2; exit 2 ;;
     esac
 done
 [ ${#sections[@]} -gt 0 ] || sections=(lattice default ensemble fbm runs)
 for s in "${sections[@]}"; do
-    case "$s" in lattice|default|ensemble|fbm|runs|cohesive|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
+    case "$s" in lattice|scaling|default|ensemble|fbm|runs|cohesive|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
 done
 command -v python3 >/dev/null || { echo "python3 is not installed" >&2; exit 2; }
 
@@ -144,6 +148,37 @@ if wanted lattice; then
         done
         lattice_row all --size 128 --ticks 10 --repeat 1 --no-baseline
     fi
+    echo
+fi
+
+if wanted scaling; then
+    echo "### rupture bench lattice: scaling to L = 256"
+    echo
+    echo "| L | unknowns | events | refactorizations | CPU ms per event | exponent in n | one solve, CPU ms | new columns | ms per new column | factor MB | run peak RSS MB | RSS / factor |"
+    echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+    if [ $quick = 1 ]; then sizes=(8 16); else sizes=(64 128 256); fi
+    for size in "${sizes[@]}"; do
+        last_json "$exe" bench lattice --size "$size" --ticks 10 --repeat 1 --no-baseline
+    done | python3 -c '
+import json, math, sys
+prev = None
+fmt = lambda x, d: "—" if x is None else f"{x:.{d}f}"
+for line in sys.stdin:
+    b = json.loads(line)
+    p = b["profile_incremental"]
+    cpu, dofs, fb = b["cpu_ms_per_event"], b["dofs"], b["factor_bytes"]
+    exp = "—"
+    if prev and cpu and prev[1]:
+        exp = fmt(math.log(cpu / prev[1]) / math.log(dofs / prev[0]), 2)
+    nc = p["new_columns"]
+    col = p["columns_s"] * 1e3 / nc if nc else None
+    rss = b["run_rss_increment"]
+    cells = [b["size"], dofs, b["events"], p["refactorizations"], fmt(cpu, 3), exp,
+             fmt(b["cpu_solve_ms"], 1), nc, fmt(col, 3), fmt(fb / 1e6, 1),
+             fmt(rss and rss / 1e6, 1), fmt(rss and rss / fb, 2)]
+    print("| " + " | ".join(str(c) for c in cells) + " |")
+    prev = (dofs, cpu)
+'
     echo
 fi
 

@@ -130,6 +130,8 @@ pub struct LatticeBench {
     pub solver_memory: MemoryParts,
     /// Peak resident set size during the first incremental run minus the resident set size before it (bytes).
     pub run_rss_increment: Option<u64>,
+    /// The same peak up to the end of the model's build (assembly, first factorization), bytes.
+    pub build_rss_increment: Option<u64>,
 }
 
 impl std::fmt::Display for LatticeBench {
@@ -229,17 +231,22 @@ impl std::fmt::Display for LatticeBench {
             )?;
         }
         let mb = |b: usize| b as f64 / 1e6;
-        write!(
-            f,
-            "\nmemory: factor {:.1} MB ({} nonzeros of L); the run's peak resident set {}; its solver holds, by part:\n{}",
-            mb(self.factor_bytes),
-            self.factor_nnz,
-            self.run_rss_increment
-                .map_or("not measured".to_string(), |b| format!(
-                    "{:.1} MB ({:.2}× the factor)",
+        let rss = |b: Option<u64>| {
+            b.map_or("not measured".to_string(), |b| {
+                format!(
+                    "{:.1} MB, {:.2}× the factor",
                     mb(b as usize),
                     b as f64 / self.factor_bytes as f64
-                )),
+                )
+            })
+        };
+        write!(
+            f,
+            "\nmemory: factor {:.1} MB ({} nonzeros of L); the run's peak resident set {} (up to the end of the model's build: {}); its solver holds, by part:\n{}",
+            mb(self.factor_bytes),
+            self.factor_nnz,
+            rss(self.run_rss_increment),
+            rss(self.build_rss_increment),
             self.solver_memory
         )?;
         Ok(())
@@ -309,11 +316,16 @@ struct TimedRun {
     /// Peak resident set size during the run minus the resident set size
     /// before it (bytes; `None` where /proc or the peak reset is unavailable).
     rss_increment: Option<u64>,
+    /// The same peak while the model was built (before its first tick).
+    build_rss_increment: Option<u64>,
 }
 
 fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
     let rss0 = rss_bytes().filter(|_| reset_peak_rss());
     let mut sim = Simulation::new(s)?;
+    let build_rss_increment = rss0
+        .zip(peak_rss_bytes())
+        .map(|(before, peak)| peak.saturating_sub(before));
     let mut ticks = Vec::new();
     let cpu0 = process_cpu_ns();
     let start = Instant::now();
@@ -334,6 +346,7 @@ fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
         profile,
         memory,
         rss_increment,
+        build_rss_increment,
     })
 }
 
@@ -367,7 +380,8 @@ pub fn bench_lattice(
     let mut same_events = true;
     let mut run_inc: Vec<TickRecord> = Vec::new();
     let mut profile = SolveProfile::default();
-    let (mut solver_memory, mut run_rss_increment) = (MemoryParts::default(), None);
+    let (mut solver_memory, mut run_rss_increment, mut build_rss_increment) =
+        (MemoryParts::default(), None, None);
 
     // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
@@ -389,9 +403,11 @@ pub fn bench_lattice(
             profile: p_inc,
             memory,
             rss_increment,
+            build_rss_increment: build_rss,
         } = timed_run(inc.clone())?;
         if r == 0 {
-            (solver_memory, run_rss_increment) = (memory, rss_increment);
+            (solver_memory, run_rss_increment, build_rss_increment) =
+                (memory, rss_increment, build_rss);
         }
         if w_inc < ms_inc {
             profile = p_inc;
@@ -434,6 +450,7 @@ pub fn bench_lattice(
         factor_bytes: factor.factor_bytes(),
         solver_memory,
         run_rss_increment,
+        build_rss_increment,
         size,
         dofs,
         ticks,

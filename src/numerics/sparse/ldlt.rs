@@ -27,11 +27,23 @@ use super::supernodal::Blocks;
 /// A pivot d_k is treated as zero when |d_k| ≤ `PIVOT_RTOL` · max_j |A_kj| (row k of the factored matrix).
 pub const PIVOT_RTOL: f64 = 1e-12;
 
+/// A matrix pattern's number of stored entries and a hash of its column
+/// pointers and row indices (in-process comparisons only).
+fn pattern_key(a: &SymMatrix) -> (usize, u64) {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    a.col_ptr.hash(&mut h);
+    a.row_idx.hash(&mut h);
+    (a.row_idx.len(), h.finish())
+}
+
 /// LDLᵀ factorization: symbolic analysis once per pattern, numeric refactorizations after.
 pub struct LdltFactor {
     pub(super) n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    /// The analysed pattern, as its number of stored entries and a hash of
+    /// its column pointers and row indices (a refactorization must match it;
+    /// the pattern itself is not copied: it is as large as a third of A).
+    pattern: (usize, u64),
     pub(super) symbolic: SymbolicCholesky<usize>,
     pub(super) values: Vec<f64>,
     spare: Vec<f64>,
@@ -67,7 +79,7 @@ impl fmt::Debug for LdltFactor {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("LdltFactor")
             .field("n", &self.n)
-            .field("nnz_a_upper", &self.row_idx.len())
+            .field("nnz_a_upper", &self.pattern.0)
             .field("nnz_l", &self.nnz_l)
             .field("factor_flops", &self.flops)
             .field(
@@ -160,8 +172,7 @@ impl LdltFactor {
         let scratch = MemBuffer::new(scratch_req);
         let mut f = Self {
             n,
-            col_ptr: a.col_ptr.clone(),
-            row_idx: a.row_idx.clone(),
+            pattern: pattern_key(a),
             values: Vec::new(),
             spare: Vec::new(),
             symbolic,
@@ -217,7 +228,7 @@ impl LdltFactor {
     }
 
     fn check_pattern(&self, a: &SymMatrix) -> Result<(), FactorError> {
-        if a.n != self.n || a.col_ptr != self.col_ptr || a.row_idx != self.row_idx {
+        if a.n != self.n || pattern_key(a) != self.pattern {
             return Err(FactorError::Pattern(
                 "refactor: matrix pattern differs from the analysed one".into(),
             ));
@@ -269,8 +280,7 @@ impl LdltFactor {
 
     /// Heap bytes held by this factorization, by part: the factor's values,
     /// the spare buffer a refactorization writes into (so that a failed one
-    /// keeps the previous factor), the symbolic analysis, the copy of the
-    /// matrix pattern, the permutation, the supernodal view, D⁻¹ and faer's
+    /// keeps the previous factor), the symbolic analysis, the permutation, the supernodal view, D⁻¹ and faer's
     /// factorization workspace.
     pub fn memory(&self) -> MemoryParts {
         let mut m = MemoryParts::default();
@@ -291,13 +301,7 @@ impl LdltFactor {
             }
         } + self.symbolic.perm().map_or(0, |p| 2 * p.len() * idx);
         m.push("symbolic analysis (faer)", symbolic);
-        m.push(
-            "matrix pattern copy, permutation",
-            vec_bytes(&self.col_ptr)
-                + vec_bytes(&self.row_idx)
-                + vec_bytes(&self.fwd)
-                + vec_bytes(&self.inv),
-        );
+        m.push("permutation", vec_bytes(&self.fwd) + vec_bytes(&self.inv));
         m.push("supernodal view (patterns, offsets)", self.blocks.bytes());
         m.push("D⁻¹", vec_bytes(&self.dinv));
         m.push("factorization workspace (faer)", self.scratch_bytes);

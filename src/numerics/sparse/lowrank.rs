@@ -124,8 +124,6 @@ pub struct LowRankSolver {
     by_key: HashMap<u64, usize>,
     /// w_j = L⁻¹ Pᵀ b_j for j < `ready`, stored by supernodes.
     w: WStore,
-    /// The previous base values, reused by the next same-pattern refactorization.
-    spare_values: Vec<f64>,
     /// Residual buffers of the backward-error checks, kept across solves
     /// (fresh n-vectors each solve cost page faults once freed memory is trimmed).
     res_bufs: [Vec<f64>; 2],
@@ -181,8 +179,7 @@ enum LowRankOutcome {
 
 impl LowRankSolver {
     /// Heap bytes held by this solver, by part: the factorization's parts
-    /// ([`LdltFactor::memory`]), the base matrix and its narrow pattern, the
-    /// previous base values kept for the next refactorization, the Woodbury
+    /// ([`LdltFactor::memory`]), the base matrix and its narrow pattern, the Woodbury
     /// columns W (stored by supernodes; their sparse forward solves work in
     /// place there), G and the LU of C, and the cached vectors.
     pub fn memory(&self) -> MemoryParts {
@@ -190,10 +187,6 @@ impl LowRankSolver {
         m.push(
             "base matrix A₀ (+ narrow pattern)",
             self.base.bytes() + self.base_narrow.as_ref().map_or(0, |p| p.bytes()),
-        );
-        m.push(
-            "previous base values (refactorization buffer)",
-            vec_bytes(&self.spare_values),
         );
         let w_vals: usize = self.w.val.iter().map(vec_bytes).sum();
         let w_cols: usize = self.w.cols.iter().map(vec_bytes).sum();
@@ -244,7 +237,6 @@ impl LowRankSolver {
             terms: Vec::new(),
             by_key: HashMap::new(),
             w: WStore::default(),
-            spare_values: Vec::new(),
             res_bufs: [Vec::new(), Vec::new()],
             ready: 0,
             g: Vec::new(),
@@ -555,26 +547,30 @@ impl LowRankSolver {
 
     /// Fold the updates into the matrix and refactor; state unchanged on error.
     fn refactor_now(&mut self) -> Result<(), FactorError> {
-        let mut vals = std::mem::take(&mut self.spare_values);
-        let extra = self.fold_values(&mut vals);
         self.profile.refactorizations += 1;
+        // Same pattern: the updates are folded into the base's values in
+        // place (the same sums as into a copy) and the factorization is done
+        // in place too, so neither a second matrix nor a second factor is
+        // held.  If it fails, the folded entries get their old values back
+        // and the previous base is factored again, which restores the
+        // previous factor bit for bit.
+        let mut vals = std::mem::take(&mut self.base.values);
+        let (undo, extra) = Self::fold_into(&self.base, &self.updates, &mut vals);
         if extra.is_empty() {
-            // Same pattern: the folded values replace the base's in place (the
-            // old ones become the next refactorization's buffer, so no n-sized
-            // allocation), and are swapped back if the factorization fails.
-            // The factorization is done in place (one factor's values held,
-            // not two); if it fails, the previous base is swapped back and
-            // factored again, which restores the previous factor bit for bit.
-            std::mem::swap(&mut self.base.values, &mut vals);
-            let res = self.factor.refactor_in_place(&self.base);
-            if res.is_err() {
-                std::mem::swap(&mut self.base.values, &mut vals);
+            self.base.values = vals;
+            if let Err(e) = self.factor.refactor_in_place(&self.base) {
+                for &(p, v) in &undo {
+                    self.base.values[p] = v;
+                }
                 self.factor.refactor_in_place(&self.base)?;
+                return Err(e);
             }
-            self.spare_values = vals;
-            res?;
         } else {
-            let a = self.merge_extra(vals, extra);
+            let a = self.merge_extra(vals.clone(), extra);
+            for &(p, v) in &undo {
+                vals[p] = v;
+            }
+            self.base.values = vals;
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
             self.base_narrow = NarrowPattern::new(&a);
             self.base = a;
@@ -608,12 +604,23 @@ impl LowRankSolver {
     /// updated entries outside the base pattern, keyed (column, row), with
     /// their sums and sums of absolute values (flushed when merged).
     fn fold_values(&self, vals: &mut Vec<f64>) -> BTreeMap<(usize, usize), (f64, f64)> {
-        let base = &self.base;
         vals.clear();
-        vals.extend_from_slice(&base.values);
-        let mut touched: BTreeMap<usize, f64> = BTreeMap::new();
+        vals.extend_from_slice(&self.base.values);
+        Self::fold_into(&self.base, &self.updates, vals).1
+    }
+
+    /// Fold the updates into `vals`, which holds the values of `base`'s
+    /// pattern (`base.values` itself may be taken out): returns the entries
+    /// changed, with their values before (to undo the fold), and the updated
+    /// entries outside the base pattern as [`LowRankSolver::fold_values`].
+    fn fold_into(
+        base: &SymMatrix,
+        updates: &[Update],
+        vals: &mut [f64],
+    ) -> (Vec<(usize, f64)>, BTreeMap<(usize, usize), (f64, f64)>) {
+        let mut touched: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
         let mut extra: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
-        for u in &self.updates {
+        for u in updates {
             if u.delta == 0.0 {
                 continue;
             }
@@ -623,9 +630,9 @@ impl LowRankSolver {
                     let t = u.delta * u.val[a] * u.val[c];
                     match base.index_of(i, j) {
                         Some(p) => {
-                            let e = touched.entry(p).or_insert(vals[p].abs());
+                            let e = touched.entry(p).or_insert((vals[p], vals[p].abs()));
                             vals[p] += t;
-                            *e += t.abs();
+                            e.1 += t.abs();
                         }
                         None => {
                             let e = extra.entry((j, i)).or_insert((0.0, 0.0));
@@ -636,12 +643,14 @@ impl LowRankSolver {
                 }
             }
         }
-        for (&p, &abs) in &touched {
+        let mut undo = Vec::with_capacity(touched.len());
+        for (&p, &(old, abs)) in &touched {
             if vals[p].abs() <= FLUSH_RTOL * abs {
                 vals[p] = 0.0;
             }
+            undo.push((p, old));
         }
-        extra
+        (undo, extra)
     }
 
     /// The matrix with folded values `vals` on the base pattern plus the
