@@ -16,6 +16,7 @@ use super::capacitance::CapLu;
 use super::cost::{low_rank_costs, refactor_cost};
 use super::ldlt::LdltFactor;
 use super::matrix::{NarrowPattern, SymMatrix};
+use super::memory::{MemoryParts, vec_bytes};
 use super::profile::{SolveProfile, lap};
 use super::supernodal::{FactorScales, WStore};
 use super::vector::{MaxAbs4, max_abs, same_bits};
@@ -123,10 +124,6 @@ pub struct LowRankSolver {
     by_key: HashMap<u64, usize>,
     /// w_j = L⁻¹ Pᵀ b_j for j < `ready`, stored by supernodes.
     w: WStore,
-    /// Zero workspace (n × new columns) of the sparse forward solves.
-    ws: Vec<f64>,
-    /// The previous base values, reused by the next same-pattern refactorization.
-    spare_values: Vec<f64>,
     /// Residual buffers of the backward-error checks, kept across solves
     /// (fresh n-vectors each solve cost page faults once freed memory is trimmed).
     res_bufs: [Vec<f64>; 2],
@@ -181,6 +178,43 @@ enum LowRankOutcome {
 }
 
 impl LowRankSolver {
+    /// Heap bytes held by this solver, by part: the factorization's parts
+    /// ([`LdltFactor::memory`]), the base matrix and its narrow pattern, the Woodbury
+    /// columns W (stored by supernodes; their sparse forward solves work in
+    /// place there), G and the LU of C, and the cached vectors.
+    pub fn memory(&self) -> MemoryParts {
+        let mut m = self.factor.memory();
+        m.push(
+            "base matrix A₀ (+ narrow pattern)",
+            self.base.bytes() + self.base_narrow.as_ref().map_or(0, |p| p.bytes()),
+        );
+        let w_vals: usize = self.w.val.iter().map(vec_bytes).sum();
+        let w_cols: usize = self.w.cols.iter().map(vec_bytes).sum();
+        m.push(
+            "Woodbury columns W",
+            w_vals + w_cols + 24 * (self.w.val.len() + self.w.cols.len()),
+        );
+        let g: usize = self.g.iter().map(vec_bytes).sum();
+        m.push(
+            "G and the LU of C",
+            g + self.cap.as_ref().map_or(0, |c| c.bytes()),
+        );
+        let updates: usize = self
+            .updates
+            .iter()
+            .map(|u| vec_bytes(&u.idx) + vec_bytes(&u.val))
+            .sum();
+        m.push(
+            "cached vectors (r, f, residuals), update columns",
+            self.f_cache
+                .as_ref()
+                .map_or(0, |(r, f)| vec_bytes(r) + vec_bytes(f))
+                + self.res_bufs.iter().map(vec_bytes).sum::<usize>()
+                + updates,
+        );
+        m
+    }
+
     /// Factor `a0` (see [`LdltFactor::new`] for `signs`) and start with no updates.
     pub fn new(
         a0: SymMatrix,
@@ -203,8 +237,6 @@ impl LowRankSolver {
             terms: Vec::new(),
             by_key: HashMap::new(),
             w: WStore::default(),
-            ws: Vec::new(),
-            spare_values: Vec::new(),
             res_bufs: [Vec::new(), Vec::new()],
             ready: 0,
             g: Vec::new(),
@@ -268,7 +300,7 @@ impl LowRankSolver {
                 )));
             }
             self.base.values.clone_from(&state.base_values);
-            self.factor.refactor(&self.base)?;
+            self.factor.refactor_in_place(&self.base)?;
         }
         self.base_norm = self.factor.matrix_norm_inf();
         for op in &state.ops {
@@ -515,22 +547,30 @@ impl LowRankSolver {
 
     /// Fold the updates into the matrix and refactor; state unchanged on error.
     fn refactor_now(&mut self) -> Result<(), FactorError> {
-        let mut vals = std::mem::take(&mut self.spare_values);
-        let extra = self.fold_values(&mut vals);
         self.profile.refactorizations += 1;
+        // Same pattern: the updates are folded into the base's values in
+        // place (the same sums as into a copy) and the factorization is done
+        // in place too, so neither a second matrix nor a second factor is
+        // held.  If it fails, the folded entries get their old values back
+        // and the previous base is factored again, which restores the
+        // previous factor bit for bit.
+        let mut vals = std::mem::take(&mut self.base.values);
+        let (undo, extra) = Self::fold_into(&self.base, &self.updates, &mut vals);
         if extra.is_empty() {
-            // Same pattern: the folded values replace the base's in place (the
-            // old ones become the next refactorization's buffer, so no n-sized
-            // allocation), and are swapped back if the factorization fails.
-            std::mem::swap(&mut self.base.values, &mut vals);
-            let res = self.factor.refactor(&self.base);
-            if res.is_err() {
-                std::mem::swap(&mut self.base.values, &mut vals);
+            self.base.values = vals;
+            if let Err(e) = self.factor.refactor_in_place(&self.base) {
+                for &(p, v) in &undo {
+                    self.base.values[p] = v;
+                }
+                self.factor.refactor_in_place(&self.base)?;
+                return Err(e);
             }
-            self.spare_values = vals;
-            res?;
         } else {
-            let a = self.merge_extra(vals, extra);
+            let a = self.merge_extra(vals.clone(), extra);
+            for &(p, v) in &undo {
+                vals[p] = v;
+            }
+            self.base.values = vals;
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
             self.base_narrow = NarrowPattern::new(&a);
             self.base = a;
@@ -564,12 +604,23 @@ impl LowRankSolver {
     /// updated entries outside the base pattern, keyed (column, row), with
     /// their sums and sums of absolute values (flushed when merged).
     fn fold_values(&self, vals: &mut Vec<f64>) -> BTreeMap<(usize, usize), (f64, f64)> {
-        let base = &self.base;
         vals.clear();
-        vals.extend_from_slice(&base.values);
-        let mut touched: BTreeMap<usize, f64> = BTreeMap::new();
+        vals.extend_from_slice(&self.base.values);
+        Self::fold_into(&self.base, &self.updates, vals).1
+    }
+
+    /// Fold the updates into `vals`, which holds the values of `base`'s
+    /// pattern (`base.values` itself may be taken out): returns the entries
+    /// changed, with their values before (to undo the fold), and the updated
+    /// entries outside the base pattern as [`LowRankSolver::fold_values`].
+    fn fold_into(
+        base: &SymMatrix,
+        updates: &[Update],
+        vals: &mut [f64],
+    ) -> (Vec<(usize, f64)>, BTreeMap<(usize, usize), (f64, f64)>) {
+        let mut touched: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
         let mut extra: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
-        for u in &self.updates {
+        for u in updates {
             if u.delta == 0.0 {
                 continue;
             }
@@ -579,9 +630,9 @@ impl LowRankSolver {
                     let t = u.delta * u.val[a] * u.val[c];
                     match base.index_of(i, j) {
                         Some(p) => {
-                            let e = touched.entry(p).or_insert(vals[p].abs());
+                            let e = touched.entry(p).or_insert((vals[p], vals[p].abs()));
                             vals[p] += t;
-                            *e += t.abs();
+                            e.1 += t.abs();
                         }
                         None => {
                             let e = extra.entry((j, i)).or_insert((0.0, 0.0));
@@ -592,12 +643,14 @@ impl LowRankSolver {
                 }
             }
         }
-        for (&p, &abs) in &touched {
+        let mut undo = Vec::with_capacity(touched.len());
+        for (&p, &(old, abs)) in &touched {
             if vals[p].abs() <= FLUSH_RTOL * abs {
                 vals[p] = 0.0;
             }
+            undo.push((p, old));
         }
-        extra
+        (undo, extra)
     }
 
     /// The matrix with folded values `vals` on the base pattern plus the
@@ -808,7 +861,7 @@ impl LowRankSolver {
                 .iter()
                 .map(|u| (&u.idx[..], &u.val[..]))
                 .collect();
-            self.factor.forward_sparse(&cols, &mut self.ws, &mut self.w);
+            self.factor.forward_sparse(&cols, &mut self.w);
             self.profile.new_columns += (m - old) as u64;
             self.profile.columns_s += lap(&mut t);
             let rows = self.factor.gram_rows(&self.w, old);
