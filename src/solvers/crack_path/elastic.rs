@@ -108,7 +108,7 @@ pub fn element_stiffness(t: &Triangle, d: &[[f64; 3]; 3]) -> [[f64; 12]; 12] {
 }
 
 /// Add the consistent forces of the constant traction `t` on the P2 edge (a, mid, b).
-fn add_edge_traction(f: &mut [f64], mesh: &TriMesh, nodes: [usize; 3], t: [f64; 2]) {
+pub fn add_edge_traction(f: &mut [f64], mesh: &TriMesh, nodes: [usize; 3], t: [f64; 2]) {
     let (p, q) = (mesh.nodes[nodes[0]], mesh.nodes[nodes[2]]);
     let len = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
     for (n, share) in nodes.iter().zip([1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0]) {

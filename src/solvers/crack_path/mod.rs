@@ -13,6 +13,7 @@
 
 pub mod elastic;
 pub mod model;
+pub mod poro;
 pub mod tip;
 #[cfg(test)]
 mod verification;
