@@ -15,5 +15,6 @@
 //!
 //! [`p2`] holds the shape functions and the triangle quadrature rules.
 
+pub mod locate;
 pub mod mesh;
 pub mod p2;
