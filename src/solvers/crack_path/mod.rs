@@ -15,5 +15,6 @@ pub mod elastic;
 pub mod model;
 pub mod poro;
 pub mod tip;
+pub mod transfer;
 #[cfg(test)]
 mod verification;

@@ -1,0 +1,513 @@
+//! Field transfer from one P2 mesh of a cracked rectangle to another (after
+//! a remesh): every node of the new mesh is located in the old mesh
+//! ([`Locator`]) and the old fields are evaluated there with the old shape
+//! functions: P2 for the displacements (and, for GN22, the velocities and
+//! accelerations, [`Transfer::p2`]), P1 on the corners for the pore
+//! pressure ([`Transfer::p1`]).
+//!
+//! Contract:
+//! * a field of the old spaces that is one quadratic (u) or linear (p)
+//!   polynomial on each side of the crack is transferred exactly (to
+//!   round-off): interpolation reproduces the spaces;
+//! * crack faces: a new node on a crack face takes the value of its own
+//!   side, never an average across the crack. It is located through a probe
+//!   point moved off the crack by ε = 10⁻⁶ × its shortest crack edge along
+//!   its side's normal (the mean of the left normals of its crack edges,
+//!   negated for the minus face), and the old element holding the probe is
+//!   evaluated at the node itself (within ε of that element's closure, so
+//!   this is the side's one-sided limit; a polynomial on the side is still
+//!   reproduced exactly). A tip node (on both faces) and every other node
+//!   are located directly;
+//! * a node outside the old mesh beyond the locator's tolerance is taken
+//!   from the nearest element ([`Locator::nearest`]) if its area
+//!   coordinates there are ≥ −10⁻⁶, otherwise refused
+//!   ([`TransferError::Outside`]);
+//! * deterministic: the same pair of meshes gives the same locations, so
+//!   the same transferred fields bit for bit; the cost is one bucket grid
+//!   of the old mesh (O(n)) and one bucket query per new node.
+
+use super::poro::PoroState;
+use crate::numerics::tri::locate::Locator;
+use crate::numerics::tri::mesh::TriMesh;
+use crate::numerics::tri::p2;
+
+/// Smallest area coordinate accepted from [`Locator::nearest`].
+const OUTSIDE_TOL: f64 = 1e-6;
+
+/// Relative offset of a crack-face probe (module docs).
+const PROBE_OFFSET: f64 = 1e-6;
+
+/// Why a transfer could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransferError {
+    /// A node of the new mesh lies outside the old one.
+    #[error("new node {node} at ({x}, {y}) lies outside the old mesh")]
+    Outside {
+        /// The new node.
+        node: usize,
+        /// Its x.
+        x: f64,
+        /// Its y.
+        y: f64,
+    },
+    /// A field whose length is not the old mesh's.
+    #[error("field has {got} values, the old mesh {want}")]
+    Length {
+        /// The field's length.
+        got: usize,
+        /// The old mesh's node (P2) or corner (P1) count.
+        want: usize,
+    },
+}
+
+/// Where each node of a new mesh lies in an old one.
+#[derive(Debug, Clone)]
+pub struct Transfer<'a> {
+    old: &'a TriMesh,
+    /// For each new node: the old element and the node's area coordinates in it.
+    at: Vec<(usize, [f64; 3])>,
+    /// The new mesh's corner count (the P1 nodes come first).
+    new_corners: usize,
+}
+
+/// For each node of `mesh`: the direction off the crack into its face's
+/// side (`None`: not on a crack face, or a tip on both) and the shortest
+/// crack edge it is on.
+fn face_probes(mesh: &TriMesh) -> Vec<Option<([f64; 2], f64)>> {
+    let n = mesh.nodes.len();
+    // Accumulated normal (into the side), shortest edge, and which faces.
+    let mut normal = vec![[0.0f64; 2]; n];
+    let mut shortest = vec![f64::INFINITY; n];
+    let mut faces = vec![[false; 2]; n];
+    for e in &mesh.crack_edges {
+        let (a, b) = (mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let left = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+        for (side, nodes, sign) in [(0, e.plus, 1.0), (1, e.minus, -1.0)] {
+            for v in nodes {
+                normal[v][0] += sign * left[0];
+                normal[v][1] += sign * left[1];
+                shortest[v] = shortest[v].min(len);
+                faces[v][side] = true;
+            }
+        }
+    }
+    (0..n)
+        .map(|v| {
+            let [plus, minus] = faces[v];
+            if plus == minus {
+                return None;
+            }
+            let [x, y] = normal[v];
+            let len = (x * x + y * y).sqrt();
+            (len > 0.0).then(|| ([x / len, y / len], shortest[v]))
+        })
+        .collect()
+}
+
+impl<'a> Transfer<'a> {
+    /// Locate every node of `new` in `old` (module docs).
+    pub fn new(old: &'a TriMesh, new: &TriMesh) -> Result<Self, TransferError> {
+        let loc = Locator::new(old);
+        let probes = face_probes(new);
+        let mut at = Vec::with_capacity(new.nodes.len());
+        for (node, &x) in new.nodes.iter().enumerate() {
+            let query = match probes[node] {
+                Some((n, len)) => {
+                    let eps = PROBE_OFFSET * len;
+                    [x[0] + eps * n[0], x[1] + eps * n[1]]
+                }
+                None => x,
+            };
+            let found = loc.locate(query).or_else(|| {
+                loc.nearest(query)
+                    .filter(|(_, l)| l.iter().all(|&v| v >= -OUTSIDE_TOL))
+            });
+            let Some((e, l)) = found else {
+                return Err(TransferError::Outside {
+                    node,
+                    x: x[0],
+                    y: x[1],
+                });
+            };
+            // Evaluate at the node itself (the probe only chose the side).
+            let l = if probes[node].is_some() {
+                old.triangle(e).area_coordinates(x)
+            } else {
+                l
+            };
+            at.push((e, l));
+        }
+        Ok(Transfer {
+            old,
+            at,
+            new_corners: new.corner_count,
+        })
+    }
+
+    /// The old element and the area coordinates of new node `n`.
+    pub fn location(&self, n: usize) -> (usize, [f64; 3]) {
+        self.at[n]
+    }
+
+    /// A P2 nodal field of the old mesh (one value per node) on the new mesh's nodes.
+    pub fn p2<const D: usize>(&self, field: &[[f64; D]]) -> Result<Vec<[f64; D]>, TransferError> {
+        if field.len() != self.old.nodes.len() {
+            return Err(TransferError::Length {
+                got: field.len(),
+                want: self.old.nodes.len(),
+            });
+        }
+        Ok(self
+            .at
+            .iter()
+            .map(|&(e, l)| {
+                let el = &self.old.elements[e];
+                let (n, _) = p2::shape(l);
+                let mut v = [0.0; D];
+                for a in 0..6 {
+                    for (vd, fd) in v.iter_mut().zip(&field[el[a]]) {
+                        *vd += n[a] * fd;
+                    }
+                }
+                v
+            })
+            .collect())
+    }
+
+    /// A P1 field of the old mesh (one value per corner node) on the new mesh's corners.
+    pub fn p1(&self, field: &[f64]) -> Result<Vec<f64>, TransferError> {
+        if field.len() != self.old.corner_count {
+            return Err(TransferError::Length {
+                got: field.len(),
+                want: self.old.corner_count,
+            });
+        }
+        Ok(self.at[..self.new_corners]
+            .iter()
+            .map(|&(e, l)| {
+                let el = &self.old.elements[e];
+                (0..3).map(|k| l[k] * field[el[k]]).sum()
+            })
+            .collect())
+    }
+
+    /// A poro-elastic state of the old mesh on the new one: u by P2, p by P1.
+    pub fn state(&self, s: &PoroState) -> Result<PoroState, TransferError> {
+        Ok(PoroState {
+            u: self.p2(&s.u)?,
+            p: self.p1(&s.p)?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
+    use rand::RngExt;
+    use rand::SeedableRng;
+    use rand_pcg::Pcg64;
+
+    fn sizing(h_tip: f64, h_far: f64, grading: f64) -> MeshSizing {
+        MeshSizing {
+            h_tip,
+            h_crack: 2.5 * h_tip,
+            h_far,
+            grading,
+            min_angle_deg: 25.0,
+        }
+    }
+
+    /// A quadratic vector field and a linear scalar field.
+    fn quad(x: [f64; 2], c: f64) -> [f64; 2] {
+        [
+            c + 0.3 * x[0] - 1.2 * x[1] + 0.7 * x[0] * x[0] - 0.4 * x[0] * x[1] + 0.2 * x[1] * x[1],
+            -0.5 * c + 1.1 * x[0] + 0.6 * x[1] - 0.3 * x[0] * x[0] + 0.9 * x[0] * x[1]
+                - 0.8 * x[1] * x[1],
+        ]
+    }
+
+    fn lin(x: [f64; 2], c: f64) -> f64 {
+        c - 2.0 * x[0] + 0.5 * x[1]
+    }
+
+    /// The largest deviation of the transferred P2 and P1 fields from the
+    /// polynomials `u_of`, `p_of` (evaluated per new node), relative to 1.
+    fn transfer_error(
+        old: &TriMesh,
+        new: &TriMesh,
+        u_of: impl Fn(&TriMesh, usize) -> [f64; 2],
+        p_of: impl Fn(&TriMesh, usize) -> f64,
+    ) -> f64 {
+        let t = Transfer::new(old, new).unwrap();
+        let u_old: Vec<[f64; 2]> = (0..old.nodes.len()).map(|n| u_of(old, n)).collect();
+        let p_old: Vec<f64> = (0..old.corner_count).map(|n| p_of(old, n)).collect();
+        let u = t.p2(&u_old).unwrap();
+        let p = t.p1(&p_old).unwrap();
+        let mut worst = 0.0f64;
+        for n in 0..new.nodes.len() {
+            let want = u_of(new, n);
+            worst = worst.max((u[n][0] - want[0]).abs().max((u[n][1] - want[1]).abs()));
+            if n < new.corner_count {
+                worst = worst.max((p[n] - p_of(new, n)).abs());
+            }
+        }
+        worst
+    }
+
+    /// Quadratic u and linear p (continuous across the crack, so also at
+    /// the tips) transfer exactly between two different meshes of the
+    /// same kinked crack.
+    #[test]
+    fn fields_in_the_spaces_transfer_exactly() {
+        let domain = CrackedDomain {
+            width: 3.0,
+            height: 2.0,
+            crack: vec![[0.8, 0.9], [1.5, 1.0], [2.2, 1.4]],
+        };
+        let old = generate(&domain, &sizing(0.03, 0.4, 0.3)).unwrap();
+        let new = generate(&domain, &sizing(0.037, 0.33, 0.25)).unwrap();
+        assert_ne!(old.nodes.len(), new.nodes.len());
+        let err = transfer_error(
+            &old,
+            &new,
+            |m, n| quad(m.nodes[n], 0.0),
+            |m, n| lin(m.nodes[n], 0.0),
+        );
+        assert!(err < 1e-12, "error {err:e}");
+    }
+
+    /// Side of node n of a mesh split by the polyline `crack` (x-monotone):
+    /// its face's side on the crack, above (+1) or below (−1) elsewhere.
+    fn side(m: &TriMesh, crack: &[[f64; 2]], n: usize) -> f64 {
+        for e in &m.crack_edges {
+            if e.plus.contains(&n) {
+                return 1.0;
+            }
+            if e.minus.contains(&n) {
+                return -1.0;
+            }
+        }
+        let x = m.nodes[n];
+        let s = crack
+            .windows(2)
+            .find(|s| x[0] >= s[0][0] && x[0] <= s[1][0])
+            .expect("x-monotone crack across the domain");
+        let t = (x[0] - s[0][0]) / (s[1][0] - s[0][0]);
+        let yc = s[0][1] + t * (s[1][1] - s[0][1]);
+        assert!(
+            (x[1] - yc).abs() > 1e-9,
+            "node {n} on the crack but on no face"
+        );
+        if x[1] > yc { 1.0 } else { -1.0 }
+    }
+
+    /// A crack across the whole rectangle splits it in two; a field made of
+    /// one quadratic (linear) polynomial per side is in the spaces, and its
+    /// transfer keeps each face's own value (an average across the crack
+    /// would be off by the jump, here of order 1).
+    #[test]
+    fn crack_faces_keep_their_side() {
+        let crack = vec![[0.0, 0.9], [1.5, 1.0], [3.0, 1.3]];
+        let domain = CrackedDomain {
+            width: 3.0,
+            height: 2.0,
+            crack: crack.clone(),
+        };
+        let old = generate(&domain, &sizing(0.05, 0.4, 0.3)).unwrap();
+        let new = generate(&domain, &sizing(0.043, 0.3, 0.35)).unwrap();
+        assert!(old.tips.is_empty() && !old.crack_edges.is_empty());
+        let err = transfer_error(
+            &old,
+            &new,
+            |m, n| quad(m.nodes[n], side(m, &crack, n)),
+            |m, n| lin(m.nodes[n], side(m, &crack, n)),
+        );
+        assert!(err < 1e-12, "error {err:e}");
+    }
+
+    /// Random crack and sizes from a seeded stream: the transfer is exact
+    /// on the spaces, and two transfers of a random field agree bit for bit.
+    #[test]
+    fn a_random_mesh_pair_is_handled_deterministically() {
+        let mut rng = Pcg64::seed_from_u64(23);
+        for _ in 0..3 {
+            let a = [rng.random_range(0.5..1.4), rng.random_range(0.5..1.5)];
+            let b = [rng.random_range(1.6..2.5), rng.random_range(0.5..1.5)];
+            let domain = CrackedDomain {
+                width: 3.0,
+                height: 2.0,
+                crack: vec![a, b],
+            };
+            let mut size = || {
+                sizing(
+                    rng.random_range(0.02..0.06),
+                    rng.random_range(0.2..0.5),
+                    rng.random_range(0.2..0.4),
+                )
+            };
+            let (s_old, s_new) = (size(), size());
+            let old = generate(&domain, &s_old).unwrap();
+            let new = generate(&domain, &s_new).unwrap();
+            let err = transfer_error(
+                &old,
+                &new,
+                |m, n| quad(m.nodes[n], 0.5),
+                |m, n| lin(m.nodes[n], 0.5),
+            );
+            assert!(err < 1e-12, "error {err:e}");
+            let field: Vec<[f64; 2]> = (0..old.nodes.len())
+                .map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])
+                .collect();
+            let one = Transfer::new(&old, &new).unwrap().p2(&field).unwrap();
+            let two = Transfer::new(&old, &new).unwrap().p2(&field).unwrap();
+            assert!(
+                one.iter()
+                    .zip(&two)
+                    .all(|(x, y)| x[0].to_bits() == y[0].to_bits()
+                        && x[1].to_bits() == y[1].to_bits())
+            );
+        }
+    }
+
+    /// Energies of verification 5 (issue 23) at one refinement (docs/validation-crack-path.md).
+    #[derive(Debug, Clone, Copy)]
+    struct RemeshEnergy {
+        /// Elements of mesh A and of mesh B.
+        elements: [usize; 2],
+        /// E on A after step n + 1.
+        e_a: f64,
+        /// E on B after step n + 1 from the transferred state n.
+        e_transfer: f64,
+        /// E on B after step n + 1 with the whole history on B.
+        e_native: f64,
+        /// E on A at step n, and on B after the Δt = 0 re-equilibration of the transferred state n.
+        e_undrained: [f64; 2],
+    }
+
+    /// A cracked 2 × 2 rectangle consolidating under a far-field tension
+    /// σ₀ on its drained top (rollers on the bottom and the left, the right
+    /// side traction-free, all but the top impervious; traction-free,
+    /// impervious crack faces), the rock of the Terzaghi set 2. Mesh A at
+    /// sizes `scale` × (h_tip, h_crack, h_far) = (0.02, 0.05, 0.25), mesh B
+    /// at 1.13 × those (another triangulation of the same geometry). A first
+    /// undrained step of 10⁻⁶ t_c, then ΔT_v = 0.01 (t_c = H²/c) up to step
+    /// n (T_v = 0.05); step n + 1 is solved on A, on B from A's state n
+    /// transferred, and on B from B's own history.
+    fn remesh_energy(scale: f64) -> RemeshEnergy {
+        use super::super::poro::{
+            Boundary, PoroMaterial, PoroSystem, PressureCondition, SideCondition,
+        };
+        let material = PoroMaterial {
+            shear: 5e9,
+            nu: 0.2,
+            biot_coefficient: 0.8,
+            biot_modulus: 2e10,
+            mobility: 1e-15,
+            density: 2400.0,
+        };
+        let sigma0 = 2e6;
+        let domain = CrackedDomain {
+            width: 2.0,
+            height: 2.0,
+            crack: vec![[0.7, 0.9], [1.0, 1.0], [1.3, 1.15]],
+        };
+        let sizes = |f: f64| MeshSizing {
+            h_tip: 0.02 * f,
+            h_crack: 0.05 * f,
+            h_far: 0.25 * f,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let roller = |d: usize| {
+            let mut s = SideCondition::FREE;
+            s.displacement[d] = Some(0.0);
+            s
+        };
+        let boundary = Boundary {
+            bottom: roller(1),
+            left: roller(0),
+            right: SideCondition::FREE,
+            top: SideCondition {
+                traction: [0.0, sigma0],
+                pressure: PressureCondition::Prescribed(0.0),
+                ..SideCondition::FREE
+            },
+        };
+        let mesh_a = generate(&domain, &sizes(scale)).unwrap();
+        let mesh_b = generate(&domain, &sizes(1.13 * scale)).unwrap();
+        let kv = material.constrained_modulus();
+        let a = material.biot_coefficient;
+        let c = material.mobility / (a * a / kv + material.storage());
+        let t_c = 4.0 / c;
+        let steps: Vec<f64> = std::iter::once(1e-6 * t_c)
+            .chain(std::iter::repeat_n(0.01 * t_c, 6))
+            .collect();
+        let run = |mesh: &TriMesh, n: usize| {
+            let mut sys = PoroSystem::new(mesh, material, &boundary).unwrap();
+            let mut s = PoroState::zeros(mesh);
+            for &dt in &steps[..n] {
+                s = sys.step(&s, dt).unwrap();
+            }
+            s
+        };
+        let n = steps.len() - 1;
+        let dt = steps[n];
+        let mut sys_a = PoroSystem::new(&mesh_a, material, &boundary).unwrap();
+        let mut sys_b = PoroSystem::new(&mesh_b, material, &boundary).unwrap();
+        let a_n = run(&mesh_a, n);
+        let a_next = sys_a.step(&a_n, dt).unwrap();
+        let t = Transfer::new(&mesh_a, &mesh_b).unwrap();
+        let b_n = t.state(&a_n).unwrap();
+        let b_next = sys_b.step(&b_n, dt).unwrap();
+        let b_native = run(&mesh_b, n + 1);
+        let b_undrained = sys_b.step(&b_n, 0.0).unwrap();
+        RemeshEnergy {
+            elements: [mesh_a.elements.len(), mesh_b.elements.len()],
+            e_a: sys_a.energy(&a_next),
+            e_transfer: sys_b.energy(&b_next),
+            e_native: sys_b.energy(&b_native),
+            e_undrained: [sys_a.energy(&a_n), sys_b.energy(&b_undrained)],
+        }
+    }
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    /// Verification 5 of issue 23: remeshing the same geometry with no
+    /// advance, transferring the state and re-solving the step changes
+    /// Biot's free energy ½uᵀKu + ½pᵀSp by less than 10⁻³ relative.
+    #[test]
+    fn remeshing_without_advance_keeps_the_energy() {
+        let r = remesh_energy(1.0);
+        let d_transfer = relative(r.e_transfer, r.e_a);
+        let d_native = relative(r.e_native, r.e_a);
+        let d_undrained = relative(r.e_undrained[1], r.e_undrained[0]);
+        eprintln!(
+            "{r:?}: transfer {d_transfer:.2e}, native {d_native:.2e}, undrained {d_undrained:.2e}"
+        );
+        assert!(d_transfer < 1e-3, "{d_transfer}");
+        assert!(d_undrained < 1e-3, "{d_undrained}");
+    }
+
+    /// The table of docs/validation-crack-path.md: `cargo test --release
+    /// --lib remesh_energy_table -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn remesh_energy_table() {
+        for scale in [1.0, 0.5] {
+            let r = remesh_energy(scale);
+            eprintln!(
+                "| {scale} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
+                r.elements[0],
+                r.elements[1],
+                relative(r.e_transfer, r.e_a),
+                relative(r.e_native, r.e_a),
+                relative(r.e_transfer, r.e_native),
+                relative(r.e_undrained[1], r.e_undrained[0]),
+            );
+        }
+    }
+}
