@@ -50,7 +50,10 @@
 //! node on two sides takes every prescription of both (a corner fixed in
 //! x by one side and in y by the other is fixed in both); when both sides
 //! prescribe the same component, the later side in the order bottom,
-//! right, top, left gives its value. Crack faces are traction-free and
+//! right, top, left gives its value. A side may instead tie a component of
+//! all its nodes to one unknown (a rigid, frictionless plate carrying the
+//! traction's resultant; Mandel's problem): their raw DOFs share one free
+//! index, so their rows and columns are summed in the step matrix. Crack faces are traction-free and
 //! impervious: their corner nodes are duplicated in the mesh, so the matrix
 //! pressure is independent on each face (the crack flow that couples them
 //! comes later).
@@ -114,6 +117,10 @@ pub struct SideCondition {
     pub displacement: [Option<f64>; 2],
     /// Traction (x, y) on the side, Pa (acts on the components not prescribed).
     pub traction: [f64; 2],
+    /// Per component: the side's nodes move together in it (a rigid,
+    /// frictionless plate), loaded by the traction's resultant; ignored where
+    /// the component is prescribed.
+    pub rigid: [bool; 2],
     /// The pore-pressure condition.
     pub pressure: PressureCondition,
 }
@@ -123,6 +130,7 @@ impl SideCondition {
     pub const FREE: SideCondition = SideCondition {
         displacement: [None, None],
         traction: [0.0, 0.0],
+        rigid: [false, false],
         pressure: PressureCondition::Inflow(0.0),
     };
 }
@@ -374,8 +382,11 @@ impl<'m> PoroSystem<'m> {
         let mut p_presc = vec![0.0; nc];
         let mut f_u = vec![0.0; 2 * nn];
         let mut f_p = vec![0.0; nc];
+        // Raw DOFs tied into one plate per (side, component), in raw order.
+        let mut plates: Vec<Vec<usize>> = Vec::new();
         for side in [Side::Bottom, Side::Right, Side::Top, Side::Left] {
             let c = boundary.side(side);
+            let mut plate = [Vec::new(), Vec::new()];
             for b in mesh.boundary_edges.iter().filter(|b| b.side == side) {
                 add_edge_traction(&mut f_u, mesh, b.nodes, c.traction);
                 for n in b.nodes {
@@ -383,6 +394,8 @@ impl<'m> PoroSystem<'m> {
                         if let Some(v) = c.displacement[dir] {
                             u_fixed[2 * n + dir] = true;
                             u_presc[2 * n + dir] = v;
+                        } else if c.rigid[dir] {
+                            plate[dir].push(2 * n + dir);
                         }
                     }
                 }
@@ -402,6 +415,26 @@ impl<'m> PoroSystem<'m> {
                     }
                 }
             }
+            plates.extend(plate.into_iter().filter(|p| !p.is_empty()));
+        }
+        // A plate's DOFs other than its first take no number of their own...
+        let mut numbered = u_fixed.clone();
+        for plate in &mut plates {
+            plate.sort_unstable();
+            plate.dedup();
+            plate.retain(|&i| !u_fixed[i]);
+            for &i in plate.iter().skip(1) {
+                numbered[i] = true;
+            }
+        }
+        let mut dofs = Dofs::new(&numbered, &p_fixed);
+        // ... and share the first one's.
+        for plate in &plates {
+            if let Some(&first) = plate.first() {
+                for &i in &plate[1..] {
+                    dofs.u[i] = dofs.u[first];
+                }
+            }
         }
         Ok(PoroSystem {
             mesh,
@@ -411,7 +444,7 @@ impl<'m> PoroSystem<'m> {
             coupling: q,
             storage: s.try_build()?,
             flow: h.try_build()?,
-            dofs: Dofs::new(&u_fixed, &p_fixed),
+            dofs,
             u_presc,
             p_presc,
             f_u,
@@ -444,20 +477,29 @@ impl<'m> PoroSystem<'m> {
                 d.n,
                 2 * self.stiffness.nnz() + 2 * self.coupling.len() + 4 * self.flow.nnz(),
             );
-            for_each_upper(&self.stiffness, |i, j, v| {
-                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
-                    a.add_sym(r, c, v);
-                }
-            });
+            // u × p: the two indices never coincide.
             for &(i, k, v) in &self.coupling {
                 if let (Some(r), Some(c)) = (d.u[i], d.p[k]) {
                     a.add_sym(r, c, -sigma * v);
                 }
             }
+            // Both triangles of a raw off-diagonal entry (i, j), also when two
+            // tied raw DOFs share the free index (then twice onto its diagonal).
+            let mut add = |i: usize, j: usize, r: usize, c: usize, v: f64| {
+                a.add(r, c, v);
+                if i != j {
+                    a.add(c, r, v);
+                }
+            };
+            for_each_upper(&self.stiffness, |i, j, v| {
+                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
+                    add(i, j, r, c, v);
+                }
+            });
             for (mat, coef) in [(&self.storage, 1.0), (&self.flow, dt)] {
                 for_each_upper(mat, |k, l, v| {
                     if let (Some(r), Some(c)) = (d.p[k], d.p[l]) {
-                        a.add_sym(r, c, -sigma * sigma * coef * v);
+                        add(k, l, r, c, -sigma * sigma * coef * v);
                     }
                 });
             }
@@ -544,7 +586,8 @@ impl<'m> PoroSystem<'m> {
         let mut x = vec![0.0; self.dofs.n];
         for (i, f) in self.dofs.u.iter().enumerate() {
             if let Some(f) = f {
-                x[*f] = ru[i];
+                // Summed: the DOFs of a rigid plate share one unknown.
+                x[*f] += ru[i];
             }
         }
         for (k, f) in self.dofs.p.iter().enumerate() {
@@ -799,9 +842,9 @@ mod tests {
             right: roller(0),
             left: roller(0),
             top: SideCondition {
-                displacement: [None, None],
                 traction: [0.0, -load],
                 pressure: PressureCondition::Prescribed(0.0),
+                ..SideCondition::FREE
             },
         }
     }
@@ -1318,6 +1361,174 @@ mod tests {
                 o.0 < 1e-5 && o.1 < 0.6 && o.2 > 0.8 && o.3 < 2.0 * h,
                 "h {h}: {o:?}"
             );
+        }
+    }
+
+    /// The roots α_n of tan α = k α (k = (1 − ν)/(ν_u − ν) > 1), one in
+    /// (0, π/2) and one in (nπ, nπ + π/2) for each n ≥ 1, by bisection.
+    fn mandel_roots(k: f64, count: usize) -> Vec<f64> {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        (0..count)
+            .map(|n| {
+                let base = n as f64 * PI;
+                let (mut lo, mut hi) = (base + 1e-12, base + FRAC_PI_2 - 1e-12);
+                let f = |a: f64| a.tan() - k * a;
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if f(lo) * f(mid) <= 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                0.5 * (lo + hi)
+            })
+            .collect()
+    }
+
+    /// Mandel's problem (Cheng & Detournay 1988; Abousleiman et al. 1996):
+    /// a plane-strain specimen 2a × 2b squeezed by two rigid frictionless
+    /// plates with force 2F, drained on its free sides x = ±a. Quarter
+    /// model a = b = 1: u_x = 0 on x = 0, u_y = 0 on y = 0 (both
+    /// impervious), the top a rigid plate carrying F (tied u_y), the right
+    /// side free and drained. With K = λ + 2G/3, K_u = K + α²M, B = αM/K_u,
+    /// ν_u = (3K_u − 2G)/(2(3K_u + G)):
+    ///
+    /// ```text
+    /// p/p̄₀ = 2 Σ_n sin α_n / (α_n − sin α_n cos α_n) (cos(α_n x/a) − cos α_n) a_n,
+    /// p̄₀ = F B (1 + ν_u)/(3a), tan α_n = (1 − ν)/(ν_u − ν) α_n,
+    /// c = 2 (k/μ) B² G (1 − ν)(1 + ν_u)² / (9 (1 − ν_u)(ν_u − ν)),
+    /// ```
+    ///
+    /// a_n = e^{−α_n² T}, T = c t/a² (or the backward-Euler factors of the
+    /// steps, as for Terzaghi). Mandel's effect: p at the centre first rises
+    /// above p̄₀. Returns, per check time, (T, max |p − p_M|/p̄₀, max |p − p_BE|/p̄₀,
+    /// max |p_BE − p_M|/p̄₀, h_max²/6 max |∂²p/∂x²|/p̄₀, p(0)/p̄₀ exact, p(0)/p̄₀ computed).
+    fn mandel_run(h: f64, dtv: f64, checks: &[f64]) -> Vec<[f64; 7]> {
+        let material = terzaghi_sets()[1].material;
+        let (lambda, g) = crate::solvers::cohesive::continuum::lame(material.shear, material.nu);
+        let (alpha, m, nu) = (
+            material.biot_coefficient,
+            material.biot_modulus,
+            material.nu,
+        );
+        let k_d = lambda + 2.0 * g / 3.0;
+        let k_u = k_d + alpha * alpha * m;
+        let b = alpha * m / k_u;
+        let nu_u = (3.0 * k_u - 2.0 * g) / (2.0 * (3.0 * k_u + g));
+        let c = 2.0 * material.mobility * b * b * g * (1.0 - nu) * (1.0 + nu_u).powi(2)
+            / (9.0 * (1.0 - nu_u) * (nu_u - nu));
+        // The same c as Terzaghi's (k/μ)/(α²/K_v + 1/M): a check of the conversions.
+        let c_v = material.mobility / (alpha * alpha / material.constrained_modulus() + 1.0 / m);
+        assert!((c - c_v).abs() < 1e-12 * c, "c {c} vs {c_v}");
+        let force = 1e6;
+        let p_bar = force * b * (1.0 + nu_u) / 3.0;
+        let roots = mandel_roots((1.0 - nu) / (nu_u - nu), 2000);
+        let coef: Vec<f64> = roots
+            .iter()
+            .map(|&a| 2.0 * a.sin() / (a - a.sin() * a.cos()))
+            .collect();
+        let series = |amp: &[f64], x: f64| -> f64 {
+            roots
+                .iter()
+                .zip(&coef)
+                .zip(amp)
+                .map(|((&a, &k), &w)| k * ((a * x).cos() - a.cos()) * w)
+                .sum()
+        };
+        let series_xx = |amp: &[f64], x: f64| -> f64 {
+            roots
+                .iter()
+                .zip(&coef)
+                .zip(amp)
+                .map(|((&a, &k), &w)| k * a * a * (a * x).cos() * w)
+                .sum::<f64>()
+                .abs()
+        };
+        let domain = CrackedDomain {
+            width: 1.0,
+            height: 1.0,
+            crack: Vec::new(),
+        };
+        let mesh = generate(&domain, &uniform_sizing(h)).unwrap();
+        let h_max = (0..mesh.elements.len())
+            .map(|e| mesh.element_size(e))
+            .fold(0.0, f64::max);
+        let boundary = Boundary {
+            bottom: roller(1),
+            left: roller(0),
+            right: SideCondition {
+                pressure: PressureCondition::Prescribed(0.0),
+                ..SideCondition::FREE
+            },
+            top: SideCondition {
+                traction: [0.0, -force],
+                rigid: [false, true],
+                ..SideCondition::FREE
+            },
+        };
+        let mut sys = PoroSystem::new(&mesh, material, &boundary).unwrap();
+        let t_ref = 1.0 / c;
+        let mut steps = vec![1e-8];
+        let mut state = sys
+            .step(&PoroState::zeros(&mesh), steps[0] * t_ref)
+            .unwrap();
+        let centre = (0..mesh.corner_count)
+            .find(|&k| mesh.nodes[k][0] == 0.0 && mesh.nodes[k][1] == 0.0)
+            .expect("the corner (0, 0)");
+        let mut out = Vec::new();
+        for &t_check in checks {
+            let n = ((t_check - steps.iter().skip(1).sum::<f64>()) / dtv).round() as usize;
+            for _ in 0..n {
+                state = sys.step(&state, dtv * t_ref).unwrap();
+                steps.push(dtv);
+            }
+            let tv: f64 = steps.iter().sum();
+            let exact: Vec<f64> = roots.iter().map(|a| (-a * a * tv).exp()).collect();
+            let be: Vec<f64> = roots
+                .iter()
+                .map(|a| steps.iter().map(|d| 1.0 / (1.0 + a * a * d)).product())
+                .collect();
+            let mut r = [tv, 0.0, 0.0, 0.0, 0.0, series(&exact, 0.0), 0.0];
+            for k in 0..mesh.corner_count {
+                let x = mesh.nodes[k][0];
+                let (pm, pb, ph) = (series(&exact, x), series(&be, x), state.p[k] / p_bar);
+                r[1] = r[1].max((ph - pm).abs());
+                r[2] = r[2].max((ph - pb).abs());
+                r[3] = r[3].max((pb - pm).abs());
+            }
+            for i in 0..=200 {
+                r[4] = r[4].max(h_max * h_max / 6.0 * series_xx(&exact, f64::from(i) / 200.0));
+            }
+            r[6] = state.p[centre] / p_bar;
+            out.push(r);
+        }
+        out
+    }
+
+    /// Mandel's effect: the centre pressure rises above p̄₀ (the closed form
+    /// peaks near T = 0.05 for this material) and the computed pressure
+    /// follows the series. Tolerance as for Terzaghi: the space part below
+    /// the P1 interpolation bound, the total below the closed-form
+    /// backward-Euler error plus that bound; the centre's rise above p̄₀
+    /// reproduced within the same total.
+    #[test]
+    fn mandel_effect() {
+        for r in mandel_run(0.05, 1e-3, &[0.01, 0.05, 0.1, 0.3]) {
+            eprintln!("Mandel {r:?}");
+            let [tv, total, space, time, bound, exact0, computed0] = r;
+            assert!(space < bound, "T {tv}: space {space} vs {bound}");
+            assert!(total < time + bound, "T {tv}: {total} vs {time} + {bound}");
+            assert!(
+                (computed0 - exact0).abs() < time + bound,
+                "T {tv}: centre {computed0} vs {exact0}"
+            );
+            if tv < 0.15 {
+                assert!(
+                    exact0 > 1.0 && computed0 > 1.0,
+                    "T {tv}: no Mandel effect: {computed0}"
+                );
+            }
         }
     }
 }
