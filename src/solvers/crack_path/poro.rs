@@ -53,10 +53,11 @@
 //! right, top, left gives its value. A side may instead tie a component of
 //! all its nodes to one unknown (a rigid, frictionless plate carrying the
 //! traction's resultant; Mandel's problem): their raw DOFs share one free
-//! index, so their rows and columns are summed in the step matrix. Crack faces are traction-free and
-//! impervious: their corner nodes are duplicated in the mesh, so the matrix
-//! pressure is independent on each face (the crack flow that couples them
-//! comes later).
+//! index, so their rows and columns are summed in the step matrix.
+//!
+//! Crack faces are traction-free and impervious: their corner nodes are
+//! duplicated in the mesh, so the matrix pressure is independent on each
+//! face (the crack flow that couples them comes later).
 //!
 //! Local DOF order of an element: 2a + d for node a, d = x, y (12); its
 //! pressure DOFs are its corners 0, 1, 2. Raw numbering: 2·node + d for
