@@ -10,14 +10,19 @@
 //! and a dry quasi-static handler that advances the tips in the kernel's
 //! cascade and remeshes after every advance ([`model`]), configured by the
 //! scenario's `[crack_path]` ([`config`]), with its outputs (`output.rs`:
-//! `crack_path.csv`, the VTU stations, the σ₁ maps). Checks against
-//! Sneddon, Erdogan & Sih and the edge crack: docs/validation-crack-path.md.
+//! `crack_path.csv`, the VTU stations, the σ₁ maps). Built and tested, not
+//! yet wired into the handler: the Taylor–Hood P2/P1 Biot u–p continuum
+//! ([`poro`]) and the transfer of fields between meshes ([`transfer`]).
+//! Checks against Sneddon, Erdogan & Sih, the edge crack, Terzaghi, Mandel
+//! and Skempton: docs/validation-crack-path.md.
 
 pub mod config;
 pub mod elastic;
 pub mod model;
 mod output;
+pub mod poro;
 pub mod tip;
+pub mod transfer;
 #[cfg(test)]
 mod verification;
 
