@@ -459,6 +459,50 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
+/// The checks every map plot makes first: a `.png` name and a valid snapshot.
+fn check_png_path(
+    path: &Path,
+    s: &FieldSnapshot,
+    invalid: &dyn Fn(String) -> FieldsError,
+) -> Result<(), FieldsError> {
+    let is_png = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !is_png {
+        return Err(invalid("the file name must end in .png".into()));
+    }
+    s.validate().map_err(|e| invalid(e.to_string()))
+}
+
+/// A map's colour scale and drawn domain (`what`: the lattice or the mesh,
+/// for the message), once the font is known to be there.
+fn map_frame(
+    path: &Path,
+    s: &FieldSnapshot,
+    lo: f64,
+    hi: f64,
+    what: &str,
+    invalid: &dyn Fn(String) -> FieldsError,
+) -> Result<(ColorScale, Domain), FieldsError> {
+    let scale = ColorScale::new(lo, hi).map_err(|e| invalid(e.to_string()))?;
+    let Some(domain) = Domain::around(&s.points) else {
+        return Err(invalid(
+            "the snapshot has no points, so there is no domain to draw".into(),
+        ));
+    };
+    if !domain.is_drawable() {
+        return Err(invalid(format!("the {what} extent is too large to draw in f64")));
+    }
+    if !crate::output::plot::font_registered() {
+        return Err(FieldsError::Plot {
+            path: path.to_path_buf(),
+            message: "the embedded DejaVu Sans font could not be registered".into(),
+        });
+    }
+    Ok((scale, domain))
+}
+
 /// Draw the trusses whose `mask` value is true (e.g. intact ones: E > 0) as line segments colored by `values` on the fixed viridis scale [lo, hi], with a labelled color bar, equal aspect ratio and a title, as a 900 px wide PNG; broken trusses (mask false) are not drawn, so the crack shows as a gap.
 ///
 /// * `values` and `mask` must have one entry per line; `lo` and `hi` must be
@@ -487,14 +531,7 @@ pub fn plot_truss_map(
     label: &str,
 ) -> Result<(), FieldsError> {
     let invalid = |m: String| FieldsError::Invalid(format!("cannot plot {}: {m}", path.display()));
-    let is_png = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if !is_png {
-        return Err(invalid("the file name must end in .png".into()));
-    }
-    s.validate().map_err(|e| invalid(e.to_string()))?;
+    check_png_path(path, s, &invalid)?;
     let n_lines = s.lines.len();
     if values.len() != n_lines {
         return Err(invalid(format!(
@@ -508,23 +545,7 @@ pub fn plot_truss_map(
             mask.len()
         )));
     }
-    let scale = ColorScale::new(lo, hi).map_err(|e| invalid(e.to_string()))?;
-    let Some(domain) = Domain::around(&s.points) else {
-        return Err(invalid(
-            "the snapshot has no points, so there is no domain to draw".into(),
-        ));
-    };
-    if !domain.is_drawable() {
-        return Err(invalid(
-            "the lattice extent is too large to draw in f64".into(),
-        ));
-    }
-    if !crate::output::plot::font_registered() {
-        return Err(FieldsError::Plot {
-            path: path.to_path_buf(),
-            message: "the embedded DejaVu Sans font could not be registered".into(),
-        });
-    }
+    let (scale, domain) = map_frame(path, s, lo, hi, "lattice", &invalid)?;
 
     let map = TrussMap {
         snapshot: s,
@@ -563,14 +584,7 @@ pub fn plot_triangle_map(
     length_unit: &str,
 ) -> Result<(), FieldsError> {
     let invalid = |m: String| FieldsError::Invalid(format!("cannot plot {}: {m}", path.display()));
-    let is_png = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if !is_png {
-        return Err(invalid("the file name must end in .png".into()));
-    }
-    s.validate().map_err(|e| invalid(e.to_string()))?;
+    check_png_path(path, s, &invalid)?;
     if values.len() != s.points.len() {
         return Err(invalid(format!(
             "{} values given for {} points",
@@ -585,23 +599,7 @@ pub fn plot_triangle_map(
     {
         return Err(invalid("an overlay point is not finite".into()));
     }
-    let scale = ColorScale::new(lo, hi).map_err(|e| invalid(e.to_string()))?;
-    let Some(domain) = Domain::around(&s.points) else {
-        return Err(invalid(
-            "the snapshot has no points, so there is no domain to draw".into(),
-        ));
-    };
-    if !domain.is_drawable() {
-        return Err(invalid(
-            "the mesh extent is too large to draw in f64".into(),
-        ));
-    }
-    if !crate::output::plot::font_registered() {
-        return Err(FieldsError::Plot {
-            path: path.to_path_buf(),
-            message: "the embedded DejaVu Sans font could not be registered".into(),
-        });
-    }
+    let (scale, domain) = map_frame(path, s, lo, hi, "mesh", &invalid)?;
     let map = TrussMap {
         snapshot: s,
         values: &[],
