@@ -14,8 +14,8 @@ use crate::kernel::digest::fnv64;
 use crate::kernel::log::{Frame, FrameRef, LogContents, LogHeader, LogWriter};
 use crate::kernel::rng::{self, Stream};
 use crate::kernel::{
-    Checkpoint, EndReason, HandlerError, Kernel, KernelError, RunEnd, SchedulerState, SinkError,
-    StateError, TickRecord, TickSink,
+    Checkpoint, EndReason, HandlerError, Kernel, KernelError, RunEnd, RuptureEvent, SchedulerState,
+    SinkError, StateError, TickRecord, TickSink,
 };
 use crate::output::fs::FsError;
 use crate::output::rundir::{ResumeError, RunDirError};
@@ -243,6 +243,19 @@ impl TickSink<dyn Model> for Tee<'_> {
     fn record_tick(&mut self, record: &TickRecord) -> Result<(), SinkError> {
         self.0.append_tick(record).map_err(SinkError::failed)?;
         self.1.record_tick(record)
+    }
+
+    /// The log's part size when the second sink takes chunks too.
+    fn event_chunk(&self) -> Option<usize> {
+        let log = TickSink::<dyn Model>::event_chunk(&*self.0)?;
+        Some(log.min(self.1.event_chunk()?))
+    }
+
+    fn record_events(&mut self, tick: u64, events: &[RuptureEvent]) -> Result<(), SinkError> {
+        self.0
+            .append_part(tick, events)
+            .map_err(SinkError::failed)?;
+        self.1.record_events(tick, events)
     }
 
     fn observe(

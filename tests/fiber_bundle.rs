@@ -229,3 +229,79 @@ fn the_records_floor_gives_the_kernels_bursts() {
         );
     }
 }
+
+/// Counts the events handed over in chunks and keeps the records (what the
+/// run's CSV needs: each avalanche's size).
+#[derive(Default)]
+struct ChunkCounter {
+    streamed: u64,
+    sizes: Vec<u64>,
+}
+
+impl<H: ?Sized> rupture::kernel::TickSink<H> for ChunkCounter {
+    fn record_tick(&mut self, r: &TickRecord) -> Result<(), rupture::kernel::SinkError> {
+        self.sizes
+            .push(std::mem::take(&mut self.streamed) + r.events.len() as u64);
+        Ok(())
+    }
+    fn event_chunk(&self) -> Option<usize> {
+        Some(usize::MAX)
+    }
+    fn record_events(
+        &mut self,
+        _tick: u64,
+        events: &[rupture::kernel::RuptureEvent],
+    ) -> Result<(), rupture::kernel::SinkError> {
+        self.streamed += events.len() as u64;
+        Ok(())
+    }
+}
+
+/// A bundle whose final avalanche spans several part frames (parts of 97
+/// events here, 2²⁰ in a run): the log is the same byte for byte whether the
+/// kernel streams the events during the cascade or hands each tick over
+/// whole, its format version is 2, it reads back as the unlogged run's tick
+/// records, and the streaming sink sees every avalanche's full size.
+#[test]
+fn a_large_tick_streamed_in_parts_logs_as_handed_over_whole() {
+    use rupture::kernel::log::{FORMAT_VERSION, LogWriter, read_log};
+    let sets = ["fiber_bundle.fibers=3000"];
+    let (ticks, end) = run("fbm_global", &sets);
+    assert!(ticks.iter().map(|t| t.events.len()).max().unwrap() > 3 * 97);
+    let dir = std::env::temp_dir().join(format!("rupture-fbm-parts-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut logs = Vec::new();
+    for streamed in [false, true] {
+        let path = dir.join(format!("{streamed}.rlog"));
+        let s = Scenario::from_toml_with(
+            builtin("fbm_global").unwrap(),
+            "fbm_global",
+            &sets.map(String::from),
+        )
+        .unwrap();
+        let mut sim = Simulation::new(s).unwrap();
+        let mut log = LogWriter::create(&path).unwrap().with_part_events(97);
+        let mut counter = ChunkCounter::default();
+        let logged_end = if streamed {
+            sim.run_logged(&mut log, &mut counter).unwrap()
+        } else {
+            sim.run_logged(&mut log, &mut rupture::kernel::scheduler::NullSink)
+                .unwrap()
+        };
+        log.finish().unwrap();
+        assert_eq!(logged_end, end);
+        if streamed {
+            let sizes: Vec<u64> = ticks.iter().map(|t| t.events.len() as u64).collect();
+            assert_eq!(counter.sizes, sizes, "the sizes seen by a streaming sink");
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
+        let c = read_log(&path).unwrap();
+        assert!(c.is_complete());
+        assert_eq!(c.ticks, ticks);
+        logs.push(bytes);
+    }
+    assert!(logs[0] == logs[1], "streamed and whole logs differ");
+    let _ = std::fs::remove_dir_all(&dir);
+}

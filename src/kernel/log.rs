@@ -6,7 +6,7 @@
 //! file   := magic "RUPTLOG\n" (8 bytes) · format version (u32 LE) · frame*
 //! frame  := payload length (u32 LE) · CRC-32 of payload (u32 LE) · payload
 //! payload:= bincode 2 (standard config, via serde) of a [`Frame`]
-//! frames := Header · Disorder · (Tick · Checkpoint?)* · End
+//! frames := Header · Disorder · (Part* · Tick · Checkpoint?)* · End
 //! ```
 //!
 //! # Guarantees
@@ -17,7 +17,17 @@
 //! * The `Disorder` frame holds the initial thresholds, so a replay needs no
 //!   random numbers at all (redrawn thresholds are in the rupture events).
 //! * One `Tick` frame per drive tick, encoded when the tick's cascade is
-//!   over. Frames are group-committed: whole frames collect in a buffer that
+//!   over. A tick of [`EVENTS_PER_PART`] events or more is split: its events
+//!   in order, [`EVENTS_PER_PART`] per `Part` frame, each written as soon as
+//!   the cascade has produced them (so the run never holds more), then the
+//!   `Tick` frame with the rest (fewer than [`EVENTS_PER_PART`], maybe none).
+//!   The split depends on the event count alone, so the same run gives the
+//!   same frames whether its events were streamed or handed over whole. A
+//!   log is written as format version 1 and becomes version 2 just before
+//!   its first part frame is written; a reader of version 1 refuses it
+//!   instead of reading a tick short. A tick whose part frames are not
+//!   followed by its tick frame is not read (damage at its first part frame).
+//!   Frames are group-committed: whole frames collect in a buffer that
 //!   is handed to the operating system in one `write()` as soon as a tick
 //!   frame leaves [`CommitBound::bytes`] buffered or is written
 //!   [`CommitBound::age`] or more after the last commit, with every header,
@@ -51,16 +61,28 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 
 use super::checkpoint::Checkpoint;
-use super::event::{RunEnd, TickRecord};
+use super::event::{RunEnd, RuptureEvent, TickRecord};
+use super::handler::ElementId;
 use super::scheduler::{SinkError, TickSink};
 
 /// First eight bytes of every log.
 pub const MAGIC: &[u8; 8] = b"RUPTLOG\n";
-/// Version of the frame layout and payload types: bumped when an existing
-/// frame's layout changes. A new frame kind (the checkpoint) is not a bump:
-/// an older reader stops at it as at an undecodable frame, with every frame
-/// before it read (docs/event-log.md).
-pub const FORMAT_VERSION: u32 = 1;
+/// Newest version of the frame layout and payload types this build reads and
+/// writes: bumped when an existing frame's layout or meaning changes. A new
+/// frame kind that an older reader may skip past safely (the checkpoint) is
+/// not a bump: an older reader stops at it as at an undecodable frame, with
+/// every frame before it read. Version 2 adds the `Part` frame, which an
+/// older reader must not stop at (it would read its tick as quiet or short):
+/// a log is version 2 only when it holds one (docs/event-log.md).
+pub const FORMAT_VERSION: u32 = 2;
+/// The version of a log without part frames (every log of a run whose ticks
+/// all have fewer than [`EVENTS_PER_PART`] events), and the oldest read.
+pub const FORMAT_VERSION_WHOLE_TICKS: u32 = 1;
+/// Events per `Part` frame: a tick with this many or more is split into part
+/// frames of exactly this many events and a tick frame with the rest. Above
+/// the largest tick of every built-in scenario (at most 10⁶ events), so their
+/// logs are version 1; at most 64 MiB of events held by a run.
+pub const EVENTS_PER_PART: usize = 1 << 20;
 /// Largest frame payload written or read (512 MiB).
 pub const MAX_FRAME_LEN: usize = 512 << 20;
 /// Bytes before the first frame.
@@ -102,6 +124,14 @@ pub enum Frame {
     End(RunEnd),
     /// The full state after the tick frame it follows.
     Checkpoint(Checkpoint),
+    /// The next [`EVENTS_PER_PART`] events of tick `tick`, whose tick frame
+    /// follows its part frames (format version 2).
+    Part {
+        /// The tick the events belong to.
+        tick: u64,
+        /// The events, in the order applied.
+        events: Vec<RuptureEvent>,
+    },
 }
 
 impl Frame {
@@ -113,7 +143,50 @@ impl Frame {
             Frame::Tick(t) => format!("tick {}", t.tick),
             Frame::End(_) => "end".into(),
             Frame::Checkpoint(c) => format!("checkpoint after tick {}", c.tick()),
+            Frame::Part { tick, .. } => format!("part of tick {tick}"),
         }
+    }
+}
+
+/// A tick record borrowing its contents, with any slice of its events (the
+/// rest after its part frames): encodes like the [`TickRecord`] it mirrors
+/// holding just those events (same fields, same order).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TickRef<'a> {
+    /// [`TickRecord::tick`].
+    pub tick: u64,
+    /// [`TickRecord::time`].
+    pub time: f64,
+    /// [`TickRecord::load`].
+    pub load: f64,
+    /// [`TickRecord::trigger`].
+    pub trigger: Option<ElementId>,
+    /// [`TickRecord::iterations`].
+    pub iterations: u32,
+    /// The events this frame holds.
+    pub events: &'a [RuptureEvent],
+    /// [`TickRecord::observables`].
+    pub observables: &'a [f64],
+}
+
+impl<'a> TickRef<'a> {
+    /// `record` with only `events` (a tail of its own, or all of them).
+    pub fn with_events(record: &'a TickRecord, events: &'a [RuptureEvent]) -> Self {
+        Self {
+            tick: record.tick,
+            time: record.time,
+            load: record.load,
+            trigger: record.trigger,
+            iterations: record.iterations,
+            events,
+            observables: &record.observables,
+        }
+    }
+}
+
+impl<'a> From<&'a TickRecord> for TickRef<'a> {
+    fn from(record: &'a TickRecord) -> Self {
+        Self::with_events(record, &record.events)
     }
 }
 
@@ -127,11 +200,18 @@ pub enum FrameRef<'a> {
     /// [`Frame::Disorder`].
     Disorder(&'a [f64]),
     /// [`Frame::Tick`].
-    Tick(&'a TickRecord),
+    Tick(TickRef<'a>),
     /// [`Frame::End`].
     End(&'a RunEnd),
     /// [`Frame::Checkpoint`].
     Checkpoint(&'a Checkpoint),
+    /// [`Frame::Part`].
+    Part {
+        /// The tick.
+        tick: u64,
+        /// Its next events.
+        events: &'a [RuptureEvent],
+    },
 }
 
 impl<'a> From<&'a Frame> for FrameRef<'a> {
@@ -139,9 +219,13 @@ impl<'a> From<&'a Frame> for FrameRef<'a> {
         match frame {
             Frame::Header(h) => FrameRef::Header(h),
             Frame::Disorder(d) => FrameRef::Disorder(d),
-            Frame::Tick(t) => FrameRef::Tick(t),
+            Frame::Tick(t) => FrameRef::Tick(t.into()),
             Frame::End(e) => FrameRef::End(e),
             Frame::Checkpoint(c) => FrameRef::Checkpoint(c),
+            Frame::Part { tick, events } => FrameRef::Part {
+                tick: *tick,
+                events,
+            },
         }
     }
 }
@@ -155,6 +239,7 @@ impl FrameRef<'_> {
             FrameRef::Tick(t) => format!("tick {}", t.tick),
             FrameRef::End(_) => "end".into(),
             FrameRef::Checkpoint(c) => format!("checkpoint after tick {}", c.tick()),
+            FrameRef::Part { tick, .. } => format!("part of tick {tick}"),
         }
     }
 }
@@ -216,6 +301,10 @@ pub struct LogWriter {
     scratch: Vec<u8>,
     /// A checkpoint frame after every this many ticks (0: none).
     checkpoint_every: u64,
+    /// Events per part frame ([`EVENTS_PER_PART`]; smaller in tests).
+    part_events: usize,
+    /// True once the preamble says version 2 (before the first part frame).
+    parts_announced: bool,
 }
 
 /// Frames that may be this large are streamed to the file in two encoding
@@ -231,6 +320,7 @@ fn frame_size_bound(frame: &FrameRef<'_>) -> usize {
         FrameRef::Disorder(d) => 16 + 8 * d.len(),
         FrameRef::Tick(t) => 64 + 8 * t.observables.len() + 64 * t.events.len(),
         FrameRef::Checkpoint(c) => 256 + c.handler.bytes.len(),
+        FrameRef::Part { events, .. } => 16 + 64 * events.len(),
         FrameRef::Header(_) | FrameRef::End(_) => 0,
     }
 }
@@ -241,7 +331,8 @@ impl LogWriter {
         let file = File::options().write(true).create_new(true).open(path)?;
         let mut w = Self::with_file(file, path, 0, Default::default());
         w.pending.extend_from_slice(MAGIC);
-        w.pending.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        w.pending
+            .extend_from_slice(&FORMAT_VERSION_WHOLE_TICKS.to_le_bytes());
         w.bytes = PREAMBLE_LEN as u64;
         w.commit()?;
         Ok(w)
@@ -264,7 +355,22 @@ impl LogWriter {
             reproduced: 0,
             scratch: Vec::new(),
             checkpoint_every: 0,
+            part_events: EVENTS_PER_PART,
+            parts_announced: false,
         }
+    }
+
+    /// Split ticks into part frames of `events` events instead of
+    /// [`EVENTS_PER_PART`] (tests of the part frames on small logs; a new
+    /// log only: a resumed one expects the split it was written with).
+    pub fn with_part_events(mut self, events: usize) -> Self {
+        self.part_events = events.max(1);
+        self
+    }
+
+    /// Events per part frame.
+    pub fn part_events(&self) -> usize {
+        self.part_events
     }
 
     /// Write a checkpoint frame after every `every` ticks (0: none).
@@ -316,7 +422,16 @@ impl LogWriter {
         .collect();
         let mut checkpoints = contents.checkpoints.iter().peekable();
         for t in contents.ticks.iter().filter(|t| t.tick > from) {
-            expected.push_back(Frame::Tick(t.clone()));
+            let whole = t.events.len() / EVENTS_PER_PART * EVENTS_PER_PART;
+            for part in t.events[..whole].chunks(EVENTS_PER_PART) {
+                expected.push_back(Frame::Part {
+                    tick: t.tick,
+                    events: part.to_vec(),
+                });
+            }
+            let mut tail = t.clone();
+            tail.events.drain(..whole);
+            expected.push_back(Frame::Tick(tail));
             while let Some(c) = checkpoints.next_if(|c| c.tick() <= t.tick) {
                 if c.tick() == t.tick {
                     expected.push_back(Frame::Checkpoint(c.clone()));
@@ -369,6 +484,9 @@ impl LogWriter {
             self.reproduced += 1;
             return Ok(());
         }
+        if let FrameRef::Part { .. } = frame {
+            self.announce_parts()?;
+        }
         if frame_size_bound(&frame) >= STREAMED_FRAME_BYTES {
             return self.stream_frame(&frame);
         }
@@ -384,7 +502,7 @@ impl LogWriter {
         self.pending[start..start + 4].copy_from_slice(&(len as u32).to_le_bytes());
         self.pending[start + 4..payload_start].copy_from_slice(&crc.to_le_bytes());
         self.bytes += (FRAME_HEAD_LEN + len) as u64;
-        if !matches!(frame, FrameRef::Tick(_))
+        if !matches!(frame, FrameRef::Tick(_) | FrameRef::Part { .. })
             || self.pending.len() >= self.bound.bytes
             || self.last_commit.elapsed() >= self.bound.age
         {
@@ -432,13 +550,64 @@ impl LogWriter {
         Ok(self.bytes)
     }
 
-    /// Append one tick frame.
+    /// Append one tick: its part frames, if it has [`LogWriter::part_events`]
+    /// events or more, then its tick frame with the rest. `record` holds the
+    /// events not yet handed to [`LogWriter::append_part`] (all of them, or
+    /// the rest after the parts streamed during its cascade).
     pub fn append_tick(&mut self, record: &TickRecord) -> Result<(), AppendError> {
-        self.write_frame(FrameRef::Tick(record))
+        let whole = record.events.len() / self.part_events * self.part_events;
+        let mut result = Ok(());
+        for part in record.events[..whole].chunks(self.part_events) {
+            result = result.and_then(|()| {
+                self.write_frame(FrameRef::Part {
+                    tick: record.tick,
+                    events: part,
+                })
+            });
+        }
+        result
+            .and_then(|()| {
+                self.write_frame(FrameRef::Tick(TickRef::with_events(
+                    record,
+                    &record.events[whole..],
+                )))
+            })
             .map_err(|source| AppendError {
                 path: self.path.clone(),
                 source,
             })
+    }
+
+    /// Append one part frame of tick `tick` during its cascade: exactly
+    /// [`LogWriter::part_events`] events, the next ones of the tick.
+    pub fn append_part(&mut self, tick: u64, events: &[RuptureEvent]) -> Result<(), AppendError> {
+        let result = if events.len() == self.part_events {
+            self.write_frame(FrameRef::Part { tick, events })
+        } else {
+            Err(std::io::Error::other(format!(
+                "tick {tick}: a part frame of {} events, the log's parts hold {}",
+                events.len(),
+                self.part_events
+            )))
+        };
+        result.map_err(|source| AppendError {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    /// Mark the log as format version 2 (it is about to hold a part frame):
+    /// the preamble's version is rewritten in place before any part frame
+    /// reaches the file, so a log with one is never read as version 1.
+    fn announce_parts(&mut self) -> std::io::Result<()> {
+        if !self.parts_announced {
+            self.file
+                .seek(std::io::SeekFrom::Start(MAGIC.len() as u64))?;
+            self.file.write_all(&FORMAT_VERSION.to_le_bytes())?;
+            self.file.seek(std::io::SeekFrom::End(0))?;
+            self.parts_announced = true;
+        }
+        Ok(())
     }
 }
 
@@ -489,6 +658,14 @@ impl<H: ?Sized> TickSink<H> for LogWriter {
     fn record_tick(&mut self, record: &TickRecord) -> Result<(), SinkError> {
         self.append_tick(record).map_err(SinkError::failed)
     }
+
+    fn event_chunk(&self) -> Option<usize> {
+        Some(self.part_events)
+    }
+
+    fn record_events(&mut self, tick: u64, events: &[RuptureEvent]) -> Result<(), SinkError> {
+        self.append_part(tick, events).map_err(SinkError::failed)
+    }
 }
 
 /// A tick frame could not be appended to the log.
@@ -535,7 +712,7 @@ pub enum LogError {
     },
     /// The format version is not one this build reads.
     #[error(
-        "{path}: log format version {found}, this build of rupture reads version {FORMAT_VERSION}"
+        "{path}: log format version {found}, this build of rupture reads versions {FORMAT_VERSION_WHOLE_TICKS} to {FORMAT_VERSION}"
     )]
     Version {
         /// The file.
@@ -657,7 +834,7 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
         });
     }
     let found = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if found != FORMAT_VERSION {
+    if !(FORMAT_VERSION_WHOLE_TICKS..=FORMAT_VERSION).contains(&found) {
         return Err(LogError::Version { path, found });
     }
     let header_err = |damage| LogError::Header {
@@ -718,6 +895,8 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
         damage: None,
         bytes: bytes.len() as u64,
     };
+    // The events of a tick's part frames read so far, and the offset of its first.
+    let mut parts: Option<(u64, usize, Vec<RuptureEvent>)> = None;
     loop {
         let at = offset;
         let damage = |what: String| LogDamage {
@@ -735,8 +914,47 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
                     contents.damage = Some(damage("data after the end frame".into()));
                     break;
                 }
+                if let Some((tick, _, _)) = &parts
+                    && !matches!(&frame, Frame::Tick(_) | Frame::Part { .. })
+                {
+                    contents.damage = Some(damage(format!(
+                        "the part frames of tick {tick} are followed by the {} frame, not by their tick frame",
+                        frame.kind()
+                    )));
+                    break;
+                }
                 match frame {
-                    Frame::Tick(t) => {
+                    Frame::Part { tick, events } => {
+                        let expected = contents.ticks.last().map_or(1, |p| p.tick + 1);
+                        if found < FORMAT_VERSION {
+                            contents.damage = Some(damage(format!(
+                                "a part frame in a log of format version {found} (parts need version {FORMAT_VERSION})"
+                            )));
+                            break;
+                        }
+                        if tick != expected {
+                            contents.damage = Some(damage(format!(
+                                "a part frame of tick {tick} where tick {expected} is next (ticks must be consecutive)"
+                            )));
+                            break;
+                        }
+                        if let Some(e) = events.iter().find(|e| e.tick != tick) {
+                            contents.damage = Some(damage(format!(
+                                "an event of tick {} in a part frame of tick {tick} (an event's tick is its frame's)",
+                                e.tick
+                            )));
+                            break;
+                        }
+                        parts
+                            .get_or_insert_with(|| (tick, at, Vec::new()))
+                            .2
+                            .extend(events);
+                    }
+                    Frame::Tick(mut t) => {
+                        if let Some((_, _, mut events)) = parts.take() {
+                            events.append(&mut t.events);
+                            t.events = events;
+                        }
                         let expected = contents.ticks.last().map_or(1, |p| p.tick + 1);
                         if t.tick != expected {
                             contents.damage = Some(damage(format!(
@@ -778,6 +996,21 @@ pub fn read_log_bytes(bytes: &[u8], name: &str) -> Result<LogContents, LogError>
                 offset = next;
             }
         }
+    }
+    if let Some((tick, at, events)) = parts {
+        // The tick is not whole: it is not read, and the log is good only
+        // up to its first part frame (a resume re-simulates the tick).
+        let after = contents
+            .damage
+            .take()
+            .map_or_else(|| "the log ends".to_string(), |d| d.to_string());
+        contents.damage = Some(LogDamage {
+            offset: at as u64,
+            what: format!(
+                "tick {tick} is incomplete: {} of its events are in part frames, then {after} before its tick frame",
+                events.len()
+            ),
+        });
     }
     Ok(contents)
 }
@@ -894,6 +1127,10 @@ mod tests {
             Frame::Header(header(3)),
             Frame::Disorder(vec![0.25, 0.5, 1.0]),
             Frame::Tick(tick(4, 3)),
+            Frame::Part {
+                tick: 4,
+                events: tick(4, 2).events,
+            },
             Frame::End(RunEnd {
                 ticks: 4,
                 avalanches: 2,
@@ -1079,7 +1316,7 @@ mod tests {
         let end = bytes.len() as u64 - {
             // The frame of tick 5 follows the second checkpoint.
             let mut t5 = Vec::new();
-            encode_into(&FrameRef::Tick(&tick(5, 1)), &mut t5).unwrap();
+            encode_into(&FrameRef::Tick((&tick(5, 1)).into()), &mut t5).unwrap();
             (FRAME_HEAD_LEN + t5.len()) as u64
         };
         for cut in start + 1..end {
@@ -1103,6 +1340,134 @@ mod tests {
                 "checkpoint after tick 4",
                 "tick 5"
             ]
+        );
+        drop(r);
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+    }
+
+    /// Write a log of ticks 1..=6 whose tick 3 has `big` events, split into
+    /// parts of 4 events; events handed over whole (`streamed` false) or
+    /// four at a time as a cascade would (`streamed` true).
+    fn parted_log(tag: &str, big: usize, streamed: bool) -> (Vec<u8>, Vec<TickRecord>) {
+        let path = scratch_path(tag);
+        let mut w = LogWriter::create(&path).unwrap().with_part_events(4);
+        w.write_frame(&Frame::Header(header(2))).unwrap();
+        w.write_frame(&Frame::Disorder(vec![0.25, 0.5])).unwrap();
+        let ticks: Vec<TickRecord> = (1..=6u64)
+            .map(|n| tick(n, if n == 3 { big } else { n as usize % 3 }))
+            .collect();
+        for t in &ticks {
+            if streamed {
+                let whole = t.events.len() / 4 * 4;
+                for part in t.events[..whole].chunks(4) {
+                    w.append_part(t.tick, part).unwrap();
+                }
+                let mut rest = t.clone();
+                rest.events.drain(..whole);
+                w.append_tick(&rest).unwrap();
+            } else {
+                w.append_tick(t).unwrap();
+            }
+        }
+        w.write_frame(&Frame::End(RunEnd {
+            ticks: 6,
+            avalanches: 6,
+            events: ticks.iter().map(|t| t.events.len() as u64).sum(),
+            reason: EndReason::Collapse,
+            final_digest: 1,
+        }))
+        .unwrap();
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+        (bytes, ticks)
+    }
+
+    /// A tick of part-size events or more is written as part frames and a
+    /// tick frame with the rest: the same bytes whether the events came
+    /// streamed or whole, read back as the whole tick, in a version-2 log;
+    /// a log without parts stays version 1.
+    #[test]
+    fn part_frames_read_back_as_whole_ticks() {
+        for big in [4, 10, 12] {
+            let (whole, ticks) = parted_log(&format!("parts-w{big}"), big, false);
+            let (streamed, _) = parted_log(&format!("parts-s{big}"), big, true);
+            assert_eq!(whole, streamed, "{big} events");
+            assert_eq!(whole[8..12], FORMAT_VERSION.to_le_bytes());
+            let c = read_log_bytes(&whole, "parts").unwrap();
+            assert!(c.is_complete(), "{:?}", c.damage);
+            assert_eq!(c.ticks, ticks, "{big} events");
+        }
+        let (small, ticks) = parted_log("parts-none", 3, false);
+        assert_eq!(small[8..12], FORMAT_VERSION_WHOLE_TICKS.to_le_bytes());
+        assert_eq!(read_log_bytes(&small, "none").unwrap().ticks, ticks);
+    }
+
+    /// The kill guarantee with part frames: cut at every offset, a log reads
+    /// the ticks whose tick frame is complete before the cut, never a tick
+    /// short, and from a cut after a part frame reports damage at the tick's
+    /// first part frame (where a resume continues).
+    #[test]
+    fn a_cut_inside_a_parted_tick_loses_the_tick_whole() {
+        let (bytes, ticks) = parted_log("parts-cut", 10, false);
+        let full = read_log_bytes(&bytes, "full").unwrap();
+        // Offsets of the frames: the first part frame of tick 3 and the end of its tick frame.
+        let mut at = PREAMBLE_LEN;
+        let mut starts = Vec::new();
+        while at < bytes.len() {
+            let len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+            starts.push(at);
+            at += FRAME_HEAD_LEN + len;
+        }
+        // header, disorder, ticks 1 and 2, then the two parts of tick 3.
+        let first_part = starts[4];
+        let tick3_end = starts[7];
+        assert!(matches!(
+            next_frame(&bytes, first_part).unwrap().unwrap().0,
+            Frame::Part { tick: 3, .. }
+        ));
+        for cut in starts[2]..bytes.len() {
+            let c = read_log_bytes(&bytes[..cut], "cut").unwrap();
+            assert_eq!(c.ticks[..], full.ticks[..c.ticks.len()], "cut at {cut}");
+            if cut > first_part && cut < tick3_end {
+                assert_eq!(c.ticks.len(), 2, "cut at {cut}");
+                let d = c.damage.expect("a cut tick is damage");
+                assert_eq!(d.offset, first_part as u64, "cut at {cut}: {}", d.what);
+                if cut >= starts[5] {
+                    // The first part frame is whole: the tick is named.
+                    assert!(d.what.contains("tick 3 is incomplete"), "{}", d.what);
+                }
+            }
+            if cut >= tick3_end {
+                assert_eq!(c.ticks[2], ticks[2], "cut at {cut}");
+            }
+        }
+        // A part frame in a version-1 log is damage.
+        let mut v1 = bytes.clone();
+        v1[8..12].copy_from_slice(&FORMAT_VERSION_WHOLE_TICKS.to_le_bytes());
+        let c = read_log_bytes(&v1, "v1").unwrap();
+        assert_eq!(c.ticks.len(), 2);
+        assert!(c.damage.unwrap().what.contains("format version 1"));
+    }
+
+    /// A resumed writer expects the part frames of a parted tick again.
+    #[test]
+    fn a_resumed_writer_expects_the_part_frames() {
+        let path = scratch_path("parts-resume");
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write_frame(&Frame::Header(header(2))).unwrap();
+        w.write_frame(&Frame::Disorder(vec![0.25, 0.5])).unwrap();
+        let big = tick(1, EVENTS_PER_PART + 3);
+        w.append_tick(&big).unwrap();
+        w.append_tick(&tick(2, 1)).unwrap();
+        w.finish().unwrap();
+        let c = read_log(&path).unwrap();
+        assert_eq!(c.ticks, vec![big.clone(), tick(2, 1)]);
+        let r = LogWriter::resume(&path, &c).unwrap();
+        let kinds: Vec<String> = r.expected.iter().map(Frame::kind).collect();
+        assert_eq!(
+            kinds,
+            ["header", "disorder", "part of tick 1", "tick 1", "tick 2"]
         );
         drop(r);
         let _ = std::fs::remove_dir_all(path.parent().unwrap());

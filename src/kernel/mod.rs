@@ -47,7 +47,9 @@
 //!    in the event, so a replay needs no random numbers.
 //! 6. **Logging**: every tick, quiet or not, is handed to the [`TickSink`]
 //!    exactly once, after its cascade is over and before the next tick is
-//!    queued. The binary log ([`log`]) appends one checksummed frame per tick
+//!    queued; a sink that asks for it ([`TickSink::event_chunk`]) takes a
+//!    large tick's events in chunks while its cascade runs, and the record
+//!    then holds the rest (the log's part frames). The binary log ([`log`]) appends one checksummed frame per tick
 //!    and group-commits whole frames ([`log::CommitBound`]), so a run killed
 //!    at any moment leaves a log that is valid up to its last complete frame
 //!    and lacks at most one bound's worth of the last ticks.

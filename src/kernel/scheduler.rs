@@ -207,6 +207,23 @@ pub trait TickSink<H: ?Sized = dyn Handler> {
     /// Take one tick record; an error stops the run.
     fn record_tick(&mut self, record: &TickRecord) -> Result<(), SinkError>;
 
+    /// At most this many rupture events of one tick need be held for the
+    /// sink: a tick with more hands them to [`TickSink::record_events`], in
+    /// order, in chunks of exactly this many as its cascade produces them,
+    /// and [`TickSink::record_tick`] then gets the record with the rest.
+    /// `None` (the default): every tick whole. A sink that takes chunks of
+    /// any size (it only counts events) says `Some(usize::MAX)`; a sink made
+    /// of several says the smallest of theirs, or `None` if one does.
+    fn event_chunk(&self) -> Option<usize> {
+        None
+    }
+
+    /// Take the next chunk of events of tick `tick`, whose cascade is still
+    /// running (only called when [`TickSink::event_chunk`] is `Some`).
+    fn record_events(&mut self, _tick: u64, _events: &[RuptureEvent]) -> Result<(), SinkError> {
+        Ok(())
+    }
+
     /// Look at the handler's state at the end of the tick just recorded
     /// (field output at time stations); read-only, an error stops the run.
     fn observe(&mut self, _record: &TickRecord, _handler: &H) -> Result<(), SinkError> {
@@ -512,11 +529,12 @@ impl Kernel {
             let Some(tick) = self.next_tick.take() else {
                 break EndReason::ScheduleEnd;
             };
-            self.run_tick_into(
+            self.run_tick_streamed(
                 handler,
                 tick,
                 &mut ThresholdSource::Live(rupture_rng),
                 &mut record,
+                Some(&mut *sink),
             )?;
             sink.record_tick(&record)
                 .and_then(|()| sink.observe(&record, handler))
@@ -587,7 +605,27 @@ impl Kernel {
         source: &mut ThresholdSource<'_>,
         record: &mut TickRecord,
     ) -> Result<(), KernelError> {
+        self.run_tick_streamed(handler, tick, source, record, None)
+    }
+
+    /// [`Kernel::run_tick_into`], handing the events to `sink` in chunks
+    /// while the cascade runs when it asks for them ([`TickSink::event_chunk`]):
+    /// `record.events` then ends with only the events not handed over.
+    fn run_tick_streamed<H: Handler + ?Sized>(
+        &mut self,
+        handler: &mut H,
+        tick: DriveTick,
+        source: &mut ThresholdSource<'_>,
+        record: &mut TickRecord,
+        mut sink: Option<&mut dyn TickSink<H>>,
+    ) -> Result<(), KernelError> {
         let n = tick.tick;
+        let chunk = sink
+            .as_ref()
+            .and_then(|s| s.event_chunk())
+            .unwrap_or(usize::MAX);
+        // Events of this tick handed to the sink already.
+        let mut streamed = 0usize;
         let mut events = std::mem::take(&mut record.events);
         events.clear();
         if !tick.load.is_finite() {
@@ -697,6 +735,14 @@ impl Kernel {
                     stiffness_after: outcome.stiffness_after,
                     new_threshold,
                 });
+                if events.len() >= chunk
+                    && let Some(sink) = sink.as_deref_mut()
+                {
+                    sink.record_events(n, &events)
+                        .map_err(|source| KernelError::Sink { tick: n, source })?;
+                    streamed += events.len();
+                    events.clear();
+                }
             }
             selected.clear();
             self.report = selected;
@@ -719,14 +765,15 @@ impl Kernel {
                 ),
             });
         }
-        span.record("size", events.len());
+        let size = streamed + events.len();
+        span.record("size", size);
         span.record("iterations", iteration);
 
         self.ticks = n;
         self.last_load = tick.load;
-        if !events.is_empty() {
+        if size > 0 {
             self.avalanches += 1;
-            self.events += events.len() as u64;
+            self.events += size as u64;
         }
         // Every tick's observables match the names in the log header, so
         // that CSV columns and replays line up (a handler bug otherwise).

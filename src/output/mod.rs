@@ -12,11 +12,13 @@
 //!   the maps before and after each (paper Fig. 13).
 //! * [`columns`]: the units of every CSV, in its `<stem>.columns.json` sidecar.
 //! * [`contours`]: PNG maps of a scalar on a grid with logarithmic contours.
+//! * [`float`]: `f64` in CSV text as `{}` prints it, fast.
 
 pub mod columns;
 pub mod contours;
 pub mod drops;
 pub mod fields;
+pub mod float;
 pub mod fs;
 pub mod plot;
 pub mod rundir;

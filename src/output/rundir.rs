@@ -36,6 +36,7 @@ use crate::kernel::{SinkError, TickRecord, TickSink};
 use crate::output::ModelOutput;
 use crate::output::columns::{self, Column};
 use crate::output::drops::{DropPair, DropTracker};
+use crate::output::float::push_f64;
 use crate::output::fs::{FsError, write_atomic};
 
 /// The lock file inside a locked directory.
@@ -591,6 +592,8 @@ pub struct RunFiles {
     drops: DropState,
     /// Names of the observables.
     observable_names: Vec<String>,
+    /// Events of the tick in progress handed over before its record.
+    streamed_events: u64,
 }
 
 /// What a checkpoint of the run's outputs holds beyond what the logged tick
@@ -721,6 +724,7 @@ impl RunFiles {
                 DropState::Off
             },
             observable_names: spec.observable_names,
+            streamed_events: 0,
         })
     }
 
@@ -887,35 +891,47 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
         write_atomic(&self.stations.dir.join(SINK_STATE_FILE), &bytes).map_err(SinkError::failed)
     }
 
+    /// Any chunk size: the CSV needs only the events' count.
+    fn event_chunk(&self) -> Option<usize> {
+        Some(usize::MAX)
+    }
+
+    fn record_events(
+        &mut self,
+        _tick: u64,
+        events: &[crate::kernel::RuptureEvent],
+    ) -> Result<(), SinkError> {
+        self.streamed_events += events.len() as u64;
+        Ok(())
+    }
+
     fn record_tick(&mut self, r: &TickRecord) -> Result<(), SinkError> {
-        self.progress.tick(r);
+        // The avalanche's size: the events streamed during its cascade and the rest.
+        let size = std::mem::take(&mut self.streamed_events) + r.events.len() as u64;
+        self.progress.tick(r, size);
         self.last_time = r.time;
         if let Some(rows) = &mut self.series {
             rows.push((r.time, r.load, r.observables.clone()));
         }
-        if r.events.is_empty() {
+        if size == 0 {
             return Ok(());
         }
         self.avalanche += 1;
         if self.series.is_some() {
-            self.sizes.push((r.tick, r.events.len() as u64));
+            self.sizes.push((r.tick, size));
         }
-        self.max_avalanche = self.max_avalanche.max(r.events.len() as u64);
+        self.max_avalanche = self.max_avalanche.max(size);
         use std::fmt::Write as _;
         // Writing into a String cannot fail; no allocation per row.
         let line = &mut self.pending;
-        let _ = write!(
-            line,
-            "{},{},{},{},{},{}",
-            self.avalanche,
-            r.tick,
-            r.time,
-            r.load,
-            r.events.len(),
-            r.iterations
-        );
-        for o in &r.observables {
-            let _ = write!(line, ",{o}");
+        let _ = write!(line, "{},{},", self.avalanche, r.tick);
+        push_f64(line, r.time);
+        line.push(',');
+        push_f64(line, r.load);
+        let _ = write!(line, ",{size},{}", r.iterations);
+        for &o in &r.observables {
+            line.push(',');
+            push_f64(line, o);
         }
         line.push('\n');
         if self.pending.len() >= 1 << 16 {
@@ -1116,11 +1132,11 @@ impl Progress {
         }
     }
 
-    fn tick(&mut self, r: &TickRecord) {
+    fn tick(&mut self, r: &TickRecord, size: u64) {
         match self {
             Progress::Off => {}
             Progress::Bar(bar) => {
-                if r.tick.is_multiple_of(256) || !r.events.is_empty() && r.events.len() > 1000 {
+                if r.tick.is_multiple_of(256) || size > 1000 {
                     bar.set_position(r.tick);
                     bar.set_message(format!("load {:.6}", r.load));
                 }

@@ -15,9 +15,15 @@
 //! With the quasi-static extremal drive (each tick raises the load to break
 //! the weakest intact fiber) the burst sizes of the global bundle follow the
 //! exact Hemmer–Hansen distribution ([`theory`]). Both sharing rules run in
-//! O(N log N): the global bundle keeps the fibers sorted by threshold, the
+//! O(N log N): the global bundle keeps the fibers ranked by threshold, the
 //! local one keeps the critical loads x_i/(1 + (m_l + m_r)/2) of the intact
 //! fibers in an ordered set updated at the two neighbours of each rupture.
+//!
+//! The global bundle's cascade walks its ranking from the weakest intact
+//! fiber on, so the ranking holds each fiber's threshold beside its id and
+//! the intact flags are kept in rank order: the walk reads memory in order
+//! (no lookup by id per visited fiber), and a rupture finds its fiber's rank
+//! where the previous one left off (else by binary search).
 
 pub mod records;
 pub mod theory;
@@ -89,11 +95,33 @@ impl FiberBundleConfig {
     }
 }
 
+/// One fiber of the global ranking: its threshold beside its id (12 bytes).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, packed(4))]
+struct Ranked {
+    threshold: f64,
+    id: u32,
+}
+
+impl Ranked {
+    /// The ranking's order: by threshold (`total_cmp`), then by id.
+    fn cmp_key(&self, threshold: f64, id: u32) -> std::cmp::Ordering {
+        let (x, i) = (self.threshold, self.id);
+        x.total_cmp(&threshold).then(i.cmp(&id))
+    }
+}
+
 /// The state of the load sharing rule.
 #[derive(Debug, Clone)]
 enum Sharing {
-    /// Fibers sorted by (threshold, id); `cursor` is the first possibly intact one.
-    Global { order: Vec<u32>, cursor: usize },
+    /// Fibers ranked by (threshold, id), the intact flags in rank order;
+    /// `cursor` is the first possibly intact rank, `next` the rank after
+    /// the last rupture (where the next one is looked for first).
+    Global {
+        ranked: Vec<Ranked>,
+        cursor: usize,
+        next: usize,
+    },
     /// Ring of intact fibers as a doubly linked list, with the critical load
     /// of each intact fiber (bit pattern of a non-negative f64 sorts like the
     /// number) in an ordered set.
@@ -125,6 +153,7 @@ struct BundleState {
 #[derive(Debug, Clone)]
 pub struct FiberBundle {
     thresholds: Vec<f64>,
+    /// The intact flags: in rank order under global sharing, by fiber id under local.
     intact: Vec<bool>,
     n_intact: usize,
     /// Drive level: force per original fiber, F/N.
@@ -139,13 +168,20 @@ impl FiberBundle {
         let n = thresholds.len();
         let sharing = match config.load_sharing {
             LoadSharing::Global => {
-                let mut order: Vec<u32> = (0..n as u32).collect();
-                order.sort_unstable_by(|&a, &b| {
-                    thresholds[a as usize]
-                        .total_cmp(&thresholds[b as usize])
-                        .then(a.cmp(&b))
-                });
-                Sharing::Global { order, cursor: 0 }
+                let mut ranked: Vec<Ranked> = thresholds
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &threshold)| Ranked {
+                        threshold,
+                        id: i as u32,
+                    })
+                    .collect();
+                ranked.sort_unstable_by(|a, b| a.cmp_key(b.threshold, b.id));
+                Sharing::Global {
+                    ranked,
+                    cursor: 0,
+                    next: 0,
+                }
             }
             LoadSharing::Local => {
                 let prev = (0..n).map(|i| ((i + n - 1) % n) as u32).collect();
@@ -206,7 +242,40 @@ impl FiberBundle {
         self.load * self.factor(i)
     }
 
-    fn check_intact(&self, element: ElementId) -> Result<usize, HandlerError> {
+    /// Where fiber i's intact flag is: its rank under global sharing (found
+    /// at the rank after the last rupture, else by binary search), i under local.
+    fn slot(&self, i: usize) -> usize {
+        match &self.sharing {
+            Sharing::Global { ranked, next, .. } => {
+                if ranked.get(*next).is_some_and(|r| r.id as usize == i) {
+                    *next
+                } else {
+                    let (x, id) = (self.thresholds[i], i as u32);
+                    ranked
+                        .binary_search_by(|r| r.cmp_key(x, id))
+                        .unwrap_or_else(|k| k)
+                }
+            }
+            Sharing::Local { .. } => i,
+        }
+    }
+
+    /// The intact flags by fiber id.
+    fn intact_by_id(&self) -> Vec<bool> {
+        match &self.sharing {
+            Sharing::Global { ranked, .. } => {
+                let mut by_id = vec![false; ranked.len()];
+                for (r, &ok) in ranked.iter().zip(&self.intact) {
+                    by_id[r.id as usize] = ok;
+                }
+                by_id
+            }
+            Sharing::Local { .. } => self.intact.clone(),
+        }
+    }
+
+    /// Fiber `element`, if it exists and is intact: its index and its slot.
+    fn check_intact(&self, element: ElementId) -> Result<(usize, usize), HandlerError> {
         let i = element as usize;
         if element >= self.thresholds.len() as u64 {
             return Err(HandlerError::Element {
@@ -218,7 +287,8 @@ impl FiberBundle {
                 },
             });
         }
-        if !self.intact[i] {
+        let slot = self.slot(i);
+        if !self.intact[slot] {
             return Err(HandlerError::Element {
                 element,
                 what: ElementFault::Gone {
@@ -227,7 +297,7 @@ impl FiberBundle {
                 },
             });
         }
-        Ok(i)
+        Ok((i, slot))
     }
 
     /// Rebuild the sharing state of the current broken set, as the run's
@@ -239,11 +309,9 @@ impl FiberBundle {
     fn rebuild_sharing(&mut self) {
         let n = self.thresholds.len();
         match &mut self.sharing {
-            Sharing::Global { order, cursor } => {
-                *cursor = order
-                    .iter()
-                    .position(|&i| self.intact[i as usize])
-                    .unwrap_or(order.len());
+            Sharing::Global { cursor, next, .. } => {
+                *cursor = self.intact.iter().position(|&ok| ok).unwrap_or(n);
+                *next = *cursor;
             }
             Sharing::Local {
                 prev,
@@ -315,16 +383,16 @@ impl Handler for FiberBundle {
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
         Ok(match &self.sharing {
-            Sharing::Global { order, cursor } => {
+            Sharing::Global { ranked, cursor, .. } => {
                 let n = self.thresholds.len() as f64;
-                order[*cursor..]
+                ranked[*cursor..]
                     .iter()
-                    .map(|&i| i as usize)
-                    .find(|&i| self.intact[i])
-                    .map(|i| Trigger {
+                    .zip(&self.intact[*cursor..])
+                    .find(|(_, ok)| **ok)
+                    .map(|(r, _)| Trigger {
                         // σ = F/n_intact reaches x_i when F/N = x_i n_intact / N.
-                        load: self.thresholds[i] * self.n_intact as f64 / n,
-                        element: i as ElementId,
+                        load: r.threshold * self.n_intact as f64 / n,
+                        element: ElementId::from(r.id),
                     })
             }
             Sharing::Local { critical, .. } => critical.first().map(|&(c, i)| Trigger {
@@ -337,8 +405,8 @@ impl Handler for FiberBundle {
     fn equilibrate(&mut self) -> Result<(), HandlerError> {
         // Stresses follow from the load and the broken set in closed form;
         // only the global cursor is advanced past broken fibers.
-        if let Sharing::Global { order, cursor } = &mut self.sharing {
-            while *cursor < order.len() && !self.intact[order[*cursor] as usize] {
+        if let Sharing::Global { cursor, .. } = &mut self.sharing {
+            while *cursor < self.intact.len() && !self.intact[*cursor] {
                 *cursor += 1;
             }
         }
@@ -350,20 +418,21 @@ impl Handler for FiberBundle {
             return;
         }
         match &self.sharing {
-            Sharing::Global { order, cursor } => {
+            Sharing::Global { ranked, cursor, .. } => {
                 let stress = self.stress(0);
-                for &i in &order[*cursor..] {
-                    let i = i as usize;
-                    if !self.intact[i] {
-                        continue;
-                    }
-                    if self.thresholds[i] >= stress {
-                        break; // sorted: no stronger fiber exceeds either
+                for (r, _) in ranked[*cursor..]
+                    .iter()
+                    .zip(&self.intact[*cursor..])
+                    .filter(|(_, ok)| **ok)
+                {
+                    let threshold = r.threshold;
+                    if threshold >= stress {
+                        break; // ranked: no stronger fiber exceeds either
                     }
                     out.push(Exceedance {
-                        element: i as ElementId,
+                        element: ElementId::from(r.id),
                         stress,
-                        threshold: self.thresholds[i],
+                        threshold,
                     });
                 }
             }
@@ -390,7 +459,7 @@ impl Handler for FiberBundle {
     }
 
     fn most_exceeding(&self) -> Option<Exceedance> {
-        let Sharing::Global { order, cursor } = &self.sharing else {
+        let Sharing::Global { ranked, cursor, .. } = &self.sharing else {
             let mut all = Vec::new();
             self.exceedances(&mut all);
             return most_exceeding_of(&all);
@@ -403,18 +472,19 @@ impl Handler for FiberBundle {
         // same value as the weakest one can win the tie on a lower id.
         let stress = self.stress(0);
         let mut best: Option<Exceedance> = None;
-        for &i in &order[*cursor..] {
-            let i = i as usize;
-            if !self.intact[i] {
-                continue;
-            }
-            if self.thresholds[i] >= stress {
+        for (r, _) in ranked[*cursor..]
+            .iter()
+            .zip(&self.intact[*cursor..])
+            .filter(|(_, ok)| **ok)
+        {
+            let threshold = r.threshold;
+            if threshold >= stress {
                 break;
             }
             let e = Exceedance {
-                element: i as ElementId,
+                element: ElementId::from(r.id),
                 stress,
-                threshold: self.thresholds[i],
+                threshold,
             };
             match best {
                 None => best = Some(e),
@@ -430,11 +500,16 @@ impl Handler for FiberBundle {
     }
 
     fn exceedance_of(&self, element: ElementId) -> Option<Exceedance> {
-        let i = self.check_intact(element).ok()?;
+        let (i, slot) = self.check_intact(element).ok()?;
+        let threshold = match &self.sharing {
+            // Beside the intact flag just read, not in the array by id.
+            Sharing::Global { ranked, .. } => ranked[slot].threshold,
+            Sharing::Local { .. } => self.thresholds[i],
+        };
         Some(Exceedance {
             element,
             stress: self.stress(i),
-            threshold: self.thresholds[i],
+            threshold,
         })
     }
 
@@ -447,7 +522,7 @@ impl Handler for FiberBundle {
         element: ElementId,
         new_threshold: Option<f64>,
     ) -> Result<RuptureOutcome, HandlerError> {
-        let i = self.check_intact(element)?;
+        let (i, slot) = self.check_intact(element)?;
         if let Some(t) = new_threshold {
             return Err(HandlerError::Element {
                 element,
@@ -457,8 +532,11 @@ impl Handler for FiberBundle {
                 },
             });
         }
-        self.intact[i] = false;
+        self.intact[slot] = false;
         self.n_intact -= 1;
+        if let Sharing::Global { next, .. } = &mut self.sharing {
+            *next = slot + 1;
+        }
         if let Sharing::Local {
             prev,
             next,
@@ -504,7 +582,7 @@ impl Handler for FiberBundle {
     fn state_digest(&self) -> u64 {
         let mut d = Fnv64::new();
         d.u64(self.thresholds.len() as u64).f64(self.load);
-        for (x, &ok) in self.thresholds.iter().zip(&self.intact) {
+        for (x, &ok) in self.thresholds.iter().zip(&self.intact_by_id()) {
             d.f64(*x).bytes(&[u8::from(ok)]);
         }
         d.finish()
@@ -512,7 +590,12 @@ impl Handler for FiberBundle {
 
     fn save_state(&self) -> Result<HandlerState, StateError> {
         let mut intact = vec![0u64; self.intact.len().div_ceil(64)];
-        for (i, _) in self.intact.iter().enumerate().filter(|(_, ok)| **ok) {
+        for (i, _) in self
+            .intact_by_id()
+            .iter()
+            .enumerate()
+            .filter(|(_, ok)| **ok)
+        {
             intact[i / 64] |= 1 << (i % 64);
         }
         let state = BundleState {
@@ -535,8 +618,18 @@ impl Handler for FiberBundle {
         if !s.load.is_finite() {
             return Err(StateError::mismatch(self.model(), "a non-finite load"));
         }
-        for i in 0..n {
-            self.intact[i] = s.intact[i / 64] >> (i % 64) & 1 == 1;
+        let bit = |i: usize| s.intact[i / 64] >> (i % 64) & 1 == 1;
+        match &self.sharing {
+            Sharing::Global { ranked, .. } => {
+                for (ok, r) in self.intact.iter_mut().zip(ranked) {
+                    *ok = bit(r.id as usize);
+                }
+            }
+            Sharing::Local { .. } => {
+                for (i, ok) in self.intact.iter_mut().enumerate() {
+                    *ok = bit(i);
+                }
+            }
         }
         self.n_intact = self.intact.iter().filter(|&&ok| ok).count();
         self.load = s.load;

@@ -1,0 +1,218 @@
+//! Floats in CSV text, fast: exactly the bytes of Rust's `{}` for `f64`.
+//!
+//! `{}` prints the shortest decimal digits that read back to the same float
+//! (the shortest round trip), laid out without an exponent: `1`, `0.1`,
+//! `1000000000000000000000`, `0.0000001`, `-0`, `NaN`, `inf`, `-inf`. Its
+//! digit search (Grisu with a Dragon fallback) and its formatting machinery
+//! were 10 % of a fiber bundle run (docs/performance.md). [`push_f64`] takes
+//! the same shortest digits from `zmij` (a Schubfach-type shortest formatter,
+//! whose output is shortest and closest like `{}`'s) and lays them out as `{}`
+//! does: the CSV files stay byte for byte what `{}` wrote. The tests compare
+//! the two on edge cases (zeros, subnormals, powers of ten, integers, the
+//! extremes) and on 10⁶ random floats.
+
+/// Append `x` to `out` exactly as `write!(out, "{x}")` would.
+pub fn push_f64(out: &mut String, x: f64) {
+    if !x.is_finite() {
+        out.push_str(if x.is_nan() {
+            "NaN"
+        } else if x > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        });
+        return;
+    }
+    if tie_possible(x) {
+        // The exact value lies halfway between two shortest candidates:
+        // `{}` takes the upper one, zmij the even one. Rare (a float with at
+        // most 18 significant digits, the last a 5); `{}` itself decides.
+        use std::fmt::Write as _;
+        let _ = write!(out, "{x}");
+        return;
+    }
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format_finite(x);
+    // `text` is [-]d[.ddd][e±x]: the significant digits d₁d₂…dₙ and the
+    // position of the point after them, value = ±0.d₁d₂…dₙ × 10^point.
+    let text = text.as_bytes();
+    let negative = text.first() == Some(&b'-');
+    let mut digits = [0u8; 40];
+    let mut n = 0;
+    let mut point = 0i32;
+    let mut seen_point = false;
+    let mut k = usize::from(negative);
+    while k < text.len() {
+        match text[k] {
+            b'.' => seen_point = true,
+            b'e' => {
+                point += parse_exponent(&text[k + 1..]);
+                break;
+            }
+            b => {
+                if !seen_point {
+                    point += 1;
+                }
+                if n == 0 && b == b'0' {
+                    point -= 1; // a leading zero
+                } else if n < digits.len() {
+                    digits[n] = b;
+                    n += 1;
+                }
+            }
+        }
+        k += 1;
+    }
+    while n > 0 && digits[n - 1] == b'0' {
+        n -= 1;
+    }
+    if negative {
+        out.push('-');
+    }
+    let digits = std::str::from_utf8(&digits[..n]).unwrap_or("0");
+    if n == 0 {
+        out.push('0');
+    } else if point <= 0 {
+        out.push_str("0.");
+        push_zeros(out, -point as usize);
+        out.push_str(digits);
+    } else if point as usize >= n {
+        out.push_str(digits);
+        push_zeros(out, point as usize - n);
+    } else {
+        out.push_str(&digits[..point as usize]);
+        out.push('.');
+        out.push_str(&digits[point as usize..]);
+    }
+}
+
+/// True when the exact decimal expansion of `x` (finite) may end in a 5
+/// right after at most 17 significant digits: the only case in which two
+/// shortest round-trip candidates are equally close to `x`. Exact for
+/// expansions of at most 19 significant digits; a float with more cannot tie
+/// with at most 17, except for an integer whose significand is a multiple of
+/// 5²⁰ (then true, to be safe).
+fn tie_possible(x: f64) -> bool {
+    let bits = x.to_bits();
+    let exponent = ((bits >> 52) & 0x7ff) as i32;
+    let fraction = bits & ((1 << 52) - 1);
+    // x = m · 2^q.
+    let (mut m, mut q) = if exponent == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | 1 << 52, exponent - 1075)
+    };
+    if m == 0 {
+        return false;
+    }
+    let zeros = m.trailing_zeros();
+    m >>= zeros;
+    q += zeros as i32;
+    const LIMIT: u128 = 10_000_000_000_000_000_000; // 10¹⁹
+    let significant = if q >= 0 {
+        if 64 - m.leading_zeros() + q as u32 > 127 {
+            // Over 38 digits, of which at most v₅(m) trailing zeros.
+            let mut fives = 0;
+            while m.is_multiple_of(5) {
+                m /= 5;
+                fives += 1;
+            }
+            return fives >= 20;
+        }
+        let mut v = u128::from(m) << q;
+        while v.is_multiple_of(10) {
+            v /= 10;
+        }
+        v
+    } else {
+        // x = m · 5^k / 10^k with m · 5^k odd: k decimals, the last not 0.
+        let k = -q as u32;
+        if k > 27 {
+            return false;
+        }
+        u128::from(m) * 5u128.pow(k)
+    };
+    significant < LIMIT && significant % 10 == 5 && significant >= 10
+}
+
+/// The decimal exponent after zmij's `e`: `+21`, `-7`.
+fn parse_exponent(text: &[u8]) -> i32 {
+    let (sign, digits) = match text.first() {
+        Some(b'-') => (-1, &text[1..]),
+        Some(b'+') => (1, &text[1..]),
+        _ => (1, text),
+    };
+    sign * digits
+        .iter()
+        .fold(0i32, |e, &d| e * 10 + i32::from(d.wrapping_sub(b'0')))
+}
+
+fn push_zeros(out: &mut String, count: usize) {
+    out.extend(std::iter::repeat_n('0', count));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::RngExt;
+
+    fn check(x: f64) {
+        let mut fast = String::new();
+        push_f64(&mut fast, x);
+        assert_eq!(fast, format!("{x}"), "bits {:#018x}", x.to_bits());
+    }
+
+    /// Zeros, subnormals, the extremes, powers of ten and two, integers and
+    /// their neighbours: `{}`'s bytes.
+    #[test]
+    fn edge_cases_print_as_display() {
+        let specials = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            f64::from_bits(1),
+            f64::from_bits(0x000f_ffff_ffff_ffff),
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.1,
+            0.2 + 0.1,
+            1.0 / 3.0,
+            123456789.125,
+            9007199254740993.0,
+        ];
+        for x in specials {
+            check(x);
+            check(-x);
+        }
+        for e in -324..=308 {
+            let p: f64 = format!("1e{e}").parse().unwrap();
+            for x in [p, p * 3.0, p * 0.7, p.next_up(), p.next_down()] {
+                check(x);
+                check(-x);
+            }
+        }
+        for e in -1074..=1023 {
+            check(2f64.powi(e));
+        }
+        for i in 0..100_000i64 {
+            check(i as f64);
+            check((i * 1_000_003) as f64);
+            check(i as f64 / 1000.0);
+        }
+    }
+
+    /// 10⁶ random floats: uniform bit patterns (every exponent) and uniform
+    /// values in [0, 1) (the CSV's typical loads and fractions).
+    #[test]
+    fn random_floats_print_as_display() {
+        let mut rng = crate::kernel::rng::stream(26, crate::kernel::rng::Stream::Disorder);
+        for _ in 0..500_000 {
+            check(f64::from_bits(rng.random::<u64>()));
+            check(rng.random::<f64>());
+        }
+    }
+}
