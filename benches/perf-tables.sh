@@ -53,7 +53,8 @@ trap 'rm -rf "$tmp"' EXIT
 cat >"$tmp/row.py" <<'EOF'
 import json, sys
 
-b = json.loads(sys.stdin.read())
+lines = [line for line in sys.stdin.read().splitlines() if line.strip()]
+b = json.loads(lines[-1])
 
 
 def f(x, digits):
@@ -90,6 +91,18 @@ elif sys.argv[1] == "default":
         f(b["iteration_over_solve"], 2),
     ]
 elif sys.argv[1] == "fbm":
+    # Several calls, one JSON line each: every CPU time is the best of them
+    # (noise on a shared machine only ever adds time), the ratios of the bests.
+    calls = [json.loads(line) for line in lines]
+    b = dict(calls[0])
+    for key in ("floor_cpu_ms", "run_cpu_ms", "log_only_cpu_ms"):
+        values = [c[key] for c in calls if c.get(key) is not None]
+        b[key] = min(values) if values else None
+    known = lambda *keys: all(b[k] is not None for k in keys)
+    b["ratio"] = b["run_cpu_ms"] / b["floor_cpu_ms"] if known("run_cpu_ms", "floor_cpu_ms") and b["floor_cpu_ms"] > 0 else None
+    both = b["floor_cpu_ms"] + b["log_only_cpu_ms"] if known("floor_cpu_ms", "log_only_cpu_ms") else None
+    b["same_bursts"] = all(c["same_bursts"] for c in calls)
+    b["run_peak_bytes_per_fiber"] = max(c["run_peak_bytes_per_fiber"] or 0 for c in calls)
     cells = [
         f"{b['fibers']:,}".replace(",", " "),
         f"{b['avalanches_run']:,}".replace(",", " "),
@@ -97,6 +110,8 @@ elif sys.argv[1] == "fbm":
         f(b["floor_cpu_ms"], 0),
         f(b["run_cpu_ms"], 0),
         f(b["ratio"], 1),
+        f(b["log_only_cpu_ms"], 0),
+        f(b["run_cpu_ms"] / both if both and b["run_cpu_ms"] is not None else None, 1),
         f(b["floor_peak_bytes_per_fiber"], 1),
         f(b["run_peak_bytes_per_fiber"], 1),
         "yes" if b["same_bursts"] else "**no**",
@@ -180,11 +195,14 @@ fi
 if wanted fbm; then
     echo "### rupture bench fbm"
     echo
-    echo "| fibers | avalanches | log | floor CPU ms | run CPU ms | run / floor | floor peak B/fiber | run peak B/fiber | same bursts |"
-    echo "|---|---|---|---|---|---|---|---|---|"
+    echo "| fibers | avalanches | log | floor CPU ms | run CPU ms | run / floor | log alone CPU ms | run / (floor + log alone) | floor peak B/fiber | run peak B/fiber | same bursts |"
+    echo "|---|---|---|---|---|---|---|---|---|---|---|"
     if [ $quick = 1 ]; then sizes=(10000); else sizes=(1000000 10000000); fi
+    # FBM_REPEAT calls per size (default 3): the CPU times are the best of them.
     for n in "${sizes[@]}"; do
-        last_json env TMPDIR="$tmp" "$exe" bench fbm --fibers "$n" | python3 "$tmp/row.py" fbm
+        for _ in $(seq "${FBM_REPEAT:-3}"); do
+            last_json env TMPDIR="$tmp" "$exe" bench fbm --fibers "$n"
+        done | python3 "$tmp/row.py" fbm
     done
     echo
 fi

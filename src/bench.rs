@@ -582,6 +582,10 @@ pub struct FbmBench {
     pub peak_reset: bool,
     /// Size of the run's event log, bytes.
     pub log_bytes: u64,
+    /// CPU ms of writing the run's log alone (its frames encoded, checksummed
+    /// and written again, from its records read back; no model, no kernel,
+    /// no CSV): a floor of the run that the floor above does not pay.
+    pub log_only_cpu_ms: Option<f64>,
 }
 
 impl std::fmt::Display for FbmBench {
@@ -605,6 +609,16 @@ impl std::fmt::Display for FbmBench {
             ms(self.floor_cpu_ms),
             ms(self.run_cpu_ms),
             self.ratio.map_or("—".to_string(), |r| format!("{r:.2}"))
+        )?;
+        writeln!(
+            f,
+            "CPU time of the run's log alone (encode, CRC, write its {:.1} MB again): {}; run/(floor + log alone) {}",
+            self.log_bytes as f64 / 1e6,
+            ms(self.log_only_cpu_ms),
+            match (self.run_cpu_ms, self.floor_cpu_ms, self.log_only_cpu_ms) {
+                (Some(r), Some(f), Some(l)) => format!("{:.2}", r / (f + l)),
+                _ => "—".to_string(),
+            }
         )?;
         writeln!(
             f,
@@ -724,6 +738,7 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
         .and_then(|_| csv_sizes(&dir.join("avalanches.csv")));
     let summary_events = sizes.as_ref().map(|v| v.iter().sum()).unwrap_or(0);
     let log_bytes = std::fs::metadata(dir.join("events.rlog")).map_or(0, |m| m.len());
+    let log_only_cpu_ms = log_alone_cpu_ms(&dir);
     // Best effort: a leftover temporary directory is not worth failing the benchmark.
     let _ = std::fs::remove_dir_all(&dir);
     let sizes = sizes?;
@@ -743,5 +758,30 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
         run_peak_bytes_per_fiber: run_peak,
         peak_reset,
         log_bytes,
+        log_only_cpu_ms,
     })
+}
+
+/// CPU ms of writing the log of run directory `dir` again, frame by frame as
+/// the run did (header, disorder, tick frames with their parts, end) into a
+/// file beside it; the reading is not timed. None if the log is unreadable.
+fn log_alone_cpu_ms(dir: &std::path::Path) -> Option<f64> {
+    use crate::kernel::log::{Frame, FrameRef, LogWriter, read_log};
+    let c = read_log(&dir.join("events.rlog")).ok()?;
+    let end = c.end.clone()?;
+    let path = dir.join("again.rlog");
+    let cpu0 = process_cpu_ns();
+    let written = (|| -> std::io::Result<()> {
+        let mut w = LogWriter::create(&path)?;
+        w.write_frame(&Frame::Header(c.header.clone()))?;
+        w.write_frame(FrameRef::Disorder(&c.disorder))?;
+        for t in &c.ticks {
+            w.append_tick(t).map_err(|e| e.source)?;
+        }
+        w.write_frame(FrameRef::End(&end))?;
+        w.finish().map(|_| ())
+    })();
+    let ms = cpu_ms(cpu0, process_cpu_ns());
+    let _ = std::fs::remove_file(&path);
+    written.ok().and(ms)
 }
