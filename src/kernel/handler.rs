@@ -89,6 +89,30 @@ pub fn most_exceeding_of(exceedances: &[Exceedance]) -> Option<Exceedance> {
     })
 }
 
+/// A report of exceeding elements as positions of a handler's ranking
+/// ([`Handler::exceedance_range`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExceedanceRange {
+    /// First position.
+    pub start: usize,
+    /// One past the last position.
+    pub end: usize,
+    /// The stress of every element of the range.
+    pub stress: f64,
+}
+
+impl ExceedanceRange {
+    /// Number of exceeding elements.
+    pub fn len(&self) -> usize {
+        self.end.saturating_sub(self.start)
+    }
+
+    /// True when no element exceeds.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
 /// The exact drive level at which the next intact element reaches its threshold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trigger {
@@ -335,6 +359,28 @@ pub trait Handler {
         let mut all = Vec::new();
         self.exceedances(&mut all);
         most_exceeding_of(&all)
+    }
+
+    /// The report of [`Handler::exceedances`] as a range of a ranking the
+    /// handler keeps, when it can give one: the exceeding elements are
+    /// exactly those at positions `start..end` of the ranking, all at stress
+    /// `stress`, in non-increasing order of their ratio stress/threshold.
+    /// The kernel then reads them in chunks ([`Handler::ranked_exceedances`])
+    /// instead of holding one entry per exceeding element. Default: `None`.
+    fn exceedance_range(&self) -> Option<ExceedanceRange> {
+        None
+    }
+
+    /// Append the exceedances at `positions` (within `range.start..range.end`)
+    /// of the ranking of `range`, a report of [`Handler::exceedance_range`];
+    /// called until the next equilibration, also after some of them ruptured
+    /// (the ranking must not change in between). Required with it.
+    fn ranked_exceedances(
+        &self,
+        _range: &ExceedanceRange,
+        _positions: std::ops::Range<usize>,
+        _out: &mut Vec<Exceedance>,
+    ) {
     }
 
     /// Stress and threshold of one intact element (`None` if broken or unknown).

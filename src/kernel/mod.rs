@@ -74,8 +74,9 @@ pub use checkpoint::{Checkpoint, HandlerState, SchedulerState, StateError};
 pub use config::ConfigError;
 pub use event::{EndReason, RunEnd, RuptureEvent, TickRecord};
 pub use handler::{
-    DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler,
-    HandlerError, RuptureOutcome, Trigger, exceedance_from, most_exceeding_of, scan_exceedances,
+    DriveError, ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance,
+    ExceedanceRange, Handler, HandlerError, RuptureOutcome, Trigger, exceedance_from,
+    most_exceeding_of, scan_exceedances,
 };
 pub use scheduler::{
     CascadeConfig, CascadePolicy, DriveMode, Kernel, KernelError, SinkError, ThresholdSource,

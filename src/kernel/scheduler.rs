@@ -8,7 +8,9 @@ use rand_pcg::Pcg64;
 
 use super::checkpoint::SchedulerState;
 use super::event::{EndReason, RunEnd, RuptureEvent, TickRecord};
-use super::handler::{ErrorSource, Exceedance, Handler, HandlerError, RuptureOutcome};
+use super::handler::{
+    ErrorSource, Exceedance, ExceedanceRange, Handler, HandlerError, RuptureOutcome,
+};
 use super::queue::{CascadeQueue, DriveTick};
 
 /// Which exceeding elements rupture in one rupture iteration.
@@ -22,6 +24,14 @@ pub enum CascadePolicy {
     /// Only the most exceeding element ruptures per iteration.
     Extremal,
 }
+
+/// Reports of at least this many exceedances that a handler gives as a range
+/// of its ranking ([`Handler::exceedance_range`]) are read in chunks instead
+/// of held whole.
+const RANGE_MIN: usize = 1 << 12;
+/// Exceedances read from a range at a time (more when a tie of the ratio
+/// would be cut).
+const RANGE_CHUNK: usize = 1 << 12;
 
 /// Default safety bound on rupture iterations in one tick.
 pub const DEFAULT_MAX_ITERATIONS: u32 = 10_000_000;
@@ -339,6 +349,14 @@ pub enum KernelError {
         /// What the sink said.
         source: SinkError,
     },
+    /// The handler's exceedance range is not in the order it promises.
+    #[error(
+        "tick {tick}: the model's exceedance range is not in non-increasing order of stress/threshold, or not as long as announced (a bug in the model's exceedance_range/ranked_exceedances)"
+    )]
+    RangeOrder {
+        /// The tick.
+        tick: u64,
+    },
     /// A replayed cascade differs from the logged one.
     #[error("tick {tick}, iteration {iteration}: {what}")]
     Diverged {
@@ -369,6 +387,9 @@ pub struct Kernel {
     /// The handler's report, then the exceedances a rupture iteration takes
     /// from the queue (one buffer, swapped with the queue's: no copy).
     report: Vec<Exceedance>,
+    /// The handler's last report when given as a range of its ranking
+    /// (then `cascade` is empty): the queue is the range, read in chunks.
+    range: Option<ExceedanceRange>,
     ticks: u64,
     avalanches: u64,
     events: u64,
@@ -390,6 +411,7 @@ impl Kernel {
             next_tick: None,
             cascade: CascadeQueue::new(),
             report: Vec::new(),
+            range: None,
             ticks: 0,
             avalanches: 0,
             events: 0,
@@ -420,6 +442,7 @@ impl Kernel {
     pub fn restore(&mut self, state: &SchedulerState) {
         self.next_tick = None;
         self.cascade = CascadeQueue::new();
+        self.range = None;
         self.report.clear();
         self.ticks = state.ticks;
         self.avalanches = state.avalanches;
@@ -430,16 +453,16 @@ impl Kernel {
 
     /// Number of exceedances waiting in the cascade queue.
     pub fn cascade_len(&self) -> usize {
-        self.cascade.len()
+        self.cascade.len() + self.range.map_or(0, |r| r.len())
     }
 
     /// Queue a drive tick to run next (replacing one queued and not yet
     /// run). Refused while the cascade queue is not empty (contract 1).
     pub fn queue_drive_tick(&mut self, tick: DriveTick) -> Result<(), KernelError> {
-        if !self.cascade.is_empty() {
+        if self.cascade_len() > 0 {
             return Err(KernelError::TickWhileCascading {
                 tick: tick.tick,
-                queued: self.cascade.len(),
+                queued: self.cascade_len(),
             });
         }
         self.next_tick = Some(tick);
@@ -569,11 +592,68 @@ impl Kernel {
     /// `extremal` (the only one that policy can rupture next).
     fn refill<H: Handler + ?Sized>(&mut self, handler: &H) {
         self.report.clear();
+        self.range = None;
         match self.cascade_config.policy {
-            CascadePolicy::All => handler.exceedances(&mut self.report),
+            CascadePolicy::All => match handler.exceedance_range() {
+                Some(r) if r.len() >= RANGE_MIN => self.range = Some(r),
+                _ => handler.exceedances(&mut self.report),
+            },
             CascadePolicy::Extremal => self.report.extend(handler.most_exceeding()),
         }
         self.cascade.replace_with(&mut self.report);
+    }
+
+    /// Put a range report into the cascade queue whole (to queue the drive
+    /// trigger beside it).
+    fn hold_range<H: Handler + ?Sized>(&mut self, handler: &H) {
+        if let Some(r) = self.range.take() {
+            self.report.clear();
+            handler.ranked_exceedances(&r, r.start..r.end, &mut self.report);
+            self.cascade.replace_with(&mut self.report);
+        }
+    }
+
+    /// The next chunk of the range `r` from position `from` into `out`, in
+    /// the cascade queue's order (largest ratio first, a tie by the lower
+    /// id; a tie is never cut between chunks); where the next chunk starts.
+    /// `last` is the smallest ratio read so far from the range.
+    fn range_chunk<H: Handler + ?Sized>(
+        handler: &H,
+        r: &ExceedanceRange,
+        from: usize,
+        out: &mut Vec<Exceedance>,
+        last: &mut f64,
+        tick: u64,
+    ) -> Result<usize, KernelError> {
+        let mut stop = (from + RANGE_CHUNK).min(r.end);
+        handler.ranked_exceedances(r, from..stop, out);
+        while stop < r.end && out.len() == stop - from {
+            handler.ranked_exceedances(r, stop..stop + 1, out);
+            match out.len() {
+                k if k >= 2 && out[k - 1].ratio().total_cmp(&out[k - 2].ratio()).is_eq() => {
+                    stop += 1
+                }
+                _ => {
+                    out.pop();
+                    break;
+                }
+            }
+        }
+        let key = |e: &Exceedance| super::queue::CascadeKey {
+            ratio: e.ratio(),
+            element: std::cmp::Reverse(e.element),
+        };
+        let ordered = out.len() == stop - from
+            && out.first().is_none_or(|e| e.ratio() <= *last)
+            && out.windows(2).all(|w| w[1].ratio() <= w[0].ratio());
+        if !ordered {
+            return Err(KernelError::RangeOrder { tick });
+        }
+        if !out.windows(2).all(|w| key(&w[0]) >= key(&w[1])) {
+            out.sort_unstable_by_key(|e| std::cmp::Reverse(key(e)));
+        }
+        *last = out.last().map_or(*last, Exceedance::ratio);
+        Ok(stop)
     }
 
     /// Run one drive tick and its whole cascade (contract 2–4).
@@ -649,6 +729,7 @@ impl Kernel {
         handler.equilibrate().map_err(h)?;
         self.refill(handler);
         if let Some(element) = tick.trigger {
+            self.hold_range(handler);
             // The load was computed to bring `element` exactly to its
             // threshold; it ruptures even if round-off leaves it a hair
             // below (relative TRIGGER_SLACK), never further below.
@@ -668,80 +749,98 @@ impl Kernel {
         }
 
         let mut iteration: u32 = 0;
-        while !self.cascade.is_empty() {
+        while self.cascade_len() > 0 {
             if iteration >= self.cascade_config.max_iterations {
                 return Err(KernelError::CascadeBound {
                     tick: n,
                     iterations: self.cascade_config.max_iterations,
-                    queued: self.cascade.len(),
+                    queued: self.cascade_len(),
                 });
             }
             iteration += 1;
             let mut selected = std::mem::take(&mut self.report);
             selected.clear();
-            match self.cascade_config.policy {
-                CascadePolicy::All => self.cascade.drain_into(&mut selected),
-                CascadePolicy::Extremal => selected.extend(self.cascade.pop()),
+            // A range report is read chunk by chunk, in the queue's order.
+            let range = self.range.take();
+            let mut next = range.map_or(0, |r| r.start);
+            let mut last = f64::INFINITY;
+            if range.is_none() {
+                match self.cascade_config.policy {
+                    CascadePolicy::All => self.cascade.drain_into(&mut selected),
+                    CascadePolicy::Extremal => selected.extend(self.cascade.pop()),
+                }
             }
-            for e in &selected {
-                let new_threshold = match source {
-                    ThresholdSource::Live(rng) => handler.redraw_threshold(e.element, rng),
-                    ThresholdSource::Logged {
-                        events: logged,
-                        cursor,
-                    } => {
-                        let Some(l) = logged.get(*cursor) else {
-                            return Err(KernelError::Diverged {
-                                tick: n,
-                                iteration,
-                                what: format!(
-                                    "element {} ruptures live, but the log has only {} events in this tick",
-                                    e.element,
-                                    logged.len()
-                                ),
-                            });
-                        };
-                        if l.element != e.element || l.iteration != iteration {
-                            return Err(KernelError::Diverged {
-                                tick: n,
-                                iteration,
-                                what: format!(
-                                    "live rupture of element {} in iteration {iteration}, logged element {} in iteration {}",
-                                    e.element, l.element, l.iteration
-                                ),
-                            });
-                        }
-                        *cursor += 1;
-                        l.new_threshold
+            loop {
+                if let Some(r) = &range {
+                    if next >= r.end {
+                        break;
                     }
-                };
-                let outcome = handler.rupture(e.element, new_threshold).map_err(h)?;
-                tracing::trace!(
-                    iteration,
-                    element = e.element,
-                    stress = e.stress,
-                    threshold = e.threshold,
-                    damage = outcome.damage_after,
-                    stiffness = outcome.stiffness_after,
-                    "rupture"
-                );
-                events.push(RuptureEvent {
-                    tick: n,
-                    iteration,
-                    element: e.element,
-                    stress: e.stress,
-                    threshold: e.threshold,
-                    damage_after: outcome.damage_after,
-                    stiffness_after: outcome.stiffness_after,
-                    new_threshold,
-                });
-                if events.len() >= chunk
-                    && let Some(sink) = sink.as_deref_mut()
-                {
-                    sink.record_events(n, &events)
-                        .map_err(|source| KernelError::Sink { tick: n, source })?;
-                    streamed += events.len();
-                    events.clear();
+                    selected.clear();
+                    next = Self::range_chunk(&*handler, r, next, &mut selected, &mut last, n)?;
+                }
+                for e in &selected {
+                    let new_threshold = match source {
+                        ThresholdSource::Live(rng) => handler.redraw_threshold(e.element, rng),
+                        ThresholdSource::Logged {
+                            events: logged,
+                            cursor,
+                        } => {
+                            let Some(l) = logged.get(*cursor) else {
+                                return Err(KernelError::Diverged {
+                                    tick: n,
+                                    iteration,
+                                    what: format!(
+                                        "element {} ruptures live, but the log has only {} events in this tick",
+                                        e.element,
+                                        logged.len()
+                                    ),
+                                });
+                            };
+                            if l.element != e.element || l.iteration != iteration {
+                                return Err(KernelError::Diverged {
+                                    tick: n,
+                                    iteration,
+                                    what: format!(
+                                        "live rupture of element {} in iteration {iteration}, logged element {} in iteration {}",
+                                        e.element, l.element, l.iteration
+                                    ),
+                                });
+                            }
+                            *cursor += 1;
+                            l.new_threshold
+                        }
+                    };
+                    let outcome = handler.rupture(e.element, new_threshold).map_err(h)?;
+                    tracing::trace!(
+                        iteration,
+                        element = e.element,
+                        stress = e.stress,
+                        threshold = e.threshold,
+                        damage = outcome.damage_after,
+                        stiffness = outcome.stiffness_after,
+                        "rupture"
+                    );
+                    events.push(RuptureEvent {
+                        tick: n,
+                        iteration,
+                        element: e.element,
+                        stress: e.stress,
+                        threshold: e.threshold,
+                        damage_after: outcome.damage_after,
+                        stiffness_after: outcome.stiffness_after,
+                        new_threshold,
+                    });
+                    if events.len() >= chunk
+                        && let Some(sink) = sink.as_deref_mut()
+                    {
+                        sink.record_events(n, &events)
+                            .map_err(|source| KernelError::Sink { tick: n, source })?;
+                        streamed += events.len();
+                        events.clear();
+                    }
+                }
+                if range.is_none() {
+                    break;
                 }
             }
             selected.clear();

@@ -36,8 +36,8 @@ use serde::{Deserialize, Serialize};
 use crate::disorder::ThresholdDistribution;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
-    ConfigError, DriveError, ElementFault, ElementId, Exceedance, Handler, HandlerError,
-    HandlerState, RuptureOutcome, StateError, Trigger, most_exceeding_of,
+    ConfigError, DriveError, ElementFault, ElementId, Exceedance, ExceedanceRange, Handler,
+    HandlerError, HandlerState, RuptureOutcome, StateError, Trigger, most_exceeding_of,
 };
 
 /// Relative margin over the load below which a critical load x_i / f_i,
@@ -455,6 +455,47 @@ impl Handler for FiberBundle {
                     }
                 }
             }
+        }
+    }
+
+    /// Global sharing: the exceeding fibers are the ranks from the cursor
+    /// to the first threshold at or above the common stress, when every one
+    /// of them is intact (ruptures in rank order, as the kernel's); in
+    /// non-increasing ratio σ/x since the thresholds do not decrease.
+    fn exceedance_range(&self) -> Option<ExceedanceRange> {
+        let Sharing::Global { ranked, cursor, .. } = &self.sharing else {
+            return None;
+        };
+        if self.n_intact == 0 {
+            return None;
+        }
+        let stress = self.stress(0);
+        let mut end = *cursor;
+        while end < ranked.len() && ranked[end].threshold < stress {
+            if !self.intact[end] {
+                return None; // a fiber broken out of rank order: the plain report
+            }
+            end += 1;
+        }
+        Some(ExceedanceRange {
+            start: *cursor,
+            end,
+            stress,
+        })
+    }
+
+    fn ranked_exceedances(
+        &self,
+        range: &ExceedanceRange,
+        positions: std::ops::Range<usize>,
+        out: &mut Vec<Exceedance>,
+    ) {
+        if let Sharing::Global { ranked, .. } = &self.sharing {
+            out.extend(ranked[positions].iter().map(|r| Exceedance {
+                element: ElementId::from(r.id),
+                stress: range.stress,
+                threshold: r.threshold,
+            }));
         }
     }
 
