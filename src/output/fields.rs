@@ -492,7 +492,9 @@ fn map_frame(
         ));
     };
     if !domain.is_drawable() {
-        return Err(invalid(format!("the {what} extent is too large to draw in f64")));
+        return Err(invalid(format!(
+            "the {what} extent is too large to draw in f64"
+        )));
     }
     if !crate::output::plot::font_registered() {
         return Err(FieldsError::Plot {
