@@ -107,6 +107,9 @@ pub struct LowRankState {
     pub refactorizations: u64,
 }
 
+/// Updated entries outside the base pattern, keyed (column, row): their sums and sums of absolute values.
+type ExtraEntries = BTreeMap<(usize, usize), (f64, f64)>;
+
 /// Exact solves of (A₀ + Σ δ_j b_j b_jᵀ) x = r on the factor of A₀ (Woodbury), refactoring when the accumulated rank makes that cheaper.
 pub struct LowRankSolver {
     base: SymMatrix,
@@ -603,7 +606,7 @@ impl LowRankSolver {
     /// The base values with the updates folded in, into `vals`; returns the
     /// updated entries outside the base pattern, keyed (column, row), with
     /// their sums and sums of absolute values (flushed when merged).
-    fn fold_values(&self, vals: &mut Vec<f64>) -> BTreeMap<(usize, usize), (f64, f64)> {
+    fn fold_values(&self, vals: &mut Vec<f64>) -> ExtraEntries {
         vals.clear();
         vals.extend_from_slice(&self.base.values);
         Self::fold_into(&self.base, &self.updates, vals).1
@@ -617,9 +620,9 @@ impl LowRankSolver {
         base: &SymMatrix,
         updates: &[Update],
         vals: &mut [f64],
-    ) -> (Vec<(usize, f64)>, BTreeMap<(usize, usize), (f64, f64)>) {
+    ) -> (Vec<(usize, f64)>, ExtraEntries) {
         let mut touched: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
-        let mut extra: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
+        let mut extra: ExtraEntries = BTreeMap::new();
         for u in updates {
             if u.delta == 0.0 {
                 continue;
@@ -655,11 +658,7 @@ impl LowRankSolver {
 
     /// The matrix with folded values `vals` on the base pattern plus the
     /// out-of-pattern entries `extra` (from [`LowRankSolver::fold_values`]).
-    fn merge_extra(
-        &self,
-        vals: Vec<f64>,
-        extra: BTreeMap<(usize, usize), (f64, f64)>,
-    ) -> SymMatrix {
+    fn merge_extra(&self, vals: Vec<f64>, extra: ExtraEntries) -> SymMatrix {
         let base = &self.base;
         if extra.is_empty() {
             return SymMatrix {
