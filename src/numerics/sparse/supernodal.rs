@@ -313,7 +313,7 @@ impl LdltFactor {
         let mut tmp: Vec<f64> = Vec::new();
         // Runs of a pattern's rows by supernode: (first row in the pattern, end, supernode).
         let mut runs: Vec<(usize, usize, usize)> = Vec::new();
-        // at[c · runs + r]: offset in the ancestor's storage of row 0 for column js[c] and run r.
+        // at[c · runs + r]: offset in the ancestor's storage of its first row for column js[c] and run r.
         let mut at: Vec<usize> = Vec::new();
         let mut g = 0;
         while g < pairs.len() {
@@ -338,7 +338,7 @@ impl LdltFactor {
             }
             at.clear();
             for &j in &js {
-                at.extend(runs.iter().map(|&(_, _, t)| slot(t, j) - bl.begin[t]));
+                at.extend(runs.iter().map(|&(_, _, t)| slot(t, j)));
             }
             let nruns = runs.len();
             // This supernode's slots, and its ancestors' storage to scatter into.
@@ -347,9 +347,9 @@ impl LdltFactor {
             // Scatter −(L_pat · x_c) into column js[c]'s slots in the ancestors.
             let mut scatter = |c: usize, row_value: &dyn Fn(usize) -> f64| {
                 for (&(q0, q1, t), &a) in runs.iter().zip(&at[c * nruns..(c + 1) * nruns]) {
-                    let dst = &mut hi[t - s - 1];
+                    let (dst, b0) = (&mut hi[t - s - 1], bl.begin[t]);
                     for q in q0..q1 {
-                        dst[a + pat[q] as usize] -= row_value(q);
+                        dst[a + (pat[q] as usize - b0)] -= row_value(q);
                     }
                 }
             };
