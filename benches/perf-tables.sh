@@ -14,7 +14,10 @@
 #   ensemble  `rupture bench ensemble` on the three Fig. 1 scenarios,
 #             8 realizations, 1 and 2 workers                 ≈ 5 min
 #   fbm       `rupture bench fbm` at 10⁶ and 10⁷ fibers (the run's log,
-#             600 MB at 10⁷, goes to the script's temporary folder) ≈ 1 min
+#             600 MB at 10⁷, goes to the script's temporary folder), then
+#             the issue's numpy program (benches/fbm_numpy.py; PYTHON= a
+#             python with numpy) against `rupture run fbm_global`, whole
+#             processes                                       ≈ 2 min
 #   runs      whole commands timed: the default run, its `rupture view`,
 #             fbm_global, the seed-1 Fig. 1 run at 1e-4 and its replay,
 #             kgd_cohesive, `rupture figure injection-rate`   ≈ 20 min
@@ -134,6 +137,54 @@ else:
 print("| " + " | ".join(cells) + " |")
 EOF
 
+# Whole-process CPU time (user + sys, getrusage of the child) of the numpy
+# program and of a rupture run, one JSON line per pair; `--row` turns the
+# lines of several pairs into one Markdown row of the bests.
+cat >"$tmp/whole.py" <<'EOF'
+import json, os, resource, subprocess, sys
+
+
+def cpu_ms(cmd):
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    used = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return out, used * 1e3
+
+
+if sys.argv[1] == "--row":
+    calls = [json.loads(line) for line in sys.stdin if line.strip()]
+    best = lambda key: min(c[key] for c in calls)
+    c = calls[0]
+    cells = [
+        f"{c['fibers']:,}".replace(",", " "),
+        f"{c['numpy_bursts']:,}".replace(",", " "),
+        f"{best('numpy_compute_ms'):.0f}",
+        f"{best('numpy_process_ms'):.0f}",
+        f"{c['rupture_bursts']:,}".replace(",", " "),
+        f"{best('rupture_process_ms'):.0f}",
+        f"{best('rupture_process_ms') / best('numpy_process_ms'):.2f}",
+    ]
+    print("| " + " | ".join(cells) + " |")
+else:
+    cut = sys.argv.index("--")
+    numpy_cmd, rupture_cmd = sys.argv[1:cut], sys.argv[cut + 1:]
+    out, numpy_ms = cpu_ms(numpy_cmd)
+    numpy = json.loads(out.strip().splitlines()[-1])
+    _, rupture_ms = cpu_ms(rupture_cmd)
+    out_dir = rupture_cmd[rupture_cmd.index("--out") + 1]
+    with open(os.path.join(out_dir, "avalanches.csv")) as f:
+        rupture_bursts = sum(1 for _ in f) - 1
+    print(json.dumps({
+        "fibers": numpy["fibers"],
+        "numpy_bursts": numpy["bursts"],
+        "numpy_compute_ms": numpy["cpu_ms"],
+        "numpy_process_ms": numpy_ms,
+        "rupture_bursts": rupture_bursts,
+        "rupture_process_ms": rupture_ms,
+    }))
+EOF
+
 wanted() { local s; for s in "${sections[@]}"; do [ "$s" = "$1" ] && return 0; done; return 1; }
 
 # The last line a bench prints is its JSON.
@@ -240,6 +291,27 @@ if wanted fbm; then
         done | python3 "$tmp/row.py" fbm
     done
     echo
+    # The issue's own measure: whole processes, the numpy program against
+    # `rupture run fbm_global`, CPU time (user + sys) of each process.
+    py=${PYTHON:-python3}
+    if "$py" -c 'import numpy' 2>/dev/null; then
+        echo '#### Whole processes: the numpy program against `rupture run fbm_global`'
+        echo
+        echo "| fibers | numpy bursts | numpy: its computation CPU ms | numpy process CPU ms | rupture bursts | rupture process CPU ms | rupture / numpy process |"
+        echo "|---|---|---|---|---|---|---|"
+        for n in "${sizes[@]}"; do
+            for _ in $(seq "${FBM_REPEAT:-3}"); do
+                rm -rf "$tmp/fbm-whole"
+                python3 "$tmp/whole.py" "$py" benches/fbm_numpy.py "$n" -- \
+                    "$exe" run fbm_global --set "fiber_bundle.fibers=$n" --out "$tmp/fbm-whole" --quiet
+            done | python3 "$tmp/whole.py" --row
+        done
+        rm -rf "$tmp/fbm-whole"
+        echo
+    else
+        echo "(the numpy comparison needs numpy in $py: PYTHON=path/to/python)"
+        echo
+    fi
 fi
 
 # One row of the runs table: label, then the command (run from the repository root).
