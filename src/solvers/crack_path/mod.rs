@@ -12,11 +12,13 @@
 //! scenario's `[crack_path]` ([`config`]), with its outputs (`output.rs`:
 //! `crack_path.csv`, the VTU stations, the σ₁ maps). Built and tested, not
 //! yet wired into the handler: the Taylor–Hood P2/P1 Biot u–p continuum
-//! ([`poro`]) and the transfer of fields between meshes ([`transfer`]).
+//! ([`poro`]), its GN22 dynamics ([`dynamic`]) and the transfer of fields
+//! between meshes ([`transfer`]).
 //! Checks against Sneddon, Erdogan & Sih, the edge crack, Terzaghi, Mandel
 //! and Skempton: docs/validation-crack-path.md.
 
 pub mod config;
+pub mod dynamic;
 pub mod elastic;
 pub mod model;
 mod output;

@@ -666,6 +666,24 @@ impl<'m> PoroSystem<'m> {
     }
 }
 
+/// What the GN22 step of [`super::dynamic`] reads of the system.
+impl PoroSystem<'_> {
+    /// The free numbering of the raw DOFs.
+    pub(crate) fn dof_map(&self) -> &Dofs {
+        &self.dofs
+    }
+
+    /// The prescribed displacements (raw u) and pressures (corner nodes) at unit load.
+    pub(crate) fn prescribed(&self) -> (&[f64], &[f64]) {
+        (&self.u_presc, &self.p_presc)
+    }
+
+    /// The consistent boundary loads f_u (raw u) and f_p (corner nodes) at unit load.
+    pub(crate) fn loads(&self) -> (&[f64], &[f64]) {
+        (&self.f_u, &self.f_p)
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
