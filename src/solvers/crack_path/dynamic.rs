@@ -46,14 +46,15 @@
 //!   s f_uᵀu to round-off while the load is constant; β₁ > ½ damps the high
 //!   frequencies (first order), as in the lattice and the cohesive FEM.
 //!
-//! The matrix depends on Δt and the mesh only: it is factored once per
+//! The matrix depends on Δt and the mesh only ([`PoroSystem::step_matrix`]
+//! with the inertia): it is factored once per
 //! [`PoroDynamics`] (a remesh builds a new one; the state goes over with
 //! [`DynState::transfer`]).
 
 use super::poro::{PoroError, PoroState, PoroSystem};
 use super::transfer::{Transfer, TransferError};
 use crate::numerics::gn22::{Gn22, Gn22Error};
-use crate::numerics::sparse::{FactorError, LdltFactor, SymMatrix, TripletBuilder};
+use crate::numerics::sparse::{FactorError, LdltFactor};
 use crate::numerics::tri::mesh::TriMesh;
 use crate::solvers::cohesive::system::{mul_add, mul_t_add};
 
@@ -128,16 +129,6 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Call `f(i, j, v)` for every stored upper-triangle entry (i ≤ j) of `a`.
-fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
-    let (cp, ri, v) = (a.col_ptr(), a.row_idx(), a.values());
-    for j in 0..a.n() {
-        for p in cp[j]..cp[j + 1] {
-            f(ri[p], j, v[p]);
-        }
-    }
-}
-
 /// The GN22 step of a [`PoroSystem`] for one Δt, factored.
 pub struct PoroDynamics<'s, 'm> {
     sys: &'s PoroSystem<'m>,
@@ -149,47 +140,8 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
     /// Assemble and factor the step matrix of the module docs.
     pub fn new(sys: &'s PoroSystem<'m>, gn22: Gn22) -> Result<Self, DynamicsError> {
         gn22.validate()?;
-        let d = sys.dof_map();
-        let sigma = sys.material().shear;
-        let (c_m, dt) = (gn22.mass_coefficient(), gn22.dt);
-        let mut a = TripletBuilder::with_capacity(
-            d.n,
-            2 * (sys.stiffness.nnz() + sys.mass.nnz())
-                + 2 * sys.coupling.len()
-                + 4 * (sys.storage.nnz() + sys.flow.nnz()),
-        );
-        // u × p: the two indices never coincide.
-        for &(i, k, v) in &sys.coupling {
-            if let (Some(r), Some(c)) = (d.u[i], d.p[k]) {
-                a.add_sym(r, c, -sigma * v);
-            }
-        }
-        // Both triangles of a raw off-diagonal entry; tied raw DOFs (a rigid
-        // plate) share their free index, so their entries sum.
-        let mut add = |i: usize, j: usize, r: usize, c: usize, v: f64| {
-            a.add(r, c, v);
-            if i != j {
-                a.add(c, r, v);
-            }
-        };
-        for (mat, coef) in [(&sys.stiffness, 1.0), (&sys.mass, c_m)] {
-            for_each_upper(mat, |i, j, v| {
-                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
-                    add(i, j, r, c, coef * v);
-                }
-            });
-        }
-        for (mat, coef) in [(&sys.storage, 1.0), (&sys.flow, dt)] {
-            for_each_upper(mat, |k, l, v| {
-                if let (Some(r), Some(c)) = (d.p[k], d.p[l]) {
-                    add(k, l, r, c, -sigma * sigma * coef * v);
-                }
-            });
-        }
-        let a = a.try_build()?;
-        let mut signs = vec![1i8; d.n];
-        signs[d.n_u..].iter_mut().for_each(|x| *x = -1);
-        let factor = LdltFactor::new(&a, Some(signs))?;
+        let a = sys.step_matrix(gn22.mass_coefficient(), gn22.dt)?;
+        let factor = LdltFactor::new(&a, Some(sys.pivot_signs()))?;
         Ok(PoroDynamics { sys, gn22, factor })
     }
 
@@ -217,11 +169,9 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
             }
             .into());
         }
-        let d = sys.dof_map();
-        let (u_presc, p_presc) = sys.prescribed();
-        let (f_u, f_p) = sys.loads();
+        let d = sys.dofs();
+        let (f_u, f_p) = (sys.forces(), sys.inflow());
         let (nu_raw, np_raw) = (d.u.len(), d.p.len());
-        let sigma = sys.material().shear;
         let g = &self.gn22;
         let (c_m, dt) = (g.mass_coefficient(), g.dt);
         // Predictors (G2).
@@ -229,24 +179,7 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
         let (mut v_hat, mut a_hat) = (vec![0.0; nu_raw], vec![0.0; nu_raw]);
         g.predict(&un, &vn, &an, &mut v_hat, &mut a_hat);
         // Prescribed values ū, p̄ at t_{n+1} (zero at free DOFs).
-        let ubar: Vec<f64> = (0..nu_raw)
-            .map(|i| {
-                if d.u[i].is_none() {
-                    load * u_presc[i]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let pbar: Vec<f64> = (0..np_raw)
-            .map(|k| {
-                if d.p[k].is_none() {
-                    load * p_presc[k]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let (ubar, pbar) = sys.prescribed_values(load);
         // r_u = s f_u − M (ä̂ + c_M ū) − K ū + Q p̄.
         let mut ru: Vec<f64> = f_u.iter().map(|f| load * f).collect();
         let z: Vec<f64> = a_hat.iter().zip(&ubar).map(|(a, b)| a + c_m * b).collect();
@@ -270,36 +203,17 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
         for k in 0..np_raw {
             rp[k] += sp[k] + dt * hp[k];
         }
-        // Free numbering, pressure rows scaled by σ.
-        let mut x = vec![0.0; d.n];
-        for (i, f) in d.u.iter().enumerate() {
-            if let Some(f) = f {
-                // Summed: the DOFs of a rigid plate share one unknown.
-                x[*f] += ru[i];
-            }
-        }
-        for (k, f) in d.p.iter().enumerate() {
-            if let Some(f) = f {
-                x[*f] = sigma * rp[k];
-            }
-        }
+        let mut x = sys.gather(&ru, &rp);
         self.factor.solve_in_place(&mut x);
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
-        }
-        let u: Vec<f64> = (0..nu_raw)
-            .map(|i| d.u[i].map_or(ubar[i], |f| x[f]))
-            .collect();
-        let p: Vec<f64> = (0..np_raw)
-            .map(|k| d.p[k].map_or(pbar[k], |f| sigma * x[f]))
-            .collect();
+        let next = sys.scatter(&x, &ubar, &pbar)?;
+        let u = next.u_flat();
         let (mut v, mut a) = (vec![0.0; nu_raw], vec![0.0; nu_raw]);
         g.correct(&u, &v_hat, &a_hat, &mut v, &mut a);
         Ok(DynState {
-            u: pairs(&u),
+            u: next.u,
             v: pairs(&v),
             a: pairs(&a),
-            p,
+            p: next.p,
         })
     }
 
@@ -314,7 +228,7 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
     /// The undrained system's conserved energy at load `load`:
     /// ½u̇ᵀMu̇ + ½uᵀKu + ½pᵀSp − s f_uᵀu (module docs).
     pub fn energy(&self, s: &DynState, load: f64) -> f64 {
-        let (f_u, _) = self.sys.loads();
+        let f_u = self.sys.forces();
         let u = flat(&s.u);
         self.kinetic_energy(s) + self.sys.energy(&s.poro()) - load * dot(f_u, &u)
     }
@@ -336,29 +250,11 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
+    use crate::numerics::tri::mesh::{CrackedDomain, generate};
+    use crate::solvers::crack_path::poro::tests::{roller, uniform_sizing};
     use crate::solvers::crack_path::poro::{
         Boundary, PoroMaterial, PressureCondition, SideCondition,
     };
-
-    fn uniform(h: f64) -> MeshSizing {
-        MeshSizing {
-            h_tip: h,
-            h_crack: h,
-            h_far: h,
-            grading: 1.0,
-            min_angle_deg: 25.0,
-        }
-    }
-
-    fn roller(dir: usize) -> SideCondition {
-        let mut d = [None, None];
-        d[dir] = Some(0.0);
-        SideCondition {
-            displacement: d,
-            ..SideCondition::FREE
-        }
-    }
 
     /// A column W × H: rollers on the sides, fixed bottom, a compressive
     /// step traction σ₀ on the top, impervious everywhere.
@@ -368,7 +264,7 @@ mod tests {
             height,
             crack: Vec::new(),
         };
-        generate(&domain, &uniform(h)).unwrap()
+        generate(&domain, &uniform_sizing(h)).unwrap()
     }
 
     fn column_boundary(load: f64) -> Boundary {

@@ -179,7 +179,8 @@ impl PoroState {
         }
     }
 
-    fn u_flat(&self) -> Vec<f64> {
+    /// The displacements as one raw vector (2·node + d).
+    pub fn u_flat(&self) -> Vec<f64> {
         self.u.iter().flatten().copied().collect()
     }
 }
@@ -472,55 +473,83 @@ impl<'m> PoroSystem<'m> {
     /// The step matrix of the module docs for Δt, factored.
     fn factor_for(&mut self, dt: f64) -> Result<&LdltFactor, PoroError> {
         if self.factor.as_ref().is_none_or(|f| f.dt != dt) {
-            let d = &self.dofs;
-            let sigma = self.material.shear;
-            let mut a = TripletBuilder::with_capacity(
-                d.n,
-                2 * self.stiffness.nnz() + 2 * self.coupling.len() + 4 * self.flow.nnz(),
-            );
-            // u × p: the two indices never coincide.
-            for &(i, k, v) in &self.coupling {
-                if let (Some(r), Some(c)) = (d.u[i], d.p[k]) {
-                    a.add_sym(r, c, -sigma * v);
-                }
-            }
-            // Both triangles of a raw off-diagonal entry (i, j), also when two
-            // tied raw DOFs share the free index (then twice onto its diagonal).
-            let mut add = |i: usize, j: usize, r: usize, c: usize, v: f64| {
-                a.add(r, c, v);
-                if i != j {
-                    a.add(c, r, v);
-                }
-            };
-            for_each_upper(&self.stiffness, |i, j, v| {
-                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
-                    add(i, j, r, c, v);
-                }
-            });
-            for (mat, coef) in [(&self.storage, 1.0), (&self.flow, dt)] {
-                for_each_upper(mat, |k, l, v| {
-                    if let (Some(r), Some(c)) = (d.p[k], d.p[l]) {
-                        add(k, l, r, c, -sigma * sigma * coef * v);
-                    }
-                });
-            }
-            let a = a.try_build()?;
+            let a = self.step_matrix(0.0, dt)?;
             match &mut self.factor {
                 Some(f) => {
                     f.factor.refactor(&a)?;
                     f.dt = dt;
                 }
                 None => {
-                    let mut signs = vec![1i8; d.n];
-                    signs[d.n_u..].iter_mut().for_each(|x| *x = -1);
                     self.factor = Some(StepFactor {
                         dt,
-                        factor: LdltFactor::new(&a, Some(signs))?,
+                        factor: LdltFactor::new(&a, Some(self.pivot_signs()))?,
                     });
                 }
             }
         }
         Ok(&self.factor.as_ref().expect("factored above").factor)
+    }
+
+    /// The step matrix in the free numbering, [c K + c_M M, −σQ; −σQᵀ,
+    /// −σ²(S + ΔtH)] with c = 1: the module docs' for `mass_coefficient` =
+    /// 0, the GN22 step's ([`super::dynamic`]) for c_M = 2/(β₂Δt²).
+    pub(crate) fn step_matrix(
+        &self,
+        mass_coefficient: f64,
+        dt: f64,
+    ) -> Result<SymMatrix, FactorError> {
+        let d = &self.dofs;
+        let sigma = self.material.shear;
+        let inertia = mass_coefficient != 0.0;
+        let mut a = TripletBuilder::with_capacity(
+            d.n,
+            2 * self.stiffness.nnz() * (1 + usize::from(inertia))
+                + 2 * self.coupling.len()
+                + 4 * self.flow.nnz(),
+        );
+        // u × p: the two indices never coincide.
+        for &(i, k, v) in &self.coupling {
+            if let (Some(r), Some(c)) = (d.u[i], d.p[k]) {
+                a.add_sym(r, c, -sigma * v);
+            }
+        }
+        // Both triangles of a raw off-diagonal entry (i, j), also when two
+        // tied raw DOFs share the free index (then twice onto its diagonal).
+        let mut add = |i: usize, j: usize, r: usize, c: usize, v: f64| {
+            a.add(r, c, v);
+            if i != j {
+                a.add(c, r, v);
+            }
+        };
+        for_each_upper(&self.stiffness, |i, j, v| {
+            if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
+                add(i, j, r, c, v);
+            }
+        });
+        if inertia {
+            for_each_upper(&self.mass, |i, j, v| {
+                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
+                    add(i, j, r, c, mass_coefficient * v);
+                }
+            });
+        }
+        for (mat, coef) in [(&self.storage, 1.0), (&self.flow, dt)] {
+            for_each_upper(mat, |k, l, v| {
+                if let (Some(r), Some(c)) = (d.p[k], d.p[l]) {
+                    add(k, l, r, c, -sigma * sigma * coef * v);
+                }
+            });
+        }
+        a.try_build()
+    }
+
+    /// The pivot signs of the quasi-definite step matrix: + for the
+    /// displacements, − for the pressures.
+    pub(crate) fn pivot_signs(&self) -> Vec<i8> {
+        let d = &self.dofs;
+        let mut signs = vec![1i8; d.n];
+        signs[d.n_u..].iter_mut().for_each(|x| *x = -1);
+        signs
     }
 
     fn check_state(&self, s: &PoroState) -> Result<(), PoroError> {
@@ -542,26 +571,7 @@ impl<'m> PoroSystem<'m> {
         }
         self.check_state(prev)?;
         let (nu_raw, np_raw) = (self.dofs.u.len(), self.dofs.p.len());
-        let sigma = self.material.shear;
-        // Prescribed values ū, p̄ (zero at free DOFs).
-        let ubar: Vec<f64> = (0..nu_raw)
-            .map(|i| {
-                if self.dofs.u[i].is_none() {
-                    self.u_presc[i]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let pbar: Vec<f64> = (0..np_raw)
-            .map(|k| {
-                if self.dofs.p[k].is_none() {
-                    self.p_presc[k]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let (ubar, pbar) = self.prescribed_values(1.0);
         // r_u = f_u − K ū + Q p̄.
         let mut ru = self.f_u.clone();
         let mut ku = vec![0.0; nu_raw];
@@ -583,11 +593,44 @@ impl<'m> PoroSystem<'m> {
         for k in 0..np_raw {
             rp[k] += sp[k] + dt * hp[k];
         }
-        // Free numbering, pressure rows scaled by σ.
+        let mut x = self.gather(&ru, &rp);
+        self.factor_for(dt)?.solve_in_place(&mut x);
+        Ok(self.scatter(&x, &ubar, &pbar)?)
+    }
+
+    /// The prescribed values ū (raw u) and p̄ (corner nodes) at `load` times
+    /// their unit-load values, zero at free DOFs.
+    pub(crate) fn prescribed_values(&self, load: f64) -> (Vec<f64>, Vec<f64>) {
+        let d = &self.dofs;
+        let ubar = (0..d.u.len())
+            .map(|i| {
+                if d.u[i].is_none() {
+                    load * self.u_presc[i]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let pbar = (0..d.p.len())
+            .map(|k| {
+                if d.p[k].is_none() {
+                    load * self.p_presc[k]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        (ubar, pbar)
+    }
+
+    /// The right-hand side in the free numbering from the raw rows r_u, r_p:
+    /// a rigid plate's rows summed into its one unknown, the pressure rows
+    /// scaled by σ.
+    pub(crate) fn gather(&self, ru: &[f64], rp: &[f64]) -> Vec<f64> {
+        let sigma = self.material.shear;
         let mut x = vec![0.0; self.dofs.n];
         for (i, f) in self.dofs.u.iter().enumerate() {
             if let Some(f) = f {
-                // Summed: the DOFs of a rigid plate share one unknown.
                 x[*f] += ru[i];
             }
         }
@@ -596,15 +639,28 @@ impl<'m> PoroSystem<'m> {
                 x[*f] = sigma * rp[k];
             }
         }
-        self.factor_for(dt)?.solve_in_place(&mut x);
+        x
+    }
+
+    /// The state from a solution `x` in the free numbering (p unscaled) and
+    /// the prescribed values; an error if the solution is not finite.
+    pub(crate) fn scatter(
+        &self,
+        x: &[f64],
+        ubar: &[f64],
+        pbar: &[f64],
+    ) -> Result<PoroState, FactorError> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
+            return Err(FactorError::NonFinite(format!(
+                "unknown {i} of the solution"
+            )));
         }
         let d = &self.dofs;
-        let u = (0..nu_raw / 2)
+        let sigma = self.material.shear;
+        let u = (0..d.u.len() / 2)
             .map(|n| [0, 1].map(|c| d.u[2 * n + c].map_or(ubar[2 * n + c], |f| x[f])))
             .collect();
-        let p = (0..np_raw)
+        let p = (0..d.p.len())
             .map(|k| d.p[k].map_or(pbar[k], |f| sigma * x[f]))
             .collect();
         Ok(PoroState { u, p })
@@ -654,6 +710,26 @@ impl<'m> PoroSystem<'m> {
         &self.f_p
     }
 
+    /// The free numbering of the boundary conditions (plates tied, prescribed DOFs `None`).
+    pub fn dofs(&self) -> &Dofs {
+        &self.dofs
+    }
+
+    /// The nodal forces f_u of the side tractions (raw).
+    pub fn forces(&self) -> &[f64] {
+        &self.f_u
+    }
+
+    /// The prescribed displacement values (raw; meaningful where [`Self::dofs`] has `None`).
+    pub fn prescribed_displacements(&self) -> &[f64] {
+        &self.u_presc
+    }
+
+    /// The prescribed pressure values (per corner node; meaningful where prescribed).
+    pub fn prescribed_pressures(&self) -> &[f64] {
+        &self.p_presc
+    }
+
     /// Biot's free energy of a state: ½ uᵀ K u + ½ pᵀ S p (the drained strain
     /// energy plus the fluid's stored energy ½ p²/M, per unit thickness).
     pub fn energy(&self, s: &PoroState) -> f64 {
@@ -666,30 +742,12 @@ impl<'m> PoroSystem<'m> {
     }
 }
 
-/// What the GN22 step of [`super::dynamic`] reads of the system.
-impl PoroSystem<'_> {
-    /// The free numbering of the raw DOFs.
-    pub(crate) fn dof_map(&self) -> &Dofs {
-        &self.dofs
-    }
-
-    /// The prescribed displacements (raw u) and pressures (corner nodes) at unit load.
-    pub(crate) fn prescribed(&self) -> (&[f64], &[f64]) {
-        (&self.u_presc, &self.p_presc)
-    }
-
-    /// The consistent boundary loads f_u (raw u) and f_p (corner nodes) at unit load.
-    pub(crate) fn loads(&self) -> (&[f64], &[f64]) {
-        (&self.f_u, &self.f_p)
-    }
-}
-
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Call `f(i, j, v)` for every stored upper-triangle entry (i ≤ j) of `a`.
-fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
+pub(crate) fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
     let (cp, ri, v) = (a.col_ptr(), a.row_idx(), a.values());
     for j in 0..a.n() {
         for p in cp[j]..cp[j + 1] {
@@ -712,11 +770,11 @@ pub fn evaluate(mesh: &TriMesh, state: &PoroState, e: usize, l: [f64; 3]) -> ([f
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
 
-    fn uniform_sizing(h: f64) -> MeshSizing {
+    pub(crate) fn uniform_sizing(h: f64) -> MeshSizing {
         MeshSizing {
             h_tip: h,
             h_crack: h,
@@ -726,7 +784,7 @@ mod tests {
         }
     }
 
-    fn roller(dir: usize) -> SideCondition {
+    pub(crate) fn roller(dir: usize) -> SideCondition {
         let mut d = [None, None];
         d[dir] = Some(0.0);
         SideCondition {
