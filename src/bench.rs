@@ -31,12 +31,14 @@
 //! to minute, so each repetition's incremental time over the solve timed
 //! right after it is reported too (paired ratios).
 
+use std::cell::RefCell;
+use std::rc::Rc;
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::kernel::TickRecord;
-use crate::numerics::sparse::{LdltFactor, MemoryParts, SolveProfile};
+use crate::numerics::sparse::{LdltFactor, MemoryParts, SolveProfile, observe_phases};
 use crate::scenario::{Scenario, builtin};
 use crate::simulation::Simulation;
 use crate::solvers::lattice::Lattice;
@@ -152,6 +154,10 @@ pub struct LatticeBench {
     pub run_rss_increment: Option<u64>,
     /// The same peak up to the end of the model's build (assembly, first factorization), bytes.
     pub build_rss_increment: Option<u64>,
+    /// The same peak within each phase of that build, in order: (phase, bytes).
+    pub build_phases: Vec<(&'static str, u64)>,
+    /// The same peak during the ticks after the build, bytes.
+    pub ticks_rss_increment: Option<u64>,
 }
 
 impl std::fmt::Display for LatticeBench {
@@ -269,6 +275,13 @@ impl std::fmt::Display for LatticeBench {
             rss(self.build_rss_increment),
             self.solver_memory
         )?;
+        if !self.build_phases.is_empty() {
+            write!(f, "\nthe run's peak resident set by phase:")?;
+            for (name, b) in &self.build_phases {
+                write!(f, "\n  {}  the build: {name}", rss(Some(*b)))?;
+            }
+            write!(f, "\n  {}  the ticks", rss(self.ticks_rss_increment))?;
+        }
         Ok(())
     }
 }
@@ -338,14 +351,34 @@ struct TimedRun {
     rss_increment: Option<u64>,
     /// The same peak while the model was built (before its first tick).
     build_rss_increment: Option<u64>,
+    /// The same peak in each phase of the build, in order (empty where unmeasured).
+    build_phases: Vec<(&'static str, u64)>,
+    /// The same peak during the ticks, after the build.
+    ticks_rss_increment: Option<u64>,
 }
 
 fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
     let rss0 = rss_bytes().filter(|_| reset_peak_rss());
-    let mut sim = Simulation::new(s)?;
-    let build_rss_increment = rss0
-        .zip(peak_rss_bytes())
-        .map(|(before, peak)| peak.saturating_sub(before));
+    // Each phase's peak: read and reset the high-water mark at its end.
+    let phases: Rc<RefCell<Vec<(&'static str, u64)>>> = Rc::default();
+    let record = {
+        let phases = Rc::clone(&phases);
+        move |name: &'static str| {
+            if let Some((before, peak)) = rss0.zip(peak_rss_bytes()) {
+                phases
+                    .borrow_mut()
+                    .push((name, peak.saturating_sub(before)));
+                reset_peak_rss();
+            }
+        }
+    };
+    let previous = observe_phases(Some(Box::new(record.clone())));
+    let sim = Simulation::new(s);
+    record("the rest of the build");
+    observe_phases(previous);
+    let mut sim = sim?;
+    let build_phases = phases.borrow().clone();
+    let build_rss_increment = build_phases.iter().map(|p| p.1).max();
     let mut ticks = Vec::new();
     let cpu0 = process_cpu_ns();
     let start = Instant::now();
@@ -355,9 +388,11 @@ fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
     let profile = sim.handler.solve_profile().ok_or(BenchError::Usage(
         "the benchmark scenario did not build a model with a sparse solver",
     ))?;
-    let rss_increment = rss0
+    // The ticks' own peak (the high-water mark was last reset at the build's end).
+    let ticks_rss_increment = rss0
         .zip(peak_rss_bytes())
         .map(|(before, peak)| peak.saturating_sub(before));
+    let rss_increment = ticks_rss_increment.max(build_rss_increment);
     let memory = sim.handler.solver_memory().unwrap_or_default();
     Ok(TimedRun {
         wall,
@@ -367,6 +402,8 @@ fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
         memory,
         rss_increment,
         build_rss_increment,
+        build_phases,
+        ticks_rss_increment,
     })
 }
 
@@ -402,6 +439,7 @@ pub fn bench_lattice(
     let mut profile = SolveProfile::default();
     let (mut solver_memory, mut run_rss_increment, mut build_rss_increment) =
         (MemoryParts::default(), None, None);
+    let (mut build_phases, mut ticks_rss_increment) = (Vec::new(), None);
 
     // The yardstick: one triangular solve on the factor of the initial matrix.
     let n_trusses = Lattice::truss_count(size, size);
@@ -424,10 +462,13 @@ pub fn bench_lattice(
             memory,
             rss_increment,
             build_rss_increment: build_rss,
+            build_phases: phases,
+            ticks_rss_increment: ticks_rss,
         } = timed_run(inc.clone())?;
         if r == 0 {
             (solver_memory, run_rss_increment, build_rss_increment) =
                 (memory, rss_increment, build_rss);
+            (build_phases, ticks_rss_increment) = (phases, ticks_rss);
         }
         if w_inc < ms_inc {
             profile = p_inc;
@@ -471,6 +512,8 @@ pub fn bench_lattice(
         solver_memory,
         run_rss_increment,
         build_rss_increment,
+        build_phases,
+        ticks_rss_increment,
         size,
         dofs,
         ticks,

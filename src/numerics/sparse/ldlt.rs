@@ -170,6 +170,7 @@ impl LdltFactor {
         let scratch_req =
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
         let scratch = MemBuffer::new(scratch_req);
+        super::phase_end("symbolic analysis (ordering, elimination tree, supernodes)");
         let mut f = Self {
             n,
             pattern: pattern_key(a),
@@ -193,6 +194,7 @@ impl LdltFactor {
         let mut values = vec![0.0; f.symbolic.len_val()];
         (f.dinv, f.norm_inf) = f.numeric_into(&mut values, a)?;
         f.values = values;
+        super::phase_end("numeric factorization");
         Ok(f)
     }
 

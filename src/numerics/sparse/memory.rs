@@ -3,8 +3,36 @@
 //! capacities of the buffers the solvers own, so the numbers are exact for
 //! this crate's own buffers and a lower bound where faer owns the storage
 //! (its symbolic analysis is counted through its public index arrays).
+//!
+//! A model's build also reports the end of each of its phases (assembly,
+//! symbolic analysis, numeric factorization) to [`phase_end`]; an observer
+//! installed on the thread ([`observe_phases`]) sees them, so that the bench
+//! can measure the peak resident set of each phase.  Without an observer a
+//! phase end does nothing.
 
+use std::cell::RefCell;
 use std::fmt;
+
+/// What is called at the end of each phase of a build, with the phase's name.
+pub type PhaseObserver = Box<dyn FnMut(&'static str)>;
+
+thread_local! {
+    static OBSERVER: RefCell<Option<PhaseObserver>> = const { RefCell::new(None) };
+}
+
+/// Install `observer` for this thread's builds (`None`: remove it); returns the previous one.
+pub fn observe_phases(observer: Option<PhaseObserver>) -> Option<PhaseObserver> {
+    OBSERVER.with(|o| std::mem::replace(&mut *o.borrow_mut(), observer))
+}
+
+/// Report that the build phase `name` ended (to this thread's observer, if any).
+pub fn phase_end(name: &'static str) {
+    OBSERVER.with(|o| {
+        if let Some(f) = o.borrow_mut().as_mut() {
+            f(name);
+        }
+    });
+}
 
 /// Bytes held by each part of a solver, largest first when displayed.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]

@@ -41,6 +41,6 @@ pub use error::FactorError;
 pub use ldlt::{LdltFactor, PIVOT_RTOL};
 pub use lowrank::{ACCEPT_ETA, LowRankOp, LowRankSolver, LowRankState, RefactorPolicy};
 pub use matrix::{SYMMETRY_RTOL, SymMatrix, TripletBuilder};
-pub use memory::MemoryParts;
+pub use memory::{MemoryParts, PhaseObserver, observe_phases, phase_end};
 pub use profile::SolveProfile;
 pub use schur::InterfaceSchur;

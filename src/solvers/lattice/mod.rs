@@ -70,7 +70,8 @@ use crate::kernel::{
 };
 use crate::numerics::gn22::Gn22;
 use crate::numerics::sparse::{
-    FactorError, LdltFactor, LowRankSolver, LowRankState, RefactorPolicy, SymMatrix, TripletBuilder,
+    FactorError, LdltFactor, LowRankSolver, LowRankState, RefactorPolicy, SymMatrix,
+    TripletBuilder, phase_end,
 };
 use crate::stats::window::BreakdownWatch;
 
@@ -246,8 +247,10 @@ impl Lattice {
         let q = assembly::coupling(&mesh, cfg.thickness);
         let h = assembly::flow(&mesh, cfg.conductivity, cfg.thickness);
         let m = assembly::mass(&mesh, &cfg);
+        phase_end("mesh and element matrices Q, H, M");
         let stiffness = vec![cfg.modulus; n_trusses];
         let a0 = system_matrix(&mesh, &stiffness, area, &m, alpha, &q, &h, gamma);
+        phase_end("assembly of A₀");
         let mut signs = vec![1i8; mesh.unknowns()];
         signs[mesh.n_u..].iter_mut().for_each(|s| *s = -1);
         let policy = match cfg.solver {
