@@ -153,6 +153,102 @@ impl SymMatrix {
     }
 }
 
+impl SymMatrix {
+    /// The matrix [`TripletBuilder::build`] makes of the triplets `emit`
+    /// gives (full-matrix convention, duplicates summed in the order given,
+    /// the two triangles averaged, out-of-range triplets dropped), bit for
+    /// bit, without storing the triplets: `emit` is called three times (to
+    /// count each column's entries, to place their rows, to sum their
+    /// values) and must give the same triplets in the same order each time.
+    /// What it holds at the most is one row index per triplet, or the
+    /// pattern and the two triangles' sums (at L = 256 the lattice's
+    /// 24 million triplets took 1.3 GB through a builder).
+    ///
+    /// # Panics
+    /// If a later pass gives an entry the earlier ones did not (`emit` is not repeatable).
+    pub fn from_repeatable_triplets(
+        n: usize,
+        emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
+    ) -> SymMatrix {
+        // Entry (i, j) is stored at row r = min(i, j) of column c = max(i, j).
+        // Pass 1: entries per column, each column's diagonal included.
+        let mut next = vec![1usize; n];
+        emit(&mut |i, j, _| {
+            if i < n && j < n {
+                next[i.max(j)] += 1;
+            }
+        });
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0);
+        for (c, &k) in next.iter().enumerate() {
+            col_ptr.push(col_ptr[c] + k);
+        }
+        // Pass 2: every entry's row, by column (duplicates included).
+        let mut rows = vec![0usize; col_ptr[n]];
+        for (c, slot) in next.iter_mut().enumerate() {
+            rows[col_ptr[c]] = c;
+            *slot = col_ptr[c] + 1;
+        }
+        emit(&mut |i, j, _| {
+            if i < n && j < n {
+                let c = i.max(j);
+                rows[next[c]] = i.min(j);
+                next[c] += 1;
+            }
+        });
+        drop(next);
+        // Each column's rows sorted and made distinct, compacted in place
+        // (the write position never passes the read position).
+        let (mut w, mut start) = (0, 0);
+        for c in 0..n {
+            let end = col_ptr[c + 1];
+            rows[start..end].sort_unstable();
+            col_ptr[c] = w;
+            for p in start..end {
+                if p == start || rows[p] != rows[p - 1] {
+                    rows[w] = rows[p];
+                    w += 1;
+                }
+            }
+            start = end;
+        }
+        col_ptr[n] = w;
+        rows.truncate(w);
+        rows.shrink_to_fit();
+        let row_idx = rows;
+        // Pass 3: the sums of the upper (i ≤ j) and the lower triangle's
+        // triplets of each entry, in the order given.
+        let (mut up, mut lo) = (vec![0.0f64; w], vec![0.0f64; w]);
+        emit(&mut |i, j, v| {
+            if i < n && j < n {
+                let (r, c) = (i.min(j), i.max(j));
+                let (s, e) = (col_ptr[c], col_ptr[c + 1]);
+                let p = s + row_idx[s..e].binary_search(&r).unwrap_or_else(|_| {
+                    panic!("from_repeatable_triplets: ({i}, {j}) was not given before")
+                });
+                if i > j {
+                    lo[p] += v;
+                } else {
+                    up[p] += v;
+                }
+            }
+        });
+        for c in 0..n {
+            for p in col_ptr[c]..col_ptr[c + 1] {
+                if row_idx[p] != c {
+                    up[p] = 0.5 * up[p] + 0.5 * lo[p];
+                }
+            }
+        }
+        SymMatrix {
+            n,
+            col_ptr,
+            row_idx,
+            values: up,
+        }
+    }
+}
+
 /// What one pass over a matrix's entries gives a factorization: the pivot
 /// scale of every row and the norm the backward errors are measured with.
 pub(super) struct RowScan {
@@ -481,6 +577,35 @@ mod tests {
                 rel_diff(&yp, &y)
             );
         }
+    }
+
+    /// The three-pass assembly gives the builder's matrix bit for bit:
+    /// duplicates in both triangles, one-sided entries, missing diagonals
+    /// and out-of-range triplets.
+    #[test]
+    fn repeatable_triplets_give_the_builders_matrix_bit_for_bit() {
+        use rand::RngExt;
+        let n = 60;
+        let mut rng = Pcg64::seed_from_u64(11);
+        let triplets: Vec<(usize, usize, f64)> = (0..4000)
+            .map(|_| {
+                let v: f64 = rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-6..6));
+                (rng.random_range(0..n + 2), rng.random_range(0..n), v)
+            })
+            .collect();
+        let mut t = TripletBuilder::new(n);
+        for &(i, j, v) in &triplets {
+            t.add(i, j, v);
+        }
+        let want = t.build();
+        let got = SymMatrix::from_repeatable_triplets(n, |add| {
+            for &(i, j, v) in &triplets {
+                add(i, j, v);
+            }
+        });
+        assert_eq!((&got.col_ptr, &got.row_idx), (&want.col_ptr, &want.row_idx));
+        assert!(same_bits(&got.values, &want.values));
+        assert!(got.row_idx.len() < triplets.len(), "duplicates were merged");
     }
 
     #[test]

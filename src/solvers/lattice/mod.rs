@@ -731,7 +731,12 @@ impl Lattice {
         let mut grounded = 0;
         loop {
             let mut b = TripletBuilder::new(n_u);
-            add_truss_stiffness(&mut b, &self.mesh, &self.stiffness, self.area);
+            add_truss_stiffness(
+                &mut |i, j, v| b.add(i, j, v),
+                &self.mesh,
+                &self.stiffness,
+                self.area,
+            );
             for (node, _) in self.grounded.iter().enumerate().filter(|(_, g)| **g) {
                 for d in 0..2 {
                     if let Some(i) = self.mesh.u_index[2 * node + d] {
@@ -838,7 +843,12 @@ impl ScanTruss {
 }
 
 /// Add K = Σ_e (E_e A / l_e) b_e b_eᵀ (the trusses' axial stiffness) on the free displacement unknowns.
-fn add_truss_stiffness(b: &mut TripletBuilder, mesh: &Mesh, stiffness: &[f64], area: f64) {
+fn add_truss_stiffness(
+    add: &mut dyn FnMut(usize, usize, f64),
+    mesh: &Mesh,
+    stiffness: &[f64],
+    area: f64,
+) {
     for (e, t) in mesh.trusses.iter().enumerate() {
         let k = stiffness[e] * area / t.length;
         let raw = [
@@ -850,14 +860,15 @@ fn add_truss_stiffness(b: &mut TripletBuilder, mesh: &Mesh, stiffness: &[f64], a
         for &(ri, vi) in &raw {
             for &(rj, vj) in &raw {
                 if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.u_index[rj]) {
-                    b.add(i, j, k * vi * vj);
+                    add(i, j, k * vi * vj);
                 }
             }
         }
     }
 }
 
-/// Assemble [[αM + K, −Q], [−Qᵀ, −γH]] on the free unknowns.
+/// Assemble [[αM + K, −Q], [−Qᵀ, −γH]] on the free unknowns (the element
+/// triplets are given three times, never stored: [`SymMatrix::from_repeatable_triplets`]).
 #[allow(clippy::too_many_arguments)]
 fn system_matrix(
     mesh: &Mesh,
@@ -869,25 +880,25 @@ fn system_matrix(
     h: &Entries,
     gamma: f64,
 ) -> SymMatrix {
-    let mut b = TripletBuilder::new(mesh.unknowns());
-    add_truss_stiffness(&mut b, mesh, stiffness, area);
-    for &(ri, rj, v) in m {
-        if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.u_index[rj]) {
-            b.add(i, j, alpha * v);
+    SymMatrix::from_repeatable_triplets(mesh.unknowns(), |add| {
+        add_truss_stiffness(add, mesh, stiffness, area);
+        for &(ri, rj, v) in m {
+            if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.u_index[rj]) {
+                add(i, j, alpha * v);
+            }
         }
-    }
-    for &(ri, k, v) in q {
-        if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.p_index[k]) {
-            b.add(i, j, -v);
-            b.add(j, i, -v);
+        for &(ri, k, v) in q {
+            if let (Some(i), Some(j)) = (mesh.u_index[ri], mesh.p_index[k]) {
+                add(i, j, -v);
+                add(j, i, -v);
+            }
         }
-    }
-    for &(k, l, v) in h {
-        if let (Some(i), Some(j)) = (mesh.p_index[k], mesh.p_index[l]) {
-            b.add(i, j, -gamma * v);
+        for &(k, l, v) in h {
+            if let (Some(i), Some(j)) = (mesh.p_index[k], mesh.p_index[l]) {
+                add(i, j, -gamma * v);
+            }
         }
-    }
-    b.build()
+    })
 }
 
 impl Handler for Lattice {
