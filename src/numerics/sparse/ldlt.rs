@@ -44,7 +44,7 @@ pub struct LdltFactor {
     /// its column pointers and row indices (a refactorization must match it;
     /// the pattern itself is not copied: it is as large as a third of A).
     pattern: (usize, u64),
-    pub(super) symbolic: SymbolicCholesky<usize>,
+    pub(super) symbolic: SymbolicCholesky<u32>,
     pub(super) values: Vec<f64>,
     spare: Vec<f64>,
     pub(super) signs: Option<Vec<i8>>,
@@ -149,19 +149,15 @@ impl LdltFactor {
             },
         )
         .map_err(|e| FactorError::Pattern(format!("symbolic analysis failed: {e:?}")))?;
-        let fwd = match symbolic.perm() {
-            Some(p) => p.arrays().0.to_vec(),
+        let fwd: Vec<usize> = match symbolic.perm() {
+            Some(p) => p.arrays().0.iter().map(|&i| i as usize).collect(),
             None => (0..n).collect(),
         };
         let mut inv = vec![0; n];
         for (k, &i) in fwd.iter().enumerate() {
             inv[i] = k;
         }
-        let blocks = Blocks::new(&symbolic).ok_or_else(|| {
-            FactorError::Pattern(format!(
-                "n = {n} is too large for 32-bit factor row indices"
-            ))
-        })?;
+        let blocks = Blocks::new(&symbolic);
         let col_counts = column_counts(&symbolic);
         let nnz_l = col_counts.iter().sum();
         let max_col_count = col_counts.iter().copied().max().unwrap_or(0);
@@ -291,7 +287,7 @@ impl LdltFactor {
             "factor spare values (refactorization buffer)",
             vec_bytes(&self.spare),
         );
-        let idx = std::mem::size_of::<usize>();
+        let idx = std::mem::size_of::<u32>();
         let symbolic = match self.symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => (s.col_ptr().len() + s.row_idx().len()) * idx,
             SymbolicCholeskyRaw::Supernodal(s) => {
@@ -416,16 +412,18 @@ impl LdltFactor {
 }
 
 /// Column counts of L (diagonal included), in pivot order.
-fn column_counts(symbolic: &SymbolicCholesky<usize>) -> Vec<usize> {
+fn column_counts(symbolic: &SymbolicCholesky<u32>) -> Vec<usize> {
     match symbolic.raw() {
         SymbolicCholeskyRaw::Simplicial(s) => {
             let cp = s.col_ptr();
-            (0..s.ncols()).map(|k| cp[k + 1] - cp[k]).collect()
+            (0..s.ncols())
+                .map(|k| (cp[k + 1] - cp[k]) as usize)
+                .collect()
         }
         SymbolicCholeskyRaw::Supernodal(s) => {
             let mut cc = Vec::with_capacity(s.ncols());
             for si in 0..s.n_supernodes() {
-                let ncols = s.supernode_end()[si] - s.supernode_begin()[si];
+                let ncols = (s.supernode_end()[si] - s.supernode_begin()[si]) as usize;
                 let plen = s.supernode(si).pattern().len();
                 cc.extend((0..ncols).map(|c| ncols - c + plen));
             }
@@ -435,19 +433,19 @@ fn column_counts(symbolic: &SymbolicCholesky<usize>) -> Vec<usize> {
 }
 
 /// Diagonal D of the LDLᵀ factor, in pivot order.
-fn pivots(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Vec<f64> {
+fn pivots(symbolic: &SymbolicCholesky<u32>, values: &[f64]) -> Vec<f64> {
     match symbolic.raw() {
         SymbolicCholeskyRaw::Simplicial(s) => {
             let cp = s.col_ptr();
-            (0..s.ncols()).map(|k| values[cp[k]]).collect()
+            (0..s.ncols()).map(|k| values[cp[k] as usize]).collect()
         }
         SymbolicCholeskyRaw::Supernodal(s) => {
             let mut d = vec![0.0; s.ncols()];
             for si in 0..s.n_supernodes() {
-                let begin = s.supernode_begin()[si];
-                let ncols = s.supernode_end()[si] - begin;
+                let begin = s.supernode_begin()[si] as usize;
+                let ncols = s.supernode_end()[si] as usize - begin;
                 let nrows = ncols + s.supernode(si).pattern().len();
-                let off = s.col_ptr_for_val()[si];
+                let off = s.col_ptr_for_val()[si] as usize;
                 for c in 0..ncols {
                     d[begin + c] = values[off + c * nrows + c];
                 }
@@ -555,8 +553,8 @@ mod tests {
         let r = random_vec(&mut rng, n);
         let mut zero_row = TripletBuilder::new(n);
         for j in 0..n {
-            for p in lat.a.col_ptr()[j]..lat.a.col_ptr()[j + 1] {
-                let i = lat.a.row_idx()[p];
+            for p in lat.a.col_ptr()[j] as usize..lat.a.col_ptr()[j + 1] as usize {
+                let i = lat.a.row_idx()[p] as usize;
                 if i != 77 && j != 77 {
                     zero_row.add_sym(i, j, lat.a.values()[p]);
                 }
@@ -642,8 +640,8 @@ mod tests {
         let n = lat.a.n();
         let mut t = TripletBuilder::new(n);
         for j in 0..n {
-            for p in lat.a.col_ptr()[j]..lat.a.col_ptr()[j + 1] {
-                let i = lat.a.row_idx()[p];
+            for p in lat.a.col_ptr()[j] as usize..lat.a.col_ptr()[j + 1] as usize {
+                let i = lat.a.row_idx()[p] as usize;
                 if i != 5 && j != 5 {
                     t.add_sym(i, j, lat.a.values()[p]);
                 }
@@ -661,7 +659,7 @@ mod tests {
         let mut f = LdltFactor::new(&lat.a, Some(lat.signs.clone())).unwrap();
         let mut z = lat.a.clone();
         for c in 0..n {
-            for p in z.col_ptr[c]..z.col_ptr[c + 1] {
+            for p in z.col_ptr[c] as usize..z.col_ptr[c + 1] as usize {
                 if z.row_idx[p] == 9 || c == 9 {
                     z.values[p] = 0.0;
                 }

@@ -15,7 +15,7 @@ use super::FactorError;
 use super::capacitance::CapLu;
 use super::cost::{low_rank_costs, refactor_cost};
 use super::ldlt::LdltFactor;
-use super::matrix::{NarrowPattern, SymMatrix};
+use super::matrix::{NarrowPattern, SymMatrix, index};
 use super::memory::{MemoryParts, vec_bytes};
 use super::profile::{SolveProfile, lap};
 use super::supernodal::{FactorScales, WStore};
@@ -107,14 +107,19 @@ pub struct LowRankState {
     pub refactorizations: u64,
 }
 
+/// Stored 32-bit indices as `usize` (a checkpoint's base pattern).
+fn widen(v: &[u32]) -> Vec<usize> {
+    v.iter().map(|&i| i as usize).collect()
+}
+
 /// Updated entries outside the base pattern, keyed (column, row): their sums and sums of absolute values.
 type ExtraEntries = BTreeMap<(usize, usize), (f64, f64)>;
 
 /// Exact solves of (A₀ + Σ δ_j b_j b_jᵀ) x = r on the factor of A₀ (Woodbury), refactoring when the accumulated rank makes that cheaper.
 pub struct LowRankSolver {
     base: SymMatrix,
-    /// `base`'s pattern with narrow (16- or 32-bit) indices, for the residual mat-vec.
-    base_narrow: Option<NarrowPattern>,
+    /// `base`'s 16-bit row indices (n ≤ 2¹⁶), for the residual mat-vec.
+    base_narrow: NarrowPattern,
     base_norm: f64,
     factor: LdltFactor,
     policy: RefactorPolicy,
@@ -189,7 +194,7 @@ impl LowRankSolver {
         let mut m = self.factor.memory();
         m.push(
             "base matrix A₀ (+ narrow pattern)",
-            self.base.bytes() + self.base_narrow.as_ref().map_or(0, |p| p.bytes()),
+            self.base.bytes() + self.base_narrow.bytes(),
         );
         let w_vals: usize = self.w.val.iter().map(vec_bytes).sum();
         let w_cols: usize = self.w.cols.iter().map(vec_bytes).sum();
@@ -263,7 +268,7 @@ impl LowRankSolver {
             base_values: self.base.values.clone(),
             base_pattern: self
                 .pattern_extended
-                .then(|| (self.base.col_ptr.clone(), self.base.row_idx.clone())),
+                .then(|| (widen(&self.base.col_ptr), widen(&self.base.row_idx))),
             ops: self.history.clone(),
             excess: self.excess,
             low_rank_solves: self.low_rank_solves,
@@ -286,8 +291,8 @@ impl LowRankSolver {
         if let Some((col_ptr, row_idx)) = &state.base_pattern {
             let a = SymMatrix {
                 n: self.base.n,
-                col_ptr: col_ptr.clone(),
-                row_idx: row_idx.clone(),
+                col_ptr: col_ptr.iter().map(|&p| index(p)).collect(),
+                row_idx: row_idx.iter().map(|&i| index(i)).collect(),
                 values: state.base_values.clone(),
             };
             self.factor = LdltFactor::new(&a, self.factor.signs.clone())?;
@@ -676,17 +681,17 @@ impl LowRankSolver {
         col_ptr.push(0);
         let mut ex = extra.into_iter().peekable();
         for c in 0..n {
-            let mut p = base.col_ptr[c];
-            let end = base.col_ptr[c + 1];
+            let mut p = base.col_ptr[c] as usize;
+            let end = base.col_ptr[c + 1] as usize;
             loop {
                 let next_extra = match ex.peek() {
                     Some(&((ec, er), _)) if ec == c => Some(er),
                     _ => None,
                 };
                 match (p < end, next_extra) {
-                    (true, Some(er)) if er < base.row_idx[p] => {
+                    (true, Some(er)) if er < base.row_idx[p] as usize => {
                         if let Some((_, (v, abs))) = ex.next() {
-                            row_idx.push(er);
+                            row_idx.push(index(er));
                             values.push(if v.abs() <= FLUSH_RTOL * abs { 0.0 } else { v });
                         }
                     }
@@ -697,14 +702,14 @@ impl LowRankSolver {
                     }
                     (false, Some(er)) => {
                         if let Some((_, (v, abs))) = ex.next() {
-                            row_idx.push(er);
+                            row_idx.push(index(er));
                             values.push(if v.abs() <= FLUSH_RTOL * abs { 0.0 } else { v });
                         }
                     }
                     (false, None) => break,
                 }
             }
-            col_ptr.push(row_idx.len());
+            col_ptr.push(index(row_idx.len()));
         }
         SymMatrix {
             n,
@@ -716,10 +721,7 @@ impl LowRankSolver {
 
     /// y = A x for the current matrix, A₀x + Σ δ_j b_j (b_jᵀ x).
     fn apply_current(&self, x: &[f64], y: &mut [f64]) {
-        match &self.base_narrow {
-            Some(p) => p.mul_vec(&self.base.values, x, y),
-            None => self.base.mul_vec(x, y),
-        }
+        self.base_narrow.mul_vec(&self.base, x, y);
         for u in &self.updates {
             if u.delta == 0.0 {
                 continue;

@@ -3,7 +3,10 @@
 //!
 //! [`SymMatrix`] stores the **upper triangle** (row ≤ column) in compressed
 //! columns, row indices sorted, the diagonal always present (an explicit zero
-//! if nothing was added there).  [`TripletBuilder`] takes entries of the FULL
+//! if nothing was added there).  Its indices are 32-bit (faer analyses and
+//! factors it with `u32` indices): n and the number of stored entries are at
+//! most [`MAX_INDEX`], 2³¹ − 1 (faer's bound for a 32-bit index), which at
+//! 12 bytes per entry is 26 GB of matrix.  [`TripletBuilder`] takes entries of the FULL
 //! symmetric matrix: for i ≠ j the caller adds both (i, j, v) and (j, i, v)
 //! (or once through [`TripletBuilder::add_sym`]); see [`TripletBuilder::add`].
 
@@ -14,6 +17,19 @@ use super::FactorError;
 /// Relative tolerance of the symmetry check in [`TripletBuilder::try_build`].
 pub const SYMMETRY_RTOL: f64 = 1e-12;
 
+/// Largest dimension and number of stored entries of a [`SymMatrix`] (faer's bound for 32-bit indices).
+pub const MAX_INDEX: usize = i32::MAX as usize;
+
+/// `i` as a stored 32-bit index.
+///
+/// # Panics
+/// If `i` exceeds [`MAX_INDEX`] (a matrix far beyond any memory it could be built in).
+#[inline(always)]
+pub(super) fn index(i: usize) -> u32 {
+    assert!(i <= MAX_INDEX, "sparse index {i} exceeds {MAX_INDEX}");
+    i as u32
+}
+
 /// Symmetric sparse matrix in compressed-column form, built from triplets.
 ///
 /// Only the upper triangle (row ≤ column) is stored, row indices sorted in
@@ -21,8 +37,8 @@ pub const SYMMETRY_RTOL: f64 = 1e-12;
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymMatrix {
     pub(super) n: usize,
-    pub(super) col_ptr: Vec<usize>,
-    pub(super) row_idx: Vec<usize>,
+    pub(super) col_ptr: Vec<u32>,
+    pub(super) row_idx: Vec<u32>,
     pub(super) values: Vec<f64>,
 }
 
@@ -38,12 +54,12 @@ impl SymMatrix {
     }
 
     /// Column pointers of the upper-triangle storage (length n + 1).
-    pub fn col_ptr(&self) -> &[usize] {
+    pub fn col_ptr(&self) -> &[u32] {
         &self.col_ptr
     }
 
     /// Row indices of the upper-triangle storage (sorted within each column).
-    pub fn row_idx(&self) -> &[usize] {
+    pub fn row_idx(&self) -> &[u32] {
         &self.row_idx
     }
 
@@ -63,10 +79,10 @@ impl SymMatrix {
             return None;
         }
         let (r, c) = if i <= j { (i, j) } else { (j, i) };
-        let start = self.col_ptr[c];
-        let end = self.col_ptr[c + 1];
+        let start = self.col_ptr[c] as usize;
+        let end = self.col_ptr[c + 1] as usize;
         self.row_idx[start..end]
-            .binary_search(&r)
+            .binary_search(&(r as u32))
             .ok()
             .map(|k| start + k)
     }
@@ -87,8 +103,8 @@ impl SymMatrix {
         for j in 0..self.n {
             let xj = x[j];
             let mut acc = 0.0;
-            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let i = self.row_idx[p];
+            for p in self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize {
+                let i = self.row_idx[p] as usize;
                 let v = self.values[p];
                 if i == j {
                     acc += v * xj;
@@ -112,7 +128,7 @@ impl SymMatrix {
         let n = self.n;
         let (mut abs_max, mut abs_sum) = (vec![0.0f64; n], vec![0.0f64; n]);
         for j in 0..n {
-            let (start, end) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
             let (rows, vals) = (&self.row_idx[start..end], &self.values[start..end]);
             if let Some(p) = vals.iter().position(|v| !v.is_finite()) {
                 return Err(FactorError::NonFinite(format!(
@@ -124,6 +140,7 @@ impl SymMatrix {
             // row j is summed here, its part of the rows i < j scattered.
             let (mut m, mut t) = (0.0f64, 0.0f64);
             for (&i, &v) in rows.iter().zip(vals) {
+                let i = i as usize;
                 let a = v.abs();
                 (m, t) = (m.max(a), t + a);
                 if i != j {
@@ -139,7 +156,7 @@ impl SymMatrix {
     }
 
     /// Borrow as a faer sparse column matrix (upper triangle).
-    pub(super) fn faer_ref(&self) -> SparseColMatRef<'_, usize, f64> {
+    pub(super) fn faer_ref(&self) -> SparseColMatRef<'_, u32, f64> {
         SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(
                 self.n,
@@ -165,7 +182,8 @@ impl SymMatrix {
     /// 24 million triplets took 1.3 GB through a builder).
     ///
     /// # Panics
-    /// If a later pass gives an entry the earlier ones did not (`emit` is not repeatable).
+    /// If a later pass gives an entry the earlier ones did not (`emit` is not
+    /// repeatable), or beyond [`MAX_INDEX`].
     pub fn from_repeatable_triplets(
         n: usize,
         emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
@@ -214,8 +232,7 @@ impl SymMatrix {
         }
         col_ptr[n] = w;
         rows.truncate(w);
-        rows.shrink_to_fit();
-        let row_idx = rows;
+        let row_idx: Vec<u32> = rows.into_iter().map(index).collect();
         // Pass 3: the sums of the upper (i ≤ j) and the lower triangle's
         // triplets of each entry, in the order given.
         let (mut up, mut lo) = (vec![0.0f64; w], vec![0.0f64; w]);
@@ -223,9 +240,11 @@ impl SymMatrix {
             if i < n && j < n {
                 let (r, c) = (i.min(j), i.max(j));
                 let (s, e) = (col_ptr[c], col_ptr[c + 1]);
-                let p = s + row_idx[s..e].binary_search(&r).unwrap_or_else(|_| {
-                    panic!("from_repeatable_triplets: ({i}, {j}) was not given before")
-                });
+                let p = s + row_idx[s..e]
+                    .binary_search(&(r as u32))
+                    .unwrap_or_else(|_| {
+                        panic!("from_repeatable_triplets: ({i}, {j}) was not given before")
+                    });
                 if i > j {
                     lo[p] += v;
                 } else {
@@ -235,14 +254,15 @@ impl SymMatrix {
         });
         for c in 0..n {
             for p in col_ptr[c]..col_ptr[c + 1] {
-                if row_idx[p] != c {
+                if row_idx[p] as usize != c {
                     up[p] = 0.5 * up[p] + 0.5 * lo[p];
                 }
             }
         }
+        index(n);
         SymMatrix {
             n,
-            col_ptr,
+            col_ptr: col_ptr.into_iter().map(index).collect(),
             row_idx,
             values: up,
         }
@@ -258,24 +278,18 @@ pub(super) struct RowScan {
     pub(super) norm_inf: f64,
 }
 
-/// The pattern of a [`SymMatrix`] with narrow indices: the residual mat-vec
-/// of every low-rank solve reads 10 (n ≤ 2¹⁶, 16-bit row indices) or 12
-/// bytes per entry instead of 16.
+/// The row indices of a [`SymMatrix`] with n ≤ 2¹⁶ as 16-bit copies: the
+/// residual mat-vec of every low-rank solve then reads 10 bytes per entry
+/// instead of 12 (a larger matrix is read through its own 32-bit rows).
 #[derive(Debug, Clone)]
 pub(super) struct NarrowPattern {
-    col_ptr: Vec<u32>,
-    row_idx: RowIdx,
+    rows16: Option<Vec<u16>>,
 }
 
 impl NarrowPattern {
     /// Heap bytes of this pattern.
     pub(super) fn bytes(&self) -> usize {
-        use super::memory::vec_bytes;
-        vec_bytes(&self.col_ptr)
-            + match &self.row_idx {
-                RowIdx::U16(v) => vec_bytes(v),
-                RowIdx::U32(v) => vec_bytes(v),
-            }
+        self.rows16.as_ref().map_or(0, super::memory::vec_bytes)
     }
 }
 
@@ -285,15 +299,6 @@ impl SymMatrix {
         use super::memory::vec_bytes;
         vec_bytes(&self.col_ptr) + vec_bytes(&self.row_idx) + vec_bytes(&self.values)
     }
-}
-
-/// Row indices of a [`NarrowPattern`], 16-bit when every one fits.
-#[derive(Debug, Clone)]
-enum RowIdx {
-    /// n ≤ 2¹⁶.
-    U16(Vec<u16>),
-    /// n ≤ 2³².
-    U32(Vec<u32>),
 }
 
 /// A row index stored narrow.
@@ -317,59 +322,56 @@ impl NarrowIndex for u32 {
 }
 
 impl NarrowPattern {
-    /// `None` when the matrix is too large for 32-bit indices.
-    pub(super) fn new(a: &SymMatrix) -> Option<Self> {
-        let col_ptr = narrow_u32(&a.col_ptr)?;
-        let row_idx = if u16::try_from(a.n.saturating_sub(1)).is_ok() {
-            RowIdx::U16(a.row_idx.iter().map(|&i| i as u16).collect())
-        } else {
-            RowIdx::U32(narrow_u32(&a.row_idx)?)
-        };
-        Some(Self { col_ptr, row_idx })
+    /// The 16-bit rows of `a` when n ≤ 2¹⁶, else none.
+    pub(super) fn new(a: &SymMatrix) -> Self {
+        let rows16 = u16::try_from(a.n.saturating_sub(1))
+            .is_ok()
+            .then(|| a.row_idx.iter().map(|&i| i as u16).collect());
+        Self { rows16 }
     }
 
-    /// y = A x with the full symmetric matrix of this pattern and `values`
-    /// (each column's diagonal is its last stored entry).  Column j adds
+    /// y = A x with the full symmetric matrix `a` (whose pattern this is;
+    /// each column's diagonal is its last stored entry).  Column j adds
     /// A_ij x_j to every y_i above the diagonal and takes Σ_i A_ij x_i into
     /// y_j; that sum runs in four independent partial sums, since a single
     /// chain of dependent additions would bound the loop by their latency.
-    pub(super) fn mul_vec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
-        match &self.row_idx {
-            RowIdx::U16(r) => self.mul_vec_with(r, values, x, y),
-            RowIdx::U32(r) => self.mul_vec_with(r, values, x, y),
+    pub(super) fn mul_vec(&self, a: &SymMatrix, x: &[f64], y: &mut [f64]) {
+        match &self.rows16 {
+            Some(r) => mul_vec_with(&a.col_ptr, r, &a.values, x, y),
+            None => mul_vec_with(&a.col_ptr, &a.row_idx, &a.values, x, y),
         }
     }
+}
 
-    /// [`NarrowPattern::mul_vec`] for one width of the row indices.
-    fn mul_vec_with<I: NarrowIndex>(
-        &self,
-        row_idx: &[I],
-        values: &[f64],
-        x: &[f64],
-        y: &mut [f64],
-    ) {
-        y.fill(0.0);
-        for (j, w) in self.col_ptr.windows(2).enumerate() {
-            let (start, diag) = (w[0] as usize, w[1] as usize - 1);
-            let xj = x[j];
-            let (idx, val) = (&row_idx[start..diag], &values[start..diag]);
-            let mut acc = [0.0f64; 4];
-            let (idx4, val4) = (idx.chunks_exact(4), val.chunks_exact(4));
-            let mut tail = values[diag] * xj;
-            for (&i, &v) in idx4.remainder().iter().zip(val4.remainder()) {
-                let i = i.at();
-                y[i] += v * xj;
-                tail += v * x[i];
-            }
-            for (i4, v4) in idx4.zip(val4) {
-                for l in 0..4 {
-                    let i = i4[l].at();
-                    y[i] += v4[l] * xj;
-                    acc[l] += v4[l] * x[i];
-                }
-            }
-            y[j] += (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
+/// [`NarrowPattern::mul_vec`] for one width of the row indices.
+fn mul_vec_with<I: NarrowIndex>(
+    col_ptr: &[u32],
+    row_idx: &[I],
+    values: &[f64],
+    x: &[f64],
+    y: &mut [f64],
+) {
+    y.fill(0.0);
+    for (j, w) in col_ptr.windows(2).enumerate() {
+        let (start, diag) = (w[0] as usize, w[1] as usize - 1);
+        let xj = x[j];
+        let (idx, val) = (&row_idx[start..diag], &values[start..diag]);
+        let mut acc = [0.0f64; 4];
+        let (idx4, val4) = (idx.chunks_exact(4), val.chunks_exact(4));
+        let mut tail = values[diag] * xj;
+        for (&i, &v) in idx4.remainder().iter().zip(val4.remainder()) {
+            let i = i.at();
+            y[i] += v * xj;
+            tail += v * x[i];
         }
+        for (i4, v4) in idx4.zip(val4) {
+            for l in 0..4 {
+                let i = i4[l].at();
+                y[i] += v4[l] * xj;
+                acc[l] += v4[l] * x[i];
+            }
+        }
+        y[j] += (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
     }
 }
 
@@ -432,7 +434,7 @@ impl TripletBuilder {
         }
     }
 
-    /// Build the matrix (averaging the two triangles, dropping out-of-range entries); never fails.
+    /// Build the matrix (averaging the two triangles, dropping out-of-range entries); fails only by a panic beyond [`MAX_INDEX`].
     pub fn build(self) -> SymMatrix {
         self.assemble().0
     }
@@ -463,6 +465,7 @@ impl TripletBuilder {
             .collect();
         e.sort_by_key(|&(c, r, _, _)| (c, r));
 
+        index(n);
         let mut col_ptr = Vec::with_capacity(n + 1);
         let mut row_idx = Vec::with_capacity(e.len() / 2 + n);
         let mut values = Vec::with_capacity(e.len() / 2 + n);
@@ -504,14 +507,14 @@ impl TripletBuilder {
                     }
                     0.5 * up + 0.5 * lo
                 };
-                row_idx.push(r);
+                row_idx.push(index(r));
                 values.push(v);
             }
             if !has_diag {
-                row_idx.push(c);
+                row_idx.push(index(c));
                 values.push(0.0);
             }
-            col_ptr.push(row_idx.len());
+            col_ptr.push(index(row_idx.len()));
         }
         (
             SymMatrix {
@@ -523,11 +526,6 @@ impl TripletBuilder {
             err,
         )
     }
-}
-
-/// The indices as `u32`, or `None` when one does not fit.
-pub(super) fn narrow_u32(v: &[usize]) -> Option<Vec<u32>> {
-    v.iter().map(|&i| u32::try_from(i).ok()).collect()
 }
 
 #[cfg(test)]
@@ -546,16 +544,13 @@ mod tests {
         let x = random_vec(&mut rng, 300);
         let (mut y, mut y16, mut y32) = (vec![0.0; 300], vec![1.0; 300], vec![2.0; 300]);
         a.mul_vec(&x, &mut y);
-        let p16 = NarrowPattern::new(&a).unwrap();
-        assert!(matches!(p16.row_idx, RowIdx::U16(_)));
-        p16.mul_vec(&a.values, &x, &mut y16);
+        let p16 = NarrowPattern::new(&a);
+        assert!(p16.rows16.is_some());
+        p16.mul_vec(&a, &x, &mut y16);
         assert!(rel_diff(&y16, &y) <= 1e-14, "{:e}", rel_diff(&y16, &y));
         // The 32-bit rows give the same sums, bit for bit.
-        let p32 = NarrowPattern {
-            col_ptr: p16.col_ptr.clone(),
-            row_idx: RowIdx::U32(a.row_idx.iter().map(|&i| i as u32).collect()),
-        };
-        p32.mul_vec(&a.values, &x, &mut y32);
+        let p32 = NarrowPattern { rows16: None };
+        p32.mul_vec(&a, &x, &mut y32);
         assert!(same_bits(&y16, &y32));
         // The width at the boundary: rows up to 2¹⁶ − 1 fit 16 bits, 2¹⁶ does not.
         for (n, narrow) in [(1usize << 16, true), ((1 << 16) + 1, false)] {
@@ -565,12 +560,12 @@ mod tests {
             }
             t.add_sym(0, n - 1, 0.5);
             let a = t.build();
-            let p = NarrowPattern::new(&a).unwrap();
-            assert_eq!(matches!(p.row_idx, RowIdx::U16(_)), narrow, "n = {n}");
+            let p = NarrowPattern::new(&a);
+            assert_eq!(p.rows16.is_some(), narrow, "n = {n}");
             let x: Vec<f64> = (0..n).map(|i| (i % 7) as f64 - 3.0).collect();
             let (mut y, mut yp) = (vec![0.0; n], vec![0.0; n]);
             a.mul_vec(&x, &mut y);
-            p.mul_vec(&a.values, &x, &mut yp);
+            p.mul_vec(&a, &x, &mut yp);
             assert!(
                 rel_diff(&yp, &y) <= 1e-14,
                 "n = {n}: {:e}",

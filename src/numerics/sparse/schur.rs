@@ -40,7 +40,7 @@ use faer::{Auto, Conj, Mat, Par, Spec};
 
 use super::FactorError;
 use super::ldlt::{LdltFactor, PIVOT_RTOL};
-use super::matrix::SymMatrix;
+use super::matrix::{SymMatrix, index};
 
 /// Interface columns solved together when S is formed.
 const BLOCK: usize = 32;
@@ -112,8 +112,8 @@ impl InterfaceSchur {
         let mut a_ii = Mat::<f64>::zeros(m, m);
         let mut rr_cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); rest.len()];
         for c in 0..n {
-            for k in a.col_ptr[c]..a.col_ptr[c + 1] {
-                let (r, v) = (a.row_idx[k], a.values[k]);
+            for k in a.col_ptr[c] as usize..a.col_ptr[c + 1] as usize {
+                let (r, v) = (a.row_idx[k] as usize, a.values[k]);
                 match (slot[r], slot[c]) {
                     (Slot::Rest(i), Slot::Rest(j)) => rr_cols[j].push((i, v)),
                     (Slot::Rest(i), Slot::Interface(j)) | (Slot::Interface(j), Slot::Rest(i)) => {
@@ -130,10 +130,10 @@ impl InterfaceSchur {
         }
         for col in rr_cols {
             for (i, v) in col {
-                row_idx.push(i);
+                row_idx.push(index(i));
                 values.push(v);
             }
-            col_ptr.push(row_idx.len());
+            col_ptr.push(index(row_idx.len()));
         }
         let a_rr = SymMatrix {
             n: rest.len(),
@@ -414,8 +414,8 @@ mod tests {
             // columns replaced by the identity, b zero there.
             let mut b = crate::numerics::sparse::TripletBuilder::new(n);
             for c in 0..n {
-                for k in a.col_ptr[c]..a.col_ptr[c + 1] {
-                    let rr = a.row_idx[k];
+                for k in a.col_ptr[c] as usize..a.col_ptr[c + 1] as usize {
+                    let rr = a.row_idx[k] as usize;
                     let held = |i: usize| {
                         iface
                             .iter()

@@ -17,7 +17,6 @@ use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
 use faer::{Accum, MatMut, MatRef, Par};
 
 use super::ldlt::LdltFactor;
-use super::matrix::narrow_u32;
 use super::vector::{abs_sum4, dot4, dot4s};
 
 /// No parent (a root of the supernodal elimination tree).
@@ -44,12 +43,12 @@ pub(super) struct Blocks {
 }
 
 impl Blocks {
-    /// `None` when a row index does not fit 32 bits.
-    pub(super) fn new(symbolic: &SymbolicCholesky<usize>) -> Option<Self> {
+    /// The view of `symbolic`'s structure (of a simplicial factor: one column per block).
+    pub(super) fn new(symbolic: &SymbolicCholesky<u32>) -> Self {
         let (begin, pat_ptr, pat, val_off) = match symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 // Column k: values[cp[k]] = d_k, then L below the diagonal at row_idx[cp[k]+1..].
-                let cp = s.col_ptr();
+                let cp: Vec<usize> = s.col_ptr().iter().map(|&p| p as usize).collect();
                 let ri = s.row_idx();
                 let n = s.ncols();
                 let mut pat_ptr = Vec::with_capacity(n + 1);
@@ -63,7 +62,8 @@ impl Blocks {
             }
             SymbolicCholeskyRaw::Supernodal(s) => {
                 let ns = s.n_supernodes();
-                let mut begin = s.supernode_begin().to_vec();
+                let mut begin: Vec<usize> =
+                    s.supernode_begin().iter().map(|&b| b as usize).collect();
                 begin.push(s.ncols());
                 let mut pat_ptr = Vec::with_capacity(ns + 1);
                 let mut pat = Vec::new();
@@ -72,10 +72,10 @@ impl Blocks {
                     pat.extend_from_slice(s.supernode(si).pattern());
                     pat_ptr.push(pat.len());
                 }
-                (begin, pat_ptr, pat, s.col_ptr_for_val()[..ns].to_vec())
+                let val_off = s.col_ptr_for_val()[..ns].iter().map(|&p| p as usize);
+                (begin, pat_ptr, pat, val_off.collect())
             }
         };
-        let pat = narrow_u32(&pat)?;
         let ns = begin.len() - 1;
         let mut of_col = vec![0; *begin.last().unwrap_or(&0)];
         for s in 0..ns {
@@ -89,14 +89,14 @@ impl Blocks {
                     .map_or(NONE, |&r| of_col[r as usize])
             })
             .collect();
-        Some(Self {
+        Self {
             begin,
             parent,
             of_col,
             pat_ptr,
             pat,
             val_off,
-        })
+        }
     }
 
     /// Heap bytes of this view.

@@ -124,8 +124,8 @@ pub(super) fn dense(a: &SymMatrix) -> Mat<f64> {
     let n = a.n();
     let mut d = Mat::<f64>::zeros(n, n);
     for j in 0..n {
-        for p in a.col_ptr()[j]..a.col_ptr()[j + 1] {
-            let i = a.row_idx()[p];
+        for p in a.col_ptr()[j] as usize..a.col_ptr()[j + 1] as usize {
+            let i = a.row_idx()[p] as usize;
             d[(i, j)] = a.values()[p];
             d[(j, i)] = a.values()[p];
         }

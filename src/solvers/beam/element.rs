@@ -258,8 +258,8 @@ fn to_dense(a: &SymMatrix) -> faer::Mat<f64> {
     let mut m = faer::Mat::<f64>::zeros(n, n);
     let (cp, ri, vals) = (a.col_ptr(), a.row_idx(), a.values());
     for j in 0..n {
-        for p in cp[j]..cp[j + 1] {
-            let i = ri[p];
+        for p in cp[j] as usize..cp[j + 1] as usize {
+            let i = ri[p] as usize;
             m[(i, j)] = vals[p];
             m[(j, i)] = vals[p];
         }

@@ -674,8 +674,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
     let (cp, ri, v) = (a.col_ptr(), a.row_idx(), a.values());
     for j in 0..a.n() {
-        for p in cp[j]..cp[j + 1] {
-            f(ri[p], j, v[p]);
+        for p in cp[j] as usize..cp[j + 1] as usize {
+            f(ri[p] as usize, j, v[p]);
         }
     }
 }
