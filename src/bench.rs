@@ -374,7 +374,7 @@ fn timed_run(s: Scenario) -> Result<TimedRun, BenchError> {
     };
     let previous = observe_phases(Some(Box::new(record.clone())));
     let sim = Simulation::new(s);
-    record("the rest of the build");
+    record("the rest");
     observe_phases(previous);
     let mut sim = sim?;
     let build_phases = phases.borrow().clone();

@@ -72,6 +72,7 @@ impl Blocks {
                     pat.extend_from_slice(s.supernode(si).pattern());
                     pat_ptr.push(pat.len());
                 }
+                pat.shrink_to_fit();
                 let val_off = s.col_ptr_for_val()[..ns].iter().map(|&p| p as usize);
                 (begin, pat_ptr, pat, val_off.collect())
             }

@@ -195,11 +195,13 @@ impl Lattice {
     /// Build the lattice with the given truss thresholds and time step `dt`.
     pub fn new(cfg: &LatticeConfig, thresholds: Vec<f64>, dt: f64) -> Result<Self, HandlerError> {
         let cfg = cfg.clone();
-        let probe_mesh = Mesh::new(&cfg, &[]);
         let centre = [
             0.5 * cfg.nx as f64 * cfg.cell_size,
             0.5 * cfg.ny as f64 * cfg.cell_size,
         ];
+        // A mesh only to place the sources (the model's mesh depends on
+        // them); dropped here, before the matrices are assembled and factored.
+        let probe_mesh = Mesh::new(&cfg, &[]);
         let loads: Vec<PointLoad> = cfg
             .sources
             .iter()
@@ -218,6 +220,7 @@ impl Lattice {
                 },
             })
             .collect();
+        drop(probe_mesh);
         let pressure_points: Vec<usize> = loads
             .iter()
             .filter_map(|l| match *l {
