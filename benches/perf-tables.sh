@@ -22,9 +22,10 @@
 #             solves, crack iterations, sparse and dense factorizations and
 #             sparse solves, counted from its debug lines ≈ 20 s CPU
 #   scaling   `rupture bench lattice --ticks 10 --repeat 1 --no-baseline` at
-#             L = 64, 128, 256 (≈ 4 min, 3 GB): CPU per rupture event with
+#             L = 64, 128, 256 (≈ 1–4 min, 2.6 GB): CPU per rupture event with
 #             the refactorizations, per new column of W, memory against the
-#             factor (only when asked for)
+#             factor, and the run's peak by phase of the build and the ticks
+#             (only when asked for)
 #   counts    benches/lattice-counts.sh (callgrind, needs valgrind) ≈ 7 min
 # --quick runs every selected section on small cases (seconds, not minutes)
 # to check that the script and its tables work; its numbers mean nothing.
@@ -174,7 +175,8 @@ if wanted scaling; then
     if [ $quick = 1 ]; then sizes=(8 16); else sizes=(64 128 256); fi
     for size in "${sizes[@]}"; do
         last_json "$exe" bench lattice --size "$size" --ticks 10 --repeat 1 --no-baseline
-    done | python3 -c '
+    done > "$tmp/scaling.jsonl"
+    python3 -c '
 import json, math, sys
 prev = None
 fmt = lambda x, d: "—" if x is None else f"{x:.{d}f}"
@@ -193,7 +195,22 @@ for line in sys.stdin:
              fmt(rss and rss / 1e6, 1), fmt(rss and rss / fb, 2)]
     print("| " + " | ".join(str(c) for c in cells) + " |")
     prev = (dofs, cpu)
-'
+' < "$tmp/scaling.jsonl"
+    echo
+    echo "The run's peak resident set by phase, MB (over the factor in parentheses):"
+    echo
+    python3 -c '
+import json, sys
+rows = [json.loads(line) for line in sys.stdin]
+names = [n for n, _ in rows[0]["build_phases"]] if rows else []
+print("| L | " + " | ".join("build: " + n for n in names) + " | the ticks |")
+print("|---" * (len(names) + 2) + "|")
+for b in rows:
+    fb = b["factor_bytes"]
+    cell = lambda x: "—" if x is None else f"{x / 1e6:.1f} ({x / fb:.2f})"
+    cells = [cell(v) for _, v in b["build_phases"]] + [cell(b["ticks_rss_increment"])]
+    print("| " + " | ".join([str(b["size"])] + cells) + " |")
+' < "$tmp/scaling.jsonl"
     echo
 fi
 
