@@ -210,6 +210,14 @@ pub fn face_coupling(h: f64) -> [[f64; 2]; 3] {
 /// Half-model lubrication matrix ∫ (w³/(24μ)) ∂N²_a/∂x ∂N²_b/∂x ds on an edge of
 /// length h with nodal openings `w` (quadratic; negative openings count as 0; 4-point Gauss: exact for w³).
 pub fn lubrication(h: f64, w: [f64; 3], viscosity: f64) -> [[f64; 2]; 2] {
+    cubic_law(h, w, 24.0 * viscosity)
+}
+
+/// Cubic-law lubrication matrix ∫ (w³/d) ∂N²_a/∂s ∂N²_b/∂s ds on an edge of
+/// length h with nodal openings `w` and denominator d (24μ: the half model's
+/// half channel; 12μ: the full channel); negative openings count as 0;
+/// 4-point Gauss, exact for the quadratic w's cube.
+pub fn cubic_law(h: f64, w: [f64; 3], denominator: f64) -> [[f64; 2]; 2] {
     let (x, wt) = gauss_legendre(4);
     let mut int = 0.0;
     for (s, ws) in x.iter().zip(&wt) {
@@ -217,7 +225,7 @@ pub fn lubrication(h: f64, w: [f64; 3], viscosity: f64) -> [[f64; 2]; 2] {
         let wq: f64 = (0..3).map(|a| n3[a] * w[a]).sum::<f64>().max(0.0);
         int += 0.5 * h * ws * wq.powi(3);
     }
-    let c = int / (24.0 * viscosity * h * h);
+    let c = int / (denominator * h * h);
     [[c, -c], [-c, c]]
 }
 

@@ -18,6 +18,7 @@
 
 pub mod config;
 pub mod elastic;
+pub mod interface;
 pub mod model;
 mod output;
 pub mod poro;
