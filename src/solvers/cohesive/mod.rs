@@ -208,11 +208,12 @@ enum LinearPath {
 
 /// Crack iterations with full corrections before they are limited to the
 /// first kink of the cohesive law ([`Cohesive::kink_fraction`]).
-const KINK_AFTER: usize = 30;
+pub(crate) const KINK_AFTER: usize = 30;
 
 /// Fractions θ of the softening tangent tried, in order, when the step
 /// matrix with the full tangent is not quasi-definite.
-const THETA_LADDER: [f64; 11] = [0.97, 0.94, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.3, 0.1, 0.0];
+pub(crate) const THETA_LADDER: [f64; 11] =
+    [0.97, 0.94, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.3, 0.1, 0.0];
 
 /// The crack-line grid column of the nearest element corner to x.
 fn corner(mesh: &Mesh, x: f64) -> usize {

@@ -18,6 +18,7 @@
 
 pub mod config;
 pub mod elastic;
+pub mod hydraulic;
 pub mod interface;
 pub mod model;
 mod output;

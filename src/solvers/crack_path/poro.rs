@@ -179,7 +179,8 @@ impl PoroState {
         }
     }
 
-    fn u_flat(&self) -> Vec<f64> {
+    /// The displacements as one raw vector (2·node + d).
+    pub fn u_flat(&self) -> Vec<f64> {
         self.u.iter().flatten().copied().collect()
     }
 }
@@ -654,6 +655,26 @@ impl<'m> PoroSystem<'m> {
         &self.f_p
     }
 
+    /// The free numbering of the boundary conditions (plates tied, prescribed DOFs `None`).
+    pub fn dofs(&self) -> &Dofs {
+        &self.dofs
+    }
+
+    /// The nodal forces f_u of the side tractions (raw).
+    pub fn forces(&self) -> &[f64] {
+        &self.f_u
+    }
+
+    /// The prescribed displacement values (raw; meaningful where [`Self::dofs`] has `None`).
+    pub fn prescribed_displacements(&self) -> &[f64] {
+        &self.u_presc
+    }
+
+    /// The prescribed pressure values (per corner node; meaningful where prescribed).
+    pub fn prescribed_pressures(&self) -> &[f64] {
+        &self.p_presc
+    }
+
     /// Biot's free energy of a state: ½ uᵀ K u + ½ pᵀ S p (the drained strain
     /// energy plus the fluid's stored energy ½ p²/M, per unit thickness).
     pub fn energy(&self, s: &PoroState) -> f64 {
@@ -671,7 +692,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Call `f(i, j, v)` for every stored upper-triangle entry (i ≤ j) of `a`.
-fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
+pub(crate) fn for_each_upper(a: &SymMatrix, mut f: impl FnMut(usize, usize, f64)) {
     let (cp, ri, v) = (a.col_ptr(), a.row_idx(), a.values());
     for j in 0..a.n() {
         for p in cp[j]..cp[j + 1] {

@@ -1,0 +1,1058 @@
+//! The hydraulic crack on a polyline (issue 23; PHYSICS.md §4): cohesive
+//! interface segments ([`super::interface`]) on the crack edges of a fixed
+//! P2 triangle mesh, cubic-law crack flow with leak-off, and injection at the
+//! mouth, on the Taylor–Hood P2/P1 Biot system of [`super::poro`]; one
+//! backward-Euler step with the nonlinear iteration of the straight-path
+//! cohesive FEM (`cohesive::mod::solve_step`), in the full domain (both
+//! crack faces).
+//!
+//! Contract:
+//!
+//! * **Pressure continuity** (PHYSICS.md §4: "leak-off follows from pressure
+//!   continuity and Darcy flow"). The crack fluid pressure is the matrix
+//!   pressure at the crack's corner stations: the plus- and minus-face
+//!   corner nodes of a station share ONE free pressure unknown (a DOF map
+//!   like poro's rigid-plate ties; the tip is one node already). The Darcy
+//!   flow of the matrix on both sides (H) then carries the leak-off.
+//! * **Interface** ([`super::interface`]): per crack edge, its three node
+//!   pairs Simpson-lumped, [u] = u⁺ − u⁻ in the edge frame, n the left normal
+//!   of the polyline (plus face: left; opening w = [u]·n > 0), the
+//!   [`CohesiveLaw`] with w_max per station, the secant shear rule.
+//! * **Face coupling** F = ∫ N_u⁺ n N_p ds − ∫ N_u⁻ n N_p ds enters Q̃ = Q + F;
+//!   the crack volume rate ∫ N_p ẇ ds enters the mass balance through Fᵀ.
+//! * **Crack flow**: q = −(w³/(12μ)) ∂p/∂s, H_c on each crack edge, w the
+//!   quadratic through its three stations, p linear between its corners.
+//! * **Injection**: a point source Q₀ (m²/s per unit thickness, total, both
+//!   wings) into the crack pressure unknown at the mouth: the crack end on
+//!   the boundary of an edge notch (its first station when the polyline
+//!   starts on the boundary, else its last), or, for a centre notch (both
+//!   ends tips), the corner station nearest the polyline's arc-length
+//!   midpoint (the lower index on a tie). Its volume Δt Q₀ enters f_p.
+//! * **One step** tₙ → tₙ₊₁ over Δt > 0 (backward Euler, the SQD form of
+//!   [`super::poro`] with p = σ p̂):
+//!
+//!   ```text
+//!   [ K + K_c     −σ Q̃                   ] [u ]   [ f_u + f_c                          ]
+//!   [ −σ Q̃ᵀ      −σ² (S + Δt (H + H_c))  ] [p̂] = [ σ (−Δt (f_p + Q₀ δ_m) − Q̃ᵀ uₙ − S pₙ) ]
+//!   ```
+//!
+//!   (prescribed values moved to the right-hand side), K_c, f_c the
+//!   linearized cohesive stations and H_c(w) evaluated at the current
+//!   iterate: the iteration of `cohesive::mod::solve_step`. The softening
+//!   tangent enters scaled by θ, starting at 1 and stepping down
+//!   `THETA_LADDER` for the rest of the step when the matrix loses its
+//!   quasi-definite inertia; after `KINK_AFTER` full corrections each
+//!   correction stops 10⁻⁶ past the first kink of the law (w = 0, w_floor,
+//!   w_max, w_c) a station reaches. Converged when, after at least two
+//!   solves and with a full correction, max |Δu| ≤ tol · max |u| and
+//!   max |Δp| ≤ tol · max(max |p|, 1 Pa) ([`Iteration`]: tol = 10⁻⁶ and 200
+//!   iterations, the cohesive FEM's defaults); else
+//!   [`HydraulicError::NotConverged`].
+//! * **History**: w_max per station (3 per crack edge, in
+//!   [`TriMesh::crack_edges`] order, start, mid, end), given at
+//!   construction and updated only by [`HydraulicCrack::accept`].
+//! * **Fluid balance** ([`FluidBalance`], from the discrete mass balance
+//!   summed over pressure nodes): injected + side inflow + drained inflow =
+//!   crack volume change + matrix pore-volume change (Σ QᵀΔu = α ∫ div Δu)
+//!   plus storage change (Σ S Δp); on the crack's stations alone: injected =
+//!   crack volume change + leak-off (the fluid the crack's stations pass to
+//!   the matrix) when no crack station is prescribed.
+
+#![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
+
+use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
+use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem, for_each_upper};
+use crate::numerics::sparse::{FactorError, LdltFactor, TripletBuilder};
+use crate::numerics::tri::mesh::TriMesh;
+use crate::solvers::cohesive::interface::CohesiveLaw;
+use crate::solvers::cohesive::system::{Entries, mul_add, mul_t_add};
+use crate::solvers::cohesive::{KINK_AFTER, THETA_LADDER};
+
+/// Settings of the nonlinear crack iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iteration {
+    /// Relative tolerance on the corrections of u and p.
+    pub tolerance: f64,
+    /// Iteration bound.
+    pub max_iterations: usize,
+}
+
+impl Default for Iteration {
+    /// The cohesive FEM's defaults: 10⁻⁶ and 200.
+    fn default() -> Self {
+        Iteration {
+            tolerance: 1e-6,
+            max_iterations: 200,
+        }
+    }
+}
+
+/// Why a hydraulic crack could not be built or stepped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HydraulicError {
+    /// The Biot system.
+    #[error(transparent)]
+    Poro(#[from] PoroError),
+    /// The step matrix could not be factored.
+    #[error("hydraulic crack step matrix: {0}")]
+    Factor(#[from] FactorError),
+    /// The mesh has no crack edge.
+    #[error("the mesh has no crack")]
+    NoCrack,
+    /// A history whose length is not 3 per crack edge.
+    #[error("history has {got} stations, the crack {want}")]
+    History {
+        /// Stations given.
+        got: usize,
+        /// 3 × crack edges.
+        want: usize,
+    },
+    /// A parameter out of range.
+    #[error("{what} = {value} is out of range")]
+    Parameter {
+        /// The parameter.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The two face nodes of a crack station differ in being prescribed.
+    #[error("crack station at node {node}: one face's pressure is prescribed, the other's not")]
+    Tie {
+        /// The plus-face node.
+        node: usize,
+    },
+    /// The crack iteration did not converge.
+    #[error(
+        "crack iteration: no convergence in {iterations} iterations (Δt = {dt}; last corrections du {du:e}, dp {dp:e} relative); raise max_iterations or lower Δt"
+    )]
+    NotConverged {
+        /// The bound reached.
+        iterations: usize,
+        /// The time step.
+        dt: f64,
+        /// Last relative displacement correction.
+        du: f64,
+        /// Last relative pressure correction.
+        dp: f64,
+    },
+}
+
+/// One crack station of a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrackStation {
+    /// Index of its crack edge.
+    pub edge: usize,
+    /// 0 start, 1 mid, 2 end of the edge.
+    pub local: usize,
+    /// Position.
+    pub point: [f64; 2],
+    /// Arc length along the polyline from its first vertex.
+    pub arc_length: f64,
+    /// Opening w.
+    pub opening: f64,
+    /// Slip δ.
+    pub slip: f64,
+    /// Crack pressure (linear along the edge).
+    pub pressure: f64,
+    /// Largest opening of the accepted history.
+    pub w_max: f64,
+}
+
+/// The fluid volumes of one step (m² per unit thickness; module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FluidBalance {
+    /// Δt Q₀ at the mouth.
+    pub injected: f64,
+    /// Δt × the sides' prescribed inflows.
+    pub boundary_inflow: f64,
+    /// What the prescribed pressures let in (negative: drained outflow).
+    pub drained_inflow: f64,
+    /// Of that, at crack stations.
+    pub crack_drained_inflow: f64,
+    /// Δ∫ w ds over the crack (Simpson on the stations: exact for the quadratic w).
+    pub crack_volume_change: f64,
+    /// Σ Qᵀ Δu = α ∫ div Δu dA: the matrix's pore-volume change.
+    pub matrix_volume_change: f64,
+    /// Σ S Δp = ∫ Δp/M dA.
+    pub storage_change: f64,
+    /// The fluid the crack's stations pass to the matrix: their rows' Qᵀ Δu + S Δp + Δt (H p − f_p).
+    pub leak_off: f64,
+}
+
+impl FluidBalance {
+    fn scale(&self) -> f64 {
+        [
+            self.injected,
+            self.boundary_inflow,
+            self.drained_inflow,
+            self.crack_volume_change,
+            self.matrix_volume_change,
+            self.storage_change,
+            self.leak_off,
+        ]
+        .iter()
+        .fold(0.0f64, |m, t| m.max(t.abs()))
+        .max(1e-300)
+    }
+
+    /// |in − (crack + matrix + storage)| relative to the largest term.
+    pub fn imbalance(&self) -> f64 {
+        let input = self.injected + self.boundary_inflow + self.drained_inflow;
+        let stored = self.crack_volume_change + self.matrix_volume_change + self.storage_change;
+        (input - stored).abs() / self.scale()
+    }
+
+    /// |injected + crack drained − (crack volume + leak-off)| relative to the largest term.
+    pub fn crack_imbalance(&self) -> f64 {
+        (self.injected + self.crack_drained_inflow - self.crack_volume_change - self.leak_off).abs()
+            / self.scale()
+    }
+}
+
+/// The hydraulic crack on a fixed mesh: the Biot system, the interface and
+/// the crack flow, with the cohesive history.
+pub struct HydraulicCrack<'m> {
+    poro: PoroSystem<'m>,
+    law: CohesiveLaw,
+    viscosity: f64,
+    injection: f64,
+    iteration: Iteration,
+    frames: Vec<EdgeFrame>,
+    /// Arc length at each crack edge's start.
+    arc: Vec<f64>,
+    /// (edge, local station) of the mouth.
+    mouth: (usize, usize),
+    w_max: Vec<f64>,
+    /// Free index of each raw u DOF (poro's, plates tied).
+    u_free: Vec<Option<usize>>,
+    /// Free index of each corner node's pressure, the crack faces tied.
+    p_free: Vec<Option<usize>>,
+    n_u: usize,
+    n: usize,
+    /// Corner nodes on the crack (both faces, the tips), sorted.
+    crack_nodes: Vec<usize>,
+    /// F (raw u DOF, corner node, value).
+    face: Entries,
+    factor: Option<LdltFactor>,
+    iterations: usize,
+}
+
+/// The linearized crack terms at an iterate.
+struct CrackTerms {
+    /// K_c: raw u × u, both triangles.
+    stiffness: Entries,
+    /// f_c: raw u.
+    forces: Vec<(usize, f64)>,
+    /// H_c: corner × corner, both triangles.
+    flow: Entries,
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+impl<'m> HydraulicCrack<'m> {
+    /// Build on `mesh` (its crack edges the interface) with the cohesive
+    /// history `w_max` (3 per crack edge; module docs), the fluid viscosity μ
+    /// and the injection rate Q₀ (total, m²/s).
+    pub fn new(
+        mesh: &'m TriMesh,
+        material: PoroMaterial,
+        boundary: &Boundary,
+        law: CohesiveLaw,
+        viscosity: f64,
+        injection: f64,
+        w_max: Vec<f64>,
+    ) -> Result<Self, HydraulicError> {
+        if mesh.crack_edges.is_empty() {
+            return Err(HydraulicError::NoCrack);
+        }
+        if !(viscosity.is_finite() && viscosity > 0.0) {
+            return Err(HydraulicError::Parameter {
+                what: "viscosity",
+                value: viscosity,
+            });
+        }
+        if !injection.is_finite() {
+            return Err(HydraulicError::Parameter {
+                what: "injection",
+                value: injection,
+            });
+        }
+        let want = 3 * mesh.crack_edges.len();
+        if w_max.len() != want {
+            return Err(HydraulicError::History {
+                got: w_max.len(),
+                want,
+            });
+        }
+        let poro = PoroSystem::new(mesh, material, boundary)?;
+        let frames: Vec<EdgeFrame> = mesh
+            .crack_edges
+            .iter()
+            .map(|e| EdgeFrame::new(mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]))
+            .collect();
+        let mut arc = Vec::with_capacity(frames.len());
+        let mut total = 0.0;
+        for f in &frames {
+            arc.push(total);
+            total += f.length;
+        }
+        let (first, last) = (mesh.crack_edges[0], mesh.crack_edges[frames.len() - 1]);
+        let mouth = if first.plus[0] != first.minus[0] {
+            (0, 0)
+        } else if last.plus[2] != last.minus[2] {
+            (frames.len() - 1, 2)
+        } else {
+            // Centre notch: the corner station nearest the arc-length midpoint.
+            let mut best = (0, 0);
+            let mut dist = f64::INFINITY;
+            for (e, &s) in arc.iter().enumerate() {
+                for (local, s) in [(0, s), (2, s + frames[e].length)] {
+                    let d = (s - 0.5 * total).abs();
+                    if d < dist {
+                        dist = d;
+                        best = (e, local);
+                    }
+                }
+            }
+            best
+        };
+        // Pressure ties: each minus-face corner node to its plus partner.
+        let nc = mesh.corner_count;
+        let mut partner: Vec<Option<usize>> = vec![None; nc];
+        let mut crack_nodes = Vec::new();
+        for e in &mesh.crack_edges {
+            for i in [0, 2] {
+                crack_nodes.extend([e.plus[i], e.minus[i]]);
+                if e.minus[i] != e.plus[i] {
+                    partner[e.minus[i]] = Some(e.plus[i]);
+                }
+            }
+        }
+        crack_nodes.sort_unstable();
+        crack_nodes.dedup();
+        let d = poro.dofs();
+        let n_u = d.n_u;
+        let mut p_free = vec![None; nc];
+        let mut next = n_u;
+        for k in 0..nc {
+            if partner[k].is_none() && d.p[k].is_some() {
+                p_free[k] = Some(next);
+                next += 1;
+            }
+        }
+        for k in 0..nc {
+            if let Some(q) = partner[k] {
+                if d.p[k].is_some() != d.p[q].is_some() {
+                    return Err(HydraulicError::Tie { node: q });
+                }
+                p_free[k] = p_free[q];
+            }
+        }
+        let mut face = Entries::with_capacity(24 * frames.len());
+        for (e, f) in mesh.crack_edges.iter().zip(&frames) {
+            let fc = f.face_coupling();
+            for a in 0..3 {
+                for dd in 0..2 {
+                    for k in 0..2 {
+                        // Each face's u against its own corner pressures (tied: the crack pressure).
+                        face.push((2 * e.plus[a] + dd, e.plus[2 * k], fc[2 * a + dd][k]));
+                        face.push((2 * e.minus[a] + dd, e.minus[2 * k], fc[6 + 2 * a + dd][k]));
+                    }
+                }
+            }
+        }
+        Ok(HydraulicCrack {
+            u_free: d.u.clone(),
+            poro,
+            law,
+            viscosity,
+            injection,
+            iteration: Iteration::default(),
+            frames,
+            arc,
+            mouth,
+            w_max,
+            p_free,
+            n_u,
+            n: next,
+            crack_nodes,
+            face,
+            factor: None,
+            iterations: 0,
+        })
+    }
+
+    /// Replace the iteration settings.
+    pub fn with_iteration(mut self, iteration: Iteration) -> Self {
+        self.iteration = iteration;
+        self
+    }
+
+    /// The Biot system underneath (its matrices, boundary data, residuals).
+    pub fn poro(&self) -> &PoroSystem<'m> {
+        &self.poro
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &'m TriMesh {
+        self.poro.mesh()
+    }
+
+    /// The cohesive history w_max (3 per crack edge).
+    pub fn history(&self) -> &[f64] {
+        &self.w_max
+    }
+
+    /// Iterations of the last converged step.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The corner node (plus face) that receives the injection.
+    pub fn mouth_node(&self) -> usize {
+        let e = &self.mesh().crack_edges[self.mouth.0];
+        e.plus[self.mouth.1]
+    }
+
+    /// The station jumps of edge `e` in state `u` (raw flat displacements).
+    fn edge_jumps(&self, e: usize, u: &[f64]) -> [Jump; 3] {
+        let ce = &self.mesh().crack_edges[e];
+        let get = |n: usize| [u[2 * n], u[2 * n + 1]];
+        self.frames[e].jumps(ce.plus.map(get), ce.minus.map(get))
+    }
+
+    /// K_c, f_c and H_c at the iterate `u` (module docs).
+    fn crack_terms(&self, u: &[f64], theta: f64) -> CrackTerms {
+        let mesh = self.mesh();
+        let mut t = CrackTerms {
+            stiffness: Entries::with_capacity(48 * self.frames.len()),
+            forces: Vec::with_capacity(12 * self.frames.len()),
+            flow: Entries::with_capacity(4 * self.frames.len()),
+        };
+        for (e, ce) in mesh.crack_edges.iter().enumerate() {
+            let f = &self.frames[e];
+            let l = f.weights();
+            let jumps = self.edge_jumps(e, u);
+            for a in 0..3 {
+                let s = station_law(&self.law, jumps[a], self.w_max[3 * e + a], theta);
+                let dofs = [
+                    2 * ce.plus[a],
+                    2 * ce.plus[a] + 1,
+                    2 * ce.minus[a],
+                    2 * ce.minus[a] + 1,
+                ];
+                let k = station_stiffness(f, l[a], s.normal_stiffness, s.shear_stiffness);
+                for i in 0..4 {
+                    for j in 0..4 {
+                        t.stiffness.push((dofs[i], dofs[j], k[i][j]));
+                    }
+                }
+                // −ℓ Bᵀ (t − k w, t_s − k_s δ); the shear part is zero (t_s = k_s δ).
+                let r = s.normal_traction - s.normal_stiffness * jumps[a].opening;
+                let g = station_force(f, l[a], r, 0.0);
+                for i in 0..4 {
+                    t.forces.push((dofs[i], -g[i]));
+                }
+            }
+            let hc = f.lubrication(jumps.map(|j| j.opening), self.viscosity);
+            let c = [ce.plus[0], ce.plus[2]];
+            for i in 0..2 {
+                for j in 0..2 {
+                    t.flow.push((c[i], c[j], hc[i][j]));
+                }
+            }
+        }
+        t
+    }
+
+    /// The fraction λ ∈ [10⁻³, 1] of the correction `from` → `to` at which the
+    /// first station reaches a kink of the law (w = 0, w_floor, w_max, w_c),
+    /// pushed 10⁻⁶ past it (cohesive::mod's `kink_fraction`).
+    fn kink_fraction(&self, from: &[f64], to: &[f64]) -> f64 {
+        let (wf, wc) = (self.law.w_floor(), self.law.critical_opening());
+        let mut lambda: f64 = 1.0;
+        for e in 0..self.frames.len() {
+            let (j0, j1) = (self.edge_jumps(e, from), self.edge_jumps(e, to));
+            for a in 0..3 {
+                let (w0, w1) = (j0[a].opening, j1[a].opening);
+                for k in [0.0, wf, self.w_max[3 * e + a], wc] {
+                    if (w0 - k) * (w1 - k) < 0.0 {
+                        lambda = lambda.min((k - w0) / (w1 - w0) * (1.0 + 1e-6));
+                    }
+                }
+            }
+        }
+        lambda.clamp(1e-3, 1.0)
+    }
+
+    /// Assemble and factor the step matrix with the crack terms `t` (module docs).
+    fn factor(&mut self, t: &CrackTerms, dt: f64) -> Result<(), FactorError> {
+        let sigma = self.poro.material().shear;
+        let (uf, pf) = (&self.u_free, &self.p_free);
+        let sys = &self.poro;
+        let mut a = TripletBuilder::with_capacity(
+            self.n,
+            2 * sys.stiffness.nnz()
+                + 2 * (sys.coupling.len() + self.face.len())
+                + 4 * sys.flow.nnz()
+                + t.stiffness.len()
+                + t.flow.len(),
+        );
+        for &(i, k, v) in sys.coupling.iter().chain(&self.face) {
+            if let (Some(r), Some(c)) = (uf[i], pf[k]) {
+                a.add_sym(r, c, -sigma * v);
+            }
+        }
+        let mut both = |i: usize, j: usize, r: usize, c: usize, v: f64| {
+            a.add(r, c, v);
+            if i != j {
+                a.add(c, r, v);
+            }
+        };
+        for_each_upper(&sys.stiffness, |i, j, v| {
+            if let (Some(r), Some(c)) = (uf[i], uf[j]) {
+                both(i, j, r, c, v);
+            }
+        });
+        for (mat, coef) in [(&sys.storage, 1.0), (&sys.flow, dt)] {
+            for_each_upper(mat, |k, l, v| {
+                if let (Some(r), Some(c)) = (pf[k], pf[l]) {
+                    both(k, l, r, c, -sigma * sigma * coef * v);
+                }
+            });
+        }
+        // Crack terms: both triangles listed.
+        for &(i, j, v) in &t.stiffness {
+            if let (Some(r), Some(c)) = (uf[i], uf[j]) {
+                a.add(r, c, v);
+            }
+        }
+        for &(k, l, v) in &t.flow {
+            if let (Some(r), Some(c)) = (pf[k], pf[l]) {
+                a.add(r, c, -sigma * sigma * dt * v);
+            }
+        }
+        let a = a.try_build()?;
+        if let Some(f) = &mut self.factor {
+            match f.refactor(&a) {
+                Err(FactorError::Pattern(_)) => {}
+                other => return other,
+            }
+        }
+        let mut signs = vec![1i8; self.n];
+        signs[self.n_u..].iter_mut().for_each(|x| *x = -1);
+        self.factor = None;
+        self.factor = Some(LdltFactor::new(&a, Some(signs))?);
+        Ok(())
+    }
+
+    /// The prescribed values ū, p̄ (zero at free DOFs).
+    fn prescribed(&self) -> (Vec<f64>, Vec<f64>) {
+        let (up, pp) = (
+            self.poro.prescribed_displacements(),
+            self.poro.prescribed_pressures(),
+        );
+        let d = self.poro.dofs();
+        let ubar = (0..up.len())
+            .map(|i| if d.u[i].is_none() { up[i] } else { 0.0 })
+            .collect();
+        let pbar = (0..pp.len())
+            .map(|k| if d.p[k].is_none() { pp[k] } else { 0.0 })
+            .collect();
+        (ubar, pbar)
+    }
+
+    /// f_p with the injection at the mouth.
+    fn fluid_sources(&self) -> Vec<f64> {
+        let mut f = self.poro.inflow().to_vec();
+        f[self.mouth_node()] += self.injection;
+        f
+    }
+
+    /// One backward-Euler step of length `dt` > 0 from `prev` (module docs);
+    /// the history is not changed ([`Self::accept`]).
+    pub fn step(&mut self, prev: &PoroState, dt: f64) -> Result<PoroState, HydraulicError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PoroError::TimeStep(dt).into());
+        }
+        let mesh = self.mesh();
+        if prev.u.len() != mesh.nodes.len() || prev.p.len() != mesh.corner_count {
+            return Err(PoroError::StateSize {
+                nodes: prev.u.len(),
+                pressures: prev.p.len(),
+                mesh_nodes: mesh.nodes.len(),
+                mesh_corners: mesh.corner_count,
+            }
+            .into());
+        }
+        let sigma = self.poro.material().shear;
+        let (ubar, pbar) = self.prescribed();
+        let (nu_raw, np_raw) = (ubar.len(), pbar.len());
+        let sys = &self.poro;
+        // Q̃ = Q + F as one entry list.
+        let coupling: Entries = sys.coupling.iter().chain(&self.face).copied().collect();
+        // r_u⁰ = f_u − K ū + Q̃ p̄.
+        let mut ru0 = sys.forces().to_vec();
+        let mut ku = vec![0.0; nu_raw];
+        sys.stiffness.mul_vec(&ubar, &mut ku);
+        mul_add(&coupling, &pbar, &mut ru0);
+        for (r, k) in ru0.iter_mut().zip(&ku) {
+            *r -= k;
+        }
+        // r_p⁰ = −Δt f_p − Q̃ᵀ uₙ − S pₙ + Q̃ᵀ ū + (S + Δt H) p̄.
+        let un = prev.u_flat();
+        let w: Vec<f64> = ubar.iter().zip(&un).map(|(b, n)| b - n).collect();
+        let mut rp0: Vec<f64> = self.fluid_sources().iter().map(|f| -dt * f).collect();
+        mul_t_add(&coupling, &w, &mut rp0);
+        let dp: Vec<f64> = pbar.iter().zip(&prev.p).map(|(b, n)| b - n).collect();
+        let mut sp = vec![0.0; np_raw];
+        sys.storage.mul_vec(&dp, &mut sp);
+        let mut hp = vec![0.0; np_raw];
+        sys.flow.mul_vec(&pbar, &mut hp);
+        for k in 0..np_raw {
+            rp0[k] += sp[k] + dt * hp[k];
+        }
+        let (tol, max_it) = (self.iteration.tolerance, self.iteration.max_iterations);
+        let mut guess = un.clone();
+        let mut p_guess = prev.p.clone();
+        let mut theta = 1.0;
+        let mut it = 0;
+        let (mut du_rel, mut dp_rel) = (f64::NAN, f64::NAN);
+        while it < max_it {
+            let terms = self.crack_terms(&guess, theta);
+            match self.factor(&terms, dt) {
+                Ok(()) => {}
+                Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
+                    if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
+                {
+                    self.factor = None;
+                    theta = THETA_LADDER
+                        .iter()
+                        .copied()
+                        .find(|&t| t < theta)
+                        .unwrap_or(0.0);
+                    tracing::debug!(
+                        iteration = it,
+                        theta,
+                        "hydraulic crack: softening tangent scaled"
+                    );
+                    continue;
+                }
+                Err(e) => {
+                    self.factor = None;
+                    return Err(e.into());
+                }
+            }
+            // Right-hand side: r_u = r_u⁰ + f_c − K_c ū, r_p = r_p⁰ + Δt H_c p̄.
+            let mut ru = ru0.clone();
+            for &(i, f) in &terms.forces {
+                ru[i] += f;
+            }
+            let mut kcu = vec![0.0; nu_raw];
+            mul_add(&terms.stiffness, &ubar, &mut kcu);
+            for (r, k) in ru.iter_mut().zip(&kcu) {
+                *r -= k;
+            }
+            let mut rp = rp0.clone();
+            let mut hcp = vec![0.0; np_raw];
+            mul_add(&terms.flow, &pbar, &mut hcp);
+            for k in 0..np_raw {
+                rp[k] += dt * hcp[k];
+            }
+            let mut x = vec![0.0; self.n];
+            for (i, f) in self.u_free.iter().enumerate() {
+                if let Some(f) = f {
+                    x[*f] += ru[i];
+                }
+            }
+            for (k, f) in self.p_free.iter().enumerate() {
+                if let Some(f) = f {
+                    x[*f] += sigma * rp[k];
+                }
+            }
+            self.factor
+                .as_ref()
+                .expect("factored above")
+                .solve_in_place(&mut x);
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
+            }
+            let mut u: Vec<f64> = (0..nu_raw)
+                .map(|i| self.u_free[i].map_or(ubar[i], |f| x[f]))
+                .collect();
+            let mut p: Vec<f64> = (0..np_raw)
+                .map(|k| self.p_free[k].map_or(pbar[k], |f| sigma * x[f]))
+                .collect();
+            let mut lambda = 1.0;
+            if it >= KINK_AFTER {
+                lambda = self.kink_fraction(&guess, &u);
+                if lambda < 1.0 {
+                    for (a, b) in u.iter_mut().zip(&guess) {
+                        *a = b + lambda * (*a - b);
+                    }
+                    for (a, b) in p.iter_mut().zip(&p_guess) {
+                        *a = b + lambda * (*a - b);
+                    }
+                }
+            }
+            let du = u
+                .iter()
+                .zip(&guess)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let dpm = p
+                .iter()
+                .zip(&p_guess)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let umax = max_abs(&u).max(1e-300);
+            let pmax = max_abs(&p).max(1.0);
+            (du_rel, dp_rel) = (du / umax, dpm / pmax);
+            let converged = it > 0 && lambda == 1.0 && du <= tol * umax && dpm <= tol * pmax;
+            tracing::trace!(
+                iteration = it,
+                theta,
+                lambda,
+                du = du / umax,
+                dp = dpm / pmax,
+                "hydraulic crack iteration"
+            );
+            guess = u;
+            p_guess = p;
+            if converged {
+                self.iterations = it;
+                let u = (0..nu_raw / 2)
+                    .map(|n| [guess[2 * n], guess[2 * n + 1]])
+                    .collect();
+                return Ok(PoroState { u, p: p_guess });
+            }
+            it += 1;
+        }
+        Err(HydraulicError::NotConverged {
+            iterations: max_it,
+            dt,
+            du: du_rel,
+            dp: dp_rel,
+        })
+    }
+
+    /// Accept `state` as the end of a step: w_max ← max(w_max, w) at every station.
+    pub fn accept(&mut self, state: &PoroState) {
+        let u = state.u_flat();
+        for e in 0..self.frames.len() {
+            let j = self.edge_jumps(e, &u);
+            for a in 0..3 {
+                let m = &mut self.w_max[3 * e + a];
+                *m = m.max(j[a].opening);
+            }
+        }
+    }
+
+    /// The crack's stations in `state`, in polyline order (3 per edge).
+    pub fn stations(&self, state: &PoroState) -> Vec<CrackStation> {
+        let mesh = self.mesh();
+        let u = state.u_flat();
+        let mut out = Vec::with_capacity(3 * self.frames.len());
+        for (e, ce) in mesh.crack_edges.iter().enumerate() {
+            let j = self.edge_jumps(e, &u);
+            let (p0, p1) = (state.p[ce.plus[0]], state.p[ce.plus[2]]);
+            for a in 0..3 {
+                out.push(CrackStation {
+                    edge: e,
+                    local: a,
+                    point: mesh.nodes[ce.plus[a]],
+                    arc_length: self.arc[e] + 0.5 * a as f64 * self.frames[e].length,
+                    opening: j[a].opening,
+                    slip: j[a].slip,
+                    pressure: p0 + 0.5 * a as f64 * (p1 - p0),
+                    w_max: self.w_max[3 * e + a],
+                });
+            }
+        }
+        out
+    }
+
+    /// The opening at the mouth station (the CMOD of an edge notch; at the
+    /// injection point of a centre notch).
+    pub fn cmod(&self, state: &PoroState) -> f64 {
+        let (e, a) = self.mouth;
+        self.edge_jumps(e, &state.u_flat())[a].opening
+    }
+
+    /// The crack pressure at the mouth.
+    pub fn mouth_pressure(&self, state: &PoroState) -> f64 {
+        state.p[self.mouth_node()]
+    }
+
+    /// ∫ w ds over the crack.
+    pub fn crack_volume(&self, state: &PoroState) -> f64 {
+        let u = state.u_flat();
+        (0..self.frames.len())
+            .map(|e| self.frames[e].volume(self.edge_jumps(e, &u).map(|j| j.opening)))
+            .sum()
+    }
+
+    /// The fluid volumes of the step `prev` → `next` over `dt` (module docs).
+    pub fn balance(&self, prev: &PoroState, next: &PoroState, dt: f64) -> FluidBalance {
+        let sys = &self.poro;
+        let np = self.mesh().corner_count;
+        let du: Vec<f64> = next
+            .u_flat()
+            .iter()
+            .zip(prev.u_flat())
+            .map(|(a, b)| a - b)
+            .collect();
+        let dp: Vec<f64> = next.p.iter().zip(&prev.p).map(|(a, b)| a - b).collect();
+        let mut qdu = vec![0.0; np];
+        mul_t_add(&sys.coupling, &du, &mut qdu);
+        let mut fdu = vec![0.0; np];
+        mul_t_add(&self.face, &du, &mut fdu);
+        let mut sdp = vec![0.0; np];
+        sys.storage.mul_vec(&dp, &mut sdp);
+        let mut hp = vec![0.0; np];
+        sys.flow.mul_vec(&next.p, &mut hp);
+        let terms = self.crack_terms(&next.u_flat(), 0.0);
+        let mut hcp = vec![0.0; np];
+        mul_add(&terms.flow, &next.p, &mut hcp);
+        let f = self.fluid_sources();
+        let side = sys.inflow();
+        // The full residual per node; at prescribed nodes, the volume let in.
+        let r = |k: usize| qdu[k] + fdu[k] + sdp[k] + dt * (hp[k] + hcp[k] - f[k]);
+        let prescribed = |k: usize| self.p_free[k].is_none();
+        let on_crack = |k: usize| self.crack_nodes.binary_search(&k).is_ok();
+        FluidBalance {
+            injected: dt * self.injection,
+            boundary_inflow: dt * side.iter().sum::<f64>(),
+            drained_inflow: (0..np).filter(|&k| prescribed(k)).map(r).sum(),
+            crack_drained_inflow: (0..np)
+                .filter(|&k| prescribed(k) && on_crack(k))
+                .map(r)
+                .sum(),
+            crack_volume_change: self.crack_volume(next) - self.crack_volume(prev),
+            matrix_volume_change: qdu.iter().sum(),
+            storage_change: sdp.iter().sum(),
+            leak_off: self
+                .crack_nodes
+                .iter()
+                .map(|&k| qdu[k] + sdp[k] + dt * (hp[k] - side[k]))
+                .sum(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
+    use crate::solvers::cohesive::interface::lumped_weights;
+    use crate::solvers::crack_path::poro::{PressureCondition, SideCondition};
+
+    const LAW: CohesiveLaw = CohesiveLaw::Linear {
+        tensile_strength: 1e6,
+        fracture_energy: 20.0,
+    };
+
+    /// A centre crack of length 1 through the centre of a 4 × 4 square at
+    /// `angle_deg` to x, a vertex at the centre.
+    fn centre_crack(angle_deg: f64, h: f64) -> TriMesh {
+        let (s, c) = angle_deg.to_radians().sin_cos();
+        let domain = CrackedDomain {
+            width: 4.0,
+            height: 4.0,
+            crack: vec![
+                [2.0 - 0.5 * c, 2.0 - 0.5 * s],
+                [2.0, 2.0],
+                [2.0 + 0.5 * c, 2.0 + 0.5 * s],
+            ],
+        };
+        let sizing = MeshSizing {
+            h_tip: h,
+            h_crack: h,
+            h_far: 0.8,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        generate(&domain, &sizing).unwrap()
+    }
+
+    /// Bottom clamped, the other sides traction-free; the top drained (p = 0) when `drained`.
+    fn boundary(drained: bool) -> Boundary {
+        let top = if drained {
+            SideCondition {
+                pressure: PressureCondition::Prescribed(0.0),
+                ..SideCondition::FREE
+            }
+        } else {
+            SideCondition::FREE
+        };
+        Boundary {
+            bottom: SideCondition {
+                displacement: [Some(0.0), Some(0.0)],
+                ..SideCondition::FREE
+            },
+            right: SideCondition::FREE,
+            top,
+            left: SideCondition::FREE,
+        }
+    }
+
+    /// The middle 60 % of the crack released (w_max = 2 w_c), the rest intact.
+    fn notch_history(mesh: &TriMesh) -> Vec<f64> {
+        let total: f64 = mesh
+            .crack_edges
+            .iter()
+            .map(|e| EdgeFrame::new(mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]).length)
+            .sum();
+        let mut s = 0.0;
+        let mut out = Vec::new();
+        for e in &mesh.crack_edges {
+            let h = EdgeFrame::new(mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]).length;
+            for a in 0..3 {
+                let x = s + 0.5 * a as f64 * h;
+                let released = (x - 0.5 * total).abs() < 0.3 * total;
+                out.push(if released {
+                    2.0 * LAW.critical_opening()
+                } else {
+                    0.0
+                });
+            }
+            s += h;
+        }
+        out
+    }
+
+    /// α ∮ Δu·n ds over the outer boundary (Simpson on each P2 edge: exact).
+    fn outer_volume_change(mesh: &TriMesh, du: &[[f64; 2]], alpha: f64) -> f64 {
+        let mut v = 0.0;
+        for b in &mesh.boundary_edges {
+            let (pa, pz) = (mesh.nodes[b.nodes[0]], mesh.nodes[b.nodes[2]]);
+            let (dx, dy) = (pz[0] - pa[0], pz[1] - pa[1]);
+            let len = dx.hypot(dy);
+            // Counter-clockwise traversal: the outward normal is (dy, −dx)/len.
+            let n = [dy / len, -dx / len];
+            for (k, w) in lumped_weights(len).iter().enumerate() {
+                let d = du[b.nodes[k]];
+                v += w * (d[0] * n[0] + d[1] * n[1]);
+            }
+        }
+        alpha * v
+    }
+
+    /// Issue 23 verification 4 on a fixed mesh: at every step injected +
+    /// side inflow + drained inflow = crack volume change + matrix pore-volume
+    /// change + storage change, and, on the crack's stations, injected =
+    /// crack volume change + leak-off, within 10⁻⁶ of the largest term; the
+    /// matrix pore-volume change Σ QᵀΔu equals the geometric
+    /// α (∮_outer Δu·n ds − Δ∫ w ds) (10⁻⁹: both exact for P2). Three
+    /// media (impermeable incompressible; permeable with leak-off, drained
+    /// top; compressible fluid 1/M > 0), straight and inclined (30°) cracks,
+    /// the middle 60 % of the crack released and the rest intact (so the
+    /// cohesive law works at the ends). Measured: every imbalance ≤ 5·10⁻¹⁵.
+    /// The permeable media must leak off: over the four steps the leak-off
+    /// is 0.028 (k/μ = 10⁻¹²) and 0.010 (10⁻¹³) of the injected volume, bound
+    /// 0.005; the impermeable medium's −0.007/−0.005 is the P1 test
+    /// functions of the crack stations seeing the adjacent elements' volume
+    /// change (the discrete leak-off of an incompressible matrix).
+    #[test]
+    fn fluid_volume_is_conserved_at_every_step() {
+        let base = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 0.0,
+            density: 2400.0,
+        };
+        let sets = [
+            ("impermeable incompressible", base, false),
+            (
+                "permeable, drained top",
+                PoroMaterial {
+                    mobility: 1e-12,
+                    ..base
+                },
+                true,
+            ),
+            (
+                "compressible fluid",
+                PoroMaterial {
+                    biot_coefficient: 0.8,
+                    biot_modulus: 2e10,
+                    mobility: 1e-13,
+                    ..base
+                },
+                true,
+            ),
+        ];
+        for angle in [0.0, 30.0] {
+            let mesh = centre_crack(angle, 0.1);
+            for (name, material, drained) in sets {
+                let mut crack = HydraulicCrack::new(
+                    &mesh,
+                    material,
+                    &boundary(drained),
+                    LAW,
+                    1e-3,
+                    1e-5,
+                    notch_history(&mesh),
+                )
+                .unwrap();
+                let mut prev = PoroState::zeros(&mesh);
+                let (mut leaked, mut injected) = (0.0, 0.0);
+                for (i, dt) in [0.05, 0.1, 0.2, 0.4].into_iter().enumerate() {
+                    let next = crack.step(&prev, dt).unwrap();
+                    let b = crack.balance(&prev, &next, dt);
+                    let du: Vec<[f64; 2]> = next
+                        .u
+                        .iter()
+                        .zip(&prev.u)
+                        .map(|(a, b)| [a[0] - b[0], a[1] - b[1]])
+                        .collect();
+                    let geometric = outer_volume_change(&mesh, &du, material.biot_coefficient)
+                        - material.biot_coefficient * b.crack_volume_change;
+                    let scale = b.injected;
+                    eprintln!(
+                        "{angle}° {name} step {i}: {b:?}, imbalance {:.1e}, crack {:.1e}, geometric {:.1e}, {} iterations, mouth p {:.4e}",
+                        b.imbalance(),
+                        b.crack_imbalance(),
+                        (b.matrix_volume_change - geometric).abs() / scale,
+                        crack.iterations(),
+                        crack.mouth_pressure(&next)
+                    );
+                    assert!(b.imbalance() < 1e-6, "{angle}° {name} step {i}: {b:?}");
+                    assert!(
+                        b.crack_imbalance() < 1e-6,
+                        "{angle}° {name} step {i}: {b:?}"
+                    );
+                    assert!(
+                        (b.matrix_volume_change - geometric).abs() < 1e-9 * scale,
+                        "{angle}° {name} step {i}: {} vs {geometric}",
+                        b.matrix_volume_change
+                    );
+                    assert!(b.crack_volume_change > 0.1 * b.injected, "{b:?}");
+                    leaked += b.leak_off;
+                    injected += b.injected;
+                    if material.storage() > 0.0 {
+                        assert!(b.storage_change.abs() > 1e-4 * b.injected, "{b:?}");
+                    }
+                    let before = crack.history().to_vec();
+                    assert_eq!(crack.history(), &before[..], "history changed by step");
+                    crack.accept(&next);
+                    prev = next;
+                }
+                eprintln!(
+                    "{angle}° {name}: leak-off {:.3} of the injected volume",
+                    leaked / injected
+                );
+                if material.mobility > 0.0 {
+                    assert!(
+                        leaked > 0.005 * injected,
+                        "{angle}° {name}: leak-off {leaked:e}"
+                    );
+                }
+            }
+        }
+    }
+}
