@@ -1055,4 +1055,122 @@ mod tests {
             }
         }
     }
+
+    /// A centre crack of half-length a = 1 at `angle_deg` through the
+    /// centre of a W × W square, a vertex at its centre; sizes as the dry
+    /// Griffith test (h_crack = 2.5 h_tip, grading 0.2).
+    fn griffith_mesh(width: f64, h_tip: f64, angle_deg: f64) -> TriMesh {
+        let (s, c) = angle_deg.to_radians().sin_cos();
+        let m = 0.5 * width;
+        let domain = CrackedDomain {
+            width,
+            height: width,
+            crack: vec![[m - c, m - s], [m, m], [m + c, m + s]],
+        };
+        let sizing = MeshSizing {
+            h_tip,
+            h_crack: 2.5 * h_tip,
+            h_far: 0.1 * width,
+            grading: 0.2,
+            min_angle_deg: 25.0,
+        };
+        generate(&domain, &sizing).unwrap()
+    }
+
+    /// Sneddon's errors of the pressurised crack in the undrained medium:
+    /// (CMOD / (4 p a/E′) − 1, max |w − w_S|/w(0) beyond 0.05 a of the tips,
+    /// max |p − p_mouth|/p_mouth along the crack).
+    fn undrained_sneddon(width: f64, h_tip: f64, angle_deg: f64) -> (f64, f64, f64) {
+        let (g, p0) = (1e9, 1e6);
+        let material = PoroMaterial {
+            shear: g,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            // Nearly impermeable (the cohesive FEM's undrained Sneddon): k/μ = 0
+            // leaves the pressure block empty off the crack, and at h_tip = 0.02
+            // a Schur pivot falls below the factor's relative tolerance.
+            mobility: 1e-18,
+            density: 2000.0,
+        };
+        let e_u = 4.0 * g; // E′ = 2G/(1 − ν_u), ν_u = ½
+        let mesh = griffith_mesh(width, h_tip, angle_deg);
+        // Rollers on the bottom (u_y) and the left (u_x): no rigid motion,
+        // compatible with the uniform state that the superposition removes.
+        let roller = |d: usize| {
+            let mut disp = [None, None];
+            disp[d] = Some(0.0);
+            SideCondition {
+                displacement: disp,
+                ..SideCondition::FREE
+            }
+        };
+        let boundary = Boundary {
+            bottom: roller(1),
+            left: roller(0),
+            right: SideCondition::FREE,
+            top: SideCondition::FREE,
+        };
+        // Released everywhere (w_max = 2 w_c): no cohesion, only the closing penalty.
+        let released = vec![2.0 * LAW.critical_opening(); 3 * mesh.crack_edges.len()];
+        // The volume of Sneddon's crack at p₀, 2π p₀ a²/E′, injected in one step;
+        // a viscosity low enough that the crack pressure is uniform (to 10⁻⁴;
+        // much lower makes the crack rows' cubic-law entries, σ²Δt w³/(12μh),
+        // swamp their pivots: at μ = 10⁻⁹ the factor calls the matrix singular).
+        let volume = 2.0 * std::f64::consts::PI * p0 / e_u;
+        let mut crack =
+            HydraulicCrack::new(&mesh, material, &boundary, LAW, 1e-6, volume, released).unwrap();
+        let s = crack.step(&PoroState::zeros(&mesh), 1.0).unwrap();
+        let p = crack.mouth_pressure(&s);
+        let w0 = 4.0 * p / e_u;
+        let stations = crack.stations(&s);
+        let total = stations.last().map_or(0.0, |st| st.arc_length);
+        let (mut profile, mut spread) = (0.0f64, 0.0f64);
+        for st in &stations {
+            let x = st.arc_length - 0.5 * total;
+            let exact = w0 * (1.0 - x * x).max(0.0).sqrt();
+            if 1.0 - x.abs() > 0.05 {
+                profile = profile.max((st.opening - exact).abs() / w0);
+            }
+            spread = spread.max((st.pressure - p).abs() / p);
+        }
+        let cmod = crack.cmod(&s) / w0 - 1.0;
+        eprintln!(
+            "undrained Sneddon W {width} h_tip {h_tip} angle {angle_deg}°: {} elements, {} iterations, p/p₀ {:.4}, CMOD error {cmod:+.2e}, profile {profile:.2e}, pressure spread {spread:.1e}",
+            mesh.elements.len(),
+            crack.iterations(),
+            p / p0
+        );
+        (cmod, profile, spread)
+    }
+
+    /// Issue 23 step 3: a released (traction-free) centre crack pressurised
+    /// by injection in a nearly impermeable (k/μ = 10⁻¹⁸ m²/(Pa·s), one step
+    /// of 1 s: a diffusion length of 10⁻⁴ a), incompressible (undrained) medium
+    /// opens as Sneddon's crack with E′ = 4G (ν_u = ½), w = (4p/E′)√(a² − x²),
+    /// p the computed (uniform) crack pressure, mirroring the cohesive FEM's
+    /// undrained Sneddon; horizontal and inclined (30°), two refinements.
+    /// Tolerances from the dry Griffith test on the same meshes (the
+    /// superposition makes this problem the remote-tension one): the profile
+    /// error beyond 0.05 a converges at first order in h_tip (measured ratio
+    /// per halving 0.47 at 0°, 0.60 at 30°: bound 0.7) and is below 1 % at
+    /// h_tip = 0.02 a (measured 0.52 %, 0.46 %); the CMOD error stays within
+    /// the finite plate's (πa/W)² = 6.2·10⁻³ plus the profile error
+    /// (measured +5.0·10⁻³, +3.3·10⁻³ at 0°, +3.6·10⁻³, +2.7·10⁻³ at 30°); the
+    /// crack pressure is uniform to 10⁻⁴ (measured 6·10⁻⁶).
+    #[test]
+    fn pressurised_crack_opens_as_undrained_sneddon() {
+        let width = 40.0;
+        let bound = (std::f64::consts::PI / width).powi(2);
+        for angle in [0.0, 30.0] {
+            let coarse = undrained_sneddon(width, 0.04, angle);
+            let fine = undrained_sneddon(width, 0.02, angle);
+            for (cmod, profile, spread) in [coarse, fine] {
+                assert!(spread < 1e-4, "{angle}°: pressure not uniform: {spread:e}");
+                assert!(cmod.abs() < bound + profile, "{angle}°: CMOD {cmod:e}");
+            }
+            assert!(fine.1 < 0.7 * coarse.1, "{angle}°: {coarse:?} → {fine:?}");
+            assert!(fine.1 < 1e-2, "{angle}°: {fine:?}");
+        }
+    }
 }

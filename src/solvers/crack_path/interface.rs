@@ -18,7 +18,10 @@
 //! * **Normal law.** t_n(w, w_max) of [`CohesiveLaw`] (secant unloading,
 //!   the closing penalty f_t/w_floor for w ≤ 0 and below w_floor), linearized
 //!   in the iteration with [`CohesiveLaw::traction_and_tangent`]
-//!   (t_n ≈ t + k (w′ − w), the softening slope scaled by θ).
+//!   (t_n ≈ t + k (w′ − w), the softening slope scaled by θ) on the
+//!   envelope (w ≥ w_max), with [`CohesiveLaw::traction_and_stiffness`]
+//!   below it (the secant; 0 for a released station, w_max ≥ w_c, where
+//!   the tangent function would return the envelope's negative slope).
 //! * **Shear rule.** t_s = k_s δ with k_s the law's secant at the current
 //!   opening, k_s = [`CohesiveLaw::secant`](max(w, 0), w_max): an intact
 //!   interface (w_max ≤ w_floor) is stiff in both directions (the penalty
@@ -192,7 +195,14 @@ pub fn station_force(frame: &EdgeFrame, weight: f64, rn: f64, rs: f64) -> [f64; 
 
 /// The interface law at a station (module docs: normal law and shear rule).
 pub fn station_law(law: &CohesiveLaw, jump: Jump, w_max: f64, theta: f64) -> StationLaw {
-    let (t, kn) = law.traction_and_tangent(jump.opening, w_max, theta);
+    // The softening tangent on the envelope only (w ≥ w_max): below w_max a
+    // released station (secant 0) unloads with zero stiffness, where
+    // `traction_and_tangent` would return the envelope's slope.
+    let (t, kn) = if jump.opening >= w_max {
+        law.traction_and_tangent(jump.opening, w_max, theta)
+    } else {
+        law.traction_and_stiffness(jump.opening, w_max)
+    };
     let ks = law.secant(jump.opening.max(0.0), w_max);
     StationLaw {
         normal_traction: t,
