@@ -1173,4 +1173,211 @@ mod tests {
             assert!(fine.1 < 1e-2, "{angle}°: {fine:?}");
         }
     }
+
+    /// One wing's crack length from the mouth: the farthest station past
+    /// the peak of the law (w_max ≥ w_floor), interpolated towards the next
+    /// one as the cohesive FEM's `crack_length` does.
+    fn wing_length(stations: &[(f64, f64)], wf: f64) -> f64 {
+        // (distance from the mouth, w_max), sorted by distance.
+        match (0..stations.len().saturating_sub(1))
+            .rev()
+            .find(|&i| stations[i].1 >= wf)
+        {
+            Some(j) => {
+                let ((x0, w0), (x1, w1)) = (stations[j], stations[j + 1]);
+                let w1 = w1.max(0.0);
+                if w0 > w1 {
+                    x0 + (x1 - x0) * (w0 - wf) / (w0 - w1)
+                } else {
+                    x1
+                }
+            }
+            None => 0.0,
+        }
+    }
+
+    /// The KGD conditions of `kgd_cohesive_smoke` in the full domain: a
+    /// 300 m × 300 m square (the quarter model's 150 m × 150 m mirrored),
+    /// clamped and drained on all sides, a straight crack polyline
+    /// pre-meshed along y = 150 m over |x − 150| ≤ 4 m (edges of 0.2 m, the
+    /// smoke's segments), its notch |x − 150| < 0.4 m released and the rest
+    /// intact (intrinsic: the cohesive law opens it), Q₀ = 2Q = 2·10⁻⁴ m²/s
+    /// at the centre, Δt = 0.2 s. Returns per step (t, L, CMOD, p_mouth), L
+    /// the mean of the two wings.
+    fn kgd_fixed_path(steps: usize) -> Vec<[f64; 4]> {
+        let law = CohesiveLaw::Linear {
+            tensile_strength: 1e6,
+            fracture_energy: 20.0,
+        };
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-18,
+            density: 2400.0,
+        };
+        let (width, c, half) = (300.0, 150.0, 4.0);
+        let domain = CrackedDomain {
+            width,
+            height: width,
+            crack: vec![[c - half, c], [c, c], [c + half, c]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.2,
+            h_crack: 0.2,
+            h_far: 20.0,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let mesh = generate(&domain, &sizing).unwrap();
+        let longest = mesh
+            .crack_edges
+            .iter()
+            .map(|e| EdgeFrame::new(mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]).length)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "KGD fixed path: {} elements, {} crack edges, mean {:.4} m, longest {longest:.4} m",
+            mesh.elements.len(),
+            mesh.crack_edges.len(),
+            2.0 * half / mesh.crack_edges.len() as f64
+        );
+        // The lengths compared are quantized by the cohesive FEM's 0.1 m node
+        // spacing and our station spacing (half an edge): the tolerance below.
+        assert!(longest <= 0.125 + 1e-9, "crack edges up to {longest} m");
+        let side = SideCondition {
+            displacement: [Some(0.0), Some(0.0)],
+            pressure: PressureCondition::Prescribed(0.0),
+            ..SideCondition::FREE
+        };
+        let boundary = Boundary {
+            bottom: side,
+            right: side,
+            top: side,
+            left: side,
+        };
+        let wc = law.critical_opening();
+        let history: Vec<f64> = mesh
+            .crack_edges
+            .iter()
+            .flat_map(|e| {
+                let (a, b) = (mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]);
+                [a, [0.5 * (a[0] + b[0]), a[1]], b]
+            })
+            .map(|p| {
+                if (p[0] - c).abs() < 0.4 - 1e-9 {
+                    2.0 * wc
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut crack =
+            HydraulicCrack::new(&mesh, material, &boundary, law, 1e-3, 2e-4, history).unwrap();
+        let mouth = mesh.nodes[crack.mouth_node()];
+        assert_eq!(mouth, [c, c]);
+        let dt = 0.2;
+        let mut state = PoroState::zeros(&mesh);
+        let mut out = Vec::new();
+        for k in 1..=steps {
+            let next = crack.step(&state, dt).unwrap();
+            crack.accept(&next);
+            let b = crack.balance(&state, &next, dt);
+            assert!(b.imbalance() < 1e-6 && b.crack_imbalance() < 1e-6, "{b:?}");
+            let mut wings = [Vec::new(), Vec::new()];
+            for st in crack.stations(&next) {
+                let x = st.point[0] - c;
+                wings[usize::from(x < 0.0)].push((x.abs(), st.w_max));
+            }
+            let mut l = 0.0;
+            for w in &mut wings {
+                w.sort_by(|a, b| a.0.total_cmp(&b.0));
+                l += 0.5 * wing_length(w, law.w_floor());
+            }
+            let t = dt * k as f64;
+            let row = [t, l, crack.cmod(&next), crack.mouth_pressure(&next)];
+            eprintln!(
+                "KGD fixed path: t {t:.1} L {l:.4} CMOD {:.4e} p {:.4e} ({} iterations)",
+                row[2],
+                row[3],
+                crack.iterations()
+            );
+            out.push(row);
+            state = next;
+        }
+        out
+    }
+
+    /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`:
+    /// per step (t, L, CMOD, p_mouth) after its last solve.
+    fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
+        use crate::scenario::{Scenario, builtin};
+        let name = "kgd_cohesive_smoke";
+        let sets = vec![format!("drive.end_time={end_time}")];
+        let s = Scenario::from_toml_with(builtin(name).unwrap(), name, &sets).unwrap();
+        let mut sim = crate::simulation::Simulation::new(s).unwrap();
+        let mut ticks = Vec::new();
+        sim.run(&mut ticks).unwrap();
+        ticks
+            .iter()
+            .map(|t| [t.time, t.observables[0], t.observables[1], t.observables[2]])
+            .collect()
+    }
+
+    /// Differences of the fixed-path run against the cohesive FEM at each
+    /// common time, printed; returns the largest (|ΔL| in m, |CMOD ratio − 1|,
+    /// |p ratio − 1|) over the times from `from`.
+    fn kgd_compare(steps: usize, from: f64) -> [f64; 3] {
+        let ours = kgd_fixed_path(steps);
+        let theirs = kgd_cohesive_reference(0.2 * steps as f64);
+        let mut worst = [0.0f64; 3];
+        for (a, b) in ours.iter().zip(&theirs) {
+            assert!((a[0] - b[0]).abs() < 1e-9, "{a:?} vs {b:?}");
+            let d = [a[1] - b[1], a[2] / b[2] - 1.0, a[3] / b[3] - 1.0];
+            eprintln!(
+                "KGD t {:.1}: L {:.3} vs {:.3} ({:+.3} m), CMOD {:.4e} vs {:.4e} ({:+.4}), p {:.4e} vs {:.4e} ({:+.4})",
+                a[0], a[1], b[1], d[0], a[2], b[2], d[1], a[3], b[3], d[2]
+            );
+            if a[0] >= from - 1e-9 {
+                for i in 0..3 {
+                    worst[i] = worst[i].max(d[i].abs());
+                }
+            }
+        }
+        worst
+    }
+
+    /// Both L's are quantized: the cohesive FEM's by its 0.1 m node spacing,
+    /// ours by the station spacing, half a crack edge (the refinement makes
+    /// the 0.2 m target 78 edges of 0.103 m on average; checked ≤ 0.125 m),
+    /// so |ΔL| ≤ 0.1 + 0.0625 m.
+    const KGD_LENGTH_TOLERANCE: f64 = 0.1 + 0.0625;
+
+    /// Issue 23 step 4, the fast version: the first second of KGD on a fixed
+    /// straight path (segments released as the cohesive law opens them)
+    /// against the cohesive FEM's `kgd_cohesive_smoke` (its quarter model,
+    /// Q = 10⁻⁴ m²/s per wing; here Q₀ = 2Q in the full domain). Measured
+    /// over t ≤ 1 s: |ΔL| ≤ 0.088 m, CMOD within 2.7 %, p_mouth within 2.6 %
+    /// (both largest at t = 0.4 s, the start-up from the notch; 0.96 % and
+    /// 1.08 % at t = 1 s). Tolerances: L as [`KGD_LENGTH_TOLERANCE`], CMOD and
+    /// p 4 % over the start-up.
+    #[test]
+    fn kgd_fixed_path_smoke() {
+        let [l, w, p] = kgd_compare(5, 0.2);
+        assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
+        assert!(w < 0.04 && p < 0.04, "CMOD {w}, p {p}");
+    }
+
+    /// Issue 23 step 4 (verification 1 on a fixed path): 6 s of KGD against
+    /// the cohesive FEM's `kgd_cohesive_smoke`, every Δt = 0.2 s. Measured
+    /// for 1 s ≤ t ≤ 6 s: |ΔL| ≤ 0.100 m, CMOD within 0.97 %, p_mouth within
+    /// 1.53 % (ours the higher throughout). Tolerances: the issue's 2 % for
+    /// CMOD and p, L as [`KGD_LENGTH_TOLERANCE`].
+    #[test]
+    #[ignore = "about a minute in the test profile"]
+    fn kgd_fixed_path_matches_the_cohesive_fem() {
+        let [l, w, p] = kgd_compare(30, 1.0);
+        assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
+        assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");
+    }
 }
