@@ -786,6 +786,52 @@ impl<'m> HydraulicCrack<'m> {
         state.p[self.mouth_node()]
     }
 
+    /// The length of each wing of the crack from the mouth, by the accepted
+    /// history: the arc-length distance to the cohesive front, the farthest
+    /// station past the peak of the law (w_max ≥ w_floor) interpolated
+    /// towards the next one, as the cohesive FEM's `crack_length`; 0 for a
+    /// wing with no such station. One wing for an edge notch, two for a
+    /// centre notch (towards the polyline's start, then towards its end).
+    pub fn crack_lengths(&self) -> Vec<f64> {
+        let (e, a) = self.mouth;
+        let total: f64 = self.frames.iter().map(|f| f.length).sum();
+        let s_mouth = self.arc[e] + 0.5 * a as f64 * self.frames[e].length;
+        let at_mouth = |s: f64| (s - s_mouth).abs() <= 1e-12 * total;
+        let mut wings = [Vec::new(), Vec::new()];
+        for (i, f) in self.frames.iter().enumerate() {
+            for k in 0..3 {
+                let s = self.arc[i] + 0.5 * k as f64 * f.length;
+                let w = self.w_max[3 * i + k];
+                if s < s_mouth || at_mouth(s) {
+                    wings[0].push(((s_mouth - s).max(0.0), w));
+                }
+                if s > s_mouth || at_mouth(s) {
+                    wings[1].push(((s - s_mouth).max(0.0), w));
+                }
+            }
+        }
+        let wf = self.law.w_floor();
+        wings
+            .into_iter()
+            .filter(|w| w.len() > 1)
+            .map(|mut w| {
+                w.sort_by(|x, y| x.0.total_cmp(&y.0));
+                match (0..w.len() - 1).rev().find(|&j| w[j].1 >= wf) {
+                    Some(j) => {
+                        let ((x0, w0), (x1, w1)) = (w[j], w[j + 1]);
+                        let w1 = w1.max(0.0);
+                        if w0 > w1 {
+                            x0 + (x1 - x0) * (w0 - wf) / (w0 - w1)
+                        } else {
+                            x1
+                        }
+                    }
+                    None => 0.0,
+                }
+            })
+            .collect()
+    }
+
     /// ∫ w ds over the crack.
     pub fn crack_volume(&self, state: &PoroState) -> f64 {
         let u = state.u_flat();
@@ -1174,28 +1220,6 @@ mod tests {
         }
     }
 
-    /// One wing's crack length from the mouth: the farthest station past
-    /// the peak of the law (w_max ≥ w_floor), interpolated towards the next
-    /// one as the cohesive FEM's `crack_length` does.
-    fn wing_length(stations: &[(f64, f64)], wf: f64) -> f64 {
-        // (distance from the mouth, w_max), sorted by distance.
-        match (0..stations.len().saturating_sub(1))
-            .rev()
-            .find(|&i| stations[i].1 >= wf)
-        {
-            Some(j) => {
-                let ((x0, w0), (x1, w1)) = (stations[j], stations[j + 1]);
-                let w1 = w1.max(0.0);
-                if w0 > w1 {
-                    x0 + (x1 - x0) * (w0 - wf) / (w0 - w1)
-                } else {
-                    x1
-                }
-            }
-            None => 0.0,
-        }
-    }
-
     /// The KGD conditions of `kgd_cohesive_smoke` in the full domain: a
     /// 300 m × 300 m square (the quarter model's 150 m × 150 m mirrored),
     /// clamped and drained on all sides, a straight crack polyline
@@ -1284,16 +1308,9 @@ mod tests {
             crack.accept(&next);
             let b = crack.balance(&state, &next, dt);
             assert!(b.imbalance() < 1e-6 && b.crack_imbalance() < 1e-6, "{b:?}");
-            let mut wings = [Vec::new(), Vec::new()];
-            for st in crack.stations(&next) {
-                let x = st.point[0] - c;
-                wings[usize::from(x < 0.0)].push((x.abs(), st.w_max));
-            }
-            let mut l = 0.0;
-            for w in &mut wings {
-                w.sort_by(|a, b| a.0.total_cmp(&b.0));
-                l += 0.5 * wing_length(w, law.w_floor());
-            }
+            let wings = crack.crack_lengths();
+            assert_eq!(wings.len(), 2, "a centre notch has two wings");
+            let l = 0.5 * (wings[0] + wings[1]);
             let t = dt * k as f64;
             let row = [t, l, crack.cmod(&next), crack.mouth_pressure(&next)];
             eprintln!(
@@ -1379,5 +1396,88 @@ mod tests {
         let [l, w, p] = kgd_compare(30, 1.0);
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
         assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");
+    }
+
+    /// An edge notch: the mouth is the polyline's station on the boundary
+    /// (its two face nodes one pressure unknown), the injection opens it
+    /// (CMOD > 0, one wing), the balance holds; a bad history, viscosity
+    /// and a too-small iteration bound are typed errors.
+    #[test]
+    fn edge_notch_injects_at_the_boundary_mouth() {
+        let domain = CrackedDomain {
+            width: 4.0,
+            height: 4.0,
+            crack: vec![[0.0, 2.0], [0.6, 2.2], [1.0, 2.3]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.1,
+            h_crack: 0.1,
+            h_far: 0.8,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let mesh = generate(&domain, &sizing).unwrap();
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: 1e10,
+            mobility: 1e-13,
+            density: 2400.0,
+        };
+        let n = 3 * mesh.crack_edges.len();
+        let build = |history: Vec<f64>, viscosity: f64| {
+            HydraulicCrack::new(
+                &mesh,
+                material,
+                &boundary(true),
+                LAW,
+                viscosity,
+                1e-5,
+                history,
+            )
+        };
+        assert!(matches!(
+            build(vec![0.0; n - 1], 1e-3),
+            Err(HydraulicError::History { .. })
+        ));
+        assert!(matches!(
+            build(vec![0.0; n], 0.0),
+            Err(HydraulicError::Parameter {
+                what: "viscosity",
+                ..
+            })
+        ));
+        let history = vec![2.0 * LAW.critical_opening(); n];
+        let mut crack = build(history.clone(), 1e-3).unwrap();
+        let mouth = crack.mouth_node();
+        assert_eq!(mesh.nodes[mouth], [0.0, 2.0]);
+        let first = mesh.crack_edges[0];
+        assert_ne!(first.plus[0], first.minus[0], "two face nodes at the mouth");
+        let prev = PoroState::zeros(&mesh);
+        let next = crack.step(&prev, 0.1).unwrap();
+        assert_eq!(
+            next.p[first.plus[0]], next.p[first.minus[0]],
+            "one pressure at the mouth"
+        );
+        assert!(crack.cmod(&next) > 0.0);
+        let b = crack.balance(&prev, &next, 0.1);
+        assert!(b.imbalance() < 1e-6 && b.crack_imbalance() < 1e-6, "{b:?}");
+        crack.accept(&next);
+        let lengths = crack.crack_lengths();
+        let total: f64 = crack.stations(&next).last().unwrap().arc_length;
+        assert_eq!(lengths.len(), 1, "one wing");
+        assert!(
+            (lengths[0] - total).abs() < 1e-12,
+            "released to the tip: {lengths:?}"
+        );
+        let mut once = build(history, 1e-3).unwrap().with_iteration(Iteration {
+            tolerance: 1e-6,
+            max_iterations: 1,
+        });
+        assert!(matches!(
+            once.step(&prev, 0.1),
+            Err(HydraulicError::NotConverged { iterations: 1, .. })
+        ));
     }
 }
