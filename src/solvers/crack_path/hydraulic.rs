@@ -209,6 +209,46 @@ impl FluidBalance {
     }
 }
 
+/// The positions of the crack stations of `mesh`, in history order (3 per
+/// crack edge: start, mid, end; the plus face's nodes).
+pub fn station_points(mesh: &TriMesh) -> Vec<[f64; 2]> {
+    mesh.crack_edges
+        .iter()
+        .flat_map(|e| e.plus.map(|n| mesh.nodes[n]))
+        .collect()
+}
+
+/// The cohesive history carried from the stations `old` of a previous mesh
+/// to the stations of `mesh` (a remesh keeps the crack's old segments): at
+/// each new station, the old edge (lowest index first) whose segment holds
+/// it within 10⁻⁹ of the edge's length, w_max interpolated linearly between
+/// that edge's stations (exact where the stations coincide); 0 (intact) on
+/// the new segments.
+pub fn carry_history(old: &[CrackStation], mesh: &TriMesh) -> Vec<f64> {
+    station_points(mesh)
+        .into_iter()
+        .map(|p| {
+            for e in old.chunks_exact(3) {
+                let (a, b) = (e[0].point, e[2].point);
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let len2 = dx * dx + dy * dy;
+                let t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2;
+                let off = ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx).abs() / len2.sqrt();
+                let tol = 1e-9;
+                if off <= tol * len2.sqrt() && (-tol..=1.0 + tol).contains(&t) {
+                    let t = t.clamp(0.0, 1.0);
+                    return if t <= 0.5 {
+                        e[0].w_max + 2.0 * t * (e[1].w_max - e[0].w_max)
+                    } else {
+                        e[1].w_max + (2.0 * t - 1.0) * (e[2].w_max - e[1].w_max)
+                    };
+                }
+            }
+            0.0
+        })
+        .collect()
+}
+
 /// The hydraulic crack on a fixed mesh: the Biot system, the interface and
 /// the crack flow, with the cohesive history.
 pub struct HydraulicCrack<'m> {
@@ -1479,5 +1519,60 @@ mod tests {
             once.step(&prev, 0.1),
             Err(HydraulicError::NotConverged { iterations: 1, .. })
         ));
+    }
+
+    /// The history carried to another mesh of the same crack is exact on
+    /// the same mesh, keeps the released notch released and the intact part
+    /// intact on a finer mesh, and gives a longer crack's new segment 0.
+    #[test]
+    fn history_is_carried_to_a_new_mesh() {
+        let mesh = centre_crack(0.0, 0.1);
+        let history = notch_history(&mesh);
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-13,
+            density: 2400.0,
+        };
+        let crack = HydraulicCrack::new(
+            &mesh,
+            material,
+            &boundary(true),
+            LAW,
+            1e-3,
+            0.0,
+            history.clone(),
+        )
+        .unwrap();
+        let old = crack.stations(&PoroState::zeros(&mesh));
+        assert_eq!(carry_history(&old, &mesh), history);
+        let released = 2.0 * LAW.critical_opening();
+        // A finer mesh of a longer crack (the old one plus 0.3 at the end).
+        let domain = CrackedDomain {
+            width: 4.0,
+            height: 4.0,
+            crack: vec![[1.5, 2.0], [2.0, 2.0], [2.5, 2.0], [2.8, 2.0]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.07,
+            h_crack: 0.07,
+            h_far: 0.8,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let fine = generate(&domain, &sizing).unwrap();
+        let carried = carry_history(&old, &fine);
+        for (p, w) in station_points(&fine).iter().zip(&carried) {
+            let x = (p[0] - 2.0).abs();
+            if p[0] > 2.5 + 1e-9 {
+                assert_eq!(*w, 0.0, "new segment at {p:?}");
+            } else if x < 0.3 - 0.1 {
+                assert_eq!(*w, released, "notch at {p:?}");
+            } else if x > 0.3 + 0.1 {
+                assert_eq!(*w, 0.0, "intact at {p:?}");
+            }
+        }
     }
 }
