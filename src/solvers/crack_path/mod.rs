@@ -20,6 +20,8 @@
 pub mod config;
 pub mod dynamic;
 pub mod elastic;
+pub mod hydraulic;
+pub mod interface;
 pub mod model;
 mod output;
 pub mod poro;
