@@ -36,7 +36,7 @@ fn path_rows(csv: &str) -> Vec<Vec<f64>> {
 /// `crack_path.csv` has one row per rupture event, at the load of its tick,
 /// the advances alternate between the two tips, each first kink lies within
 /// 3° of Erdogan & Sih's −53.13° (r_c = 0.05a, docs/validation-crack-path.md:
-/// −51.3° and −52.0°), and each new tip lies Δs = 0.2 m from the one before.
+/// −51.4° and −52.1°), and each new tip lies Δs = 0.2 m from the one before.
 #[test]
 fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
     let scenario = || common::builtin_with("crack_path_kink", &[]);

@@ -15,9 +15,13 @@
 //!    side, then one mid-edge node per edge in edge-index order (two for a
 //!    crack edge, one per side).
 //!
-//! Refinement splits constraint edges into shorter constraint edges, so each
-//! crack segment is a chain of mesh edges ([`TriMesh::crack_edges`], in the
-//! polyline's order). The side of a crack face is `plus` to the left of the
+//! [`generate`]'s refinement splits constraint edges into shorter constraint
+//! edges; [`generate_subdivided`] instead inserts fixed stations on every
+//! segment (its sub-edges the constraints) and forbids the refinement to
+//! split them, so that a segment's crack edges do not change from one
+//! remesh to the next (exact history and transfer along the crack). Either
+//! way each crack segment is a chain of mesh edges ([`TriMesh::crack_edges`],
+//! in the polyline's order). The side of a crack face is `plus` to the left of the
 //! polyline's direction, `minus` to its right. A crack end inside the
 //! domain is a tip (one node shared by both faces); a crack end on the
 //! boundary is a mouth (two nodes).
@@ -172,6 +176,14 @@ pub enum MeshError {
     /// The triangulation refused a point.
     #[error("the triangulation refused a point: {0}")]
     Insertion(String),
+    /// A fixed subdivision that does not list one station set per crack segment.
+    #[error("the crack has {segments} segments but {given} station lists")]
+    Stations {
+        /// Segments of the polyline.
+        segments: usize,
+        /// Station lists given.
+        given: usize,
+    },
 }
 
 /// Most vertices a mesh may have.
@@ -254,8 +266,86 @@ fn area_of_size(h: f64) -> f64 {
     0.25 * 3f64.sqrt() * h * h
 }
 
-/// Mesh `domain` with element sizes from `sizing` (module docs: the steps).
+/// Mesh `domain` with element sizes from `sizing` (module docs: the steps);
+/// the refinement may split the crack's segments.
 pub fn generate(domain: &CrackedDomain, sizing: &MeshSizing) -> Result<TriMesh, MeshError> {
+    generate_with(domain, None, sizing)
+}
+
+/// Mesh `domain` with the crack's subdivision fixed: segment i is the chain
+/// of mesh edges through its interior `stations[i]` (in order from its
+/// start, e.g. from [`subdivide_segment`]), which the refinement does not
+/// split (spade's `keep_constraint_edges`); the rest of the mesh is graded
+/// as by [`generate`]. Two meshes of polylines that share a segment and its
+/// stations have the same crack edges on it, node for node.
+pub fn generate_subdivided(
+    domain: &CrackedDomain,
+    stations: &[Vec<[f64; 2]>],
+    sizing: &MeshSizing,
+) -> Result<TriMesh, MeshError> {
+    let segments = domain.crack.len().saturating_sub(1);
+    if stations.len() != segments {
+        return Err(MeshError::Stations {
+            segments,
+            given: stations.len(),
+        });
+    }
+    generate_with(domain, Some(stations), sizing)
+}
+
+/// The interior stations of the segment a–b: the fixed subdivision of a
+/// crack segment at the size field's crack sizes, graded from both ends.
+///
+/// The spacing is h(s) = min(h_tip + g·min(s, L − s), h_crack, h_far) at
+/// arc length s from a (an end of a segment is a tip, or was one when the
+/// segment was made). With Φ(s) = ∫₀ˢ ds′/h(s′) the element count up to s,
+/// the segment gets N = ⌈Φ(L)⌉ edges and station k sits where
+/// Φ(s) = k Φ(L)/N, so every edge is at most h where it lies (closed form:
+/// Φ grows as ln(h(s)/h_tip)/g on the graded part, linearly beyond).
+pub fn subdivide_segment(a: [f64; 2], b: [f64; 2], sizing: &MeshSizing) -> Vec<[f64; 2]> {
+    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let (h0, g) = (sizing.h_tip, sizing.grading);
+    let h1 = sizing.h_crack.min(sizing.h_far).max(h0);
+    // One half of the symmetric count: Φ_half(s) for s ≤ L/2.
+    let graded_end = (h1 - h0) / g;
+    let phi_half = |s: f64| {
+        if s <= graded_end {
+            ((h0 + g * s) / h0).ln() / g
+        } else {
+            (h1 / h0).ln() / g + (s - graded_end) / h1
+        }
+    };
+    let inverse_half = |phi: f64| {
+        let at_end = (h1 / h0).ln() / g;
+        if phi <= at_end {
+            h0 * ((g * phi).exp() - 1.0) / g
+        } else {
+            graded_end + (phi - at_end) * h1
+        }
+    };
+    let half = phi_half(0.5 * len);
+    let total = 2.0 * half;
+    let n = (total.ceil() as usize).max(1);
+    (1..n)
+        .map(|k| {
+            let phi = k as f64 * total / n as f64;
+            let s = if phi <= half {
+                inverse_half(phi)
+            } else {
+                len - inverse_half(total - phi)
+            };
+            let t = s / len;
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+        })
+        .collect()
+}
+
+/// The common path of [`generate`] and [`generate_subdivided`].
+fn generate_with(
+    domain: &CrackedDomain,
+    stations: Option<&[Vec<[f64; 2]>]>,
+    sizing: &MeshSizing,
+) -> Result<TriMesh, MeshError> {
     check_positive("width", domain.width)?;
     check_positive("height", domain.height)?;
     check_positive("h_tip", sizing.h_tip)?;
@@ -279,13 +369,17 @@ pub fn generate(domain: &CrackedDomain, sizing: &MeshSizing) -> Result<TriMesh, 
         }
     }
     let tips = domain.tip_ends(tol);
-    let mut cdt = build_constrained(domain)?;
-    refine_to_size(&mut cdt, domain, sizing, &tips)?;
+    let mut cdt = build_constrained(domain, stations)?;
+    refine_to_size(&mut cdt, domain, sizing, &tips, stations.is_some())?;
     Ok(number_p2(&cdt, domain, &tips, tol))
 }
 
-/// Step 1: corners, crack vertices, crack segments as constraints.
-fn build_constrained(domain: &CrackedDomain) -> Result<Cdt, MeshError> {
+/// Step 1: corners, crack vertices (and the fixed stations), crack segments
+/// (or their sub-edges between stations) as constraints.
+fn build_constrained(
+    domain: &CrackedDomain,
+    stations: Option<&[Vec<[f64; 2]>]>,
+) -> Result<Cdt, MeshError> {
     let mut cdt = Cdt::new();
     let insert = |cdt: &mut Cdt, p: [f64; 2]| {
         cdt.insert(Point2::new(p[0], p[1]))
@@ -301,10 +395,17 @@ fn build_constrained(domain: &CrackedDomain) -> Result<Cdt, MeshError> {
         .map(|&p| insert(&mut cdt, p))
         .collect::<Result<_, _>>()?;
     for (index, pair) in handles.windows(2).enumerate() {
-        if pair[0] == pair[1] || !cdt.can_add_constraint(pair[0], pair[1]) {
-            return Err(MeshError::BadSegment { index });
+        let mut chain = vec![pair[0]];
+        for &p in stations.map_or(&[][..], |s| &s[index][..]) {
+            chain.push(insert(&mut cdt, p)?);
         }
-        cdt.add_constraint(pair[0], pair[1]);
+        chain.push(pair[1]);
+        for link in chain.windows(2) {
+            if link[0] == link[1] || !cdt.can_add_constraint(link[0], link[1]) {
+                return Err(MeshError::BadSegment { index });
+            }
+            cdt.add_constraint(link[0], link[1]);
+        }
     }
     Ok(cdt)
 }
@@ -315,13 +416,19 @@ fn refine_to_size(
     domain: &CrackedDomain,
     sizing: &MeshSizing,
     tips: &[(usize, [f64; 2])],
+    keep_crack: bool,
 ) -> Result<(), MeshError> {
     let params = |vertices: usize| {
         let budget = MAX_VERTICES.saturating_sub(vertices);
-        RefinementParameters::<f64>::new()
+        let p = RefinementParameters::<f64>::new()
             .with_angle_limit(AngleLimit::from_deg(sizing.min_angle_deg))
             .with_max_allowed_area(area_of_size(sizing.h_far))
-            .with_max_additional_vertices(budget)
+            .with_max_additional_vertices(budget);
+        if keep_crack {
+            p.keep_constraint_edges()
+        } else {
+            p
+        }
     };
     loop {
         let p = params(cdt.num_vertices());
@@ -910,6 +1017,90 @@ mod tests {
             crack: vec![[0.0, 0.5], [2.0, 0.5]],
         };
         assert!(through.tip_vertices().is_empty());
+    }
+
+    /// The fixed subdivision: the stations of each segment are graded from
+    /// both ends (spacing ≤ h(s), the first at about h_tip), become mesh
+    /// nodes with both faces' copies, the crack edges are exactly the
+    /// station-to-station links, and the refinement still meets the angle
+    /// limit and the size field elsewhere.
+    #[test]
+    fn a_fixed_subdivision_is_kept() {
+        let d = centre_crack(30.0);
+        let s = sizing();
+        let stations: Vec<Vec<[f64; 2]>> = d
+            .crack
+            .windows(2)
+            .map(|w| subdivide_segment(w[0], w[1], &s))
+            .collect();
+        for (w, st) in d.crack.windows(2).zip(&stations) {
+            let mut chain = vec![w[0]];
+            chain.extend(st);
+            chain.push(w[1]);
+            let len =
+                |p: [f64; 2], q: [f64; 2]| ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+            let total = len(w[0], w[1]);
+            let mut at = 0.0;
+            for link in chain.windows(2) {
+                let h = len(link[0], link[1]);
+                let mid = at + 0.5 * h;
+                let allowed = (s.h_tip + s.grading * mid.min(total - mid)).min(s.h_crack);
+                assert!(
+                    h <= allowed * (1.0 + 1e-9) + 0.5 * s.grading * h,
+                    "{h} vs {allowed}"
+                );
+                at += h;
+            }
+            assert!(
+                len(chain[0], chain[1]) < 1.2 * s.h_tip,
+                "graded from the ends"
+            );
+        }
+        let m = generate_subdivided(&d, &stations, &s).unwrap();
+        assert_eq!(m, generate_subdivided(&d, &stations, &s).unwrap());
+        let links: usize = stations.iter().map(|st| st.len() + 1).sum();
+        assert_eq!(m.crack_edges.len(), links, "no crack edge split");
+        for (seg, st) in stations.iter().enumerate() {
+            let ends: Vec<[f64; 2]> = m
+                .crack_edges
+                .iter()
+                .filter(|e| e.segment == seg)
+                .skip(1)
+                .map(|e| m.nodes[e.plus[0]])
+                .collect();
+            assert_eq!(&ends, st, "segment {seg}: stations in order");
+        }
+        let total: f64 = (0..m.elements.len()).map(|e| m.triangle(e).area).sum();
+        assert!((total - 48.0).abs() < 1e-10 * 48.0, "area {total}");
+        // Away from the crack the angle limit holds; a triangle on it may
+        // fall below (spade's keep_constraint_edges cannot split a crack
+        // edge its circumcentre encroaches).
+        let on_crack = |e: usize| {
+            m.elements[e][..3].iter().any(|&n| {
+                d.crack
+                    .windows(2)
+                    .any(|w| segment_distance(m.nodes[n], w[0], w[1]) < 1e-12)
+            })
+        };
+        let (mut near, mut away) = (f64::INFINITY, f64::INFINITY);
+        for e in 0..m.elements.len() {
+            let a = min_interior_angle(&m.triangle(e));
+            if on_crack(e) {
+                near = near.min(a);
+            } else {
+                away = away.min(a);
+            }
+        }
+        eprintln!("min angle: on the crack {near}, away {away}");
+        assert!(away >= s.min_angle_deg - 1e-9, "away from the crack {away}");
+        assert!(near >= 20.0, "on the crack {near}");
+        assert!(matches!(
+            generate_subdivided(&d, &stations[..1], &s),
+            Err(MeshError::Stations {
+                segments: 2,
+                given: 1
+            })
+        ));
     }
 
     #[test]

@@ -406,7 +406,7 @@ impl CrackPathConfig {
     /// the far field, a disc around each tip and a band along the crack
     /// (the crack's length after `max_advances` advances), each taken alone.
     /// The mesher's triangles are smaller than its area bound, so this
-    /// undercounts a little: 6 826 against the 8 013 elements of
+    /// undercounts a little: 6 826 against the 8 156 elements of
     /// `crack_path_kink`'s first mesh.
     pub fn element_estimate(&self) -> f64 {
         let m = &self.mesh;

@@ -7,7 +7,9 @@
 //!   kept after every advance ([`Handler::redraw_threshold`] gives f_t and
 //!   draws nothing).
 //! * `equilibrate` rebuilds the mesh from the current polyline when it
-//!   changed (a global remesh, [`generate`]), solves the elastic problem at
+//!   changed (a global remesh, [`generate_subdivided`]: each segment keeps
+//!   the subdivision [`subdivide_segment`] gave it when it was made, so the
+//!   crack edges of the existing crack are the same on every mesh), solves the elastic problem at
 //!   unit load and evaluates the tip rule ([`tip::evaluate`]) at every tip.
 //!   The problem is linear and the rule homogeneous of degree one in the
 //!   stress, so σ₁ at load L is L times its unit-load value and the
@@ -36,7 +38,9 @@ use crate::kernel::{
     ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
     RuptureOutcome, Trigger,
 };
-use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, TriMesh, generate};
+use crate::numerics::tri::mesh::{
+    CrackedDomain, MeshSizing, TriMesh, generate_subdivided, subdivide_segment,
+};
 use crate::output::fields::FieldSnapshot;
 use rand_pcg::Pcg64;
 
@@ -100,6 +104,9 @@ pub(super) struct Solved {
 pub struct CrackPath {
     pub(super) setup: CrackPathSetup,
     pub(super) crack: Vec<[f64; 2]>,
+    /// The fixed subdivision of each crack segment (its interior stations,
+    /// from the segment's start), made when the segment is made.
+    pub(super) stations: Vec<Vec<[f64; 2]>>,
     /// For each tip (element id), true when it is the polyline's start.
     at_start: Vec<bool>,
     pub(super) load: f64,
@@ -128,6 +135,10 @@ impl CrackPath {
     /// The model before its first solve.
     pub fn new(setup: CrackPathSetup) -> Self {
         let crack = setup.domain.crack.clone();
+        let stations = crack
+            .windows(2)
+            .map(|s| subdivide_segment(s[0], s[1], &setup.sizing))
+            .collect();
         let at_start = setup
             .domain
             .tip_vertices()
@@ -139,6 +150,7 @@ impl CrackPath {
             at_start,
             setup,
             crack,
+            stations,
             load: 0.0,
             time: 0.0,
             step: 0,
@@ -220,7 +232,7 @@ impl CrackPath {
             crack: self.crack.clone(),
             ..self.setup.domain.clone()
         };
-        let mesh = generate(&domain, &self.setup.sizing)
+        let mesh = generate_subdivided(&domain, &self.stations, &self.setup.sizing)
             .map_err(|e| fail("the crack path could not be meshed", ErrorSource::new(e)))?;
         let loading = Loading {
             far_field: self.setup.far_field_per_load,
@@ -350,9 +362,12 @@ impl Handler for CrackPath {
         if !inside {
             self.collapsed = true;
         } else {
+            let sizing = &self.setup.sizing;
             if self.at_start[k] {
+                self.stations.insert(0, subdivide_segment(q, p, sizing));
                 self.crack.insert(0, q);
             } else {
+                self.stations.push(subdivide_segment(p, q, sizing));
                 self.crack.push(q);
             }
             self.path.push(Advance {
@@ -513,6 +528,55 @@ mod tests {
             );
         }
         assert!(of(0).count() >= 2 && of(1).count() >= 2);
+    }
+    /// The crack's subdivision is fixed when a segment is made: after an
+    /// advance of each tip (one at the polyline's start, one at its end) and
+    /// the remesh, every crack edge of the old mesh is a crack edge of the
+    /// new one with bit-identical end positions, on both faces (the plus and
+    /// minus copies are distinct nodes there, apart from the old tips), and
+    /// the old segment's edge keeps its segment (shifted by one when a
+    /// segment was prepended).
+    #[test]
+    fn old_crack_stations_survive_a_remesh() {
+        let mut model = CrackPath::new(setup());
+        model.apply_drive(1.0, 1.0).unwrap();
+        model.equilibrate().unwrap();
+        let edges = |m: &CrackPath| -> Vec<(usize, [u64; 4], bool)> {
+            let mesh = &m.solved.as_ref().unwrap().mesh;
+            mesh.crack_edges
+                .iter()
+                .map(|e| {
+                    let (a, b) = (mesh.nodes[e.plus[0]], mesh.nodes[e.plus[2]]);
+                    assert_eq!(mesh.nodes[e.minus[0]], a);
+                    assert_eq!(mesh.nodes[e.minus[2]], b);
+                    let split = e.plus[1] != e.minus[1];
+                    (e.segment, [a[0], a[1], b[0], b[1]].map(f64::to_bits), split)
+                })
+                .collect()
+        };
+        let before = edges(&model);
+        let f_t = model.setup.rule.tensile_strength;
+        model.rupture(0, Some(f_t)).unwrap();
+        model.rupture(1, Some(f_t)).unwrap();
+        model.equilibrate().unwrap();
+        let after = edges(&model);
+        assert_eq!(model.crack().len(), 5);
+        assert!(after.len() > before.len());
+        for (seg, ends, split) in &before {
+            assert!(split);
+            assert!(
+                after.contains(&(seg + 1, *ends, true)),
+                "old crack edge {ends:?} of segment {seg} is gone"
+            );
+        }
+        // Old tips are now interior crack vertices: two copies each.
+        let mesh = &model.solved.as_ref().unwrap().mesh;
+        for old_tip in [model.setup.domain.crack[0], model.setup.domain.crack[2]] {
+            let copies = (0..mesh.corner_count)
+                .filter(|&n| mesh.nodes[n] == old_tip)
+                .count();
+            assert_eq!(copies, 2, "old tip {old_tip:?}");
+        }
     }
 }
 
