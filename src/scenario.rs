@@ -82,6 +82,10 @@ pub const BUILTINS: &[(&str, &str)] = &[
         "crack_path_kink",
         include_str!("../scenarios/crack_path_kink.toml"),
     ),
+    (
+        "crack_path_saturated",
+        include_str!("../scenarios/crack_path_saturated.toml"),
+    ),
     ("fbm_global", include_str!("../scenarios/fbm_global.toml")),
     ("fbm_local", include_str!("../scenarios/fbm_local.toml")),
     ("fbm_weibull", include_str!("../scenarios/fbm_weibull.toml")),

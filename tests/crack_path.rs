@@ -264,3 +264,63 @@ fn bad_crack_path_values_are_refused_naming_the_key() {
         &["unknown variant `all`", "every-remesh", "end"],
     );
 }
+
+/// A scenario file from the built-in `crack_path_saturated` with `from` replaced by `to`.
+fn saturated_variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_saturated").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// `[crack_path.saturated]`: every bad value refused through the CLI, the
+/// message naming the key and the valid range; the extremal drive refused.
+#[test]
+fn bad_saturated_values_are_refused_naming_the_key() {
+    let mobility = "mobility = 1.0e-13  ";
+    refused(
+        "sat-mobility",
+        &saturated_variant(mobility, "mobility = 0.0  "),
+        &["crack_path.saturated.mobility", "> 0", "nearly impermeable"],
+    );
+    refused(
+        "sat-unit",
+        &saturated_variant(mobility, "mobility = \"1.0e-13 Pa\"  "),
+        &["mobility"],
+    );
+    refused(
+        "sat-alpha",
+        &saturated_variant("biot_coefficient = 1.0", "biot_coefficient = 1.5"),
+        &["crack_path.saturated.biot_coefficient", "(0, 1]"],
+    );
+    refused(
+        "sat-modulus",
+        &saturated_variant(mobility, "mobility = 1.0e-13\nbiot_modulus = -1.0  "),
+        &["crack_path.saturated.biot_modulus", "> 0"],
+    );
+    refused(
+        "sat-twice",
+        &saturated_variant(
+            "drained = [\"bottom\", \"top\"]",
+            "drained = [\"top\", \"top\"]",
+        ),
+        &["crack_path.saturated.drained", "twice"],
+    );
+    refused(
+        "sat-side",
+        &saturated_variant("drained = [\"bottom\", \"top\"]", "drained = [\"front\"]"),
+        &["unknown variant `front`", "bottom", "left"],
+    );
+    refused(
+        "sat-unknown",
+        &saturated_variant(mobility, "mobility = 1.0e-13\npermeability = 1.0  "),
+        &["unknown field `permeability`", "`mobility`"],
+    );
+    refused(
+        "sat-extremal",
+        &saturated_variant(
+            "mode = \"schedule\"\ninitial = 0.0\nincrement = 0.1\ndt = 10.0                    # s per tick (one backward-Euler step)\nticks = 12",
+            "mode = \"quasistatic-extremal\"",
+        ),
+        &["drive.mode", "\"schedule\""],
+    );
+}

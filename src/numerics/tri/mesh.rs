@@ -176,6 +176,14 @@ pub enum MeshError {
     /// The triangulation refused a point.
     #[error("the triangulation refused a point: {0}")]
     Insertion(String),
+    /// A fixed boundary point that is not on the boundary.
+    #[error("the fixed boundary point ({x}, {y}) is not on the rectangle's boundary")]
+    NotOnBoundary {
+        /// Its x.
+        x: f64,
+        /// Its y.
+        y: f64,
+    },
     /// A fixed subdivision that does not list one station set per crack segment.
     #[error("the crack has {segments} segments but {given} station lists")]
     Stations {
@@ -278,9 +286,16 @@ pub fn generate(domain: &CrackedDomain, sizing: &MeshSizing) -> Result<TriMesh, 
 /// split (spade's `keep_constraint_edges`); the rest of the mesh is graded
 /// as by [`generate`]. Two meshes of polylines that share a segment and its
 /// stations have the same crack edges on it, node for node.
+///
+/// `boundary` are points of the outer boundary that become vertices too
+/// (each snapped onto its side, within 10⁻⁹ of the domain's size): with the
+/// previous mesh's boundary vertices ([`TriMesh::boundary_vertices`]) the
+/// new boundary subdivision refines the old one, so a P2 trace on the
+/// boundary is transferred exactly.
 pub fn generate_subdivided(
     domain: &CrackedDomain,
     stations: &[Vec<[f64; 2]>],
+    boundary: &[[f64; 2]],
     sizing: &MeshSizing,
 ) -> Result<TriMesh, MeshError> {
     let segments = domain.crack.len().saturating_sub(1);
@@ -290,7 +305,7 @@ pub fn generate_subdivided(
             given: stations.len(),
         });
     }
-    generate_with(domain, Some(stations), sizing)
+    generate_with(domain, Some((stations, boundary)), sizing)
 }
 
 /// The interior stations of the segment a–b: the fixed subdivision of a
@@ -340,10 +355,14 @@ pub fn subdivide_segment(a: [f64; 2], b: [f64; 2], sizing: &MeshSizing) -> Vec<[
         .collect()
 }
 
+/// The fixed vertices of [`generate_subdivided`]: the crack's stations per
+/// segment and the boundary points.
+type Fixed<'a> = (&'a [Vec<[f64; 2]>], &'a [[f64; 2]]);
+
 /// The common path of [`generate`] and [`generate_subdivided`].
 fn generate_with(
     domain: &CrackedDomain,
-    stations: Option<&[Vec<[f64; 2]>]>,
+    stations: Option<Fixed>,
     sizing: &MeshSizing,
 ) -> Result<TriMesh, MeshError> {
     check_positive("width", domain.width)?;
@@ -376,10 +395,7 @@ fn generate_with(
 
 /// Step 1: corners, crack vertices (and the fixed stations), crack segments
 /// (or their sub-edges between stations) as constraints.
-fn build_constrained(
-    domain: &CrackedDomain,
-    stations: Option<&[Vec<[f64; 2]>]>,
-) -> Result<Cdt, MeshError> {
+fn build_constrained(domain: &CrackedDomain, fixed: Option<Fixed>) -> Result<Cdt, MeshError> {
     let mut cdt = Cdt::new();
     let insert = |cdt: &mut Cdt, p: [f64; 2]| {
         cdt.insert(Point2::new(p[0], p[1]))
@@ -389,6 +405,24 @@ fn build_constrained(
     for p in [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]] {
         insert(&mut cdt, p)?;
     }
+    let snap_tol = 1e-9 * w.max(h);
+    for &p in fixed.map_or(&[][..], |f| f.1) {
+        let snap = |v: f64, hi: f64| {
+            if v.abs() <= snap_tol {
+                0.0
+            } else if (v - hi).abs() <= snap_tol {
+                hi
+            } else {
+                v
+            }
+        };
+        let q = [snap(p[0], w), snap(p[1], h)];
+        let on_side = q[0] == 0.0 || q[0] == w || q[1] == 0.0 || q[1] == h;
+        if !on_side || !(0.0..=w).contains(&q[0]) || !(0.0..=h).contains(&q[1]) {
+            return Err(MeshError::NotOnBoundary { x: p[0], y: p[1] });
+        }
+        insert(&mut cdt, q)?;
+    }
     let handles: Vec<_> = domain
         .crack
         .iter()
@@ -396,7 +430,7 @@ fn build_constrained(
         .collect::<Result<_, _>>()?;
     for (index, pair) in handles.windows(2).enumerate() {
         let mut chain = vec![pair[0]];
-        for &p in stations.map_or(&[][..], |s| &s[index][..]) {
+        for &p in fixed.map_or(&[][..], |f| &f.0[index][..]) {
             chain.push(insert(&mut cdt, p)?);
         }
         chain.push(pair[1]);
@@ -769,6 +803,19 @@ pub fn min_interior_angle(t: &Triangle) -> f64 {
 }
 
 impl TriMesh {
+    /// The positions of the outer boundary's corner nodes (one per vertex,
+    /// in boundary-edge order; a mouth's two copies give one position).
+    pub fn boundary_vertices(&self) -> Vec<[f64; 2]> {
+        let mut out: Vec<[f64; 2]> = Vec::with_capacity(self.boundary_edges.len());
+        for b in &self.boundary_edges {
+            let p = self.nodes[b.nodes[0]];
+            if !out.contains(&p) {
+                out.push(p);
+            }
+        }
+        out
+    }
+
     /// The straight-sided triangle of element `e`.
     pub fn triangle(&self, e: usize) -> Triangle {
         let el = &self.elements[e];
@@ -1056,8 +1103,8 @@ mod tests {
                 "graded from the ends"
             );
         }
-        let m = generate_subdivided(&d, &stations, &s).unwrap();
-        assert_eq!(m, generate_subdivided(&d, &stations, &s).unwrap());
+        let m = generate_subdivided(&d, &stations, &[], &s).unwrap();
+        assert_eq!(m, generate_subdivided(&d, &stations, &[], &s).unwrap());
         let links: usize = stations.iter().map(|st| st.len() + 1).sum();
         assert_eq!(m.crack_edges.len(), links, "no crack edge split");
         for (seg, st) in stations.iter().enumerate() {
@@ -1095,7 +1142,7 @@ mod tests {
         assert!(away >= s.min_angle_deg - 1e-9, "away from the crack {away}");
         assert!(near >= 20.0, "on the crack {near}");
         assert!(matches!(
-            generate_subdivided(&d, &stations[..1], &s),
+            generate_subdivided(&d, &stations[..1], &[], &s),
             Err(MeshError::Stations {
                 segments: 2,
                 given: 1

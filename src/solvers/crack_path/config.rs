@@ -1,6 +1,9 @@
 //! `[crack_path]` of a crack-path scenario (SI units: m, Pa): the cracked
 //! rectangle, its initial notch, the far-field stress per unit drive load,
-//! the skeleton, the tip rule, Δs and the mesh sizes.
+//! the skeleton, the tip rule, Δs and the mesh sizes; with
+//! `[crack_path.saturated]` the skeleton is a saturated Biot medium (its
+//! mobility, Biot's α and M, the initial pore pressure and the drained
+//! sides) stepped in time by the `[drive]` schedule.
 //!
 //! Sign convention: stresses are positive in tension (compression
 //! negative). `sigma_H` acts along the direction at `sigma_H_angle_deg`
@@ -16,7 +19,8 @@ use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing};
 use crate::units;
 
 use super::elastic::Material;
-use super::model::CrackPathSetup;
+use super::model::{CrackPathSetup, SaturatedSetup};
+use super::poro::PoroMaterial;
 use super::tip::TipRule;
 
 /// Which point of the notch `notch.x`, `notch.y` give.
@@ -39,6 +43,58 @@ pub enum FieldOutput {
     EveryRemesh,
     /// The end state only (long runs: the model then keeps no snapshots).
     End,
+}
+
+/// A side of the rectangle, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SideName {
+    /// y = 0.
+    Bottom,
+    /// x = W.
+    Right,
+    /// y = H.
+    Top,
+    /// x = 0.
+    Left,
+}
+
+/// `[crack_path.saturated]`: the skeleton is a saturated Biot medium
+/// (PHYSICS.md §2, `crack_path::poro`); each drive tick is one
+/// backward-Euler step. The crack faces stay traction-free and impervious.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaturatedConfig {
+    /// Mobility k/μ (m²/(Pa·s)), > 0.
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Mobility>")]
+    pub mobility: f64,
+    /// Biot's coefficient α, in (0, 1].
+    #[serde(default = "d_biot_coefficient")]
+    pub biot_coefficient: f64,
+    /// Biot modulus M (Pa), > 0; absent: incompressible constituents (1/M = 0).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option::<_, units::si::Stress>"
+    )]
+    pub biot_modulus: Option<f64>,
+    /// Pore pressure at t = 0 (Pa), uniform; the state at t = 0 is at rest with it.
+    #[serde(default, deserialize_with = "units::scalar::<_, units::si::Stress>")]
+    pub initial_pressure: f64,
+    /// The sides held at `drained_pressure`; the others are impervious.
+    #[serde(default)]
+    pub drained: Vec<SideName>,
+    /// Pore pressure on the drained sides (Pa); absent: `initial_pressure`.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option::<_, units::si::Stress>"
+    )]
+    pub drained_pressure: Option<f64>,
+}
+
+fn d_biot_coefficient() -> f64 {
+    1.0
 }
 
 /// `[crack_path.notch]`: the initial straight crack.
@@ -133,6 +189,9 @@ pub struct CrackPathConfig {
     /// Field stations: "every-remesh" (default) or "end".
     #[serde(default)]
     pub fields: FieldOutput,
+    /// The saturated medium; absent: the dry model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturated: Option<SaturatedConfig>,
 }
 
 fn d_min_angle() -> f64 {
@@ -163,7 +222,9 @@ impl CrackPathConfig {
         fin("sigma_H", self.sigma_major)?;
         fin("sigma_h", self.sigma_minor)?;
         fin("sigma_H_angle_deg", self.sigma_major_angle_deg)?;
-        if self.sigma_major <= 0.0 && self.sigma_minor <= 0.0 {
+        if let Some(sat) = &self.saturated {
+            sat.validate()?;
+        } else if self.sigma_major <= 0.0 && self.sigma_minor <= 0.0 {
             return Err(ConfigError::rule(
                 "crack_path.sigma_H",
                 format!(
@@ -201,6 +262,32 @@ impl CrackPathConfig {
         }
         self.validate_mesh()?;
         self.validate_notch()
+    }
+
+    /// The saturated setup, when `[crack_path.saturated]` is there.
+    pub fn saturated_setup(&self) -> Option<SaturatedSetup> {
+        let sat = self.saturated.as_ref()?;
+        let m = self.material();
+        let drained = [
+            SideName::Bottom,
+            SideName::Right,
+            SideName::Top,
+            SideName::Left,
+        ]
+        .map(|s| sat.drained.contains(&s));
+        Some(SaturatedSetup {
+            material: PoroMaterial {
+                shear: m.shear,
+                nu: m.nu,
+                biot_coefficient: sat.biot_coefficient,
+                biot_modulus: sat.biot_modulus.unwrap_or(f64::INFINITY),
+                mobility: sat.mobility,
+                density: 0.0,
+            },
+            initial_pressure: sat.initial_pressure,
+            drained,
+            drained_pressure: sat.drained_pressure.unwrap_or(sat.initial_pressure),
+        })
     }
 
     fn validate_mesh(&self) -> Result<(), ConfigError> {
@@ -398,6 +485,7 @@ impl CrackPathConfig {
             },
             delta_s: self.delta_s,
             max_advances: self.max_advances,
+            saturated: self.saturated_setup(),
         }
     }
 
@@ -428,6 +516,42 @@ impl CrackPathConfig {
         let crack = self.notch.length + f64::from(self.max_advances) * self.delta_s;
         let far = self.width * self.height / area(m.h_far);
         far + self.tips() as f64 * disc(m.h_tip) + crack * band(m.h_crack)
+    }
+}
+
+impl SaturatedConfig {
+    /// Check every value; the message names the key and what would be valid.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("crack_path.saturated.{k}");
+        crate::checks::positive(&key("mobility"), self.mobility).map_err(|e| {
+            ConfigError::rule(
+                key("mobility"),
+                format!("{e}; k/μ = 0 leaves the pressure block of incompressible constituents without a diagonal: use a tiny value for a nearly impermeable medium"),
+            )
+        })?;
+        let a = self.biot_coefficient;
+        if !(a.is_finite() && a > 0.0 && a <= 1.0) {
+            return Err(ConfigError::rule(
+                key("biot_coefficient"),
+                format!("crack_path.saturated.biot_coefficient must lie in (0, 1] (got {a})"),
+            ));
+        }
+        if let Some(m) = self.biot_modulus {
+            crate::checks::positive(&key("biot_modulus"), m)?;
+        }
+        crate::checks::finite(&key("initial_pressure"), self.initial_pressure)?;
+        if let Some(p) = self.drained_pressure {
+            crate::checks::finite(&key("drained_pressure"), p)?;
+        }
+        for (i, s) in self.drained.iter().enumerate() {
+            if self.drained[..i].contains(s) {
+                return Err(ConfigError::rule(
+                    key("drained"),
+                    format!("crack_path.saturated.drained lists {s:?} twice"),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -248,29 +248,7 @@ impl<'m> Elastic<'m> {
 
     /// Nodal stresses: the average of the element stresses at each node.
     pub fn recovered_stress(&self) -> Vec<[f64; 3]> {
-        const NODE_L: [[f64; 3]; 6] = [
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.5, 0.5, 0.0],
-            [0.0, 0.5, 0.5],
-            [0.5, 0.0, 0.5],
-        ];
-        let mut sum = vec![[0.0; 3]; self.mesh.nodes.len()];
-        let mut count = vec![0u32; self.mesh.nodes.len()];
-        for (e, el) in self.mesh.elements.iter().enumerate() {
-            for (a, l) in NODE_L.iter().enumerate() {
-                let s = self.stress_at(e, *l);
-                for r in 0..3 {
-                    sum[el[a]][r] += s[r];
-                }
-                count[el[a]] += 1;
-            }
-        }
-        sum.iter()
-            .zip(&count)
-            .map(|(s, &c)| s.map(|v| v / f64::from(c.max(1))))
-            .collect()
+        recover_stress(self.mesh, &self.d, &self.u)
     }
 
     /// The opening (u⁺ − u⁻)·n at the start, mid and end node of each crack
@@ -290,6 +268,44 @@ impl<'m> Elastic<'m> {
         }
         out
     }
+}
+
+/// Nodal stresses D ε(u) of the P2 displacement `u`: at each node the
+/// average of the stresses of the elements around it (what
+/// [`Elastic::recovered_stress`] gives; for a poro-elastic state, the
+/// effective stress of its skeleton).
+pub fn recover_stress(mesh: &TriMesh, d: &[[f64; 3]; 3], u: &[[f64; 2]]) -> Vec<[f64; 3]> {
+    const NODE_L: [[f64; 3]; 6] = [
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.5, 0.5, 0.0],
+        [0.0, 0.5, 0.5],
+        [0.5, 0.0, 0.5],
+    ];
+    let mut sum = vec![[0.0; 3]; mesh.nodes.len()];
+    let mut count = vec![0u32; mesh.nodes.len()];
+    for (e, el) in mesh.elements.iter().enumerate() {
+        let t = mesh.triangle(e);
+        for (a, l) in NODE_L.iter().enumerate() {
+            let (_, g) = t.p2(*l);
+            let mut eps = [0.0; 3];
+            for b in 0..6 {
+                let [ux, uy] = u[el[b]];
+                eps[0] += g[b][0] * ux;
+                eps[1] += g[b][1] * uy;
+                eps[2] += g[b][1] * ux + g[b][0] * uy;
+            }
+            for r in 0..3 {
+                sum[el[a]][r] += (0..3).map(|c| d[r][c] * eps[c]).sum::<f64>();
+            }
+            count[el[a]] += 1;
+        }
+    }
+    sum.iter()
+        .zip(&count)
+        .map(|(s, &c)| s.map(|v| v / f64::from(c.max(1))))
+        .collect()
 }
 
 /// Stress of a P2 nodal field `nodal` at area coordinates `l` of element `e`.

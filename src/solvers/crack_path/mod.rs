@@ -7,12 +7,15 @@
 //! elasticity on it ([`elastic`]) and the tip rule ([`tip`]: the stress
 //! read on a ring of radius r_c around the tip, the advance normal to σ₁
 //! where the hoop stress peaks, Rankine against f_t), the same on any mesh,
-//! and a dry quasi-static handler that advances the tips in the kernel's
+//! and a quasi-static handler that advances the tips in the kernel's
 //! cascade and remeshes after every advance ([`model`]), configured by the
 //! scenario's `[crack_path]` ([`config`]), with its outputs (`output.rs`:
-//! `crack_path.csv`, the VTU stations, the σ₁ maps). Built and tested, not
-//! yet wired into the handler: the Taylor–Hood P2/P1 Biot u–p continuum
-//! ([`poro`]) and the transfer of fields between meshes ([`transfer`]).
+//! `crack_path.csv`, the VTU stations, the σ₁ maps): dry, or saturated
+//! (`[crack_path.saturated]`: the Taylor–Hood P2/P1 Biot u–p continuum of
+//! [`poro`] stepped by the drive's ticks, the start-of-step state carried
+//! to each new mesh by [`transfer`], the tip rule on the effective stress).
+//! The crack faces are traction-free and impervious (the cohesive
+//! interface and the crack flow come later).
 //! Checks against Sneddon, Erdogan & Sih, the edge crack, Terzaghi, Mandel
 //! and Skempton: docs/validation-crack-path.md.
 
@@ -49,10 +52,18 @@ impl Solver for CrackPathConfig {
         "crack_path"
     }
 
-    /// Both drives: the extremal drive is exact for the linear model
-    /// ([`model`]); a schedule raises the load tick by tick.
-    fn check(&self, _drive: &DriveMode) -> Result<(), ConfigError> {
-        self.validate()
+    /// Both drives for the dry model: the extremal drive is exact for the
+    /// linear model ([`model`]); a schedule raises the load tick by tick.
+    /// The saturated model needs the schedule (its ticks are the time steps).
+    fn check(&self, drive: &DriveMode) -> Result<(), ConfigError> {
+        self.validate()?;
+        if self.saturated.is_some() && matches!(drive, DriveMode::QuasistaticExtremal { .. }) {
+            return Err(ConfigError::rule(
+                "drive.mode",
+                "crack_path.saturated steps the Biot medium in time: drive.mode must be \"schedule\" (its ticks are the time steps, its load the factor on the far field), not \"quasistatic-extremal\"",
+            ));
+        }
+        Ok(())
     }
 
     /// f_t for every tip.

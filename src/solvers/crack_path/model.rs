@@ -26,13 +26,48 @@
 //!   other ruptures of the same cascade iteration still apply, then no tip
 //!   exceeds any more.
 //!
+//! Saturated mode (`setup.saturated`, PHYSICS.md §2–§4): the skeleton is
+//! the Biot u–p continuum of [`super::poro`] (P2/P1), far-field tractions
+//! per unit load on the four sides times the drive's load, three point
+//! supports as in the dry model, the drained sides at their pressure, the
+//! others and the crack faces impervious and traction-free.
+//! * Each drive tick is one backward-Euler step of Δt = tₙ₊₁ − tₙ from the
+//!   state committed at the start of the step ([`Handler::apply_drive`]
+//!   commits the last solve of the previous tick; the extremal drive is
+//!   refused: the response depends on the history).
+//! * The tip rule reads the EFFECTIVE stress σ′ = σ + α p m = D ε(u) + α p₀ m
+//!   ([`tip::evaluate_nodal`] on the recovered D ε(u), u measured from the
+//!   initial state at rest under the pore pressure p₀; the fields solved
+//!   are u and the excess p − p₀) against f_t; the advance is the same
+//!   rupture event as in the dry model.
+//! * After an advance the next `equilibrate` remeshes (the old crack's
+//!   stations and the previous mesh's boundary vertices kept,
+//!   [`generate_subdivided`]), transfers the START-of-step state to the new
+//!   mesh ([`transfer_start`]) and re-solves the same step there, so any
+//!   number of advances may happen inside one step (the cohesive solver's
+//!   re-solve after an advance).
+//! * Fluid balance ([`FluidBalance`]): per corner node the discrete step
+//!   Qᵀ(u − uₙ) + S(p − pₙ) + Δt (H p − f_p) = 0 at a free pressure, the
+//!   drained flux at a prescribed one, so the content Z = Σ (Qᵀ u + S p)
+//!   (= α ∫ ∇·u + ∫ p/M) changes in a step by the boundary inflow exactly.
+//!   A transfer keeps Z: α ∫ ∇·u = α ∮ u·n over the outer boundary and the
+//!   crack faces, whose traces are carried over exactly (the crack's edges
+//!   are the same, the new boundary subdivision refines the old one, the
+//!   new segment's faces get one value per node), and the interpolated
+//!   pressure is shifted by the constant that restores ∫ p/M. So the
+//!   injected volume equals the content change through remeshings.
+//!
 //! Output ([`crate::output::ModelOutput`], `output.rs` of this folder): the
 //! path table `crack_path.csv` ([`PATH_COLUMNS`], one row per advance) and,
 //! with `fields = "every-remesh"`, a field station after every remesh of a
 //! tick (the model keeps the snapshots of the current tick only).
 
-use super::elastic::{Elastic, Loading, Material};
+use super::elastic::{Elastic, Loading, Material, recover_stress};
+use super::poro::{
+    Boundary, PoroMaterial, PoroState, PoroSystem, PressureCondition, SideCondition,
+};
 use super::tip::{self, TipRule, TipStress};
+use super::transfer::Transfer;
 use crate::kernel::digest::Fnv64;
 use crate::kernel::{
     ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
@@ -42,6 +77,8 @@ use crate::numerics::tri::mesh::{
     CrackedDomain, MeshSizing, TriMesh, generate_subdivided, subdivide_segment,
 };
 use crate::output::fields::FieldSnapshot;
+use crate::solvers::cohesive::continuum::elasticity;
+use crate::solvers::cohesive::system::mul_t_add;
 use rand_pcg::Pcg64;
 
 /// What the model is built from.
@@ -62,6 +99,42 @@ pub struct CrackPathSetup {
     pub delta_s: f64,
     /// The run ends after this many advances in all.
     pub max_advances: u32,
+    /// The saturated medium; `None`: the dry model.
+    pub saturated: Option<SaturatedSetup>,
+}
+
+/// The saturated medium of a crack-path run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SaturatedSetup {
+    /// The Biot medium (its shear modulus and ν are the skeleton's).
+    pub material: PoroMaterial,
+    /// Pore pressure p₀ at t = 0 (the state at rest).
+    pub initial_pressure: f64,
+    /// Drained sides, in the order bottom, right, top, left.
+    pub drained: [bool; 4],
+    /// Pore pressure on the drained sides.
+    pub drained_pressure: f64,
+}
+
+/// The fluid balance after one solve of the saturated model (volumes per
+/// unit thickness, m²): the inflow through the boundary since t = 0 and the
+/// change of the fluid content Z = Σ (Qᵀ u + S p) since t = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FluidBalance {
+    /// The drive tick.
+    pub step: u64,
+    /// Advances made in the tick before this solve.
+    pub advance: u32,
+    /// The time at the end of the step.
+    pub time: f64,
+    /// Fluid that entered through the boundary since t = 0.
+    pub inflow: f64,
+    /// α ∫ ∇·u: the skeleton's part of the content.
+    pub volumetric: f64,
+    /// ∫ (p − p₀)/M: the storage part.
+    pub storage: f64,
+    /// |inflow − volumetric − storage| / the largest of the three.
+    pub imbalance: f64,
 }
 
 /// One advance of the path: which tip, where it went, at what load.
@@ -88,15 +161,41 @@ pub const PATH_COLUMNS: [&str; 8] = [
     "advance", "step", "time", "load", "tip", "x", "y", "kink_deg",
 ];
 
-/// The mesh and the unit-load solution on it.
+/// The mesh and the solution on it.
 #[derive(Debug, Clone)]
 pub(super) struct Solved {
     /// The mesh of the current polyline.
     pub(super) mesh: TriMesh,
-    /// Nodal displacement at unit load.
+    /// Nodal displacement (dry: at unit load).
     pub(super) u: Vec<[f64; 2]>,
-    /// Recovered nodal stress (σ_xx, σ_yy, σ_xy) at unit load.
+    /// Recovered nodal stress (σ_xx, σ_yy, σ_xy) (dry: at unit load;
+    /// saturated: the effective stress σ′).
     pub(super) stress: Vec<[f64; 3]>,
+    /// Pore pressure on the corner nodes (saturated only).
+    pub(super) p: Option<Vec<f64>>,
+}
+
+/// The saturated model's time-stepping state.
+#[derive(Debug, Clone)]
+struct Saturated {
+    setup: SaturatedSetup,
+    /// The mesh and the state at the start of the current step (u from the
+    /// initial state, excess pressure p − p₀); `None` before the first mesh.
+    start: Option<(TriMesh, PoroState)>,
+    /// The last solve of the current step (on `Solved::mesh`).
+    trial: Option<PoroState>,
+    /// The current step's Δt.
+    dt: f64,
+    /// Boundary inflow of the committed steps.
+    inflow_committed: f64,
+    /// Boundary inflow of the trial step.
+    inflow_trial: f64,
+    /// The tick whose step `trial` solves (0: none yet).
+    solved_step: u64,
+    /// Advances made in the current tick.
+    advances_in_step: u32,
+    /// One row per solve.
+    balance: Vec<FluidBalance>,
 }
 
 /// The crack-path handler.
@@ -127,6 +226,8 @@ pub struct CrackPath {
     /// A remesh whose state no snapshot holds yet (the extremal drive's
     /// first solve comes before the tick's drive is applied).
     unseen_remesh: bool,
+    /// The saturated model's state (`None`: dry).
+    saturated: Option<Saturated>,
 }
 
 const MODEL: &str = "crack_path";
@@ -135,6 +236,7 @@ impl CrackPath {
     /// The model before its first solve.
     pub fn new(setup: CrackPathSetup) -> Self {
         let crack = setup.domain.crack.clone();
+        let setup_saturated = setup.saturated;
         let stations = crack
             .windows(2)
             .map(|s| subdivide_segment(s[0], s[1], &setup.sizing))
@@ -162,7 +264,34 @@ impl CrackPath {
             keep_tick_snapshots: false,
             tick_snapshots: Vec::new(),
             unseen_remesh: false,
+            saturated: setup_saturated.map(|setup| Saturated {
+                setup,
+                start: None,
+                trial: None,
+                dt: 0.0,
+                inflow_committed: 0.0,
+                inflow_trial: 0.0,
+                solved_step: 0,
+                advances_in_step: 0,
+                balance: Vec::new(),
+            }),
         }
+    }
+
+    /// True for the saturated model.
+    pub fn is_saturated(&self) -> bool {
+        self.saturated.is_some()
+    }
+
+    /// The fluid balance after every solve so far (saturated model; empty when dry).
+    pub fn fluid_balance(&self) -> &[FluidBalance] {
+        self.saturated.as_ref().map_or(&[], |s| &s.balance)
+    }
+
+    /// The current poro-elastic state (u, excess pressure) on the current mesh (saturated model).
+    pub fn poro_state(&self) -> Option<(&TriMesh, &PoroState)> {
+        let sat = self.saturated.as_ref()?;
+        Some((&self.solved.as_ref()?.mesh, sat.trial.as_ref()?))
     }
 
     /// Keep a field snapshot after every remesh of a tick (`fields = "every-remesh"`).
@@ -232,7 +361,7 @@ impl CrackPath {
             crack: self.crack.clone(),
             ..self.setup.domain.clone()
         };
-        let mesh = generate_subdivided(&domain, &self.stations, &self.setup.sizing)
+        let mesh = generate_subdivided(&domain, &self.stations, &[], &self.setup.sizing)
             .map_err(|e| fail("the crack path could not be meshed", ErrorSource::new(e)))?;
         let loading = Loading {
             far_field: self.setup.far_field_per_load,
@@ -248,14 +377,158 @@ impl CrackPath {
             .map_err(|e| fail("refine h_tip against the ring radius", ErrorSource::new(e)))?;
         let (u, stress) = (sol.u.clone(), sol.recovered_stress());
         drop(sol);
-        self.solved = Some(Solved { mesh, u, stress });
+        self.solved = Some(Solved {
+            mesh,
+            u,
+            stress,
+            p: None,
+        });
         self.solved_for = Some(self.crack.clone());
         Ok(true)
     }
 
-    /// σ₁(θ*) of tip k at the current load.
+    /// The solve's error at the current time.
+    fn solve_error(&self, hint: &'static str, e: ErrorSource) -> HandlerError {
+        HandlerError::Equilibrium(EquilibriumError::Solve {
+            model: MODEL,
+            time: self.time,
+            source: e,
+            hint,
+        })
+    }
+
+    /// Saturated: solve the current step on the mesh of the current
+    /// polyline (remeshing and transferring the start-of-step state when
+    /// the polyline changed), unless it is solved already; then the tip
+    /// rule on σ′ and the fluid balance. True when it remeshed.
+    fn solve_saturated(&mut self) -> Result<bool, HandlerError> {
+        let fresh = self.solved_for.as_deref() == Some(&self.crack[..]);
+        let sat = self.saturated.as_ref().expect("saturated model");
+        if fresh && sat.solved_step == self.step {
+            return Ok(false);
+        }
+        let setup = sat.setup;
+        let remeshed = !fresh;
+        if remeshed {
+            let boundary = self
+                .solved
+                .as_ref()
+                .map(|s| s.mesh.boundary_vertices())
+                .unwrap_or_default();
+            let domain = CrackedDomain {
+                crack: self.crack.clone(),
+                ..self.setup.domain.clone()
+            };
+            let mesh = generate_subdivided(&domain, &self.stations, &boundary, &self.setup.sizing)
+                .map_err(|e| {
+                    self.solve_error("the crack path could not be meshed", ErrorSource::new(e))
+                })?;
+            let sat = self.saturated.as_mut().expect("saturated model");
+            if sat.start.is_none() {
+                sat.start = Some((mesh.clone(), PoroState::zeros(&mesh)));
+            }
+            self.solved = Some(Solved {
+                mesh,
+                u: Vec::new(),
+                stress: Vec::new(),
+                p: None,
+            });
+            self.solved_for = Some(self.crack.clone());
+        }
+        let mesh = &self.solved.as_ref().expect("meshed above").mesh;
+        let sat = self.saturated.as_ref().expect("saturated model");
+        let (start_mesh, start) = sat.start.as_ref().expect("set at the first mesh");
+        let start_here = if start_mesh == mesh {
+            start.clone()
+        } else {
+            transfer_start(start_mesh, start, mesh, &setup.material).map_err(|e| {
+                self.solve_error(
+                    "the start-of-step state could not be transferred to the new mesh",
+                    ErrorSource::new(e),
+                )
+            })?
+        };
+        let boundary = poro_boundary(&setup, self.setup.far_field_per_load);
+        let supports = point_supports(mesh, self.setup.domain.width);
+        let mut sys = PoroSystem::with_supports(mesh, setup.material, &boundary, &supports)
+            .map_err(|e| {
+                self.solve_error("the Biot system could not be built", ErrorSource::new(e))
+            })?;
+        sys.set_traction_scale(self.load);
+        let dt = sat.dt;
+        let next = sys.step(&start_here, dt).map_err(|e| {
+            self.solve_error("the Biot step could not be solved", ErrorSource::new(e))
+        })?;
+        // The step's boundary inflow: the prescribed inflow plus the drained
+        // nodes' fluid residual (PoroSystem::fluid_residual).
+        let residual = sys.fluid_residual(&start_here, &next, dt);
+        let inflow_trial: f64 = dt * sys.inflow().iter().sum::<f64>()
+            + (0..mesh.corner_count)
+                .filter(|&k| sys.pressure_prescribed(k))
+                .map(|k| residual[k])
+                .sum::<f64>();
+        let (volumetric, storage) = fluid_content(&sys, &next);
+        // σ′ = D ε(u) + α p₀ m (module docs).
+        let d = elasticity(setup.material.shear, setup.material.nu);
+        let offset = setup.material.biot_coefficient * setup.initial_pressure;
+        let stress: Vec<[f64; 3]> = recover_stress(mesh, &d, &next.u)
+            .into_iter()
+            .map(|s| [s[0] + offset, s[1] + offset, s[2]])
+            .collect();
+        let unit = mesh
+            .tips
+            .iter()
+            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })?;
+        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
+        let u = next.u.clone();
+        let sat = self.saturated.as_mut().expect("saturated model");
+        let inflow = sat.inflow_committed + inflow_trial;
+        let scale = inflow.abs().max(volumetric.abs()).max(storage.abs());
+        let imbalance = if scale > 0.0 {
+            (inflow - volumetric - storage).abs() / scale
+        } else {
+            0.0
+        };
+        sat.balance.push(FluidBalance {
+            step: self.step,
+            advance: sat.advances_in_step,
+            time: self.time,
+            inflow,
+            volumetric,
+            storage,
+            imbalance,
+        });
+        sat.inflow_trial = inflow_trial;
+        sat.trial = Some(next);
+        sat.solved_step = self.step;
+        self.unit = unit;
+        let solved = self.solved.as_mut().expect("meshed above");
+        solved.u = u;
+        solved.stress = stress;
+        solved.p = Some(p_abs);
+        Ok(remeshed)
+    }
+
+    /// σ₁(θ*) of tip k at the current load (saturated: at the current state).
     fn sigma1(&self, k: usize) -> f64 {
-        self.load * self.unit[k].sigma1
+        if self.saturated.is_some() {
+            self.unit[k].sigma1
+        } else {
+            self.load * self.unit[k].sigma1
+        }
+    }
+
+    /// The factor from the stored fields to the current ones (dry: the load).
+    pub(super) fn field_scale(&self) -> f64 {
+        if self.saturated.is_some() {
+            1.0
+        } else {
+            self.load
+        }
     }
 
     fn tip_state(&self, k: usize) -> Option<(f64, f64)> {
@@ -277,6 +550,26 @@ impl Handler for CrackPath {
         if !load.is_finite() {
             return Err(crate::kernel::DriveError::NonFiniteLoad(load).into());
         }
+        if let Some(sat) = &mut self.saturated {
+            // Commit the last solve of the previous step.
+            if let (Some(trial), Some(solved)) = (sat.trial.take(), &self.solved) {
+                sat.start = Some((solved.mesh.clone(), trial));
+                sat.inflow_committed += sat.inflow_trial;
+                sat.inflow_trial = 0.0;
+            }
+            let dt = time - self.time;
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(HandlerError::Config(crate::kernel::ConfigError::rule(
+                    "drive.dt",
+                    format!(
+                        "the saturated crack-path model steps in time: each drive tick must advance the time (from {} to {time})",
+                        self.time
+                    ),
+                )));
+            }
+            sat.dt = dt;
+            sat.advances_in_step = 0;
+        }
         self.time = time;
         self.load = load;
         self.step += 1;
@@ -285,6 +578,13 @@ impl Handler for CrackPath {
     }
 
     fn load_to_next_threshold(&mut self) -> Result<Option<Trigger>, HandlerError> {
+        if self.saturated.is_some() {
+            return Err(crate::kernel::DriveError::Unsupported {
+                model: "saturated crack-path model",
+                why: "its response depends on the time history (consolidation): use drive.mode = \"schedule\"",
+            }
+            .into());
+        }
         if self.solve_unit()? {
             self.unseen_remesh = true;
         }
@@ -303,7 +603,12 @@ impl Handler for CrackPath {
     }
 
     fn equilibrate(&mut self) -> Result<(), HandlerError> {
-        if self.solve_unit()? {
+        let remeshed = if self.saturated.is_some() {
+            self.solve_saturated()?
+        } else {
+            self.solve_unit()?
+        };
+        if remeshed {
             self.unseen_remesh = true;
         }
         if self.keep_tick_snapshots && std::mem::take(&mut self.unseen_remesh) {
@@ -359,6 +664,9 @@ impl Handler for CrackPath {
             && q[0] < dom.width - margin
             && q[1] < dom.height - margin;
         self.advances[k] += 1;
+        if let Some(sat) = &mut self.saturated {
+            sat.advances_in_step += 1;
+        }
         if !inside {
             self.collapsed = true;
         } else {
@@ -422,8 +730,100 @@ impl Handler for CrackPath {
             d.f64(p[0]).f64(p[1]);
         }
         d.bytes(&[u8::from(self.collapsed)]);
+        if let Some(trial) = self.saturated.as_ref().and_then(|s| s.trial.as_ref()) {
+            d.f64(self.time);
+            for x in trial.u.iter().flatten().chain(&trial.p) {
+                d.f64(*x);
+            }
+        }
         d.finish()
     }
+}
+
+/// The side conditions of the saturated model: the far field per unit
+/// load as tractions σ·n on every side, the drained sides at their excess
+/// pressure p̄ − p₀, the others impervious.
+fn poro_boundary(setup: &SaturatedSetup, far_field: [f64; 3]) -> Boundary {
+    let [sxx, syy, sxy] = far_field;
+    let side = |k: usize, n: [f64; 2]| SideCondition {
+        traction: [sxx * n[0] + sxy * n[1], sxy * n[0] + syy * n[1]],
+        pressure: if setup.drained[k] {
+            PressureCondition::Prescribed(setup.drained_pressure - setup.initial_pressure)
+        } else {
+            PressureCondition::Inflow(0.0)
+        },
+        ..SideCondition::FREE
+    };
+    Boundary {
+        bottom: side(0, [0.0, -1.0]),
+        right: side(1, [1.0, 0.0]),
+        top: side(2, [0.0, 1.0]),
+        left: side(3, [-1.0, 0.0]),
+    }
+}
+
+/// The dry model's supports as raw DOFs: u at the corner (0, 0), u_y at (W, 0).
+fn point_supports(mesh: &TriMesh, width: f64) -> Vec<usize> {
+    let at = |x: [f64; 2]| {
+        (0..mesh.corner_count)
+            .min_by(|&a, &b| {
+                let d = |n: usize| {
+                    (mesh.nodes[n][0] - x[0]).powi(2) + (mesh.nodes[n][1] - x[1]).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .expect("a mesh has nodes")
+    };
+    let (o, r) = (at([0.0, 0.0]), at([width, 0.0]));
+    vec![2 * o, 2 * o + 1, 2 * r + 1]
+}
+
+/// The fluid content of `state` on `sys`'s mesh: (Σ Qᵀu = α ∫ ∇·u, Σ S p = ∫ p/M).
+pub fn fluid_content(sys: &PoroSystem, state: &PoroState) -> (f64, f64) {
+    let u: Vec<f64> = state.u.iter().flatten().copied().collect();
+    let mut qu = vec![0.0; state.p.len()];
+    mul_t_add(&sys.coupling, &u, &mut qu);
+    let mut sp = vec![0.0; state.p.len()];
+    sys.storage.mul_vec(&state.p, &mut sp);
+    (qu.iter().sum(), sp.iter().sum())
+}
+
+/// Why a state could not be carried to a new mesh.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StartTransferError {
+    /// The interpolation failed.
+    #[error(transparent)]
+    Transfer(#[from] super::transfer::TransferError),
+}
+
+/// The start-of-step state of `old` on `new` (module docs): u by P2 and p by
+/// P1 interpolation ([`Transfer`]), then p shifted by the constant
+/// δ = (∫ p_old − ∫ p_new)/A that restores the storage content ∫ p/M
+/// (1/M is uniform; nothing to restore for incompressible constituents).
+pub fn transfer_start(
+    old: &TriMesh,
+    state: &PoroState,
+    new: &TriMesh,
+    material: &PoroMaterial,
+) -> Result<PoroState, StartTransferError> {
+    let mut moved = Transfer::new(old, new)?.state(state)?;
+    if material.storage() > 0.0 {
+        let integral = |mesh: &TriMesh, p: &[f64]| -> (f64, f64) {
+            mesh.elements
+                .iter()
+                .enumerate()
+                .map(|(e, el)| {
+                    let a = mesh.triangle(e).area;
+                    (a / 3.0 * (p[el[0]] + p[el[1]] + p[el[2]]), a)
+                })
+                .fold((0.0, 0.0), |(s, t), (x, a)| (s + x, t + a))
+        };
+        let (before, _) = integral(old, &state.p);
+        let (after, area) = integral(new, &moved.p);
+        let delta = (before - after) / area;
+        moved.p.iter_mut().for_each(|p| *p += delta);
+    }
+    Ok(moved)
 }
 
 #[cfg(test)]
@@ -465,6 +865,7 @@ mod tests {
             },
             delta_s: 0.2,
             max_advances: 6,
+            saturated: None,
         }
     }
 
@@ -576,6 +977,168 @@ mod tests {
                 .filter(|&n| mesh.nodes[n] == old_tip)
                 .count();
             assert_eq!(copies, 2, "old tip {old_tip:?}");
+        }
+    }
+}
+
+/// The saturated model (module docs): its fluid balance through remeshings
+/// and the energy of a remesh without advance.
+#[cfg(test)]
+mod saturated_tests {
+    use super::*;
+    use crate::kernel::rng::{Stream, stream};
+    use crate::kernel::{CascadeConfig, DriveMode, Kernel, TickRecord};
+    use crate::solvers::SolverConfig;
+
+    /// An edit of the built-in's configuration.
+    type Edit = fn(&mut super::super::CrackPathConfig);
+
+    /// The built-in `crack_path_saturated`'s configuration with `edit` applied.
+    pub(super) fn config(
+        edit: impl Fn(&mut super::super::CrackPathConfig),
+    ) -> (super::super::CrackPathConfig, DriveMode) {
+        let text = crate::scenario::builtin("crack_path_saturated").unwrap();
+        let sc = crate::scenario::Scenario::from_toml(text, "built-in").unwrap();
+        let SolverConfig::CrackPath(mut cfg) = sc.solver.clone() else {
+            panic!("a crack-path scenario")
+        };
+        edit(&mut cfg);
+        cfg.validate().unwrap();
+        (cfg, sc.drive())
+    }
+
+    fn run(cfg: &super::super::CrackPathConfig, drive: DriveMode) -> (Vec<TickRecord>, CrackPath) {
+        let mut model = CrackPath::new(cfg.setup());
+        let mut kernel = Kernel::new(CascadeConfig::default(), drive);
+        let mut ticks = Vec::new();
+        kernel
+            .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+            .unwrap();
+        (ticks, model)
+    }
+
+    /// Issue 23, verification 4 without the crack's flow (its faces are
+    /// impervious here): the boundary inflow since t = 0 equals the change of
+    /// the fluid content α ∫ ∇·u + ∫ p/M within 10⁻⁶ relative after every
+    /// solve of a run with several remeshes inside one step, for
+    /// incompressible constituents (1/M = 0, α = 1: the content is α ∫ ∇·u
+    /// alone) and compressible ones (M = 10 GPa, α = 0.8: the storage shift
+    /// of the transfer matters). Both sets drain through the boundary (the
+    /// inflow is not zero) and re-solve after at least two remeshes inside a
+    /// step (`max_advances` raised to 8).
+    #[test]
+    fn fluid_balance_holds_through_remeshings() {
+        let sets: [(&str, Edit); 2] = [
+            ("incompressible", |_| {}),
+            ("compressible", |c| {
+                let s = c.saturated.as_mut().unwrap();
+                s.biot_modulus = Some(1e10);
+                s.biot_coefficient = 0.8;
+            }),
+        ];
+        for (name, edit) in sets {
+            let (cfg, drive) = config(|c| {
+                edit(c);
+                c.max_advances = 8;
+            });
+            let (ticks, model) = run(&cfg, drive);
+            let balance = model.fluid_balance();
+            let advances: usize = ticks.iter().map(|t| t.events.len()).sum();
+            assert!(advances >= 2, "{name}: {advances} advances");
+            assert!(
+                ticks.iter().any(|t| t.events.len() >= 2),
+                "{name}: several advances inside one step"
+            );
+            // One solve per tick and one after each cascade iteration that
+            // advanced, except the last (the run ends there).
+            let resolves = balance.iter().filter(|b| b.advance > 0).count();
+            assert_eq!(balance.len(), ticks.len() + resolves, "{name}");
+            assert!(resolves >= 2, "{name}: {resolves} remeshes with a transfer");
+            let worst = balance.iter().map(|b| b.imbalance).fold(0.0, f64::max);
+            let last = balance.last().unwrap();
+            eprintln!(
+                "{name}: {} solves, worst imbalance {worst:.2e}, last {last:?}",
+                balance.len()
+            );
+            assert!(
+                last.inflow.abs() > 0.0 && last.volumetric.abs() > 0.0,
+                "{name}"
+            );
+            if name == "compressible" {
+                assert!(last.storage.abs() > 1e-3 * last.volumetric.abs(), "{name}");
+            } else {
+                assert_eq!(last.storage, 0.0);
+            }
+            for b in balance {
+                assert!(b.imbalance < 1e-6, "{name}: {b:?}");
+            }
+        }
+    }
+
+    /// Issue 23, verification 5 inside the handler: the state of a run after
+    /// its advances, moved to a second mesh of the same crack (other sizes,
+    /// the crack's stations and the boundary vertices kept, as the handler
+    /// remeshes) by [`transfer_start`] and re-solved at the same step, has
+    /// Biot's free energy ½uᵀKu + ½pᵀSp within 10⁻³ of the first mesh's
+    /// solve, for both constituent sets.
+    #[test]
+    fn remeshing_without_advance_keeps_the_energy_in_the_handler() {
+        let sets: [Edit; 2] = [
+            |_| {},
+            |c| {
+                let s = c.saturated.as_mut().unwrap();
+                s.biot_modulus = Some(1e10);
+                s.biot_coefficient = 0.8;
+            },
+        ];
+        for edit in sets {
+            let (cfg, drive) = config(edit);
+            let (_, model) = run(&cfg, drive);
+            let sat = model.saturated.as_ref().unwrap();
+            let (mesh_a, start) = sat.start.as_ref().unwrap();
+            let setup = sat.setup;
+            // Re-solve the last step on A = the step's start mesh, then on B.
+            let boundary = poro_boundary(&setup, model.setup.far_field_per_load);
+            let solve = |mesh: &TriMesh, state: &PoroState| {
+                let supports = point_supports(mesh, model.setup.domain.width);
+                let mut sys =
+                    PoroSystem::with_supports(mesh, setup.material, &boundary, &supports).unwrap();
+                sys.set_traction_scale(model.load);
+                let next = sys.step(state, sat.dt).unwrap();
+                sys.energy(&next)
+            };
+            let domain = CrackedDomain {
+                crack: model.crack.clone(),
+                ..model.setup.domain.clone()
+            };
+            let mut sizing = model.setup.sizing;
+            sizing.h_far *= 0.8;
+            sizing.grading *= 0.9;
+            let mesh_a_now = generate_subdivided(
+                &domain,
+                &model.stations,
+                &mesh_a.boundary_vertices(),
+                &model.setup.sizing,
+            )
+            .unwrap();
+            let mesh_b = generate_subdivided(
+                &domain,
+                &model.stations,
+                &mesh_a_now.boundary_vertices(),
+                &sizing,
+            )
+            .unwrap();
+            assert_ne!(mesh_a_now.nodes.len(), mesh_b.nodes.len());
+            let on_a = transfer_start(mesh_a, start, &mesh_a_now, &setup.material).unwrap();
+            let on_b = transfer_start(&mesh_a_now, &on_a, &mesh_b, &setup.material).unwrap();
+            let (e_a, e_b) = (solve(&mesh_a_now, &on_a), solve(&mesh_b, &on_b));
+            let change = (e_b - e_a).abs() / e_a.abs();
+            eprintln!(
+                "energy {e_a:.6e} -> {e_b:.6e}: {change:.2e} ({} -> {} elements)",
+                mesh_a_now.elements.len(),
+                mesh_b.elements.len()
+            );
+            assert!(change < 1e-3, "{change}");
         }
     }
 }

@@ -38,7 +38,7 @@ impl CrackPath {
                 ..FieldSnapshot::default()
             };
         };
-        let l = self.load;
+        let l = self.field_scale();
         let stress: Vec<[f64; 3]> = sol.stress.iter().map(|s| s.map(|v| l * v)).collect();
         let component = |k: usize| stress.iter().map(|s| s[k]).collect::<Vec<f64>>();
         FieldSnapshot {
@@ -85,7 +85,7 @@ impl CrackPath {
             for k in [0, 2, 1] {
                 let (p, q) = (sol.u[e.plus[k]], sol.u[e.minus[k]]);
                 points.push(m.nodes[e.plus[k]]);
-                opening.push(self.load * ((p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1]));
+                opening.push(self.field_scale() * ((p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1]));
             }
             edges.push([first, first + 1, first + 2]);
             segment.push(e.segment as f64);

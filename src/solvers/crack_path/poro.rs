@@ -296,6 +296,8 @@ pub struct PoroSystem<'m> {
     u_presc: Vec<f64>,
     p_presc: Vec<f64>,
     f_u: Vec<f64>,
+    /// The factor on the side tractions (1 unless [`PoroSystem::set_traction_scale`]).
+    traction_scale: f64,
     f_p: Vec<f64>,
     factor: Option<StepFactor>,
 }
@@ -333,6 +335,18 @@ impl<'m> PoroSystem<'m> {
         mesh: &'m TriMesh,
         material: PoroMaterial,
         boundary: &Boundary,
+    ) -> Result<Self, PoroError> {
+        Self::with_supports(mesh, material, boundary, &[])
+    }
+
+    /// [`PoroSystem::new`] with the raw displacement DOFs `supports` (2·node + d)
+    /// also held at zero: point supports that remove the rigid motions of a
+    /// body loaded by self-equilibrated tractions only (they carry no reaction).
+    pub fn with_supports(
+        mesh: &'m TriMesh,
+        material: PoroMaterial,
+        boundary: &Boundary,
+        supports: &[usize],
     ) -> Result<Self, PoroError> {
         check_material(&material)?;
         let (nn, nc) = (mesh.nodes.len(), mesh.corner_count);
@@ -418,6 +432,10 @@ impl<'m> PoroSystem<'m> {
             }
             plates.extend(plate.into_iter().filter(|p| !p.is_empty()));
         }
+        for &i in supports {
+            u_fixed[i] = true;
+            u_presc[i] = 0.0;
+        }
         // A plate's DOFs other than its first take no number of their own...
         let mut numbered = u_fixed.clone();
         for plate in &mut plates {
@@ -449,6 +467,7 @@ impl<'m> PoroSystem<'m> {
             u_presc,
             p_presc,
             f_u,
+            traction_scale: 1.0,
             f_p,
             factor: None,
         })
@@ -462,6 +481,12 @@ impl<'m> PoroSystem<'m> {
     /// The material.
     pub fn material(&self) -> PoroMaterial {
         self.material
+    }
+
+    /// Scale the sides' tractions by `scale` in the following steps (a load
+    /// ramp: the boundary's tractions are per unit drive load).
+    pub fn set_traction_scale(&mut self, scale: f64) {
+        self.traction_scale = scale;
     }
 
     /// True when the pressure of corner node `k` is prescribed.
@@ -563,7 +588,7 @@ impl<'m> PoroSystem<'m> {
             })
             .collect();
         // r_u = f_u − K ū + Q p̄.
-        let mut ru = self.f_u.clone();
+        let mut ru: Vec<f64> = self.f_u.iter().map(|f| self.traction_scale * f).collect();
         let mut ku = vec![0.0; nu_raw];
         self.stiffness.mul_vec(&ubar, &mut ku);
         mul_add(&self.coupling, &pbar, &mut ru);
@@ -618,7 +643,7 @@ impl<'m> PoroSystem<'m> {
         let mut qp = vec![0.0; u.len()];
         mul_add(&self.coupling, &s.p, &mut qp);
         for i in 0..u.len() {
-            r[i] -= qp[i] + self.f_u[i];
+            r[i] -= qp[i] + self.traction_scale * self.f_u[i];
         }
         r
     }

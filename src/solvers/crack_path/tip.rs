@@ -153,8 +153,18 @@ fn locate(mesh: &TriMesh, candidates: &[usize], x: [f64; 2]) -> Option<(usize, [
 
 /// Evaluate the tip rule at `tip` of the solved mesh.
 pub fn evaluate(sol: &Elastic, tip: &Tip, rule: &TipRule) -> Result<TipStress, TipError> {
-    let mesh = sol.mesh();
-    let nodal = sol.recovered_stress();
+    evaluate_nodal(sol.mesh(), &sol.recovered_stress(), tip, rule)
+}
+
+/// Evaluate the tip rule at `tip` on the nodal stress field `nodal` of
+/// `mesh` (P2-interpolated; e.g. a poro-elastic state's effective stress
+/// σ′ = σ + α p m): the same reading as [`evaluate`].
+pub fn evaluate_nodal(
+    mesh: &TriMesh,
+    nodal: &[[f64; 3]],
+    tip: &Tip,
+    rule: &TipRule,
+) -> Result<TipStress, TipError> {
     let r = rule.ring_radius;
     let candidates = elements_near(mesh, tip.point, 1.01 * r);
     let phi0 = tip.direction[1].atan2(tip.direction[0]);
@@ -169,7 +179,7 @@ pub fn evaluate(sol: &Elastic, tip: &Tip, rule: &TipRule) -> Result<TipStress, T
             y: x[1],
         })?;
         ring_h = ring_h.max(mesh.element_size(e));
-        Ok((interpolate(mesh, &nodal, e, l), e))
+        Ok((interpolate(mesh, nodal, e, l), e))
     };
     let hoop = |s: [f64; 3], t: [f64; 2]| {
         s[0] * t[0] * t[0] + s[1] * t[1] * t[1] + 2.0 * s[2] * t[0] * t[1]
