@@ -325,7 +325,8 @@ pub fn observable_unit(model: &str, name: &str) -> Option<&'static str> {
             Some("m")
         }
         ("crack_path", "advances" | "tip" | "load") => Some("1"),
-        ("crack_path", "kink_deg") => Some("deg"),
+        ("crack_path", "kink_deg" | "angle_deg") => Some("deg"),
+        ("crack_path", "mouth_pressure" | "tip_pressure") => Some("Pa"),
         _ => None,
     }
 }

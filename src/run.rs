@@ -469,6 +469,9 @@ fn write_series_and_figures(
             )?;
         }
     }
+    for (extra, t) in sim.handler.extra_tables() {
+        crate::output::rundir::write_series_table(dir, sim.handler.model(), extra, &t)?;
+    }
     if !figures {
         return Ok(());
     }

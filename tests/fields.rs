@@ -276,3 +276,82 @@ fn crack_path_stations_are_quadratic_triangles_with_the_crack_and_a_stress_map()
         "{lengths:?}"
     );
 }
+
+/// `crack_path_saturated`: the stations of the saturated crack-path model
+/// carry the pore pressure p_Pa on every point of the P2 mesh (P1: a
+/// mid-side node holds the mean of its edge's corners), the effective
+/// stress and u_m; VTK's own reader reads them and contours p; each
+/// station has a pressure map with the crack drawn over it (not blank), and
+/// `tip.csv` has one row per advance with finite mouth and tip pressures.
+#[test]
+fn crack_path_saturated_stations_carry_the_pore_pressure() {
+    let dir = Scratch::new("fields", "crack-path-saturated");
+    let out = dir.join("run");
+    let o = rupture(&[
+        "run",
+        "crack_path_saturated",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tip = std::fs::read_to_string(out.join("tip.csv")).unwrap();
+    let mut lines = tip.lines();
+    assert_eq!(
+        lines.next(),
+        Some("step,advance,time,tip,x,y,angle_deg,mouth_pressure,tip_pressure")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let path = std::fs::read_to_string(out.join("crack_path.csv")).unwrap();
+    assert_eq!(rows.len(), path.lines().count() - 1, "one row per advance");
+    assert!(rows.len() >= 2);
+    assert!(
+        rows.iter().all(|r| r[7].is_finite() && r[8].is_finite()),
+        "{tip}"
+    );
+    let fields = out.join("fields");
+    let pvd = std::fs::read_to_string(fields.join("stations.pvd")).unwrap();
+    let stations = pvd.matches("part=\"0\"").count();
+    assert!(stations >= 2, "{pvd}");
+    for k in 0..stations {
+        let station = piece(&fields.join(format!("station_{k:03}.vtu")));
+        let pts = station.points.clone().into_vec::<f64>().unwrap();
+        let p = point_array(&station, "p_Pa");
+        assert_eq!(p.len(), pts.len() / 3);
+        assert!(p.iter().all(|v| v.is_finite()));
+        let cs = cells(&station);
+        for (t, n) in &cs {
+            assert_eq!(*t, CellType::QuadraticTriangle);
+            for (m, (a, b)) in [(3, (0, 1)), (4, (1, 2)), (5, (2, 0))] {
+                let want = 0.5 * (p[n[a]] + p[n[b]]);
+                assert!((p[n[m]] - want).abs() <= 1e-9 * want.abs().max(1.0));
+            }
+        }
+        assert_eq!(point_array(&station, "u_m").len(), pts.len());
+        point_array(&station, "sigma1_Pa");
+        assert!(png_colours(&out.join(format!("maps/p_{k:03}.png"))) > 10);
+        let crack = piece(&fields.join(format!("crack_{k:03}.vtu")));
+        let cc = cells(&crack);
+        if k == stations - 1 {
+            for scalar in ["p_Pa", "sigma1_Pa"] {
+                vtk_check(&[
+                    "--triangles".into(),
+                    "--scalar".into(),
+                    scalar.into(),
+                    fields
+                        .join(format!("station_{k:03}.vtu"))
+                        .display()
+                        .to_string(),
+                    fields
+                        .join(format!("crack_{k:03}.vtu"))
+                        .display()
+                        .to_string(),
+                    cs.len().to_string(),
+                    cc.len().to_string(),
+                ]);
+            }
+        }
+    }
+}

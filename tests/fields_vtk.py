@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Read a cohesive-FEM station with VTK's own reader and contour its pressure.
 
-Usage: fields_vtk.py [--triangles] STATION.vtu CRACK.vtu ELEMENTS CRACK_EDGES
+Usage: fields_vtk.py [--triangles [--scalar NAME]] STATION.vtu CRACK.vtu ELEMENTS CRACK_EDGES
 
 With --triangles (a crack-path station) the cells are VTK_QUADRATIC_TRIANGLE
-(22), the contoured array is sigma1_Pa and the crack block needs only
-opening_m; otherwise:
+(22), the contoured array is sigma1_Pa (or NAME: p_Pa for a saturated
+station) and the crack block needs only opening_m; otherwise:
 
 Checks (exit status 1 with a message on failure), then prints one JSON line:
   * STATION.vtu: ELEMENTS cells, all VTK_BIQUADRATIC_QUAD (28), the point
@@ -42,8 +42,12 @@ def main():
     triangles = args[:1] == ["--triangles"]
     if triangles:
         args = args[1:]
+    scalar = None
+    if args[:1] == ["--scalar"]:
+        scalar, args = args[1], args[2:]
     station, crack, elements, edges = args[0], args[1], int(args[2]), int(args[3])
-    cell, scalar = (vtk.VTK_QUADRATIC_TRIANGLE, "sigma1_Pa") if triangles else (vtk.VTK_BIQUADRATIC_QUAD, "p_Pa")
+    cell, default = (vtk.VTK_QUADRATIC_TRIANGLE, "sigma1_Pa") if triangles else (vtk.VTK_BIQUADRATIC_QUAD, "p_Pa")
+    scalar = scalar or default
     crack_arrays = ("opening_m",) if triangles else ("opening_m", "p_Pa")
     reader, grid = read(station)
     if grid.GetNumberOfCells() != elements:

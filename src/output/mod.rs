@@ -69,6 +69,13 @@ pub trait ModelOutput {
         None
     }
 
+    /// Further tables of the model, each written as `<name>.csv` with its
+    /// sidecar like [`Self::series_table`] (the saturated crack-path model's
+    /// `tip.csv`); none by default.
+    fn extra_tables(&self) -> Vec<(&'static str, SeriesTable)> {
+        Vec::new()
+    }
+
     /// A line profile (x, value) at the current equilibrium, written at the
     /// time stations (the beam's deflection v(x)); `None` when the model has none.
     fn profile(&self) -> Option<Vec<(f64, f64)>> {

@@ -1301,7 +1301,9 @@ pub fn write_series_table(
                     "load" => "drive level of the advance",
                     "tip" => "the tip that advanced (its element id)",
                     "x" | "y" => "the tip's new position",
-                    "kink_deg" => "angle of the new segment from the previous one, counter-clockwise",
+                    "kink_deg" | "angle_deg" => "angle of the new segment from the previous one, counter-clockwise",
+                    "mouth_pressure" => "pore pressure at the notch's mouth (centre notch: its centre), the mean of the faces, at the solve that triggered the advance",
+                    "tip_pressure" => "pore pressure at the advancing tip's node, at the solve that triggered the advance",
                     _ => "at this advance (docs/solvers.md)",
                 };
                 columns::observable(model, n, what)

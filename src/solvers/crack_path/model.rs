@@ -161,6 +161,24 @@ pub const PATH_COLUMNS: [&str; 8] = [
     "advance", "step", "time", "load", "tip", "x", "y", "kink_deg",
 ];
 
+/// Columns of `tip.csv` (saturated model), one row per advance: the drive
+/// tick, the advance number over the run (from 1), the time, the tip, its
+/// new position, the kink from the previous segment in degrees, and the
+/// pore pressure at the notch's mouth (centre notch: its centre; the mean
+/// of the two faces) and at the advancing tip's node, both at the solve
+/// that triggered the advance.
+pub const TIP_COLUMNS: [&str; 9] = [
+    "step",
+    "advance",
+    "time",
+    "tip",
+    "x",
+    "y",
+    "angle_deg",
+    "mouth_pressure",
+    "tip_pressure",
+];
+
 /// The mesh and the solution on it.
 #[derive(Debug, Clone)]
 pub(super) struct Solved {
@@ -196,6 +214,8 @@ struct Saturated {
     advances_in_step: u32,
     /// One row per solve.
     balance: Vec<FluidBalance>,
+    /// One row per advance ([`TIP_COLUMNS`]).
+    tip_rows: Vec<Vec<f64>>,
 }
 
 /// The crack-path handler.
@@ -228,6 +248,8 @@ pub struct CrackPath {
     unseen_remesh: bool,
     /// The saturated model's state (`None`: dry).
     saturated: Option<Saturated>,
+    /// The notch's mouth (its centre for a centre notch).
+    mouth: [f64; 2],
 }
 
 const MODEL: &str = "crack_path";
@@ -237,6 +259,12 @@ impl CrackPath {
     pub fn new(setup: CrackPathSetup) -> Self {
         let crack = setup.domain.crack.clone();
         let setup_saturated = setup.saturated;
+        // The notch's mouth: its first vertex for an edge notch, its centre vertex otherwise.
+        let mouth = if setup.domain.tip_vertices().len() == 1 {
+            crack[0]
+        } else {
+            crack[crack.len() / 2]
+        };
         let stations = crack
             .windows(2)
             .map(|s| subdivide_segment(s[0], s[1], &setup.sizing))
@@ -274,13 +302,40 @@ impl CrackPath {
                 solved_step: 0,
                 advances_in_step: 0,
                 balance: Vec::new(),
+                tip_rows: Vec::new(),
             }),
+            mouth,
         }
+    }
+
+    /// The simulation time of the current tick.
+    pub fn time(&self) -> f64 {
+        self.time
     }
 
     /// True for the saturated model.
     pub fn is_saturated(&self) -> bool {
         self.saturated.is_some()
+    }
+
+    /// `tip.csv`'s rows ([`TIP_COLUMNS`]; saturated model, empty when dry).
+    pub fn tip_rows(&self) -> &[Vec<f64>] {
+        self.saturated.as_ref().map_or(&[], |s| &s.tip_rows)
+    }
+
+    /// The mean pore pressure of the corner nodes at `x` (the faces' copies
+    /// of a crack vertex), NaN when no corner node is there.
+    fn pressure_at(&self, x: [f64; 2]) -> f64 {
+        let Some(sol) = &self.solved else {
+            return f64::NAN;
+        };
+        let Some(p) = &sol.p else {
+            return f64::NAN;
+        };
+        let (sum, n) = (0..sol.mesh.corner_count)
+            .filter(|&k| sol.mesh.nodes[k] == x)
+            .fold((0.0, 0u32), |(s, n), k| (s + p[k], n + 1));
+        if n == 0 { f64::NAN } else { sum / f64::from(n) }
     }
 
     /// The fluid balance after every solve so far (saturated model; empty when dry).
@@ -677,6 +732,22 @@ impl Handler for CrackPath {
             } else {
                 self.stations.push(subdivide_segment(p, q, sizing));
                 self.crack.push(q);
+            }
+            if self.saturated.is_some() {
+                let row = vec![
+                    self.step as f64,
+                    (self.path.len() + 1) as f64,
+                    self.time,
+                    k as f64,
+                    q[0],
+                    q[1],
+                    self.unit[k].kink.to_degrees(),
+                    self.pressure_at(self.mouth),
+                    self.pressure_at(p),
+                ];
+                if let Some(sat) = &mut self.saturated {
+                    sat.tip_rows.push(row);
+                }
             }
             self.path.push(Advance {
                 tip: k,

@@ -1,6 +1,13 @@
 //! The crack-path model's output: what a run directory gets from it.
 //!
 //! * `crack_path.csv` ([`super::model::PATH_COLUMNS`]): one row per advance.
+//! * Saturated model: `tip.csv` ([`super::model::TIP_COLUMNS`]), one row
+//!   per advance (time, tip position, kink angle, mouth and tip pressure);
+//!   the stations' stress arrays are the effective stress σ′ = σ + α p m
+//!   (the one the tip rule reads), with the pore pressure `p_Pa` (P1 on the
+//!   corner nodes, a mid-side node the mean of its edge's corners), and a
+//!   second map per station, `maps/p_NNN.png`: p from its minimum to its
+//!   maximum with the crack path drawn over it.
 //! * [`CrackPath::snapshot`]: the current mesh as quadratic triangles
 //!   (`VTK_QUADRATIC_TRIANGLE` = 22, the element's own node order: three
 //!   corners counter-clockwise, then the mid-sides of edges 0–1, 1–2, 2–0;
@@ -23,7 +30,7 @@
 //!   drawn over it in white; the colour scale runs from −f_t to f_t (σ₁ is
 //!   singular at a tip, so the scale is saturated there by design).
 
-use super::model::{CrackPath, PATH_COLUMNS};
+use super::model::{CrackPath, PATH_COLUMNS, TIP_COLUMNS};
 use crate::output::fields::FieldSnapshot;
 use crate::output::{FieldMap, ModelOutput, SeriesTable};
 use crate::solvers::cohesive::continuum::principal;
@@ -41,19 +48,31 @@ impl CrackPath {
         let l = self.field_scale();
         let stress: Vec<[f64; 3]> = sol.stress.iter().map(|s| s.map(|v| l * v)).collect();
         let component = |k: usize| stress.iter().map(|s| s[k]).collect::<Vec<f64>>();
+        let mut point_scalars = vec![
+            (
+                "sigma1_Pa".into(),
+                stress.iter().map(|s| principal(*s).0).collect(),
+            ),
+            ("sigma_xx_Pa".into(), component(0)),
+            ("sigma_yy_Pa".into(), component(1)),
+            ("sigma_xy_Pa".into(), component(2)),
+        ];
+        if let Some(p) = &sol.p {
+            // P1 on the corners; a mid-side node takes the mean of its edge's corners.
+            let mut nodal = vec![0.0; sol.mesh.nodes.len()];
+            nodal[..p.len()].copy_from_slice(p);
+            for el in &sol.mesh.elements {
+                for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
+                    nodal[el[3 + m]] = 0.5 * (p[el[*a]] + p[el[*b]]);
+                }
+            }
+            point_scalars.push(("p_Pa".into(), nodal));
+        }
         FieldSnapshot {
             time,
             points: sol.mesh.nodes.clone(),
             quadratic_triangles: sol.mesh.elements.clone(),
-            point_scalars: vec![
-                (
-                    "sigma1_Pa".into(),
-                    stress.iter().map(|s| principal(*s).0).collect(),
-                ),
-                ("sigma_xx_Pa".into(), component(0)),
-                ("sigma_yy_Pa".into(), component(1)),
-                ("sigma_xy_Pa".into(), component(2)),
-            ],
+            point_scalars,
             point_vectors: vec![(
                 "u_m".into(),
                 sol.u.iter().map(|u| [l * u[0], l * u[1]]).collect(),
@@ -118,6 +137,20 @@ impl ModelOutput for CrackPath {
         })
     }
 
+    /// `tip.csv` of the saturated model ([`TIP_COLUMNS`], one row per advance).
+    fn extra_tables(&self) -> Vec<(&'static str, SeriesTable)> {
+        if !self.is_saturated() {
+            return Vec::new();
+        }
+        vec![(
+            "tip",
+            SeriesTable {
+                columns: TIP_COLUMNS.map(String::from).to_vec(),
+                rows: self.tip_rows().to_vec(),
+            },
+        )]
+    }
+
     fn field_snapshot(&self) -> Option<FieldSnapshot> {
         Some(self.snapshot())
     }
@@ -140,7 +173,7 @@ impl ModelOutput for CrackPath {
         else {
             return Vec::new();
         };
-        let overlay = crack
+        let overlay: Vec<Vec<[f64; 2]>> = crack
             .map(|c| {
                 c.quadratic_edges
                     .iter()
@@ -149,19 +182,48 @@ impl ModelOutput for CrackPath {
             })
             .unwrap_or_default();
         let f_t = self.setup.rule.tensile_strength;
-        vec![FieldMap {
+        let effective = if self.is_saturated() {
+            " effective"
+        } else {
+            ""
+        };
+        let mut maps = vec![FieldMap {
             stem: "sigma1".into(),
             values: sigma1.clone(),
-            overlay,
+            overlay: overlay.clone(),
             lo: -f_t,
             hi: f_t,
             title: format!(
-                "largest principal stress, {} advances, load {:.4}",
+                "largest principal{effective} stress, {} advances, load {:.4}",
                 snapshot.time, self.load
             ),
-            label: "σ₁ (Pa)".into(),
+            label: format!("σ{}₁ (Pa)", if effective.is_empty() { "" } else { "′" }),
             length_unit: "m".into(),
-        }]
+        }];
+        if let Some((_, p)) = snapshot.point_scalars.iter().find(|(n, _)| n == "p_Pa") {
+            let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let (lo, hi) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo - 1.0, lo + 1.0)
+            };
+            maps.push(FieldMap {
+                stem: "p".into(),
+                values: p.clone(),
+                overlay,
+                lo,
+                hi,
+                title: format!(
+                    "pore pressure and the crack path, {} advances, t = {} s",
+                    snapshot.time,
+                    self.time()
+                ),
+                label: "p (Pa)".into(),
+                length_unit: "m".into(),
+            });
+        }
+        maps
     }
 
     /// The current tip positions (m), by tip id.
