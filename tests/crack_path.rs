@@ -324,3 +324,64 @@ fn bad_saturated_values_are_refused_naming_the_key() {
         &["drive.mode", "\"schedule\""],
     );
 }
+
+/// The built-in `crack_path_saturated` (the Biot medium stepped by the
+/// schedule), twice into run directories: byte-identical logs; the log
+/// replays to its final digest and `verify` re-runs it identically (also
+/// through the CLI); the event sequence is pinned by a reviewed snapshot;
+/// the advances happen at schedule ticks (time = step × 10 s, load = step ×
+/// 0.1) and `crack_path.csv` and `tip.csv` agree on them.
+#[test]
+fn saturated_run_is_deterministic_and_verifies() {
+    let scenario = || common::builtin_with("crack_path_saturated", &[]);
+    let (summary, log, dir) = common::run_logged(scenario(), "crack-path-sat-a");
+    assert_eq!(summary.status, "completed");
+    let (_, _, dir_b) = common::run_logged(scenario(), "crack-path-sat-b");
+    let a = std::fs::read(dir.join("events.rlog")).unwrap();
+    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
+    assert!(a == b, "byte-identical logs");
+    assert_eq!(
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
+        replay::Verdict::Identical
+    );
+    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("identical:"), "{}", text(&o));
+    let rows = path_rows(&std::fs::read_to_string(dir.join("crack_path.csv")).unwrap());
+    let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
+    assert_eq!(rows.len(), events.len());
+    assert!(rows.len() >= 2);
+    let tip = std::fs::read_to_string(dir.join("tip.csv")).unwrap();
+    for (r, line) in rows.iter().zip(tip.lines().skip(1)) {
+        let t: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!([t[0], t[2], t[4], t[5]], [r[1], r[2], r[5], r[6]]);
+        assert!((r[2] - 10.0 * r[1]).abs() < 1e-9 && (r[3] - 0.1 * r[1]).abs() < 1e-9);
+    }
+    let lines: Vec<String> = log
+        .ticks
+        .iter()
+        .flat_map(|t| {
+            t.events.iter().map(move |e| {
+                format!(
+                    "tick {} time {} load {:.6} it {} tip {} sigma1/f_t {:.4} advances {}",
+                    t.tick,
+                    t.time,
+                    t.load,
+                    e.iteration,
+                    e.element,
+                    e.stress / e.threshold,
+                    e.damage_after
+                )
+            })
+        })
+        .collect();
+    common::assert_snapshot("crack_path_saturated_events", &lines);
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&dir_b);
+}
