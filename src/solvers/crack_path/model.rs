@@ -1151,7 +1151,10 @@ mod saturated_tests {
     /// the crack's stations and the boundary vertices kept, as the handler
     /// remeshes) by [`transfer_start`] and re-solved at the same step, has
     /// Biot's free energy ½uᵀKu + ½pᵀSp within 10⁻³ of the first mesh's
-    /// solve, for both constituent sets.
+    /// solve, for both constituent sets. The transfer keeps the fluid
+    /// content to 10⁻¹², where the controls do not (by at least 10³ times
+    /// more): a plain P1 interpolation of p (compressible set) and a new
+    /// mesh whose boundary does not refine the old one.
     #[test]
     fn remeshing_without_advance_keeps_the_energy_in_the_handler() {
         let sets: [Edit; 2] = [
@@ -1202,6 +1205,39 @@ mod saturated_tests {
             assert_ne!(mesh_a_now.nodes.len(), mesh_b.nodes.len());
             let on_a = transfer_start(mesh_a, start, &mesh_a_now, &setup.material).unwrap();
             let on_b = transfer_start(&mesh_a_now, &on_a, &mesh_b, &setup.material).unwrap();
+            // The content Z = α ∫ ∇·u + ∫ p/M is kept by the transfer (module
+            // docs); the controls: a plain interpolation of p changes ∫ p/M,
+            // and a new boundary that does not refine the old one changes α ∫ ∇·u.
+            let content = |mesh: &TriMesh, state: &PoroState| {
+                let supports = point_supports(mesh, model.setup.domain.width);
+                let sys =
+                    PoroSystem::with_supports(mesh, setup.material, &boundary, &supports).unwrap();
+                fluid_content(&sys, state)
+            };
+            let (za, sa) = content(&mesh_a_now, &on_a);
+            let (zb, sb) = content(&mesh_b, &on_b);
+            let scale = za.abs().max(sa.abs());
+            let kept = ((za + sa) - (zb + sb)).abs() / scale;
+            let plain = Transfer::new(&mesh_a_now, &mesh_b)
+                .unwrap()
+                .state(&on_a)
+                .unwrap();
+            let (_, s_plain) = content(&mesh_b, &plain);
+            let unnested = generate_subdivided(&domain, &model.stations, &[], &sizing).unwrap();
+            let moved = transfer_start(&mesh_a_now, &on_a, &unnested, &setup.material).unwrap();
+            let (z_unnested, _) = content(&unnested, &moved);
+            let (d_storage, d_boundary) = (
+                (s_plain - sa).abs() / scale,
+                (z_unnested - za).abs() / scale,
+            );
+            eprintln!(
+                "content kept to {kept:.1e}; controls: plain p {d_storage:.1e}, boundary not nested {d_boundary:.1e}"
+            );
+            assert!(kept < 1e-12, "{kept}");
+            assert!(d_boundary > 1e3 * kept.max(1e-16), "{d_boundary}");
+            if setup.material.storage() > 0.0 {
+                assert!(d_storage > 1e3 * kept.max(1e-16), "{d_storage}");
+            }
             let (e_a, e_b) = (solve(&mesh_a_now, &on_a), solve(&mesh_b, &on_b));
             let change = (e_b - e_a).abs() / e_a.abs();
             eprintln!(
