@@ -36,7 +36,7 @@ fn path_rows(csv: &str) -> Vec<Vec<f64>> {
 /// `crack_path.csv` has one row per rupture event, at the load of its tick,
 /// the advances alternate between the two tips, each first kink lies within
 /// 3° of Erdogan & Sih's −53.13° (r_c = 0.05a, docs/validation-crack-path.md:
-/// −51.3° and −52.0°), and each new tip lies Δs = 0.2 m from the one before.
+/// −51.4° and −52.1°), and each new tip lies Δs = 0.2 m from the one before.
 #[test]
 fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
     let scenario = || common::builtin_with("crack_path_kink", &[]);
@@ -263,4 +263,125 @@ fn bad_crack_path_values_are_refused_naming_the_key() {
         &variant("delta_s = 0.2   ", "delta_s = 0.2\nfields = \"all\"   "),
         &["unknown variant `all`", "every-remesh", "end"],
     );
+}
+
+/// A scenario file from the built-in `crack_path_saturated` with `from` replaced by `to`.
+fn saturated_variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_saturated").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// `[crack_path.saturated]`: every bad value refused through the CLI, the
+/// message naming the key and the valid range; the extremal drive refused.
+#[test]
+fn bad_saturated_values_are_refused_naming_the_key() {
+    let mobility = "mobility = 1.0e-13  ";
+    refused(
+        "sat-mobility",
+        &saturated_variant(mobility, "mobility = 0.0  "),
+        &["crack_path.saturated.mobility", "> 0", "nearly impermeable"],
+    );
+    refused(
+        "sat-unit",
+        &saturated_variant(mobility, "mobility = \"1.0e-13 Pa\"  "),
+        &["mobility"],
+    );
+    refused(
+        "sat-alpha",
+        &saturated_variant("biot_coefficient = 1.0", "biot_coefficient = 1.5"),
+        &["crack_path.saturated.biot_coefficient", "(0, 1]"],
+    );
+    refused(
+        "sat-modulus",
+        &saturated_variant(mobility, "mobility = 1.0e-13\nbiot_modulus = -1.0  "),
+        &["crack_path.saturated.biot_modulus", "> 0"],
+    );
+    refused(
+        "sat-twice",
+        &saturated_variant(
+            "drained = [\"bottom\", \"top\"]",
+            "drained = [\"top\", \"top\"]",
+        ),
+        &["crack_path.saturated.drained", "twice"],
+    );
+    refused(
+        "sat-side",
+        &saturated_variant("drained = [\"bottom\", \"top\"]", "drained = [\"front\"]"),
+        &["unknown variant `front`", "bottom", "left"],
+    );
+    refused(
+        "sat-unknown",
+        &saturated_variant(mobility, "mobility = 1.0e-13\npermeability = 1.0  "),
+        &["unknown field `permeability`", "`mobility`"],
+    );
+    refused(
+        "sat-extremal",
+        &saturated_variant(
+            "mode = \"schedule\"\ninitial = 0.0\nincrement = 0.1\ndt = 10.0                    # s per tick (one backward-Euler step)\nticks = 12",
+            "mode = \"quasistatic-extremal\"",
+        ),
+        &["drive.mode", "\"schedule\""],
+    );
+}
+
+/// The built-in `crack_path_saturated` (the Biot medium stepped by the
+/// schedule), twice into run directories: byte-identical logs; the log
+/// replays to its final digest and `verify` re-runs it identically (also
+/// through the CLI); the event sequence is pinned by a reviewed snapshot;
+/// the advances happen at schedule ticks (time = step × 10 s, load = step ×
+/// 0.1) and `crack_path.csv` and `tip.csv` agree on them.
+#[test]
+fn saturated_run_is_deterministic_and_verifies() {
+    let scenario = || common::builtin_with("crack_path_saturated", &[]);
+    let (summary, log, dir) = common::run_logged(scenario(), "crack-path-sat-a");
+    assert_eq!(summary.status, "completed");
+    let (_, _, dir_b) = common::run_logged(scenario(), "crack-path-sat-b");
+    let a = std::fs::read(dir.join("events.rlog")).unwrap();
+    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
+    assert!(a == b, "byte-identical logs");
+    assert_eq!(
+        replay::replay(&log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true)
+    );
+    assert_eq!(
+        replay::verify(&log, Default::default()).unwrap().verdict,
+        replay::Verdict::Identical
+    );
+    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("identical:"), "{}", text(&o));
+    let rows = path_rows(&std::fs::read_to_string(dir.join("crack_path.csv")).unwrap());
+    let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
+    assert_eq!(rows.len(), events.len());
+    assert!(rows.len() >= 2);
+    let tip = std::fs::read_to_string(dir.join("tip.csv")).unwrap();
+    for (r, line) in rows.iter().zip(tip.lines().skip(1)) {
+        let t: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!([t[0], t[2], t[4], t[5]], [r[1], r[2], r[5], r[6]]);
+        assert!((r[2] - 10.0 * r[1]).abs() < 1e-9 && (r[3] - 0.1 * r[1]).abs() < 1e-9);
+    }
+    let lines: Vec<String> = log
+        .ticks
+        .iter()
+        .flat_map(|t| {
+            t.events.iter().map(move |e| {
+                format!(
+                    "tick {} time {} load {:.6} it {} tip {} sigma1/f_t {:.4} advances {}",
+                    t.tick,
+                    t.time,
+                    t.load,
+                    e.iteration,
+                    e.element,
+                    e.stress / e.threshold,
+                    e.damage_after
+                )
+            })
+        })
+        .collect();
+    common::assert_snapshot("crack_path_saturated_events", &lines);
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&dir_b);
 }
