@@ -72,16 +72,7 @@ fn beam_logs_replay_and_verify() {
     assert!(profiles.starts_with("time,x,v\n"));
     // Stations 0.005 and the end (0.01): 401 nodes each.
     assert_eq!(profiles.lines().count(), 1 + 2 * 401);
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
+    common::assert_replays(&log);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

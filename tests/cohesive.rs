@@ -166,16 +166,7 @@ fn cohesive_logs_are_deterministic_and_verify() {
         log.ticks.iter().any(|t| t.events.is_empty()),
         "no step without advance"
     );
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
+    common::assert_replays(&log);
     assert_eq!(
         replay::trace_avalanche(&log, 1, Default::default())
             .unwrap()

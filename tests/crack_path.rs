@@ -8,8 +8,6 @@ mod binary;
 mod common;
 use binary::{Scratch, rupture, text};
 
-use rupture::replay;
-
 /// Erdogan & Sih's kink for a crack at β to the load: K_II/K_I = cot β,
 /// θ = 2 arctan[(1 − √(1 + 8 (K_II/K_I)²)) / (4 K_II/K_I)] (degrees).
 fn erdogan_sih_deg(beta_deg: f64) -> f64 {
@@ -30,6 +28,30 @@ fn path_rows(csv: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The built-in `name` run twice into run directories (`<temp>/rupture-<tag>-{a,b}-<pid>`):
+/// it completes, the two logs are byte-identical, the log replays to its final
+/// digest and `verify` re-runs it identically, also through the CLI's
+/// `replay --verify`. Returns the first run's log and directory (the second
+/// is removed).
+fn deterministic_run(
+    name: &str,
+    tag: &str,
+) -> (rupture::kernel::log::LogContents, std::path::PathBuf) {
+    let scenario = || common::builtin_with(name, &[]);
+    let (summary, log, dir) = common::run_logged(scenario(), &format!("{tag}-a"));
+    assert_eq!(summary.status, "completed");
+    let (_, _, dir_b) = common::run_logged(scenario(), &format!("{tag}-b"));
+    let a = std::fs::read(dir.join("events.rlog")).unwrap();
+    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
+    assert!(a == b, "byte-identical logs");
+    let _ = std::fs::remove_dir_all(&dir_b);
+    common::assert_replays(&log);
+    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("identical:"), "{}", text(&o));
+    (log, dir)
+}
+
 /// The built-in, twice into run directories: byte-identical logs; the log
 /// replays to its final digest and `verify` re-runs it identically (also
 /// through the CLI); the event sequence is pinned by a reviewed snapshot;
@@ -39,27 +61,7 @@ fn path_rows(csv: &str) -> Vec<Vec<f64>> {
 /// −51.4° and −52.1°), and each new tip lies Δs = 0.2 m from the one before.
 #[test]
 fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
-    let scenario = || common::builtin_with("crack_path_kink", &[]);
-    let (summary, log, dir) = common::run_logged(scenario(), "crack-path-a");
-    assert_eq!(summary.status, "completed");
-    let (_, _, dir_b) = common::run_logged(scenario(), "crack-path-b");
-    let a = std::fs::read(dir.join("events.rlog")).unwrap();
-    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
-    assert!(a == b, "byte-identical logs");
-
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
-    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
-    assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("identical:"), "{}", text(&o));
+    let (log, dir) = deterministic_run("crack_path_kink", "crack-path");
 
     let sidecar: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("crack_path.columns.json")).unwrap(),
@@ -115,7 +117,6 @@ fn kink_run_is_deterministic_verifies_and_kinks_like_erdogan_sih() {
         .collect();
     common::assert_snapshot("crack_path_kink_events", &lines);
     let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&dir_b);
 }
 
 /// An edge notch from the left edge (mouth on x = 0, at 30° into the
@@ -333,26 +334,7 @@ fn bad_saturated_values_are_refused_naming_the_key() {
 /// 0.1) and `crack_path.csv` and `tip.csv` agree on them.
 #[test]
 fn saturated_run_is_deterministic_and_verifies() {
-    let scenario = || common::builtin_with("crack_path_saturated", &[]);
-    let (summary, log, dir) = common::run_logged(scenario(), "crack-path-sat-a");
-    assert_eq!(summary.status, "completed");
-    let (_, _, dir_b) = common::run_logged(scenario(), "crack-path-sat-b");
-    let a = std::fs::read(dir.join("events.rlog")).unwrap();
-    let b = std::fs::read(dir_b.join("events.rlog")).unwrap();
-    assert!(a == b, "byte-identical logs");
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
-    let o = rupture(&["replay", dir.to_str().unwrap(), "--verify"]);
-    assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("identical:"), "{}", text(&o));
+    let (log, dir) = deterministic_run("crack_path_saturated", "crack-path-sat");
     let rows = path_rows(&std::fs::read_to_string(dir.join("crack_path.csv")).unwrap());
     let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
     assert_eq!(rows.len(), events.len());
@@ -383,5 +365,4 @@ fn saturated_run_is_deterministic_and_verifies() {
         .collect();
     common::assert_snapshot("crack_path_saturated_events", &lines);
     let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&dir_b);
 }

@@ -181,16 +181,7 @@ fn lattice_logs_are_deterministic_and_verify() {
     assert!(a == b, "byte-identical logs");
     let log = read_log(&dir.join("a/events.rlog")).unwrap();
     assert!(log.ticks.iter().any(|t| !t.events.is_empty()));
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
+    common::assert_replays(&log);
     let k = log.ticks.iter().filter(|t| !t.events.is_empty()).count() as u64;
     assert_eq!(
         replay::trace_avalanche(&log, k, Default::default())
@@ -234,16 +225,7 @@ fn extremal_drive_hits_thresholds_exactly() {
     }
     assert!(ticks.iter().filter(|t| t.load > ticks[0].load).count() > 0);
     let (_, log, dir) = common::run_logged(s, "lattice-ext");
-    assert_eq!(
-        replay::replay(&log, Default::default())
-            .unwrap()
-            .digest_matches(),
-        Some(true)
-    );
-    assert_eq!(
-        replay::verify(&log, Default::default()).unwrap().verdict,
-        replay::Verdict::Identical
-    );
+    common::assert_replays(&log);
     assert_eq!(
         replay::trace_avalanche(&log, 20, Default::default())
             .unwrap()

@@ -50,3 +50,21 @@ pub fn run_logged(
     let log = rupture::kernel::log::read_log(&dir.join("events.rlog")).unwrap();
     (summary, log, dir)
 }
+
+/// The log replays to its final digest and `verify` re-runs it identically.
+#[allow(dead_code)]
+pub fn assert_replays(log: &rupture::kernel::log::LogContents) {
+    use rupture::replay;
+    assert_eq!(
+        replay::replay(log, Default::default())
+            .unwrap()
+            .digest_matches(),
+        Some(true),
+        "the replay reaches the logged final digest"
+    );
+    assert_eq!(
+        replay::verify(log, Default::default()).unwrap().verdict,
+        replay::Verdict::Identical,
+        "verify re-runs the log identically"
+    );
+}
