@@ -48,6 +48,24 @@
 //!   max |Δp| ≤ tol · max(max |p|, 1 Pa) ([`Iteration`]: tol = 10⁻⁶ and 200
 //!   iterations, the cohesive FEM's defaults); else
 //!   [`HydraulicError::NotConverged`].
+//! * **Dynamics** ([`HydraulicCrack::step_dynamic`], PHYSICS.md §3): GN22
+//!   for u as [`super::dynamic`] ((G1)–(G3), predictors ȧ̂, ä̂ from
+//!   (uₙ, u̇ₙ, üₙ), correctors u̇ = ȧ̂ + c_C u, ü = ä̂ + c_M u, c_M =
+//!   2/(β₂Δt²)), the same iteration with the inertia in the u block and on
+//!   the right-hand side, the fluid balance in content form (exactly the
+//!   backward-Euler rows above, so the [`FluidBalance`] holds for any β₁):
+//!
+//!   ```text
+//!   [ c_M M + K + K_c   −σ Q̃ ] [u ]   [ f_u + f_c − M ä̂  ]   (p̂ rows as above)
+//!   ```
+//!
+//!   (M ä̂ and c_M M ū with the prescribed u moved to the right-hand side).
+//!   With ρ = 0 it is the backward-Euler step to round-off (tested).
+//! * **Drive** ([`HydraulicCrack::with_driven`], [`HydraulicCrack::set_drive`]):
+//!   chosen free displacement DOFs u_i = c_i d(t) and the mouth pressure
+//!   p_m(t) prescribed at t_{n+1} (the paper's dynamic cases: opposite edge
+//!   velocities, a mouth-pressure ramp); a prescribed mouth lets the fluid in
+//!   as the crack's drained inflow of the balance.
 //! * **History**: w_max per station (3 per crack edge, in
 //!   [`TriMesh::crack_edges`] order, start, mid, end), given at
 //!   construction and updated only by [`HydraulicCrack::accept`].
@@ -60,8 +78,10 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the element-matrix formulas
 
+use super::dynamic::DynState;
 use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
 use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem, for_each_upper};
+use crate::numerics::gn22::{Gn22, Gn22Error};
 use crate::numerics::sparse::{FactorError, LdltFactor, TripletBuilder};
 use crate::numerics::tri::mesh::TriMesh;
 use crate::solvers::cohesive::interface::CohesiveLaw;
@@ -121,6 +141,17 @@ pub enum HydraulicError {
         /// The plus-face node.
         node: usize,
     },
+    /// A driven displacement DOF that is not a free DOF of the mesh.
+    #[error(
+        "driven displacement DOF {dof} is not a free displacement DOF of the mesh (2·node + d, not prescribed by a side)"
+    )]
+    Driven {
+        /// The raw DOF given.
+        dof: usize,
+    },
+    /// β₁, β₂ or Δt outside GN22's bounds.
+    #[error(transparent)]
+    Gn22(#[from] Gn22Error),
     /// The crack iteration did not converge.
     #[error(
         "crack iteration: no convergence in {iterations} iterations (Δt = {dt}; last corrections du {du:e}, dp {dp:e} relative); raise max_iterations or lower Δt"
@@ -275,6 +306,12 @@ pub struct HydraulicCrack<'m> {
     face: Entries,
     factor: Option<LdltFactor>,
     iterations: usize,
+    /// Raw u DOFs prescribed by the drive, each with its factor on the drive's displacement.
+    driven: Vec<(usize, f64)>,
+    /// The mouth pressure prescribed by the drive.
+    driven_mouth: bool,
+    /// The drive's (displacement, mouth pressure) at the end of the next step.
+    drive: [f64; 2],
 }
 
 /// The linearized crack terms at an iterate.
@@ -285,6 +322,10 @@ struct CrackTerms {
     forces: Vec<(usize, f64)>,
     /// H_c: corner × corner, both triangles.
     flow: Entries,
+}
+
+fn pairs(x: &[f64]) -> Vec<[f64; 2]> {
+    x.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
 
 fn max_abs(v: &[f64]) -> f64 {
@@ -421,7 +462,66 @@ impl<'m> HydraulicCrack<'m> {
             face,
             factor: None,
             iterations: 0,
+            driven: Vec::new(),
+            driven_mouth: false,
+            drive: [0.0; 2],
         })
+    }
+
+    /// Prescribe, by the drive ([`Self::set_drive`]), the raw displacement
+    /// DOFs `dofs` (2·node + d, each with its factor on the drive's
+    /// displacement: u_i = factor · d(t)) and, if `mouth_pressure`, the crack
+    /// pressure at the mouth (both face nodes): the paper's dynamic cases
+    /// (edge velocities, a mouth-pressure ramp). The DOFs must be free.
+    pub fn with_driven(
+        mut self,
+        dofs: Vec<(usize, f64)>,
+        mouth_pressure: bool,
+    ) -> Result<Self, HydraulicError> {
+        for &(i, _) in &dofs {
+            if self.u_free.get(i).copied().flatten().is_none() {
+                return Err(HydraulicError::Driven { dof: i });
+            }
+        }
+        for &(i, _) in &dofs {
+            self.u_free[i] = None;
+        }
+        if mouth_pressure {
+            let m = self.mouth_node();
+            let tied = self.p_free[m];
+            for f in self.p_free.iter_mut() {
+                if tied.is_some() && *f == tied {
+                    *f = None;
+                }
+            }
+        }
+        // Renumber the free unknowns compactly, u before p, in their old order.
+        let mut old: Vec<usize> = self
+            .u_free
+            .iter()
+            .chain(&self.p_free)
+            .flatten()
+            .copied()
+            .collect();
+        old.sort_unstable();
+        old.dedup();
+        let new_index = |i: usize| old.binary_search(&i).expect("an unknown in use");
+        let n_u = old.partition_point(|&i| i < self.n_u);
+        for f in self.u_free.iter_mut().chain(self.p_free.iter_mut()) {
+            *f = f.map(new_index);
+        }
+        self.n_u = n_u;
+        self.n = old.len();
+        self.factor = None;
+        self.driven = dofs;
+        self.driven_mouth = mouth_pressure;
+        Ok(self)
+    }
+
+    /// The drive's displacement d and mouth pressure at the end of the next
+    /// step (for [`Self::with_driven`]; ignored where nothing is driven).
+    pub fn set_drive(&mut self, displacement: f64, mouth_pressure: f64) {
+        self.drive = [displacement, mouth_pressure];
     }
 
     /// Replace the iteration settings.
@@ -527,8 +627,9 @@ impl<'m> HydraulicCrack<'m> {
         lambda.clamp(1e-3, 1.0)
     }
 
-    /// Assemble and factor the step matrix with the crack terms `t` (module docs).
-    fn factor(&mut self, t: &CrackTerms, dt: f64) -> Result<(), FactorError> {
+    /// Assemble and factor the step matrix with the crack terms `t` (module
+    /// docs), with the inertia c_M M in the u block when `mass_coef` > 0.
+    fn factor(&mut self, t: &CrackTerms, dt: f64, mass_coef: f64) -> Result<(), FactorError> {
         let sigma = self.poro.material().shear;
         let (uf, pf) = (&self.u_free, &self.p_free);
         let sys = &self.poro;
@@ -556,6 +657,13 @@ impl<'m> HydraulicCrack<'m> {
                 both(i, j, r, c, v);
             }
         });
+        if mass_coef > 0.0 {
+            for_each_upper(&sys.mass, |i, j, v| {
+                if let (Some(r), Some(c)) = (uf[i], uf[j]) {
+                    both(i, j, r, c, mass_coef * v);
+                }
+            });
+        }
         for (mat, coef) in [(&sys.storage, 1.0), (&sys.flow, dt)] {
             for_each_upper(mat, |k, l, v| {
                 if let (Some(r), Some(c)) = (pf[k], pf[l]) {
@@ -588,19 +696,30 @@ impl<'m> HydraulicCrack<'m> {
         Ok(())
     }
 
-    /// The prescribed values ū, p̄ (zero at free DOFs).
+    /// The prescribed values ū, p̄ (zero at free DOFs), the driven ones
+    /// from the drive.
     fn prescribed(&self) -> (Vec<f64>, Vec<f64>) {
         let (up, pp) = (
             self.poro.prescribed_displacements(),
             self.poro.prescribed_pressures(),
         );
         let d = self.poro.dofs();
-        let ubar = (0..up.len())
+        let mut ubar: Vec<f64> = (0..up.len())
             .map(|i| if d.u[i].is_none() { up[i] } else { 0.0 })
             .collect();
-        let pbar = (0..pp.len())
+        let mut pbar: Vec<f64> = (0..pp.len())
             .map(|k| if d.p[k].is_none() { pp[k] } else { 0.0 })
             .collect();
+        for &(i, factor) in &self.driven {
+            ubar[i] = factor * self.drive[0];
+        }
+        if self.driven_mouth {
+            for (k, p) in pbar.iter_mut().enumerate() {
+                if self.p_free[k].is_none() && d.p[k].is_some() {
+                    *p = self.drive[1];
+                }
+            }
+        }
         (ubar, pbar)
     }
 
@@ -627,6 +746,67 @@ impl<'m> HydraulicCrack<'m> {
             }
             .into());
         }
+        let (u, p) = self.solve(&prev.u_flat(), &prev.p, dt, None)?;
+        Ok(PoroState { u: pairs(&u), p })
+    }
+
+    /// One GN22 step from `prev` over the integrator's Δt (module docs,
+    /// "Dynamics"): the iteration of [`Self::step`] with the inertia c_M M in
+    /// the matrix, the fluid balance in content form; the history is not
+    /// changed ([`Self::accept`] with [`DynState::poro`]).
+    pub fn step_dynamic(
+        &mut self,
+        prev: &DynState,
+        gn22: Gn22,
+    ) -> Result<DynState, HydraulicError> {
+        gn22.validate()?;
+        let mesh = self.mesh();
+        let nodes = mesh.nodes.len();
+        if prev.u.len() != nodes
+            || prev.v.len() != nodes
+            || prev.a.len() != nodes
+            || prev.p.len() != mesh.corner_count
+        {
+            return Err(PoroError::StateSize {
+                nodes: prev.u.len(),
+                pressures: prev.p.len(),
+                mesh_nodes: nodes,
+                mesh_corners: mesh.corner_count,
+            }
+            .into());
+        }
+        let flat = |x: &[[f64; 2]]| -> Vec<f64> { x.iter().flatten().copied().collect() };
+        let (un, vn, an) = (flat(&prev.u), flat(&prev.v), flat(&prev.a));
+        // Predictors (G2).
+        let (mut v_hat, mut a_hat) = (vec![0.0; un.len()], vec![0.0; un.len()]);
+        gn22.predict(&un, &vn, &an, &mut v_hat, &mut a_hat);
+        let (u, p) = self.solve(
+            &un,
+            &prev.p,
+            gn22.dt,
+            Some((gn22.mass_coefficient(), &a_hat)),
+        )?;
+        // Correctors (G2).
+        let (mut v, mut a) = (vec![0.0; u.len()], vec![0.0; u.len()]);
+        gn22.correct(&u, &v_hat, &a_hat, &mut v, &mut a);
+        Ok(DynState {
+            u: pairs(&u),
+            v: pairs(&v),
+            a: pairs(&a),
+            p,
+        })
+    }
+
+    /// The crack iteration of one step from the flat (uₙ, pₙ) over `dt`;
+    /// `inertia` = (c_M, ä̂) for GN22, `None` for backward Euler. Returns
+    /// the flat u and p at tₙ₊₁.
+    fn solve(
+        &mut self,
+        un: &[f64],
+        pn: &[f64],
+        dt: f64,
+        inertia: Option<(f64, &[f64])>,
+    ) -> Result<(Vec<f64>, Vec<f64>), HydraulicError> {
         let sigma = self.poro.material().shear;
         let (ubar, pbar) = self.prescribed();
         let (nu_raw, np_raw) = (ubar.len(), pbar.len());
@@ -641,12 +821,25 @@ impl<'m> HydraulicCrack<'m> {
         for (r, k) in ru0.iter_mut().zip(&ku) {
             *r -= k;
         }
+        // GN22: − M (ä̂ + c_M ū) (the inertia of the prescribed motion too).
+        let mass_coef = match inertia {
+            Some((c_m, a_hat)) => {
+                let z: Vec<f64> = a_hat.iter().zip(&ubar).map(|(a, b)| a + c_m * b).collect();
+                let mut mz = vec![0.0; nu_raw];
+                sys.mass.mul_vec(&z, &mut mz);
+                for (r, m) in ru0.iter_mut().zip(&mz) {
+                    *r -= m;
+                }
+                c_m
+            }
+            None => 0.0,
+        };
         // r_p⁰ = −Δt f_p − Q̃ᵀ uₙ − S pₙ + Q̃ᵀ ū + (S + Δt H) p̄.
-        let un = prev.u_flat();
+        let un = un.to_vec();
         let w: Vec<f64> = ubar.iter().zip(&un).map(|(b, n)| b - n).collect();
         let mut rp0: Vec<f64> = self.fluid_sources().iter().map(|f| -dt * f).collect();
         mul_t_add(&coupling, &w, &mut rp0);
-        let dp: Vec<f64> = pbar.iter().zip(&prev.p).map(|(b, n)| b - n).collect();
+        let dp: Vec<f64> = pbar.iter().zip(pn).map(|(b, n)| b - n).collect();
         let mut sp = vec![0.0; np_raw];
         sys.storage.mul_vec(&dp, &mut sp);
         let mut hp = vec![0.0; np_raw];
@@ -655,14 +848,14 @@ impl<'m> HydraulicCrack<'m> {
             rp0[k] += sp[k] + dt * hp[k];
         }
         let (tol, max_it) = (self.iteration.tolerance, self.iteration.max_iterations);
-        let mut guess = un.clone();
-        let mut p_guess = prev.p.clone();
+        let mut guess = un;
+        let mut p_guess = pn.to_vec();
         let mut theta = 1.0;
         let mut it = 0;
         let (mut du_rel, mut dp_rel) = (f64::NAN, f64::NAN);
         while it < max_it {
             let terms = self.crack_terms(&guess, theta);
-            match self.factor(&terms, dt) {
+            match self.factor(&terms, dt, mass_coef) {
                 Ok(()) => {}
                 Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
                     if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
@@ -763,10 +956,7 @@ impl<'m> HydraulicCrack<'m> {
             p_guess = p;
             if converged {
                 self.iterations = it;
-                let u = (0..nu_raw / 2)
-                    .map(|n| [guess[2 * n], guess[2 * n + 1]])
-                    .collect();
-                return Ok(PoroState { u, p: p_guess });
+                return Ok((guess, p_guess));
             }
             it += 1;
         }
@@ -1574,5 +1764,532 @@ mod tests {
                 assert_eq!(*w, 0.0, "intact at {p:?}");
             }
         }
+    }
+
+    /// The paper's dynamic cases (§4, ref. [25]) on a fixed straight path:
+    /// which loading.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    enum DynCase {
+        /// Opposite vertical velocities 2.35·10⁻² m/s on the top and bottom
+        /// edges over x ≤ 0.02 m.
+        Mechanical,
+        /// The mouth pressure min(5·10¹¹ Pa/s · t, 100 MPa).
+        Hydraulic,
+    }
+
+    /// One step of a dynamic run: (t, L, p_mouth, p_notch).
+    type DynRow = [f64; 4];
+
+    /// The cohesive FEM's dynamic smoke scenarios on the crack-path mesh:
+    /// the saturated 2 m × 0.2 m specimen in the full domain (the cohesive
+    /// FEM's half model 2 m × 0.1 m mirrored), right edge clamped, all
+    /// sides impervious, a straight crack polyline pre-meshed along
+    /// y = 0.1 m from the left edge to x = 1.9 m (`path_end`), the notch
+    /// x < 0.1 m released and the rest intact (the cohesive law opens it),
+    /// G = 6 GPa, ν = 0.2, α = 1, 1/M = 0, k/μ = 10⁻¹² m²/(Pa·s),
+    /// ρ = 2400 kg/m³, μ = 10⁻³ Pa·s, linear softening f_t = 2 MPa,
+    /// G_F = 100 J/m², GN22 with the cohesive FEM's defaults (β₁ = 0.6,
+    /// β₂ = 0.605), Δt = 5 µs, element size `h`. Asserts the fluid balance
+    /// (10⁻⁶) at every step; returns the rows and the crack.
+    fn dynamic_case(case: DynCase, h: f64, dt: f64, steps: usize) -> Vec<DynRow> {
+        let law = CohesiveLaw::Linear {
+            tensile_strength: 2e6,
+            fracture_energy: 100.0,
+        };
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-12,
+            density: 2400.0,
+        };
+        let (width, height, notch) = (2.0, 0.2, 0.1);
+        let domain = CrackedDomain {
+            width,
+            height,
+            crack: vec![[0.0, 0.1], [notch, 0.1], [1.9, 0.1]],
+        };
+        let sizing = MeshSizing {
+            h_tip: h,
+            h_crack: h,
+            h_far: h,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let mesh = generate(&domain, &sizing).unwrap();
+        let boundary = Boundary {
+            right: SideCondition {
+                displacement: [Some(0.0), Some(0.0)],
+                ..SideCondition::FREE
+            },
+            ..Boundary {
+                bottom: SideCondition::FREE,
+                right: SideCondition::FREE,
+                top: SideCondition::FREE,
+                left: SideCondition::FREE,
+            }
+        };
+        let wc = law.critical_opening();
+        let history: Vec<f64> = station_points(&mesh)
+            .iter()
+            .map(|p| if p[0] < notch - 1e-9 { 2.0 * wc } else { 0.0 })
+            .collect();
+        let (velocity, length) = (2.35e-2, 0.02);
+        let driven: Vec<(usize, f64)> = match case {
+            DynCase::Mechanical => mesh
+                .nodes
+                .iter()
+                .enumerate()
+                .filter(|(_, x)| x[0] <= length + 1e-12)
+                .filter_map(|(n, x)| {
+                    if (x[1] - height).abs() < 1e-12 {
+                        Some((2 * n + 1, 1.0))
+                    } else if x[1].abs() < 1e-12 {
+                        Some((2 * n + 1, -1.0))
+                    } else {
+                        None
+                    }
+                })
+                .collect(),
+            DynCase::Hydraulic => Vec::new(),
+        };
+        assert!(case == DynCase::Hydraulic || driven.len() >= 2);
+        let mut crack = HydraulicCrack::new(&mesh, material, &boundary, law, 1e-3, 0.0, history)
+            .unwrap()
+            .with_driven(driven, case == DynCase::Hydraulic)
+            .unwrap();
+        // The corner station nearest the notch tip.
+        let notch_node = (0..mesh.corner_count)
+            .filter(|&k| crack.crack_nodes.binary_search(&k).is_ok())
+            .min_by(|&a, &b| {
+                let d =
+                    |k: usize| (mesh.nodes[k][0] - notch).abs() + (mesh.nodes[k][1] - 0.1).abs();
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        let g = Gn22::new(0.6, 0.605, dt).unwrap();
+        let mut state = DynState::at_rest(&mesh);
+        let mut rows = Vec::with_capacity(steps);
+        for k in 1..=steps {
+            let t = dt * k as f64;
+            crack.set_drive(velocity * t, (5e11 * t).min(1e8));
+            let next = crack.step_dynamic(&state, g).unwrap();
+            let (a, b) = (state.poro(), next.poro());
+            let bal = crack.balance(&a, &b, dt);
+            assert!(
+                bal.imbalance() < 1e-6 && bal.crack_imbalance() < 1e-6,
+                "{case:?} step {k}: {bal:?}"
+            );
+            crack.accept(&b);
+            let l = crack.crack_lengths()[0];
+            rows.push([t, l, crack.mouth_pressure(&b), next.p[notch_node]]);
+            state = next;
+        }
+        eprintln!(
+            "{case:?} h {h}: {} elements, {} crack edges, notch station at {:?}",
+            mesh.elements.len(),
+            mesh.crack_edges.len(),
+            mesh.nodes[notch_node]
+        );
+        rows
+    }
+
+    /// The cohesive FEM's own run of `name` with `sets`: per step (t, L,
+    /// p_mouth, p_notch) after its last solve.
+    fn cohesive_dynamic_reference(name: &str, sets: &[String]) -> Vec<DynRow> {
+        use crate::scenario::{Scenario, builtin};
+        let s = Scenario::from_toml_with(builtin(name).unwrap(), name, sets).unwrap();
+        let mut sim = crate::simulation::Simulation::new(s).unwrap();
+        let mut ticks = Vec::new();
+        sim.run(&mut ticks).unwrap();
+        ticks
+            .iter()
+            .map(|t| [t.time, t.observables[0], t.observables[2], t.observables[5]])
+            .collect()
+    }
+
+    /// The dominant frequency of a record sampled every `dt` (the least-
+    /// squares line removed, Hann window, as benches/fem-dynamic-spectra.sh):
+    /// the largest DFT bin above 0, refined by a parabola through ln A at
+    /// the three bins. Returns (f, Δf = 1/T).
+    fn dominant_frequency(x: &[f64], dt: f64) -> (f64, f64) {
+        let n = x.len();
+        let nf = n as f64;
+        let mt = 0.5 * (nf - 1.0);
+        let mx = x.iter().sum::<f64>() / nf;
+        let sxy: f64 = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (i as f64 - mt) * (v - mx))
+            .sum();
+        let sxx: f64 = (0..n).map(|i| (i as f64 - mt).powi(2)).sum();
+        let slope = sxy / sxx;
+        let y: Vec<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let hann = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / (nf - 1.0)).cos();
+                hann * (v - mx - slope * (i as f64 - mt))
+            })
+            .collect();
+        let amp: Vec<f64> = (0..=n / 2)
+            .map(|k| {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (i, v) in y.iter().enumerate() {
+                    let ph = 2.0 * std::f64::consts::PI * (k * i) as f64 / nf;
+                    re += v * ph.cos();
+                    im -= v * ph.sin();
+                }
+                re.hypot(im)
+            })
+            .collect();
+        let top = (1..amp.len())
+            .max_by(|&a, &b| amp[a].total_cmp(&amp[b]))
+            .unwrap();
+        let df = 1.0 / (nf * dt);
+        let mut delta = 0.0;
+        if top + 1 < amp.len() && amp[top - 1] > 0.0 && amp[top + 1] > 0.0 {
+            let (la, lb, lc) = (amp[top - 1].ln(), amp[top].ln(), amp[top + 1].ln());
+            let den = la - 2.0 * lb + lc;
+            if den != 0.0 {
+                delta = (0.5 * (la - lc) / den).clamp(-0.5, 0.5);
+            }
+        }
+        ((top as f64 + delta) * df, df)
+    }
+
+    /// Steps in which L grew by more than 10⁻⁶ m (the advance jumps) and the
+    /// first time L left the notch.
+    fn advance_jumps(rows: &[DynRow], notch: f64) -> (usize, Option<f64>) {
+        let jumps = rows.windows(2).filter(|w| w[1][1] > w[0][1] + 1e-6).count();
+        let onset = rows.iter().find(|r| r[1] > notch + 1e-6).map(|r| r[0]);
+        (jumps, onset)
+    }
+
+    /// Both runs of `case` to `steps` × Δt at element size `h` (the cohesive
+    /// FEM's smoke scenario with its mesh and Δt overridden), printed side
+    /// by side; returns (ours, theirs) per step.
+    fn dynamic_compare(case: DynCase, h: f64, dt: f64, steps: usize) -> (Vec<DynRow>, Vec<DynRow>) {
+        let name = match case {
+            DynCase::Mechanical => "fem_dynamic_mechanical_smoke",
+            DynCase::Hydraulic => "fem_dynamic_hydraulic_smoke",
+        };
+        let sets = [
+            format!("cohesive.mesh.x.fine_size={h}"),
+            format!("cohesive.mesh.y.fine_size={h}"),
+            format!("drive.dt={dt}"),
+            format!("drive.end_time={}", dt * steps as f64),
+        ];
+        let ours = dynamic_case(case, h, dt, steps);
+        let theirs = cohesive_dynamic_reference(name, &sets);
+        assert_eq!(ours.len(), theirs.len());
+        for (a, b) in ours.iter().zip(&theirs) {
+            assert!((a[0] - b[0]).abs() < 1e-3 * dt, "{a:?} vs {b:?}");
+            eprintln!(
+                "{case:?} t {:.3e}: L {:.4} vs {:.4}, p_mouth {:.4e} vs {:.4e}, p_notch {:.4e} vs {:.4e}",
+                a[0], a[1], b[1], a[2], b[2], a[3], b[3]
+            );
+        }
+        (ours, theirs)
+    }
+
+    /// The Rayleigh speed of the specimen, c_s (0.862 + 1.14ν)/(1 + ν)
+    /// (PHYSICS.md §4, Viktorov's fit): 1 436 m/s.
+    fn rayleigh_speed() -> f64 {
+        let (g, rho, nu) = (6e9f64, 2400.0, 0.2);
+        (g / rho).sqrt() * (0.862 + 1.14 * nu) / (1.0 + nu)
+    }
+
+    /// GN22 without inertia (ρ = 0: M = 0, and ρ = 10⁻⁶ kg/m³) is the
+    /// backward-Euler step: the same matrix and right-hand side, so the same
+    /// state to round-off (10⁻¹⁰ of the largest |u|, |p|) over five steps of
+    /// the injected inclined (30°) centre crack in a compressible, permeable,
+    /// drained-top medium (leak-off), the middle 60 % released and the
+    /// cohesive law working at the ends; both conserve the fluid (10⁻⁶) and
+    /// give the same crack lengths.
+    #[test]
+    fn without_inertia_the_dynamic_step_is_backward_euler() {
+        let mesh = centre_crack(30.0, 0.1);
+        let history = notch_history(&mesh);
+        for density in [0.0, 1e-6] {
+            let material = PoroMaterial {
+                shear: 6e9,
+                nu: 0.2,
+                biot_coefficient: 0.8,
+                biot_modulus: 2e10,
+                mobility: 1e-13,
+                density,
+            };
+            let build = || {
+                HydraulicCrack::new(
+                    &mesh,
+                    material,
+                    &boundary(true),
+                    LAW,
+                    1e-3,
+                    1e-5,
+                    history.clone(),
+                )
+                .unwrap()
+            };
+            let (mut quasi, mut dynamic) = (build(), build());
+            let (mut q, mut d) = (PoroState::zeros(&mesh), DynState::at_rest(&mesh));
+            let dt = 0.1;
+            let g = Gn22::new(0.6, 0.605, dt).unwrap();
+            for k in 0..5 {
+                let qn = quasi.step(&q, dt).unwrap();
+                let dn = dynamic.step_dynamic(&d, g).unwrap();
+                let (bq, bd) = (
+                    quasi.balance(&q, &qn, dt),
+                    dynamic.balance(&d.poro(), &dn.poro(), dt),
+                );
+                assert!(
+                    bq.imbalance() < 1e-6 && bd.imbalance() < 1e-6,
+                    "{bq:?} {bd:?}"
+                );
+                assert!(bd.crack_imbalance() < 1e-6, "{bd:?}");
+                let umax = max_abs(&qn.u_flat());
+                let pmax = max_abs(&qn.p);
+                let du = qn
+                    .u_flat()
+                    .iter()
+                    .zip(dn.poro().u_flat())
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                let dp =
+                    qn.p.iter()
+                        .zip(&dn.p)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                eprintln!(
+                    "ρ = {density}: step {k}: |Δu|/|u| {:.1e}, |Δp|/|p| {:.1e}, CMOD {:.4e}, p {:.4e}, {} / {} iterations",
+                    du / umax,
+                    dp / pmax,
+                    quasi.cmod(&qn),
+                    quasi.mouth_pressure(&qn),
+                    quasi.iterations(),
+                    dynamic.iterations()
+                );
+                assert!(umax > 0.0 && pmax > 1e3, "the notch opens: {umax}, {pmax}");
+                assert!(
+                    du <= 1e-10 * umax && dp <= 1e-10 * pmax,
+                    "ρ = {density} step {k}: {du:e}, {dp:e}"
+                );
+                quasi.accept(&qn);
+                dynamic.accept(&dn.poro());
+                assert_eq!(quasi.crack_lengths(), dynamic.crack_lengths());
+                (q, d) = (qn, dn);
+            }
+        }
+    }
+
+    /// Driving a prescribed DOF is a typed error; GN22 bounds are checked.
+    #[test]
+    fn driven_dofs_must_be_free() {
+        let mesh = centre_crack(0.0, 0.2);
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-13,
+            density: 2400.0,
+        };
+        let build = || {
+            HydraulicCrack::new(
+                &mesh,
+                material,
+                &boundary(true),
+                LAW,
+                1e-3,
+                0.0,
+                notch_history(&mesh),
+            )
+            .unwrap()
+        };
+        // A bottom node: clamped by its side.
+        let bottom = mesh.nodes.iter().position(|x| x[1] == 0.0).unwrap();
+        assert!(matches!(
+            build().with_driven(vec![(2 * bottom, 1.0)], false),
+            Err(HydraulicError::Driven { .. })
+        ));
+        assert!(matches!(
+            build().with_driven(vec![(2 * mesh.nodes.len(), 1.0)], false),
+            Err(HydraulicError::Driven { .. })
+        ));
+        let mut bad = Gn22::new(0.6, 0.605, 1e-3).unwrap();
+        bad.dt = -1.0;
+        assert!(matches!(
+            build().step_dynamic(&DynState::at_rest(&mesh), bad),
+            Err(HydraulicError::Gn22(_))
+        ));
+    }
+
+    /// Mean tip speed between the first times L reaches `from` and `to`.
+    fn tip_speed(rows: &[DynRow], from: f64, to: f64) -> f64 {
+        let at = |x: f64| rows.iter().find(|r| r[1] >= x).map(|r| r[0]);
+        match (at(from), at(to)) {
+            (Some(a), Some(b)) if b > a => (to - from) / (b - a),
+            _ => f64::NAN,
+        }
+    }
+
+    /// What the comparison of a dynamic case measures.
+    #[derive(Debug)]
+    struct DynMetrics {
+        /// Steps with an advance (ours, theirs).
+        jumps: (usize, usize),
+        /// First time L leaves the notch (ours, theirs), s.
+        onset: (Option<f64>, Option<f64>),
+        /// max |ΔL| over the run, m.
+        length: f64,
+        /// max |Δp/p| of the signal compared, from `settled` on.
+        pressure: f64,
+        /// Dominant frequency of the signal (ours, theirs) and Δf, Hz.
+        frequency: (f64, f64, f64),
+        /// Mean tip speed over 0.15 m ≤ L ≤ 0.5 m (ours, theirs), m/s.
+        speed: (f64, f64),
+    }
+
+    /// The metrics of `ours` against `theirs` with the pressure column
+    /// `col` (2 mouth, 3 notch), relative differences from time `settled`.
+    fn dynamic_metrics(ours: &[DynRow], theirs: &[DynRow], col: usize, settled: f64) -> DynMetrics {
+        let dt = ours[1][0] - ours[0][0];
+        let (ja, oa) = advance_jumps(ours, 0.1);
+        let (jb, ob) = advance_jumps(theirs, 0.1);
+        let mut length = 0.0f64;
+        let mut pressure = 0.0f64;
+        for (a, b) in ours.iter().zip(theirs) {
+            length = length.max((a[1] - b[1]).abs());
+            if a[0] >= settled - 1e-3 * dt {
+                pressure = pressure.max((a[col] / b[col] - 1.0).abs());
+            }
+        }
+        let series = |r: &[DynRow]| r.iter().map(|x| x[col]).collect::<Vec<_>>();
+        let (fa, df) = dominant_frequency(&series(ours), dt);
+        let (fb, _) = dominant_frequency(&series(theirs), dt);
+        let m = DynMetrics {
+            jumps: (ja, jb),
+            onset: (oa, ob),
+            length,
+            pressure,
+            frequency: (fa, fb, df),
+            speed: (tip_speed(ours, 0.15, 0.5), tip_speed(theirs, 0.15, 0.5)),
+        };
+        eprintln!("{m:?}, c_R {:.0} m/s", rayleigh_speed());
+        m
+    }
+
+    /// Issue 23 verification 6, the paper's hydraulic loading (§4, Fig. 15)
+    /// on a fixed straight path against the cohesive FEM's own run of
+    /// `fem_dynamic_hydraulic_smoke` (h = 0.05 m, Δt = 5 µs, 0.25 ms), the
+    /// fluid balance at every step (10⁻⁶). Measured: the advance starts at
+    /// 0.135 ms (theirs 0.120 ms) and goes stepwise, 23 steps with an
+    /// advance of the 24 from the onset on (theirs 24 of 27); |ΔL| ≤ 0.087 m; the
+    /// notch-tip crack pressure within 3.3 % once the pressure front has
+    /// passed (t ≥ 0.16 ms); its dominant frequency 5.8 kHz (theirs 6.6 kHz,
+    /// Δf = 1/T = 4 kHz). Tolerances and why: the two elements (P2 triangles,
+    /// Q9) resolve the notch tip differently, and the onset is where L is
+    /// most sensitive (before it the notch-tip pressure is a precursor of
+    /// less than 1 % of the mouth pressure whose sign the element decides:
+    /// −1.1 MPa here, +7.5 MPa there, against 30 MPa at the mouth), onset
+    /// within 4 steps; L is quantized by the node spacing (h/2 = 0.025 m in
+    /// both) and an onset shift of 3 steps at the h/Δt-bound speed of the
+    /// advance is 2–3 such quanta, |ΔL| ≤ 0.1 m (4 quanta); jumps within
+    /// 25 %; pressure 5 %; the frequency within one bin Δf (the record is
+    /// 0.25 ms: this is all a smoke can resolve; the refinement test
+    /// [`dynamic_hydraulic_case_under_refinement`] halves h).
+    ///
+    /// Tip speed (PHYSICS.md §4: a mode-I crack cannot outrun c_R =
+    /// 1 436 m/s): over 0.15 m ≤ L ≤ 0.5 m ours is 5 000 m/s = 3.5 c_R,
+    /// the cohesive FEM's 5 385 m/s = 3.7 c_R. Both exceed c_R, and ours
+    /// is exactly one station (h/2 = 0.025 m) per Δt: the h/Δt artefact of a
+    /// step too long for the mesh (the cohesive FEM reaches 0.97–0.99 c_R
+    /// only at h = 0.01 m, Δt ≤ 2.5 µs, docs/results.md), not physics.
+    /// Asserted: the two speeds within 25 % of each other (the same
+    /// artefact), ours at most one station per step.
+    #[test]
+    fn dynamic_hydraulic_case_matches_the_cohesive_fem_smoke() {
+        let (ours, theirs) = dynamic_compare(DynCase::Hydraulic, 0.05, 5e-6, 50);
+        let m = dynamic_metrics(&ours, &theirs, 3, 1.6e-4);
+        let (Some(a), Some(b)) = m.onset else {
+            panic!("no advance: {m:?}")
+        };
+        assert!((a - b).abs() <= 4.0 * 5e-6 + 1e-12, "{m:?}");
+        assert!(
+            m.jumps.0 >= 10 && m.jumps.1 >= 10,
+            "stepwise advance: {m:?}"
+        );
+        assert!(
+            (m.jumps.0 as f64 / m.jumps.1 as f64 - 1.0).abs() <= 0.25,
+            "{m:?}"
+        );
+        assert!(m.length <= 0.1, "{m:?}");
+        assert!(m.pressure <= 0.05, "{m:?}");
+        assert!(
+            (m.frequency.0 - m.frequency.1).abs() <= m.frequency.2,
+            "{m:?}"
+        );
+        assert!((m.speed.0 / m.speed.1 - 1.0).abs() <= 0.25, "{m:?}");
+        assert!(m.speed.0 <= 1.001 * 0.025 / 5e-6, "{m:?}");
+    }
+
+    /// The hydraulic case at h = 0.025 m (the cohesive FEM at the same h):
+    /// both solvers' L come together (measured |ΔL| ≤ 0.04 m, against
+    /// 0.087 m at h = 0.05 m; L(0.25 ms) 0.600 m against 0.587 m, at
+    /// h = 0.05 m 0.616 against 0.675), onset 0.130 ms (theirs 0.115 ms),
+    /// dominant notch-pressure frequency 6.05 kHz (theirs 5.75 kHz).
+    /// Tolerances: |ΔL| ≤ 0.05 m (two quanta of 0.0125 m plus the onset
+    /// shift), the rest as the smoke.
+    #[test]
+    #[ignore = "about 15 s in release"]
+    fn dynamic_hydraulic_case_under_refinement() {
+        let (ours, theirs) = dynamic_compare(DynCase::Hydraulic, 0.025, 5e-6, 50);
+        let m = dynamic_metrics(&ours, &theirs, 3, 1.6e-4);
+        let (Some(a), Some(b)) = m.onset else {
+            panic!("no advance: {m:?}")
+        };
+        assert!((a - b).abs() <= 4.0 * 5e-6 + 1e-12, "{m:?}");
+        assert!(
+            (m.jumps.0 as f64 / m.jumps.1 as f64 - 1.0).abs() <= 0.25,
+            "{m:?}"
+        );
+        assert!(m.length <= 0.05, "{m:?}");
+        assert!(m.pressure <= 0.05, "{m:?}");
+        assert!(
+            (m.frequency.0 - m.frequency.1).abs() <= m.frequency.2,
+            "{m:?}"
+        );
+    }
+
+    /// Issue 23 verification 6, the paper's mechanical loading (§4, Fig. 15)
+    /// against the cohesive FEM's `fem_dynamic_mechanical_smoke` (h = 0.05 m,
+    /// Δt = 5 µs, 0.3 ms), the fluid balance at every step (10⁻⁶; no
+    /// injection: the crack draws its fluid from the matrix). Measured: no
+    /// advance in either within 0.3 ms; the mouth pressure falls (suction
+    /// as the notch opens, −1.03 MPa at 0.3 ms, theirs −0.61 MPa) with an
+    /// oscillation of dominant frequency 7.2 kHz (theirs 6.4 kHz, Δf =
+    /// 3.3 kHz). Tolerances: L at the notch in both (10⁻⁶ m); the frequency
+    /// within one bin; the mouth pressure negative in both and within a
+    /// factor 2 at the end: the velocity is prescribed on the one node with
+    /// x ≤ 0.02 m of each edge (the cohesive FEM's too at h = 0.05 m), a
+    /// point load whose local response, and the suction at the mouth 0.1 m
+    /// below it, the two elements resolve differently.
+    #[test]
+    fn dynamic_mechanical_case_matches_the_cohesive_fem_smoke() {
+        let (ours, theirs) = dynamic_compare(DynCase::Mechanical, 0.05, 5e-6, 60);
+        let m = dynamic_metrics(&ours, &theirs, 2, 0.0);
+        assert_eq!(m.onset, (None, None), "{m:?}");
+        assert!(m.length <= 1e-6, "{m:?}");
+        assert!(
+            (m.frequency.0 - m.frequency.1).abs() <= m.frequency.2,
+            "{m:?}"
+        );
+        let (a, b) = (ours[ours.len() - 1][2], theirs[theirs.len() - 1][2]);
+        assert!(
+            a < 0.0 && b < 0.0 && (0.5..=2.0).contains(&(a / b)),
+            "{a} vs {b}"
+        );
     }
 }
