@@ -2236,14 +2236,16 @@ mod tests {
     }
 
     /// The hydraulic case at h = 0.025 m (the cohesive FEM at the same h):
-    /// both solvers' L come together (measured |ΔL| ≤ 0.04 m, against
+    /// both solvers' L come together (measured |ΔL| ≤ 0.044 m, against
     /// 0.087 m at h = 0.05 m; L(0.25 ms) 0.600 m against 0.587 m, at
     /// h = 0.05 m 0.616 against 0.675), onset 0.130 ms (theirs 0.115 ms),
-    /// dominant notch-pressure frequency 6.05 kHz (theirs 5.75 kHz).
-    /// Tolerances: |ΔL| ≤ 0.05 m (two quanta of 0.0125 m plus the onset
-    /// shift), the rest as the smoke.
+    /// 25 advancing steps (theirs 28), the notch pressure after the front
+    /// within 1.8 %, dominant notch-pressure frequency 6.05 kHz (theirs
+    /// 5.75 kHz), tip speed 5 000 m/s (theirs 4 118 m/s: still the h/Δt
+    /// artefact, two stations per step). Tolerances: |ΔL| ≤ 0.05 m (two
+    /// quanta of 0.0125 m plus the onset shift), the rest as the smoke.
     #[test]
-    #[ignore = "about 15 s in release"]
+    #[ignore = "about 20 s in release"]
     fn dynamic_hydraulic_case_under_refinement() {
         let (ours, theirs) = dynamic_compare(DynCase::Hydraulic, 0.025, 5e-6, 50);
         let m = dynamic_metrics(&ours, &theirs, 3, 1.6e-4);
