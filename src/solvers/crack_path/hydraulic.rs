@@ -2294,4 +2294,48 @@ mod tests {
             "{a} vs {b}"
         );
     }
+
+    /// An edge notch whose mouth part is intact (the middle 60 % released)
+    /// in a compressible, permeable medium steps and keeps its fluid
+    /// balance: the intact stations' penalties (k_n = k_s) once left the
+    /// crack stiffness asymmetric by round-off beyond the assembly's
+    /// symmetry check (`interface::station_stiffness`), so the first step
+    /// failed with `Factor(Pattern(..))`.
+    #[test]
+    fn intact_mouth_of_an_edge_notch_steps() {
+        let domain = CrackedDomain {
+            width: 4.0,
+            height: 4.0,
+            crack: vec![[0.0, 2.0], [0.6, 2.2], [1.0, 2.3]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.1,
+            h_crack: 0.1,
+            h_far: 0.8,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let mesh = generate(&domain, &sizing).unwrap();
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 0.8,
+            biot_modulus: 2e10,
+            mobility: 1e-13,
+            density: 2400.0,
+        };
+        let history = notch_history(&mesh);
+        let mut crack =
+            HydraulicCrack::new(&mesh, material, &boundary(true), LAW, 1e-3, 1e-5, history)
+                .unwrap();
+        let mut prev = PoroState::zeros(&mesh);
+        for _ in 0..3 {
+            let next = crack.step(&prev, 0.05).unwrap();
+            let b = crack.balance(&prev, &next, 0.05);
+            assert!(b.imbalance() < 1e-6, "{b:?}");
+            crack.accept(&next);
+            prev = next;
+        }
+        assert!(crack.mouth_pressure(&prev) > 0.0);
+    }
 }

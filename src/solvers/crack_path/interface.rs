@@ -165,12 +165,20 @@ impl EdgeFrame {
 }
 
 /// ℓ Bᵀ diag(k_n, k_s) B (4 × 4) on one station's (u⁺_x, u⁺_y, u⁻_x, u⁻_y).
+///
+/// The frame block k_n n nᵀ + k_s s sᵀ is formed as k_s I + (k_n − k_s) n nᵀ
+/// (n nᵀ + s sᵀ = I): exactly symmetric in floating point (n_i n_j = n_j n_i)
+/// and without the cancellation of the two products when k_n ≈ k_s (an
+/// intact station's penalties), which left the off-diagonal entries
+/// asymmetric by round-off of the penalty's size, beyond the assembly's
+/// symmetry check.
 pub fn station_stiffness(frame: &EdgeFrame, weight: f64, kn: f64, ks: f64) -> [[f64; 4]; 4] {
-    let (n, s) = (frame.normal, frame.tangent);
+    let n = frame.normal;
     let mut d = [[0.0; 2]; 2];
     for i in 0..2 {
         for j in 0..2 {
-            d[i][j] = weight * (kn * n[i] * n[j] + ks * s[i] * s[j]);
+            let diagonal = if i == j { ks } else { 0.0 };
+            d[i][j] = weight * (diagonal + (kn - ks) * (n[i] * n[j]));
         }
     }
     let mut m = [[0.0; 4]; 4];
@@ -229,6 +237,32 @@ mod tests {
     /// The same edge rotated by φ gives T K Tᵀ and T F (T: the block
     /// rotation of the 6 nodes), the same lubrication matrix, and the same
     /// local jumps of rotated displacements; to 10⁻¹² relative.
+    /// The station block is exactly symmetric at any angle, also for equal
+    /// penalties k_n = k_s (an intact station), where forming
+    /// k_n n nᵀ + k_s s sᵀ directly left its off-diagonal entries asymmetric
+    /// by round-off of the penalty's size.
+    #[test]
+    fn station_stiffness_is_exactly_symmetric() {
+        for deg in [0.0, 13.0, 30.0, 45.0, 61.0, 137.0, 200.0] {
+            let phi: f64 = f64::to_radians(deg);
+            let frame = EdgeFrame::new([0.3, 0.1], [0.3 + phi.cos(), 0.1 + phi.sin()]);
+            for (kn, ks) in [(1e13, 1e13), (1e13, 0.0), (-3e9, 1e13), (0.0, 0.0)] {
+                let m = station_stiffness(&frame, 0.17, kn, ks);
+                for i in 0..4 {
+                    for j in 0..4 {
+                        assert_eq!(m[i][j].to_bits(), m[j][i].to_bits(), "{deg}° ({i}, {j})");
+                    }
+                }
+            }
+            let m = station_stiffness(&frame, 1.0, 1e13, 1e13);
+            assert!(
+                m[0][1].abs() <= 1e-3,
+                "equal penalties couple nothing: {}",
+                m[0][1]
+            );
+        }
+    }
+
     #[test]
     fn element_matrices_are_rotation_invariant() {
         let (a, b) = ([0.3, -0.2], [0.55, 0.1]);
