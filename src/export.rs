@@ -320,7 +320,7 @@ pub fn observable_unit(model: &str, name: &str) -> Option<&'static str> {
         ("cohesive", "advances") => Some("1"),
         ("cohesive", "advance_angle_deg") => Some("deg"),
         ("fiber_bundle", "intact_fraction") => Some("1"),
-        ("crack_path", "crack_length" | "x" | "y") => Some("m"),
+        ("crack_path", "crack_length" | "crack_length_cohesive" | "cmod" | "x" | "y") => Some("m"),
         ("crack_path", n) if n.starts_with("tip") && (n.ends_with("_x") || n.ends_with("_y")) => {
             Some("m")
         }

@@ -86,6 +86,14 @@ pub const BUILTINS: &[(&str, &str)] = &[
         "crack_path_saturated",
         include_str!("../scenarios/crack_path_saturated.toml"),
     ),
+    (
+        "crack_path_kgd",
+        include_str!("../scenarios/crack_path_kgd.toml"),
+    ),
+    (
+        "crack_path_kgd_smoke",
+        include_str!("../scenarios/crack_path_kgd_smoke.toml"),
+    ),
     ("fbm_global", include_str!("../scenarios/fbm_global.toml")),
     ("fbm_local", include_str!("../scenarios/fbm_local.toml")),
     ("fbm_weibull", include_str!("../scenarios/fbm_weibull.toml")),

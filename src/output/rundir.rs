@@ -1304,6 +1304,8 @@ pub fn write_series_table(
                     "kink_deg" | "angle_deg" => "angle of the new segment from the previous one, counter-clockwise",
                     "mouth_pressure" => "pore pressure at the notch's mouth (centre notch: its centre), the mean of the faces, at the solve that triggered the advance",
                     "tip_pressure" => "pore pressure at the advancing tip's node, at the solve that triggered the advance",
+                    "cmod" => "crack mouth opening (hydraulic crack), at the solve that triggered the advance",
+                    "crack_length_cohesive" => "cohesive crack length, the mean of the wings (hydraulic crack), at the solve that triggered the advance",
                     _ => "at this advance (docs/solvers.md)",
                 };
                 columns::observable(model, n, what)

@@ -3,7 +3,11 @@
 //! the skeleton, the tip rule, Δs and the mesh sizes; with
 //! `[crack_path.saturated]` the skeleton is a saturated Biot medium (its
 //! mobility, Biot's α and M, the initial pore pressure and the drained
-//! sides) stepped in time by the `[drive]` schedule.
+//! sides) stepped in time by the `[drive]` schedule; with
+//! `[crack_path.hydraulic]` as well, the crack is a hydraulic fracture:
+//! cohesive interface segments with cubic-law crack flow, fed at the mouth
+//! by Q₀ (its keys those of the cohesive FEM's `[cohesive]` where the
+//! concept is the same: `law`, `viscosity`, `injection`).
 //!
 //! Sign convention: stresses are positive in tension (compression
 //! negative). `sigma_H` acts along the direction at `sigma_H_angle_deg`
@@ -19,9 +23,10 @@ use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing};
 use crate::units;
 
 use super::elastic::Material;
-use super::model::{CrackPathSetup, SaturatedSetup};
+use super::model::{CrackPathSetup, HydraulicSetup, SaturatedSetup};
 use super::poro::PoroMaterial;
 use super::tip::TipRule;
+use crate::solvers::cohesive::interface::CohesiveLaw;
 
 /// Which point of the notch `notch.x`, `notch.y` give.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -91,6 +96,75 @@ pub struct SaturatedConfig {
         deserialize_with = "units::option::<_, units::si::Stress>"
     )]
     pub drained_pressure: Option<f64>,
+}
+
+/// `[crack_path.hydraulic]`: the crack is a hydraulic fracture (needs
+/// `[crack_path.saturated]`, the matrix it leaks off into): cohesive
+/// interface segments on the crack (the law of the cohesive FEM), the
+/// notch released, each new segment intact; cubic-law crack flow with the
+/// fluid's viscosity; the injection Q₀ at the mouth (a centre notch: its
+/// centre). The far field σ_H, σ_h (the in-situ confining stress, × the
+/// drive load) acts as tractions on the sides not listed in `clamped`; the
+/// pore pressure at rest is `saturated.initial_pressure`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HydraulicConfig {
+    /// Injection rate Q₀ (m²/s per unit thickness), the TOTAL into the crack
+    /// (both wings of a centre notch; the cohesive FEM's `injection` is per wing).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::PlaneFlux>")]
+    pub injection: f64,
+    /// Fluid viscosity μ (Pa·s).
+    #[serde(deserialize_with = "units::scalar::<_, units::si::Viscosity>")]
+    pub viscosity: f64,
+    /// The cohesive law of the crack segments (the cohesive FEM's `law` table).
+    pub law: CohesiveLaw,
+    /// The sides held at u = 0; at least one (the hydraulic crack has no point supports).
+    pub clamped: Vec<SideName>,
+}
+
+impl HydraulicConfig {
+    /// Check every value; the message names the key and what would be valid.
+    pub fn validate(&self, tensile_strength: f64) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("crack_path.hydraulic.{k}");
+        if !(self.injection.is_finite()
+            && self.injection >= 0.0
+            && self.injection <= crate::checks::MAX_MAGNITUDE)
+        {
+            return Err(ConfigError::rule(
+                key("injection"),
+                format!(
+                    "crack_path.hydraulic.injection must be ≥ 0 (got {})",
+                    self.injection
+                ),
+            ));
+        }
+        crate::checks::positive(&key("viscosity"), self.viscosity)?;
+        self.law.validate(&key("law"))?;
+        if self.law.strength() != tensile_strength {
+            return Err(ConfigError::rule(
+                key("law"),
+                format!(
+                    "crack_path.hydraulic.law.tensile_strength = {} must equal crack_path.tensile_strength = {tensile_strength} (the tip rule's Rankine and the cohesive law share f_t)",
+                    self.law.strength()
+                ),
+            ));
+        }
+        if self.clamped.is_empty() {
+            return Err(ConfigError::rule(
+                key("clamped"),
+                "crack_path.hydraulic.clamped must list at least one side (\"bottom\", \"right\", \"top\", \"left\"): the hydraulic crack has no point supports",
+            ));
+        }
+        for (i, s) in self.clamped.iter().enumerate() {
+            if self.clamped[..i].contains(s) {
+                return Err(ConfigError::rule(
+                    key("clamped"),
+                    format!("crack_path.hydraulic.clamped lists {s:?} twice"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 fn d_biot_coefficient() -> f64 {
@@ -192,6 +266,9 @@ pub struct CrackPathConfig {
     /// The saturated medium; absent: the dry model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturated: Option<SaturatedConfig>,
+    /// The hydraulic fracture (needs `saturated`); absent: traction-free, impervious crack faces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hydraulic: Option<HydraulicConfig>,
 }
 
 fn d_min_angle() -> f64 {
@@ -222,6 +299,15 @@ impl CrackPathConfig {
         fin("sigma_H", self.sigma_major)?;
         fin("sigma_h", self.sigma_minor)?;
         fin("sigma_H_angle_deg", self.sigma_major_angle_deg)?;
+        if let Some(h) = &self.hydraulic {
+            if self.saturated.is_none() {
+                return Err(ConfigError::rule(
+                    "crack_path.hydraulic",
+                    "[crack_path.hydraulic] needs [crack_path.saturated]: the Biot medium the crack leaks off into (its mobility, biot_coefficient, initial_pressure, drained sides)",
+                ));
+            }
+            h.validate(self.tensile_strength)?;
+        }
         if let Some(sat) = &self.saturated {
             sat.validate()?;
         } else if self.sigma_major <= 0.0 && self.sigma_minor <= 0.0 {
@@ -486,6 +572,18 @@ impl CrackPathConfig {
             delta_s: self.delta_s,
             max_advances: self.max_advances,
             saturated: self.saturated_setup(),
+            hydraulic: self.hydraulic.as_ref().map(|h| HydraulicSetup {
+                law: h.law,
+                viscosity: h.viscosity,
+                injection: h.injection,
+                clamped: [
+                    SideName::Bottom,
+                    SideName::Right,
+                    SideName::Top,
+                    SideName::Left,
+                ]
+                .map(|s| h.clamped.contains(&s)),
+            }),
         }
     }
 

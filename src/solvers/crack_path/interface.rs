@@ -167,10 +167,13 @@ impl EdgeFrame {
 /// ℓ Bᵀ diag(k_n, k_s) B (4 × 4) on one station's (u⁺_x, u⁺_y, u⁻_x, u⁻_y).
 pub fn station_stiffness(frame: &EdgeFrame, weight: f64, kn: f64, ks: f64) -> [[f64; 4]; 4] {
     let (n, s) = (frame.normal, frame.tangent);
+    // One value per pair, mirrored: the products' rounding must not make
+    // d[0][1] ≠ d[1][0] (the factorization rejects asymmetric input).
     let mut d = [[0.0; 2]; 2];
     for i in 0..2 {
-        for j in 0..2 {
+        for j in i..2 {
             d[i][j] = weight * (kn * n[i] * n[j] + ks * s[i] * s[j]);
+            d[j][i] = d[i][j];
         }
     }
     let mut m = [[0.0; 4]; 4];

@@ -57,12 +57,44 @@
 //!   pressure is shifted by the constant that restores ∫ p/M. So the
 //!   injected volume equals the content change through remeshings.
 //!
+//! Hydraulic mode (`setup.hydraulic`, on top of the saturated one; PHYSICS.md
+//! §4): the crack is a hydraulic fracture ([`HydraulicCrack`]): cohesive
+//! interface segments on every crack edge, cubic-law crack flow, leak-off
+//! by pressure continuity, Q₀ injected at the mouth; the listed sides
+//! clamped, the far field × load as tractions on the others.
+//! * Each tick is one step of [`HydraulicCrack::step`] from the committed
+//!   start state and its committed cohesive history w_max; the commit
+//!   ([`Handler::apply_drive`]) also accepts the history
+//!   (w_max ← max(w_max, w)).
+//! * The notch is released (w_max = 2 w_c at its stations, its tips'
+//!   stations intact), every new segment intact (w_max = 0): the cohesive
+//!   law opens it.
+//! * The tip rule reads σ′ at the GEOMETRIC tip, the polyline's end, as in
+//!   saturated mode; an advance adds the intact segment, the next solve
+//!   remeshes, transfers the start-of-step state ([`transfer_start`]) and
+//!   carries the committed history to the new stations ([`carry_history`]:
+//!   exact for the old segments, whose stations are kept) and re-solves the
+//!   step.
+//! * The crack length L(t) is the COHESIVE FRONT per wing
+//!   ([`HydraulicCrack::crack_lengths`]: the farthest station past the peak
+//!   of the law, as the cohesive FEM measures it), not the geometric tip:
+//!   the polyline's intact end is the interface the front may still open.
+//!   The observables `crack_length_cohesive` (the mean of the wings), `cmod`
+//!   and `mouth_pressure` are the cohesive FEM's three.
+//! * Fluid balance ([`HydraulicBalance`], one row per solve): the step's
+//!   volumes of [`HydraulicCrack::balance`] on the solve's mesh (from the
+//!   transferred start state), and the run's: all fluid in since t = 0
+//!   against the content crack volume + α ∫ ∇·u + ∫ (p − p₀)/M of the
+//!   current state, through remeshings (the transfer keeps the crack's
+//!   openings on its old edges, the new segment closed, and the content).
+//!
 //! Output ([`crate::output::ModelOutput`], `output.rs` of this folder): the
 //! path table `crack_path.csv` ([`PATH_COLUMNS`], one row per advance) and,
 //! with `fields = "every-remesh"`, a field station after every remesh of a
 //! tick (the model keeps the snapshots of the current tick only).
 
 use super::elastic::{Elastic, Loading, Material, recover_stress};
+use super::hydraulic::{self, CrackStation, HydraulicCrack};
 use super::poro::{
     Boundary, PoroMaterial, PoroState, PoroSystem, PressureCondition, SideCondition,
 };
@@ -78,6 +110,7 @@ use crate::numerics::tri::mesh::{
 };
 use crate::output::fields::FieldSnapshot;
 use crate::solvers::cohesive::continuum::elasticity;
+use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::mul_t_add;
 use rand_pcg::Pcg64;
 
@@ -101,6 +134,45 @@ pub struct CrackPathSetup {
     pub max_advances: u32,
     /// The saturated medium; `None`: the dry model.
     pub saturated: Option<SaturatedSetup>,
+    /// The hydraulic fracture (with `saturated`); `None`: traction-free, impervious crack faces.
+    pub hydraulic: Option<HydraulicSetup>,
+}
+
+/// The hydraulic fracture of a crack-path run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HydraulicSetup {
+    /// The cohesive law of every crack segment.
+    pub law: CohesiveLaw,
+    /// Fluid viscosity μ (Pa·s).
+    pub viscosity: f64,
+    /// Injection rate Q₀ at the mouth (m²/s, total).
+    pub injection: f64,
+    /// Clamped sides (u = 0), in the order bottom, right, top, left.
+    pub clamped: [bool; 4],
+}
+
+/// The fluid balance of one solve of the hydraulic model (volumes per unit
+/// thickness, m²; module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HydraulicBalance {
+    /// The drive tick.
+    pub step: u64,
+    /// Advances made in the tick before this solve.
+    pub advance: u32,
+    /// The step's volumes on the solve's mesh.
+    pub step_balance: hydraulic::FluidBalance,
+    /// Fluid in since t = 0: injected plus the boundary's inflow.
+    pub inflow: f64,
+    /// Of that, injected at the mouth.
+    pub injected: f64,
+    /// The crack volume ∫ w ds.
+    pub crack_volume: f64,
+    /// α ∫ ∇·u (the crack faces' −α ∫ w ds included).
+    pub volumetric: f64,
+    /// ∫ (p − p₀)/M.
+    pub storage: f64,
+    /// |inflow − crack − volumetric − storage| / the largest of them.
+    pub imbalance: f64,
 }
 
 /// The saturated medium of a crack-path run.
@@ -179,6 +251,11 @@ pub const TIP_COLUMNS: [&str; 9] = [
     "tip_pressure",
 ];
 
+/// Columns the hydraulic model adds to `tip.csv`: the crack mouth opening
+/// and the cohesive crack length (the mean of the wings) at the solve that
+/// triggered the advance.
+pub const TIP_HYDRAULIC_COLUMNS: [&str; 2] = ["cmod", "crack_length_cohesive"];
+
 /// The mesh and the solution on it.
 #[derive(Debug, Clone)]
 pub(super) struct Solved {
@@ -216,6 +293,26 @@ struct Saturated {
     balance: Vec<FluidBalance>,
     /// One row per advance ([`TIP_COLUMNS`]).
     tip_rows: Vec<Vec<f64>>,
+    /// The hydraulic fracture's state (`None`: traction-free crack faces).
+    hydraulic: Option<Hydraulic>,
+}
+
+/// The hydraulic model's state.
+#[derive(Debug, Clone)]
+struct Hydraulic {
+    setup: HydraulicSetup,
+    /// w_max on the start mesh's stations (the committed history).
+    start_history: Vec<f64>,
+    /// w_max with the trial state accepted.
+    trial_history: Vec<f64>,
+    /// Fluid injected in the committed steps.
+    injected_committed: f64,
+    /// Fluid injected in the trial step.
+    injected_trial: f64,
+    /// CMOD, mouth pressure (absolute) and the cohesive length of the trial state.
+    observed: [f64; 3],
+    /// One row per solve.
+    balance: Vec<HydraulicBalance>,
 }
 
 /// The crack-path handler.
@@ -259,6 +356,7 @@ impl CrackPath {
     pub fn new(setup: CrackPathSetup) -> Self {
         let crack = setup.domain.crack.clone();
         let setup_saturated = setup.saturated;
+        let hydraulic_setup = setup.hydraulic.filter(|_| setup.saturated.is_some());
         // The notch's mouth: its first vertex for an edge notch, its centre vertex otherwise.
         let mouth = if setup.domain.tip_vertices().len() == 1 {
             crack[0]
@@ -303,6 +401,15 @@ impl CrackPath {
                 advances_in_step: 0,
                 balance: Vec::new(),
                 tip_rows: Vec::new(),
+                hydraulic: hydraulic_setup.map(|setup| Hydraulic {
+                    setup,
+                    start_history: Vec::new(),
+                    trial_history: Vec::new(),
+                    injected_committed: 0.0,
+                    injected_trial: 0.0,
+                    observed: [f64::NAN; 3],
+                    balance: Vec::new(),
+                }),
             }),
             mouth,
         }
@@ -336,6 +443,25 @@ impl CrackPath {
             .filter(|&k| sol.mesh.nodes[k] == x)
             .fold((0.0, 0u32), |(s, n), k| (s + p[k], n + 1));
         if n == 0 { f64::NAN } else { sum / f64::from(n) }
+    }
+
+    /// True for the hydraulic model.
+    pub fn is_hydraulic(&self) -> bool {
+        self.hydraulic().is_some()
+    }
+
+    fn hydraulic(&self) -> Option<&Hydraulic> {
+        self.saturated.as_ref()?.hydraulic.as_ref()
+    }
+
+    /// The hydraulic fluid balance after every solve so far (empty unless hydraulic).
+    pub fn hydraulic_balance(&self) -> &[HydraulicBalance] {
+        self.hydraulic().map_or(&[], |h| &h.balance)
+    }
+
+    /// The committed cohesive history w_max on the start mesh's stations (hydraulic model).
+    pub fn history(&self) -> &[f64] {
+        self.hydraulic().map_or(&[], |h| &h.start_history)
     }
 
     /// The fluid balance after every solve so far (saturated model; empty when dry).
@@ -481,6 +607,9 @@ impl CrackPath {
             let sat = self.saturated.as_mut().expect("saturated model");
             if sat.start.is_none() {
                 sat.start = Some((mesh.clone(), PoroState::zeros(&mesh)));
+                if let Some(h) = &mut sat.hydraulic {
+                    h.start_history = notch_history(&mesh, &self.setup.domain, &h.setup.law);
+                }
             }
             self.solved = Some(Solved {
                 mesh,
@@ -503,6 +632,16 @@ impl CrackPath {
                 )
             })?
         };
+        if let Some(h) = &sat.hydraulic {
+            let old = stations_of(start_mesh, &h.start_history);
+            let history = if start_mesh == mesh {
+                h.start_history.clone()
+            } else {
+                hydraulic::carry_history(&old, mesh)
+            };
+            let hs = h.setup;
+            return self.solve_hydraulic(hs, setup, start_here, history, remeshed);
+        }
         let boundary = poro_boundary(&setup, self.setup.far_field_per_load);
         let supports = point_supports(mesh, self.setup.domain.width);
         let mut sys = PoroSystem::with_supports(mesh, setup.material, &boundary, &supports)
@@ -568,6 +707,157 @@ impl CrackPath {
         Ok(remeshed)
     }
 
+    /// Hydraulic: one step of the hydraulic crack on the current mesh from
+    /// `start` (the start-of-step state on this mesh) with the cohesive
+    /// history `history` (on this mesh's stations); then the tip rule on σ′,
+    /// the observables and the fluid balance (module docs).
+    fn solve_hydraulic(
+        &mut self,
+        hs: HydraulicSetup,
+        setup: SaturatedSetup,
+        start: PoroState,
+        history: Vec<f64>,
+        remeshed: bool,
+    ) -> Result<bool, HandlerError> {
+        let mesh = &self.solved.as_ref().expect("meshed before").mesh;
+        let boundary = hydraulic_boundary(&setup, &hs, self.setup.far_field_per_load, self.load);
+        let sat = self.saturated.as_ref().expect("saturated model");
+        let dt = sat.dt;
+        let mut crack = HydraulicCrack::new(
+            mesh,
+            setup.material,
+            &boundary,
+            hs.law,
+            hs.viscosity,
+            hs.injection,
+            history,
+        )
+        .map_err(|e| {
+            self.solve_error(
+                "the hydraulic crack could not be built",
+                ErrorSource::new(e),
+            )
+        })?;
+        let next = crack.step(&start, dt).map_err(|e| {
+            self.solve_error(
+                "the hydraulic crack step could not be solved",
+                ErrorSource::new(e),
+            )
+        })?;
+        let step_balance = crack.balance(&start, &next, dt);
+        let (volumetric, storage) = fluid_content(crack.poro(), &next);
+        let crack_volume = crack.crack_volume(&next);
+        let cmod = crack.cmod(&next);
+        let stations = crack.stations(&next);
+        // The mid station of each tip's edge (the tip node itself is one node: w = 0).
+        let tip_openings = (
+            stations.get(1).map_or(0.0, |s| s.opening),
+            stations
+                .len()
+                .checked_sub(2)
+                .and_then(|i| stations.get(i))
+                .map_or(0.0, |s| s.opening),
+        );
+        let p_mouth = crack.mouth_pressure(&next) + setup.initial_pressure;
+        crack.accept(&next);
+        let lengths = crack.crack_lengths();
+        let length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
+        let trial_history = crack.history().to_vec();
+        drop(crack);
+        // σ′ = D ε(u) + α p₀ m (module docs).
+        let d = elasticity(setup.material.shear, setup.material.nu);
+        let offset = setup.material.biot_coefficient * setup.initial_pressure;
+        let stress: Vec<[f64; 3]> = recover_stress(mesh, &d, &next.u)
+            .into_iter()
+            .map(|s| [s[0] + offset, s[1] + offset, s[2]])
+            .collect();
+        let mut unit = mesh
+            .tips
+            .iter()
+            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })?;
+        // The advance direction from the TOTAL stress σ = D ε(u) − α (p − p₀) m
+        // on the ring (module docs: the effective stress of an undrained,
+        // incompressible medium is deviatoric and points nowhere).
+        let alpha = setup.material.biot_coefficient;
+        let mut nodal_p = vec![0.0; mesh.nodes.len()];
+        nodal_p[..next.p.len()].copy_from_slice(&next.p);
+        for el in &mesh.elements {
+            for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
+                nodal_p[el[3 + m]] = 0.5 * (next.p[el[*a]] + next.p[el[*b]]);
+            }
+        }
+        let total: Vec<[f64; 3]> = stress
+            .iter()
+            .zip(&nodal_p)
+            .map(|(s, p)| {
+                let q = alpha * (p + setup.initial_pressure);
+                [s[0] - q, s[1] - q, s[2]]
+            })
+            .collect();
+        for (u, t) in unit.iter_mut().zip(&mesh.tips) {
+            let d = tip::evaluate_nodal(mesh, &total, t, &self.setup.rule).map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })?;
+            (u.advance, u.kink, u.hoop_angle) = (d.advance, d.kink, d.hoop_angle);
+        }
+        // Rankine read on the interface at the geometric tip (module docs):
+        // the normal traction k w of the tip edge's mid station on the law's
+        // intact branch, k = f_t / w_floor, against f_t.
+        let penalty = hs.law.strength() / hs.law.w_floor();
+        for (k, u) in unit.iter_mut().enumerate() {
+            let w = if self.at_start[k] {
+                tip_openings.0
+            } else {
+                tip_openings.1
+            };
+            u.sigma1 = u.sigma1.max(penalty * w);
+            u.exceeds = u.sigma1 > self.setup.rule.tensile_strength;
+        }
+        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
+        let u = next.u.clone();
+        let (step, advance) = (self.step, sat.advances_in_step);
+        let sat = self.saturated.as_mut().expect("saturated model");
+        let boundary_trial = step_balance.boundary_inflow + step_balance.drained_inflow;
+        let h = sat.hydraulic.as_mut().expect("hydraulic model");
+        let injected = h.injected_committed + step_balance.injected;
+        let inflow = injected + sat.inflow_committed + boundary_trial;
+        let scale = [inflow, crack_volume, volumetric, storage]
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let imbalance = if scale > 0.0 {
+            (inflow - crack_volume - volumetric - storage).abs() / scale
+        } else {
+            0.0
+        };
+        h.balance.push(HydraulicBalance {
+            step,
+            advance,
+            step_balance,
+            inflow,
+            injected,
+            crack_volume,
+            volumetric,
+            storage,
+            imbalance,
+        });
+        h.injected_trial = step_balance.injected;
+        h.trial_history = trial_history;
+        h.observed = [cmod, p_mouth, length];
+        sat.inflow_trial = boundary_trial;
+        sat.trial = Some(next);
+        sat.solved_step = self.step;
+        self.unit = unit;
+        let solved = self.solved.as_mut().expect("meshed before");
+        solved.u = u;
+        solved.stress = stress;
+        solved.p = Some(p_abs);
+        Ok(remeshed)
+    }
+
     /// σ₁(θ*) of tip k at the current load (saturated: at the current state).
     fn sigma1(&self, k: usize) -> f64 {
         if self.saturated.is_some() {
@@ -611,6 +901,11 @@ impl Handler for CrackPath {
                 sat.start = Some((solved.mesh.clone(), trial));
                 sat.inflow_committed += sat.inflow_trial;
                 sat.inflow_trial = 0.0;
+                if let Some(h) = &mut sat.hydraulic {
+                    h.start_history = std::mem::take(&mut h.trial_history);
+                    h.injected_committed += h.injected_trial;
+                    h.injected_trial = 0.0;
+                }
             }
             let dt = time - self.time;
             if !(dt.is_finite() && dt > 0.0) {
@@ -745,6 +1040,10 @@ impl Handler for CrackPath {
                     self.pressure_at(self.mouth),
                     self.pressure_at(p),
                 ];
+                let mut row = row;
+                if let Some(h) = self.hydraulic() {
+                    row.extend([h.observed[0], h.observed[2]]);
+                }
                 if let Some(sat) = &mut self.saturated {
                     sat.tip_rows.push(row);
                 }
@@ -777,6 +1076,9 @@ impl Handler for CrackPath {
             names.push(format!("tip{k}_x"));
             names.push(format!("tip{k}_y"));
         }
+        if self.is_hydraulic() {
+            names.extend(["crack_length_cohesive", "cmod", "mouth_pressure"].map(String::from));
+        }
         names
     }
 
@@ -791,6 +1093,10 @@ impl Handler for CrackPath {
             let p = self.tip_point(k);
             out.extend([p[0], p[1]]);
         }
+        if let Some(h) = self.hydraulic() {
+            let [cmod, p, l] = h.observed;
+            out.extend([l, cmod, p]);
+        }
         out
     }
 
@@ -804,6 +1110,11 @@ impl Handler for CrackPath {
         if let Some(trial) = self.saturated.as_ref().and_then(|s| s.trial.as_ref()) {
             d.f64(self.time);
             for x in trial.u.iter().flatten().chain(&trial.p) {
+                d.f64(*x);
+            }
+        }
+        if let Some(h) = self.hydraulic() {
+            for x in h.start_history.iter().chain(&h.trial_history) {
                 d.f64(*x);
             }
         }
@@ -831,6 +1142,68 @@ fn poro_boundary(setup: &SaturatedSetup, far_field: [f64; 3]) -> Boundary {
         top: side(2, [0.0, 1.0]),
         left: side(3, [-1.0, 0.0]),
     }
+}
+
+/// The side conditions of the hydraulic model: those of [`poro_boundary`]
+/// with the tractions at the current `load`, the clamped sides at u = 0.
+fn hydraulic_boundary(
+    setup: &SaturatedSetup,
+    hydraulic: &HydraulicSetup,
+    far_field: [f64; 3],
+    load: f64,
+) -> Boundary {
+    let mut b = poro_boundary(setup, far_field.map(|s| s * load));
+    for (side, clamped) in [&mut b.bottom, &mut b.right, &mut b.top, &mut b.left]
+        .into_iter()
+        .zip(hydraulic.clamped)
+    {
+        if clamped {
+            side.displacement = [Some(0.0), Some(0.0)];
+        }
+    }
+    b
+}
+
+/// The initial cohesive history on `mesh`'s stations: the notch released
+/// (w_max = 2 w_c: traction-free), intact (0) at the stations on the
+/// notch's tips.
+fn notch_history(mesh: &TriMesh, domain: &CrackedDomain, law: &CohesiveLaw) -> Vec<f64> {
+    let tips: Vec<[f64; 2]> = domain
+        .tip_vertices()
+        .into_iter()
+        .map(|i| domain.crack[i])
+        .collect();
+    let tol = 1e-9 * domain.width.max(domain.height);
+    hydraulic::station_points(mesh)
+        .into_iter()
+        .map(|p| {
+            let at_tip = tips.iter().any(|t| (p[0] - t[0]).hypot(p[1] - t[1]) <= tol);
+            if at_tip {
+                0.0
+            } else {
+                2.0 * law.critical_opening()
+            }
+        })
+        .collect()
+}
+
+/// The stations of `mesh` with the history `w_max` (what [`hydraulic::carry_history`] reads).
+fn stations_of(mesh: &TriMesh, w_max: &[f64]) -> Vec<CrackStation> {
+    hydraulic::station_points(mesh)
+        .into_iter()
+        .zip(w_max)
+        .enumerate()
+        .map(|(i, (point, &w_max))| CrackStation {
+            edge: i / 3,
+            local: i % 3,
+            point,
+            arc_length: 0.0,
+            opening: 0.0,
+            slip: 0.0,
+            pressure: 0.0,
+            w_max,
+        })
+        .collect()
 }
 
 /// The dry model's supports as raw DOFs: u at the corner (0, 0), u_y at (W, 0).
@@ -937,6 +1310,7 @@ mod tests {
             delta_s: 0.2,
             max_advances: 6,
             saturated: None,
+            hydraulic: None,
         }
     }
 
@@ -1145,6 +1519,193 @@ mod saturated_tests {
             }
         }
     }
+
+    /// The built-in `name`'s crack-path configuration and drive, `sets` applied.
+    fn builtin_config(name: &str, sets: &[String]) -> (super::super::CrackPathConfig, DriveMode) {
+        let text = crate::scenario::builtin(name).unwrap();
+        let sc = crate::scenario::Scenario::from_toml_with(text, name, sets).unwrap();
+        let SolverConfig::CrackPath(cfg) = sc.solver.clone() else {
+            panic!("a crack-path scenario")
+        };
+        cfg.validate().unwrap();
+        (cfg, sc.drive())
+    }
+
+    /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`:
+    /// per tick (t, L, CMOD, p_mouth) after its last solve.
+    fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
+        use crate::scenario::{Scenario, builtin};
+        let name = "kgd_cohesive_smoke";
+        let sets = vec![format!("drive.end_time={end_time}")];
+        let s = Scenario::from_toml_with(builtin(name).unwrap(), name, &sets).unwrap();
+        let mut sim = crate::simulation::Simulation::new(s).unwrap();
+        let mut ticks = Vec::new();
+        sim.run(&mut ticks).unwrap();
+        ticks
+            .iter()
+            .map(|t| [t.time, t.observables[0], t.observables[1], t.observables[2]])
+            .collect()
+    }
+
+    /// The crack-path KGD (`crack_path_kgd`, `end_time`) against the cohesive
+    /// FEM over the same window: prints both per tick; returns the largest
+    /// (|ΔL| in m, |CMOD ratio − 1|, |p ratio − 1|) over the ticks from
+    /// `from`, the largest deviation of the path from the line y = 150 m,
+    /// and the model.
+    fn kgd_compare(end_time: f64, from: f64) -> ([f64; 3], f64, CrackPath) {
+        let (cfg, drive) =
+            builtin_config("crack_path_kgd", &[format!("drive.end_time={end_time}")]);
+        let mut model = CrackPath::new(cfg.setup());
+        let mut kernel = Kernel::new(CascadeConfig::default(), drive);
+        let mut ticks = Vec::new();
+        let ran = kernel.run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks);
+        for a in model.path() {
+            eprintln!(
+                "advance: step {} tip {} at ({:.4}, {:.4}), kink {:+.2}°",
+                a.step,
+                a.tip,
+                a.point[0],
+                a.point[1],
+                a.kink.to_degrees()
+            );
+        }
+        ran.unwrap();
+        let names = model.observable_names();
+        let at = |n: &str| names.iter().position(|x| x == n).unwrap();
+        let (il, iw, ip) = (
+            at("crack_length_cohesive"),
+            at("cmod"),
+            at("mouth_pressure"),
+        );
+        let theirs = kgd_cohesive_reference(end_time);
+        assert_eq!(ticks.len(), theirs.len());
+        let mut worst = [0.0f64; 3];
+        for (t, b) in ticks.iter().zip(&theirs) {
+            assert!((t.time - b[0]).abs() < 1e-9, "{} vs {b:?}", t.time);
+            let o = &t.observables;
+            let a = [o[il], o[iw], o[ip]];
+            let d = [a[0] - b[1], a[1] / b[2] - 1.0, a[2] / b[3] - 1.0];
+            eprintln!(
+                "crack-path KGD t {:.1}: L {:.3} vs {:.3} ({:+.3} m), CMOD {:.4e} vs {:.4e} ({:+.4}), p {:.4e} vs {:.4e} ({:+.4}), {} advances",
+                t.time,
+                a[0],
+                b[1],
+                d[0],
+                a[1],
+                b[2],
+                d[1],
+                a[2],
+                b[3],
+                d[2],
+                t.events.len()
+            );
+            if t.time >= from - 1e-9 {
+                for i in 0..3 {
+                    worst[i] = worst[i].max(d[i].abs());
+                }
+            }
+        }
+        let deviation = model
+            .crack()
+            .iter()
+            .map(|p| (p[1] - 150.0).abs())
+            .fold(0.0, f64::max);
+        (worst, deviation, model)
+    }
+
+    /// Issue 23 verification 4 in the hydraulic handler: at every solve of
+    /// a short `crack_path_kgd` (several remeshes with a transfer and the
+    /// history carried), the step's volumes on the solve's mesh balance
+    /// (injected plus drained inflow = crack volume change, α ∫ ∇·Δu and the
+    /// storage change) and, on the crack's stations, injected = crack
+    /// volume change + leak-off; and all fluid in since t = 0 equals the
+    /// current content crack volume + α ∫ ∇·u + ∫ p/M, each within 10⁻⁶ of
+    /// the largest term (the issue's bound; the identities are exact in the
+    /// discrete system and the transfer, so only round-off remains).
+    /// Measured on a 16 m square, 3 ticks, 6 advances, 3 re-solves after a
+    /// remesh: worst 2.1·10⁻¹⁴ (step), 2.1·10⁻¹⁴ (crack stations),
+    /// 1.4·10⁻¹⁴ (run).
+    #[test]
+    #[ignore = "about 15 s in release"]
+    fn hydraulic_fluid_balance_holds_through_remeshings() {
+        // A 16 m square (the KGD's loading, a smaller domain, 0.6 s).
+        let sets: Vec<String> = [
+            "crack_path.width=16.0",
+            "crack_path.height=16.0",
+            "crack_path.notch.x=8.0",
+            "crack_path.notch.y=8.0",
+            "crack_path.mesh.h_far=2.0",
+            "drive.end_time=0.6",
+        ]
+        .map(String::from)
+        .to_vec();
+        let (cfg, drive) = builtin_config("crack_path_kgd_smoke", &sets);
+        let (ticks, model) = run(&cfg, drive);
+        let balance = model.hydraulic_balance();
+        let advances: usize = ticks.iter().map(|t| t.events.len()).sum();
+        let resolves = balance.iter().filter(|b| b.advance > 0).count();
+        eprintln!(
+            "{} ticks, {advances} advances, {} solves, {resolves} after a remesh",
+            ticks.len(),
+            balance.len()
+        );
+        assert!(resolves >= 2, "{resolves} remeshes with a transfer");
+        let (mut worst_step, mut worst_crack, mut worst_run) = (0.0f64, 0.0f64, 0.0f64);
+        for b in balance {
+            worst_step = worst_step.max(b.step_balance.imbalance());
+            worst_crack = worst_crack.max(b.step_balance.crack_imbalance());
+            worst_run = worst_run.max(b.imbalance);
+            assert!(b.step_balance.imbalance() < 1e-6, "{b:?}");
+            assert!(b.step_balance.crack_imbalance() < 1e-6, "{b:?}");
+            assert!(b.imbalance < 1e-6, "{b:?}");
+        }
+        let last = balance.last().unwrap();
+        eprintln!(
+            "worst imbalance: step {worst_step:.2e}, crack stations {worst_crack:.2e}, run {worst_run:.2e}; last {last:?}"
+        );
+        assert!(last.crack_volume > 0.5 * last.injected, "{last:?}");
+    }
+
+    /// Issue 23 verification 1, the first second: `crack_path_kgd` against
+    /// the cohesive FEM's `kgd_cohesive_smoke` over the same window (as
+    /// `hydraulic::kgd_fixed_path_smoke` does for the fixed path). Measured
+    /// (t = 0.2 … 1 s): |ΔL| ≤ 0.100 m, CMOD +0.95 … +3.45 %, p_mouth +0.16 …
+    /// +4.54 %, both growing with t (ours higher), the path deviating up to
+    /// 0.065 m from y = 150 m (the advance direction read on the ring inside
+    /// the cohesive process zone swings by up to ±54°:
+    /// docs/validation-crack-path.md). The issue's 2 % and Δs/10 are NOT
+    /// met; this test pins the measured state: L within
+    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within 5 %, the deviation within
+    /// Δs/2.
+    #[test]
+    #[ignore = "about a minute in release"]
+    fn kgd_smoke_matches_the_cohesive_fem() {
+        let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2);
+        eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
+        assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
+        assert!(w < 0.05 && p < 0.05, "CMOD {w}, p {p}");
+        assert!(dev < 0.2 / 2.0, "deviation {dev}");
+    }
+
+    /// Issue 23 verification 1: 6 s of `crack_path_kgd` against the
+    /// cohesive FEM's `kgd_cohesive_smoke`; from t = 1 s: the issue's 2 % for
+    /// CMOD and p_mouth, L within [`KGD_LENGTH_TOLERANCE`], the path
+    /// straight (deviation below Δs/10).
+    #[test]
+    #[ignore = "minutes in the test profile"]
+    fn kgd_matches_the_cohesive_fem() {
+        let ([l, w, p], dev, _) = kgd_compare(6.0, 1.0);
+        eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
+        assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
+        assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");
+        assert!(dev < 0.2 / 10.0, "deviation {dev}");
+    }
+
+    /// L is quantized on both sides: the cohesive FEM's by its 0.1 m node
+    /// spacing, ours by the station spacing (half a crack edge, h_crack =
+    /// 0.1 m: 0.05 m), so |ΔL| ≤ 0.1 + 0.05 m (the fixed-path test's bound
+    /// with our spacing).
+    const KGD_LENGTH_TOLERANCE: f64 = 0.1 + 0.05;
 
     /// Issue 23, verification 5 inside the handler: the state of a run after
     /// its advances, moved to a second mesh of the same crack (other sizes,

@@ -20,7 +20,14 @@
 //!   edges as quadratic edges (`VTK_QUADRATIC_EDGE` = 21: the ends, then the
 //!   mid-side node) on the plus face, point data `opening_m` (u⁺ − u⁻ along
 //!   the polyline's left normal), cell data `segment` (the polyline segment:
-//!   0 … for the notch, then one per advance).
+//!   0 … for the notch, then one per advance); saturated and hydraulic
+//!   models also `p_Pa`, the pore (for the hydraulic crack: the crack's
+//!   fluid) pressure on the plus face (P1: a mid-side node the mean of its
+//!   edge's ends).
+//! * Hydraulic model: `tip.csv` has [`super::model::TIP_HYDRAULIC_COLUMNS`]
+//!   after [`super::model::TIP_COLUMNS`]: the CMOD and the cohesive crack
+//!   length at the solve that triggered the advance (the mouth pressure is
+//!   `mouth_pressure`).
 //! * With `fields = "every-remesh"` the stations are the states after every
 //!   remesh ([`crate::output::ModelOutput::tick_stations`]); the `.pvd`
 //!   timestep of a station is the number of advances made before it (all
@@ -30,7 +37,7 @@
 //!   drawn over it in white; the colour scale runs from −f_t to f_t (σ₁ is
 //!   singular at a tip, so the scale is saturated there by design).
 
-use super::model::{CrackPath, PATH_COLUMNS, TIP_COLUMNS};
+use super::model::{CrackPath, PATH_COLUMNS, TIP_COLUMNS, TIP_HYDRAULIC_COLUMNS};
 use crate::output::fields::FieldSnapshot;
 use crate::output::{FieldMap, ModelOutput, SeriesTable};
 use crate::solvers::cohesive::continuum::principal;
@@ -39,7 +46,12 @@ impl CrackPath {
     /// The current mesh with u and the stresses at the current load.
     pub fn snapshot(&self) -> FieldSnapshot {
         let time = self.path().len() as f64;
-        let Some(sol) = &self.solved else {
+        // No solution yet, or the last solve on a new mesh failed (its fields are empty).
+        let Some(sol) = self
+            .solved
+            .as_ref()
+            .filter(|s| s.u.len() == s.mesh.nodes.len())
+        else {
             return FieldSnapshot {
                 time,
                 ..FieldSnapshot::default()
@@ -84,7 +96,12 @@ impl CrackPath {
     /// The crack's mesh edges with the opening at the current load.
     pub fn crack_snapshot(&self) -> FieldSnapshot {
         let time = self.path().len() as f64;
-        let Some(sol) = &self.solved else {
+        // No solution yet, or the last solve on a new mesh failed (its fields are empty).
+        let Some(sol) = self
+            .solved
+            .as_ref()
+            .filter(|s| s.u.len() == s.mesh.nodes.len())
+        else {
             return FieldSnapshot {
                 time,
                 ..FieldSnapshot::default()
@@ -95,7 +112,12 @@ impl CrackPath {
         let mut opening = Vec::with_capacity(3 * m.crack_edges.len());
         let mut edges = Vec::with_capacity(m.crack_edges.len());
         let mut segment = Vec::with_capacity(m.crack_edges.len());
+        let mut pressure = Vec::with_capacity(3 * m.crack_edges.len());
         for e in &m.crack_edges {
+            if let Some(p) = &sol.p {
+                let (a, b) = (p[e.plus[0]], p[e.plus[2]]);
+                pressure.extend([a, b, 0.5 * (a + b)]);
+            }
             let (a, b) = (m.nodes[e.plus[0]], m.nodes[e.plus[2]]);
             let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
             let n = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
@@ -109,11 +131,15 @@ impl CrackPath {
             edges.push([first, first + 1, first + 2]);
             segment.push(e.segment as f64);
         }
+        let mut point_scalars = vec![("opening_m".into(), opening)];
+        if sol.p.is_some() {
+            point_scalars.push(("p_Pa".into(), pressure));
+        }
         FieldSnapshot {
             time,
             points,
             quadratic_edges: edges,
-            point_scalars: vec![("opening_m".into(), opening)],
+            point_scalars,
             cell_scalars: vec![("segment".into(), segment)],
             ..FieldSnapshot::default()
         }
@@ -145,7 +171,15 @@ impl ModelOutput for CrackPath {
         vec![(
             "tip",
             SeriesTable {
-                columns: TIP_COLUMNS.map(String::from).to_vec(),
+                columns: TIP_COLUMNS
+                    .iter()
+                    .chain(if self.is_hydraulic() {
+                        &TIP_HYDRAULIC_COLUMNS[..]
+                    } else {
+                        &[]
+                    })
+                    .map(|c| c.to_string())
+                    .collect(),
                 rows: self.tip_rows().to_vec(),
             },
         )]
