@@ -385,3 +385,65 @@ fn saturated_run_is_deterministic_and_verifies() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&dir_b);
 }
+
+/// A scenario file from the built-in `crack_path_kgd_smoke` with `from` replaced by `to`.
+fn hydraulic_variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_kgd_smoke").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// `[crack_path.hydraulic]`: every bad value refused through the CLI, the
+/// message naming the key and what would be valid.
+#[test]
+fn bad_hydraulic_values_are_refused_naming_the_key() {
+    let injection = "injection = 2.0e-4  ";
+    refused(
+        "hyd-injection",
+        &hydraulic_variant(injection, "injection = -1.0  "),
+        &["crack_path.hydraulic.injection", "≥ 0"],
+    );
+    refused(
+        "hyd-viscosity",
+        &hydraulic_variant("viscosity = 1.0e-3  ", "viscosity = 0.0  "),
+        &["crack_path.hydraulic.viscosity", "> 0"],
+    );
+    refused(
+        "hyd-strength",
+        &hydraulic_variant(
+            "tensile_strength = 1.0e6, fracture",
+            "tensile_strength = 2.0e6, fracture",
+        ),
+        &["crack_path.hydraulic.law", "crack_path.tensile_strength"],
+    );
+    refused(
+        "hyd-clamped",
+        &hydraulic_variant(
+            "clamped = [\"bottom\", \"right\", \"top\", \"left\"]",
+            "clamped = []",
+        ),
+        &["crack_path.hydraulic.clamped", "at least one side"],
+    );
+    refused(
+        "hyd-twice",
+        &hydraulic_variant(
+            "clamped = [\"bottom\", \"right\", \"top\", \"left\"]",
+            "clamped = [\"top\", \"top\"]",
+        ),
+        &["crack_path.hydraulic.clamped", "twice"],
+    );
+    refused(
+        "hyd-unknown",
+        &hydraulic_variant(injection, "injection = 2.0e-4\nrate = 1.0  "),
+        &["unknown field `rate`", "`injection`"],
+    );
+    let text = rupture::scenario::builtin("crack_path_kgd_smoke").unwrap();
+    let start = text.find("[crack_path.saturated]").unwrap();
+    let end = text.find("[crack_path.hydraulic]").unwrap();
+    let dry = format!("{}{}", &text[..start], &text[end..]);
+    refused(
+        "hyd-dry",
+        &dry,
+        &["[crack_path.hydraulic] needs [crack_path.saturated]"],
+    );
+}
