@@ -197,7 +197,7 @@ pub enum MeshError {
 /// Most vertices a mesh may have.
 pub const MAX_VERTICES: usize = 2_000_000;
 
-type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+pub(super) type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
 
 /// Distance from `p` to the segment a–b.
 pub fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -214,7 +214,7 @@ pub fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 
 impl CrackedDomain {
     /// True when `p` lies on the outer boundary (within `tol`).
-    fn on_boundary(&self, p: [f64; 2], tol: f64) -> bool {
+    pub(super) fn on_boundary(&self, p: [f64; 2], tol: f64) -> bool {
         p[0] <= tol || p[1] <= tol || p[0] >= self.width - tol || p[1] >= self.height - tol
     }
 
@@ -227,7 +227,7 @@ impl CrackedDomain {
     }
 
     /// The crack ends inside the domain (tips): (vertex index, direction out of the crack).
-    fn tip_ends(&self, tol: f64) -> Vec<(usize, [f64; 2])> {
+    pub(super) fn tip_ends(&self, tol: f64) -> Vec<(usize, [f64; 2])> {
         let c = &self.crack;
         if c.len() < 2 {
             return Vec::new();
@@ -245,7 +245,7 @@ impl CrackedDomain {
     }
 
     /// Distances from `p` to the nearest tip and to the crack (∞ when none).
-    fn distances(&self, p: [f64; 2], tips: &[(usize, [f64; 2])]) -> (f64, f64) {
+    pub(super) fn distances(&self, p: [f64; 2], tips: &[(usize, [f64; 2])]) -> (f64, f64) {
         let d_tip = tips
             .iter()
             .map(|&(i, _)| {
@@ -261,7 +261,7 @@ impl CrackedDomain {
     }
 }
 
-fn check_positive(what: &'static str, value: f64) -> Result<(), MeshError> {
+pub(super) fn check_positive(what: &'static str, value: f64) -> Result<(), MeshError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -270,7 +270,7 @@ fn check_positive(what: &'static str, value: f64) -> Result<(), MeshError> {
 }
 
 /// Equilateral-triangle area of edge h: the area bound for the size h.
-fn area_of_size(h: f64) -> f64 {
+pub(super) fn area_of_size(h: f64) -> f64 {
     0.25 * 3f64.sqrt() * h * h
 }
 
@@ -500,7 +500,12 @@ fn angle_of(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Step 3: P2 nodes, crack-face duplicates, crack and boundary edges.
-fn number_p2(cdt: &Cdt, domain: &CrackedDomain, tips: &[(usize, [f64; 2])], tol: f64) -> TriMesh {
+pub(super) fn number_p2(
+    cdt: &Cdt,
+    domain: &CrackedDomain,
+    tips: &[(usize, [f64; 2])],
+    tol: f64,
+) -> TriMesh {
     let pos = |v: spade::handles::FixedVertexHandle| {
         let p = cdt.vertex(v).position();
         [p.x, p.y]
@@ -516,6 +521,7 @@ fn number_p2(cdt: &Cdt, domain: &CrackedDomain, tips: &[(usize, [f64; 2])], tol:
         .iter()
         .map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt())
         .collect();
+    let on_crack = 1e3 * tol;
     let param = |seg: usize, p: [f64; 2]| {
         let s = segments[seg];
         ((p[0] - s[0][0]) * (s[1][0] - s[0][0]) + (p[1] - s[0][1]) * (s[1][1] - s[0][1]))
@@ -531,13 +537,21 @@ fn number_p2(cdt: &Cdt, domain: &CrackedDomain, tips: &[(usize, [f64; 2])], tol:
         let [a, b] = e.vertices().map(|v| v.fix().index());
         let (pa, pb) = (nodes[a], nodes[b]);
         let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
-        let seg =
-            (0..segments.len())
-                .min_by(|&i, &j| {
-                    segment_distance(mid, segments[i][0], segments[i][1])
-                        .total_cmp(&segment_distance(mid, segments[j][0], segments[j][1]))
-                })
-                .expect("a constraint edge implies a crack segment");
+        let Some(seg) = (0..segments.len()).min_by(|&i, &j| {
+            segment_distance(mid, segments[i][0], segments[i][1]).total_cmp(&segment_distance(
+                mid,
+                segments[j][0],
+                segments[j][1],
+            ))
+        }) else {
+            continue;
+        };
+        // A constraint off the crack (the fixed patch boundary of a local
+        // remesh, `super::local`) is an ordinary edge.
+        let on = |p: [f64; 2]| segment_distance(p, segments[seg][0], segments[seg][1]) <= on_crack;
+        if !(on(pa) && on(pb) && on(mid)) {
+            continue;
+        }
         let (ta, tb) = (param(seg, pa), param(seg, pb));
         let (from, to, t) = if ta < tb { (a, b, ta) } else { (b, a, tb) };
         crack.push((e.fix().index(), seg, from, to, t));

@@ -15,6 +15,7 @@
 //!
 //! [`p2`] holds the shape functions and the triangle quadrature rules.
 
+pub mod local;
 pub mod locate;
 pub mod mesh;
 pub mod p2;

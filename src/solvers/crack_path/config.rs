@@ -15,6 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::kernel::ConfigError;
+use crate::numerics::tri::local::RemeshMode;
 use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing};
 use crate::units;
 
@@ -134,6 +135,36 @@ pub struct MeshConfig {
     /// Smallest interior angle the refinement enforces (degrees, in (0, 30]).
     #[serde(default = "d_min_angle")]
     pub min_angle_deg: f64,
+    /// The remesh after an advance: "global" (the default) or "local" (a
+    /// patch around the new segment, global when that fails; `numerics::tri::local`).
+    #[serde(default, skip_serializing_if = "RemeshChoice::is_global")]
+    pub remesh: RemeshChoice,
+}
+
+/// `crack_path.mesh.remesh`: "global" or "local".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RemeshChoice {
+    /// The whole domain after every advance.
+    #[default]
+    Global,
+    /// A patch around the new segments, the rest of the mesh kept.
+    Local,
+}
+
+impl RemeshChoice {
+    /// True for the default (not written back to a scenario).
+    fn is_global(&self) -> bool {
+        *self == RemeshChoice::Global
+    }
+
+    /// The mesher's mode.
+    pub fn mode(self) -> RemeshMode {
+        match self {
+            RemeshChoice::Global => RemeshMode::Global,
+            RemeshChoice::Local => RemeshMode::Local,
+        }
+    }
 }
 
 /// `[crack_path]`: the dry quasi-static crack-path model.
@@ -478,6 +509,7 @@ impl CrackPathConfig {
                 grading: self.mesh.grading,
                 min_angle_deg: self.mesh.min_angle_deg,
             },
+            remesh: self.mesh.remesh.mode(),
             rule: TipRule {
                 ring_radius: self.ring_radius,
                 samples: self.ring_samples,

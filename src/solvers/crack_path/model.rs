@@ -73,8 +73,9 @@ use crate::kernel::{
     ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
     RuptureOutcome, Trigger,
 };
+use crate::numerics::tri::local::{PATCH_RADIUS_PER_DS, RemeshKind, RemeshMode, remesh};
 use crate::numerics::tri::mesh::{
-    CrackedDomain, MeshSizing, TriMesh, generate_subdivided, subdivide_segment,
+    CrackedDomain, MeshError, MeshSizing, TriMesh, subdivide_segment,
 };
 use crate::output::fields::FieldSnapshot;
 use crate::solvers::cohesive::continuum::elasticity;
@@ -93,6 +94,8 @@ pub struct CrackPathSetup {
     pub material: Material,
     /// Mesh sizes (rebuilt after every advance).
     pub sizing: MeshSizing,
+    /// Local or global remesh after an advance.
+    pub remesh: RemeshMode,
     /// The tip rule (ring radius, samples, f_t).
     pub rule: TipRule,
     /// The advance length Δs.
@@ -250,6 +253,8 @@ pub struct CrackPath {
     saturated: Option<Saturated>,
     /// The notch's mouth (its centre for a centre notch).
     mouth: [f64; 2],
+    /// What each remesh did.
+    remesh_kinds: Vec<RemeshKind>,
 }
 
 const MODEL: &str = "crack_path";
@@ -305,6 +310,7 @@ impl CrackPath {
                 tip_rows: Vec::new(),
             }),
             mouth,
+            remesh_kinds: Vec::new(),
         }
     }
 
@@ -404,10 +410,11 @@ impl CrackPath {
         if self.solved_for.as_deref() == Some(&self.crack[..]) {
             return Ok(false);
         }
+        let time = self.time;
         let fail = |hint: &'static str, e: ErrorSource| {
             HandlerError::Equilibrium(EquilibriumError::Solve {
                 model: MODEL,
-                time: self.time,
+                time,
                 source: e,
                 hint,
             })
@@ -416,7 +423,8 @@ impl CrackPath {
             crack: self.crack.clone(),
             ..self.setup.domain.clone()
         };
-        let mesh = generate_subdivided(&domain, &self.stations, &[], &self.setup.sizing)
+        let mesh = self
+            .remesh(&domain, &[])
             .map_err(|e| fail("the crack path could not be meshed", ErrorSource::new(e)))?;
         let loading = Loading {
             far_field: self.setup.far_field_per_load,
@@ -440,6 +448,34 @@ impl CrackPath {
         });
         self.solved_for = Some(self.crack.clone());
         Ok(true)
+    }
+
+    /// The mesh of `domain` after an advance (`setup.remesh`; local from
+    /// `old` where possible), what was done counted in `remesh_kinds`.
+    fn remesh(
+        &mut self,
+        domain: &CrackedDomain,
+        boundary: &[[f64; 2]],
+    ) -> Result<TriMesh, MeshError> {
+        let old = self.solved.as_ref().map(|s| &s.mesh);
+        let radius = PATCH_RADIUS_PER_DS * self.setup.delta_s;
+        let r = remesh(
+            old,
+            domain,
+            &self.stations,
+            boundary,
+            &self.setup.sizing,
+            self.setup.remesh,
+            radius,
+        )?;
+        tracing::debug!(kind = %r.kind.label(), elements = r.mesh.elements.len(), "crack_path remesh");
+        self.remesh_kinds.push(r.kind);
+        Ok(r.mesh)
+    }
+
+    /// What each remesh of the run did (local, global, or a fallback and why).
+    pub fn remesh_kinds(&self) -> &[RemeshKind] {
+        &self.remesh_kinds
     }
 
     /// The solve's error at the current time.
@@ -474,10 +510,9 @@ impl CrackPath {
                 crack: self.crack.clone(),
                 ..self.setup.domain.clone()
             };
-            let mesh = generate_subdivided(&domain, &self.stations, &boundary, &self.setup.sizing)
-                .map_err(|e| {
-                    self.solve_error("the crack path could not be meshed", ErrorSource::new(e))
-                })?;
+            let mesh = self.remesh(&domain, &boundary).map_err(|e| {
+                self.solve_error("the crack path could not be meshed", ErrorSource::new(e))
+            })?;
             let sat = self.saturated.as_mut().expect("saturated model");
             if sat.start.is_none() {
                 sat.start = Some((mesh.clone(), PoroState::zeros(&mesh)));
@@ -929,6 +964,7 @@ mod tests {
                 grading: 0.15,
                 min_angle_deg: 25.0,
             },
+            remesh: RemeshMode::Global,
             rule: TipRule {
                 ring_radius,
                 samples: 360,
@@ -1059,6 +1095,7 @@ mod saturated_tests {
     use super::*;
     use crate::kernel::rng::{Stream, stream};
     use crate::kernel::{CascadeConfig, DriveMode, Kernel, TickRecord};
+    use crate::numerics::tri::mesh::generate_subdivided;
     use crate::solvers::SolverConfig;
 
     /// An edit of the built-in's configuration.

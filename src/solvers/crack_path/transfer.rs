@@ -22,11 +22,18 @@
 //!   from the nearest element ([`Locator::nearest`]) if its area
 //!   coordinates there are ≥ −10⁻⁶, otherwise refused
 //!   ([`TransferError::Outside`]);
+//! * an element of the new mesh with the corners of an old one (a kept
+//!   element of a local remesh, `numerics::tri::local`) copies the old
+//!   element's nodal values exactly (its nodes are given the exact area
+//!   coordinates of the old nodes: the identity map); only the other nodes
+//!   are interpolated. The P2 traces on the kept boundary and crack edges
+//!   are then the old ones bit for bit;
 //! * deterministic: the same pair of meshes gives the same locations, so
 //!   the same transferred fields bit for bit; the cost is one bucket grid
 //!   of the old mesh (O(n)) and one bucket query per new node.
 
 use super::poro::PoroState;
+use crate::numerics::tri::local::same_elements;
 use crate::numerics::tri::locate::Locator;
 use crate::numerics::tri::mesh::TriMesh;
 use crate::numerics::tri::p2;
@@ -105,13 +112,47 @@ fn face_probes(mesh: &TriMesh) -> Vec<Option<([f64; 2], f64)>> {
         .collect()
 }
 
+/// For each node of `new` on an element that reproduces an old one
+/// ([`same_elements`]): that old element and the node's exact area
+/// coordinates there (a unit vector at a corner, two halves at a mid-side
+/// node), so the P2 and P1 evaluations copy the old nodal value bit for bit.
+fn exact_locations(old: &TriMesh, new: &TriMesh) -> Vec<Option<(usize, [f64; 3])>> {
+    let mut out = vec![None; new.nodes.len()];
+    for (e, same) in same_elements(old, new).into_iter().enumerate() {
+        let Some(o) = same else { continue };
+        let (el, oel) = (&new.elements[e], &old.elements[o]);
+        // Old local corner of each new local corner (same position).
+        let corner = [0, 1, 2].map(|k| {
+            (0..3)
+                .find(|&j| old.nodes[oel[j]] == new.nodes[el[k]])
+                .expect("same corners")
+        });
+        for k in 0..3 {
+            let mut l = [0.0; 3];
+            l[corner[k]] = 1.0;
+            out[el[k]].get_or_insert((o, l));
+            let [a, b] = p2::EDGE_CORNERS[k];
+            let mut l = [0.0; 3];
+            l[corner[a]] = 0.5;
+            l[corner[b]] = 0.5;
+            out[el[3 + k]].get_or_insert((o, l));
+        }
+    }
+    out
+}
+
 impl<'a> Transfer<'a> {
     /// Locate every node of `new` in `old` (module docs).
     pub fn new(old: &'a TriMesh, new: &TriMesh) -> Result<Self, TransferError> {
         let loc = Locator::new(old);
         let probes = face_probes(new);
+        let exact = exact_locations(old, new);
         let mut at = Vec::with_capacity(new.nodes.len());
         for (node, &x) in new.nodes.iter().enumerate() {
+            if let Some(found) = exact[node] {
+                at.push(found);
+                continue;
+            }
             let query = match probes[node] {
                 Some((n, len)) => {
                     let eps = PROBE_OFFSET * len;
@@ -396,6 +437,14 @@ mod tests {
     /// n (T_v = 0.05); step n + 1 is solved on A, on B from A's state n
     /// transferred, and on B from B's own history.
     fn remesh_energy(scale: f64) -> RemeshEnergy {
+        remesh_energy_with(scale, false)
+    }
+
+    /// [`remesh_energy`] with mesh B the LOCAL remesh of A around its two
+    /// tips (`local`: A with the crack's fixed stations, B by
+    /// `remesh_around` at radius 0.15, its old vertices within 0.075 of a
+    /// tip removed and the patch refined again).
+    fn remesh_energy_with(scale: f64, local: bool) -> RemeshEnergy {
         use super::super::poro::{
             Boundary, PoroMaterial, PoroSystem, PressureCondition, SideCondition,
         };
@@ -435,8 +484,26 @@ mod tests {
                 ..SideCondition::FREE
             },
         };
-        let mesh_a = generate(&domain, &sizes(scale)).unwrap();
-        let mesh_b = generate(&domain, &sizes(1.13 * scale)).unwrap();
+        let (mesh_a, mesh_b) = if local {
+            use crate::numerics::tri::local::{RemeshKind, remesh_around};
+            use crate::numerics::tri::mesh::{generate_subdivided, subdivide_segment};
+            let s = sizes(scale);
+            let stations: Vec<Vec<[f64; 2]>> = domain
+                .crack
+                .windows(2)
+                .map(|w| subdivide_segment(w[0], w[1], &s))
+                .collect();
+            let a = generate_subdivided(&domain, &stations, &[], &s).unwrap();
+            let tips: Vec<[f64; 2]> = a.tips.iter().map(|t| t.point).collect();
+            let r = remesh_around(&a, &domain, &stations, &s, &tips, 0.15).unwrap();
+            assert!(matches!(r.kind, RemeshKind::Local { .. }), "{:?}", r.kind);
+            (a, r.mesh)
+        } else {
+            (
+                generate(&domain, &sizes(scale)).unwrap(),
+                generate(&domain, &sizes(1.13 * scale)).unwrap(),
+            )
+        };
         let kv = material.constrained_modulus();
         let a = material.biot_coefficient;
         let c = material.mobility / (a * a / kv + material.storage());
@@ -490,6 +557,208 @@ mod tests {
         );
         assert!(d_transfer < 1e-3, "{d_transfer}");
         assert!(d_undrained < 1e-3, "{d_undrained}");
+    }
+
+    /// Verification 5 with the local remesh: mesh B is A remeshed around
+    /// its tips (the rest of A kept, copied exactly by the transfer); the
+    /// energy after the re-solved step and after the Δt = 0
+    /// re-equilibration is within 10⁻³ of A's, as for the global remesh
+    /// (the same bound and reason: the transfer's interpolation error is
+    /// second order in h where the mesh changed, here only in the patch).
+    #[test]
+    fn local_remeshing_without_advance_keeps_the_energy() {
+        let r = remesh_energy_with(1.0, true);
+        let d_transfer = relative(r.e_transfer, r.e_a);
+        let d_undrained = relative(r.e_undrained[1], r.e_undrained[0]);
+        eprintln!("{r:?}: transfer {d_transfer:.2e}, undrained {d_undrained:.2e}");
+        assert!(d_undrained > 0.0, "the patch was remeshed");
+        assert!(d_transfer < 1e-3, "{d_transfer}");
+        assert!(d_undrained < 1e-3, "{d_undrained}");
+    }
+
+    /// After a local remesh the transfer is the identity on the kept
+    /// elements: a random field's values at their nodes are the old nodal
+    /// values bit for bit (P2 and P1), and quadratic/linear fields are
+    /// still transferred exactly everywhere.
+    #[test]
+    fn a_local_remesh_transfers_kept_elements_exactly() {
+        use crate::numerics::tri::local::{RemeshKind, RemeshMode, remesh};
+        use crate::numerics::tri::mesh::{generate_subdivided, subdivide_segment};
+        let s = sizing(0.02, 0.4, 0.2);
+        let crack = vec![[1.0, 0.9], [1.5, 1.0], [2.0, 1.1]];
+        let stations: Vec<Vec<[f64; 2]>> = crack
+            .windows(2)
+            .map(|w| subdivide_segment(w[0], w[1], &s))
+            .collect();
+        let d0 = CrackedDomain {
+            width: 3.0,
+            height: 2.0,
+            crack: crack.clone(),
+        };
+        let old = generate_subdivided(&d0, &stations, &[], &s).unwrap();
+        let end = [2.15, 1.2];
+        let mut d1 = d0.clone();
+        d1.crack.push(end);
+        let mut st1 = stations.clone();
+        st1.push(subdivide_segment(crack[2], end, &s));
+        let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.3).unwrap();
+        assert!(matches!(r.kind, RemeshKind::Local { .. }), "{:?}", r.kind);
+        let new = &r.mesh;
+        let mut rng = Pcg64::seed_from_u64(7);
+        let u: Vec<[f64; 2]> = (0..old.nodes.len())
+            .map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])
+            .collect();
+        let p: Vec<f64> = (0..old.corner_count)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let t = Transfer::new(&old, new).unwrap();
+        let (u_new, p_new) = (t.p2(&u).unwrap(), t.p1(&p).unwrap());
+        let mut checked = 0;
+        for (e, k) in r.kept.iter().enumerate() {
+            let Some(o) = *k else { continue };
+            for &n in &new.elements[e] {
+                let m = old.elements[o]
+                    .iter()
+                    .copied()
+                    .find(|&m| old.nodes[m] == new.nodes[n])
+                    .unwrap();
+                assert_eq!(u_new[n].map(f64::to_bits), u[m].map(f64::to_bits));
+                if n < new.corner_count {
+                    assert_eq!(p_new[n].to_bits(), p[m].to_bits());
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+        let err = transfer_error(
+            &old,
+            new,
+            |m, n| quad(m.nodes[n], 0.0),
+            |m, n| lin(m.nodes[n], 0.0),
+        );
+        assert!(err < 1e-12, "error {err:e}");
+    }
+
+    /// The saturated handler with `crack_path.mesh.remesh = "local"`:
+    /// issue 23's verification 4 (the boundary inflow equals the change of
+    /// the fluid content within 10⁻⁶ relative after every solve, through
+    /// the remeshes inside a step) for both constituent sets of the
+    /// global-remesh test in model.rs, with at least two local remeshes.
+    #[test]
+    fn local_remeshing_keeps_the_fluid_balance() {
+        use super::super::CrackPathConfig;
+        use super::super::config::RemeshChoice;
+        use super::super::model::CrackPath;
+        use crate::kernel::rng::{Stream, stream};
+        use crate::kernel::{CascadeConfig, Kernel};
+        use crate::numerics::tri::local::RemeshKind;
+        use crate::solvers::SolverConfig;
+        for compressible in [false, true] {
+            let text = crate::scenario::builtin("crack_path_saturated").unwrap();
+            let sc = crate::scenario::Scenario::from_toml(text, "built-in").unwrap();
+            let SolverConfig::CrackPath(mut cfg) = sc.solver.clone() else {
+                panic!("a crack-path scenario")
+            };
+            let cfg: &mut CrackPathConfig = &mut cfg;
+            cfg.max_advances = 8;
+            cfg.mesh.remesh = RemeshChoice::Local;
+            if compressible {
+                let s = cfg.saturated.as_mut().unwrap();
+                s.biot_modulus = Some(1e10);
+                s.biot_coefficient = 0.8;
+            }
+            cfg.validate().unwrap();
+            let mut model = CrackPath::new(cfg.setup());
+            let mut kernel = Kernel::new(CascadeConfig::default(), sc.drive());
+            let mut ticks = Vec::new();
+            kernel
+                .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+                .unwrap();
+            let kinds = model.remesh_kinds();
+            let local = kinds
+                .iter()
+                .filter(|k| matches!(k, RemeshKind::Local { .. }))
+                .count();
+            let worst = model
+                .fluid_balance()
+                .iter()
+                .map(|b| b.imbalance)
+                .fold(0.0, f64::max);
+            eprintln!(
+                "compressible {compressible}: {} remeshes ({local} local: {:?}), {} solves, worst imbalance {worst:.2e}",
+                kinds.len(),
+                kinds.iter().map(|k| k.label()).collect::<Vec<_>>(),
+                model.fluid_balance().len()
+            );
+            assert!(local >= 2, "{local} local remeshes");
+            assert!(worst < 1e-6, "{worst}");
+        }
+    }
+
+    /// The dry kink run (the built-in `crack_path_kink`, β = 45°) with the
+    /// local remesh: the first kink at each tip within 3° of Erdogan &
+    /// Sih's −53.13° (issue 23, verification 2: the tip rule's bias at r_c
+    /// is below 3°), every advance point within Δs/10 of the global
+    /// remesh's run (the meshes differ only where the local patch differs
+    /// from a global mesh; measured below), at least one remesh local, and
+    /// two local runs identical (determinism).
+    #[test]
+    fn the_kink_run_with_local_remeshing() {
+        use super::super::config::RemeshChoice;
+        use super::super::model::CrackPath;
+        use super::super::tip;
+        use crate::kernel::rng::{Stream, stream};
+        use crate::kernel::{CascadeConfig, Kernel};
+        use crate::numerics::tri::local::RemeshKind;
+        use crate::solvers::SolverConfig;
+        let run = |choice: RemeshChoice| {
+            let text = crate::scenario::builtin("crack_path_kink").unwrap();
+            let sc = crate::scenario::Scenario::from_toml(text, "built-in").unwrap();
+            let SolverConfig::CrackPath(mut cfg) = sc.solver.clone() else {
+                panic!("a crack-path scenario")
+            };
+            cfg.mesh.remesh = choice;
+            let mut model = CrackPath::new(cfg.setup());
+            let mut kernel = Kernel::new(CascadeConfig::default(), sc.drive());
+            let mut ticks = Vec::new();
+            kernel
+                .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+                .unwrap();
+            (ticks, model)
+        };
+        let (ticks, local) = run(RemeshChoice::Local);
+        let (again, _) = run(RemeshChoice::Local);
+        assert_eq!(ticks, again, "deterministic");
+        let (_, global) = run(RemeshChoice::Global);
+        let kinds: Vec<String> = local.remesh_kinds().iter().map(|k| k.label()).collect();
+        let n_local = local
+            .remesh_kinds()
+            .iter()
+            .filter(|k| matches!(k, RemeshKind::Local { .. }))
+            .count();
+        let es = tip::erdogan_sih(1.0).to_degrees();
+        let worst = local
+            .path()
+            .iter()
+            .zip(global.path())
+            .map(|(a, b)| {
+                ((a.point[0] - b.point[0]).powi(2) + (a.point[1] - b.point[1]).powi(2)).sqrt()
+            })
+            .fold(0.0, f64::max);
+        eprintln!("remeshes {kinds:?}; largest path difference {worst:.2e} m");
+        for k in 0..2 {
+            let first = local.path().iter().find(|a| a.tip == k).unwrap();
+            let g = global.path().iter().find(|a| a.tip == k).unwrap();
+            eprintln!(
+                "tip {k}: first kink local {:.3}°, global {:.3}°, Erdogan–Sih {es:.3}°",
+                first.kink.to_degrees(),
+                g.kink.to_degrees()
+            );
+            assert!((first.kink.to_degrees() - es).abs() < 3.0);
+        }
+        assert_eq!(local.path().len(), global.path().len());
+        assert!(worst < 0.2 / 10.0, "{worst}");
+        assert!(n_local >= 1, "{kinds:?}");
     }
 
     /// The table of docs/validation-crack-path.md: `cargo test --release

@@ -1,0 +1,895 @@
+//! [`remesh`]: the mesh of a crack after an advance, rebuilt locally around
+//! the new segments where possible (issue 23: "remesh locally around the
+//! tip where possible, globally otherwise").
+//!
+//! The local remesh of an old mesh for a polyline that grew by new segments
+//! (each new segment with its fixed stations, [`super::mesh::subdivide_segment`]):
+//! 1. the patch: the old elements within `radius` of a new crack link, or
+//!    too large for the new size field, closed so that (a) a crack edge has
+//!    both its faces in the patch or none, (b) a patch boundary vertex
+//!    carries exactly two patch boundary edges (no pinch), (c) the patch
+//!    has no hole (every element outside it is connected to the domain's
+//!    boundary outside it); the patch boundary is then one or more simple
+//!    loops (one per advanced tip) that avoid the crack except where the
+//!    crack enters them;
+//! 2. the patch is meshed alone (a constrained Delaunay triangulation of
+//!    its loop vertices and the crack's points inside it, the loops and the
+//!    crack links inside as constraints, Ruppert refinement that keeps the
+//!    constraint edges, then the same size loop as [`super::mesh::generate`]
+//!    on the faces inside the loops): the loop edges are not split, so the
+//!    patch's edges (and their P2 mid-side nodes) on the loop are the old ones;
+//! 3. the whole mesh is the constrained Delaunay triangulation of the kept
+//!    old vertices (old order) and the patch's new vertices (patch order),
+//!    every kept element's edges, the loops and all crack links as
+//!    constraints (so the kept elements are reproduced exactly), numbered
+//!    as a global mesh (the P2 numbering of [`super::mesh`]).
+//!
+//! It falls back to the global remesh ([`super::mesh::generate_subdivided`])
+//! and says why ([`Fallback`]) when there is no old mesh or nothing new, the
+//! patch reaches the domain's boundary, its boundary is not simple after
+//! the closure, a new crack link cannot be constrained, a kept element is
+//! not reproduced, or a new element's smallest angle is below the global mesher's floor
+//! min(min_angle_deg, [`CRACK_FLOOR_DEG`]) (the global mesh meets
+//! min_angle_deg away from the crack and 20° on it, where
+//! `keep_constraint_edges` cannot split a crack edge; the patch cannot split
+//! its loop edges either, so the floor applies to all its elements), after
+//! [`ATTEMPTS`] attempts (an attempt that changed a kept element, or made a
+//! bad element at the loop, grows the patch there and tries again).
+//!
+//! Deterministic: no hash-map iteration order enters the result (maps are
+//! only looked up); nodes and elements follow the triangulation's indices.
+
+use std::collections::HashMap;
+
+use spade::{AngleLimit, Point2, RefinementParameters, Triangulation};
+
+use super::mesh::{
+    CrackedDomain, MAX_VERTICES, MeshError, MeshSizing, TriMesh, area_of_size, check_positive,
+    generate_subdivided, min_interior_angle, number_p2, segment_distance,
+};
+
+/// The patch radius of a crack-path remesh per Δs: the elements within
+/// 2 Δs of the new segment (the new tip's graded zone; the size loop adds
+/// any element the new size field finds too large).
+pub const PATCH_RADIUS_PER_DS: f64 = 2.0;
+
+/// An old element whose area exceeds this many times the new size field's
+/// area bound joins the patch (the longer crack lowers the size field along
+/// its band by at most grading·Δs; the global mesher itself leaves
+/// triangles between its angle limit and its area bound).
+const TOO_LARGE: f64 = 2.0;
+
+/// The smallest angle the global mesher reaches on the crack (its test
+/// `a_fixed_subdivision_is_kept`: `keep_constraint_edges` cannot split a
+/// crack edge that a circumcentre encroaches), the patch's floor there.
+pub const CRACK_FLOOR_DEG: f64 = 20.0;
+
+/// How the mesh is rebuilt after an advance (`crack_path.mesh.remesh`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RemeshMode {
+    /// A patch around the new segments, the rest kept; global when that fails.
+    Local,
+    /// The whole domain.
+    Global,
+}
+
+/// Why a local remesh fell back to the global one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fallback {
+    /// No mesh to keep (the first mesh).
+    NoPrevious,
+    /// The polyline has no new point.
+    NothingNew,
+    /// The patch reaches the domain's boundary.
+    Boundary,
+    /// The patch boundary is not simple loops after the closure.
+    NotSimple,
+    /// A new crack link crosses a kept edge, or a new point lies outside the patch.
+    Crossing,
+    /// The patch could not be meshed (the refinement's budget or an insertion).
+    Meshing,
+    /// A kept element was not reproduced.
+    Changed,
+    /// The patch's smallest angle (degrees) is below the quality floor.
+    Quality(f64),
+}
+
+/// What [`remesh`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RemeshKind {
+    /// The global remesh was asked for.
+    Global,
+    /// A local remesh: patch elements of the old mesh replaced, elements kept.
+    Local {
+        /// Old elements in the patch.
+        patch: usize,
+        /// Old elements kept.
+        kept: usize,
+        /// New elements in the patch.
+        new: usize,
+        /// Smallest angle of the new patch elements (degrees).
+        min_angle_deg: f64,
+    },
+    /// A local remesh was asked for and the global one made instead.
+    Fallback(Fallback),
+}
+
+impl RemeshKind {
+    /// A short name for traces: "global", "local" or "fallback:<reason>".
+    pub fn label(&self) -> String {
+        match self {
+            RemeshKind::Global => "global".into(),
+            RemeshKind::Local { .. } => "local".into(),
+            RemeshKind::Fallback(f) => format!("fallback:{f:?}"),
+        }
+    }
+}
+
+/// A new mesh and how it was made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Remeshed {
+    /// The mesh.
+    pub mesh: TriMesh,
+    /// Local, global or a fallback.
+    pub kind: RemeshKind,
+    /// For each new element: the old element it reproduces (local remesh only).
+    pub kept: Vec<Option<usize>>,
+}
+
+/// The mesh of `domain` with the crack's fixed `stations` (as
+/// [`generate_subdivided`]), rebuilt from `old` locally (module docs) when
+/// `mode` is [`RemeshMode::Local`] and `old` is given, otherwise (or on a
+/// fallback) globally with the fixed `boundary` points.
+pub fn remesh(
+    old: Option<&TriMesh>,
+    domain: &CrackedDomain,
+    stations: &[Vec<[f64; 2]>],
+    boundary: &[[f64; 2]],
+    sizing: &MeshSizing,
+    mode: RemeshMode,
+    radius: f64,
+) -> Result<Remeshed, MeshError> {
+    let global = |kind: RemeshKind| -> Result<Remeshed, MeshError> {
+        let mesh = generate_subdivided(domain, stations, boundary, sizing)?;
+        Ok(Remeshed {
+            kept: vec![None; mesh.elements.len()],
+            mesh,
+            kind,
+        })
+    };
+    if mode == RemeshMode::Global {
+        return global(RemeshKind::Global);
+    }
+    let Some(old) = old else {
+        return global(RemeshKind::Fallback(Fallback::NoPrevious));
+    };
+    check_positive("radius", radius)?;
+    let segments = domain.crack.len().saturating_sub(1);
+    if stations.len() != segments {
+        return Err(MeshError::Stations {
+            segments,
+            given: stations.len(),
+        });
+    }
+    match local(old, domain, stations, sizing, radius, &[]) {
+        Ok(r) => Ok(r),
+        Err(Failure::Fallback(f)) => global(RemeshKind::Fallback(f)),
+        Err(Failure::Mesh(e)) => Err(e),
+    }
+}
+
+/// A local remesh of `old` for the same crack (no advance) around
+/// `centres` (e.g. the tips): the patch of radius `radius` about them,
+/// its old vertices within radius/2 of a centre removed and the patch
+/// refined again (module docs); `kind` says whether it was local or fell
+/// back to the global remesh. The no-advance remesh of verification 5.
+pub fn remesh_around(
+    old: &TriMesh,
+    domain: &CrackedDomain,
+    stations: &[Vec<[f64; 2]>],
+    sizing: &MeshSizing,
+    centres: &[[f64; 2]],
+    radius: f64,
+) -> Result<Remeshed, MeshError> {
+    check_positive("radius", radius)?;
+    match local(old, domain, stations, sizing, radius, centres) {
+        Ok(r) => Ok(r),
+        Err(Failure::Fallback(f)) => {
+            let mesh = generate_subdivided(domain, stations, &old.boundary_vertices(), sizing)?;
+            Ok(Remeshed {
+                kept: vec![None; mesh.elements.len()],
+                mesh,
+                kind: RemeshKind::Fallback(f),
+            })
+        }
+        Err(Failure::Mesh(e)) => Err(e),
+    }
+}
+
+/// A local remesh that did not succeed.
+enum Failure {
+    Fallback(Fallback),
+    Mesh(MeshError),
+}
+
+impl From<Fallback> for Failure {
+    fn from(f: Fallback) -> Self {
+        Failure::Fallback(f)
+    }
+}
+
+/// A position's bits, the key of a geometric vertex.
+fn key(p: [f64; 2]) -> [u64; 2] {
+    [p[0].to_bits(), p[1].to_bits()]
+}
+
+/// An element's corner keys, sorted: the key of a triangle.
+fn triangle_key(mesh: &TriMesh, el: &[usize; 6]) -> [[u64; 2]; 3] {
+    let mut k = [0, 1, 2].map(|i| key(mesh.nodes[el[i]]));
+    k.sort();
+    k
+}
+
+/// For each new element: the old element with the same corners, if any.
+pub fn same_elements(old: &TriMesh, new: &TriMesh) -> Vec<Option<usize>> {
+    let by_corners: HashMap<[[u64; 2]; 3], usize> = old
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(e, el)| (triangle_key(old, el), e))
+        .collect();
+    new.elements
+        .iter()
+        .map(|el| by_corners.get(&triangle_key(new, el)).copied())
+        .collect()
+}
+
+/// The crack's points per segment: its start, its stations, its end.
+fn chains(domain: &CrackedDomain, stations: &[Vec<[f64; 2]>]) -> Vec<Vec<[f64; 2]>> {
+    domain
+        .crack
+        .windows(2)
+        .zip(stations)
+        .map(|(w, st)| {
+            let mut c = vec![w[0]];
+            c.extend(st);
+            c.push(w[1]);
+            c
+        })
+        .collect()
+}
+
+/// Even–odd point-in-polygon over all loop edges.
+fn inside(p: [f64; 2], edges: &[([f64; 2], [f64; 2])]) -> bool {
+    let mut odd = false;
+    for &(a, b) in edges {
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                odd = !odd;
+            }
+        }
+    }
+    odd
+}
+
+/// Attempts of a local remesh: a kept element the refinement changed, or
+/// the old elements at the loop vertices of a new element below the angle
+/// floor, join the patch, and the patch is remeshed again.
+const ATTEMPTS: usize = 6;
+
+/// The local remesh (module docs, steps 1–3), retried with a grown patch
+/// when the refinement changed a kept element.
+fn local(
+    old: &TriMesh,
+    domain: &CrackedDomain,
+    stations: &[Vec<[f64; 2]>],
+    sizing: &MeshSizing,
+    radius: f64,
+    centres: &[[f64; 2]],
+) -> Result<Remeshed, Failure> {
+    let mut forced = vec![false; old.elements.len()];
+    let mut last = Fallback::Changed;
+    for _ in 0..ATTEMPTS {
+        match local_once(old, domain, stations, sizing, radius, centres, &forced) {
+            Err(Attempt::Lost(lost, why)) => {
+                last = why;
+                for e in lost {
+                    forced[e] = true;
+                }
+            }
+            Err(Attempt::Failed(f)) => return Err(f),
+            Ok(r) => return Ok(r),
+        }
+    }
+    Err(last.into())
+}
+
+/// A failed attempt: kept elements lost (to retry), or a failure.
+enum Attempt {
+    Lost(Vec<usize>, Fallback),
+    Failed(Failure),
+}
+
+impl From<Failure> for Attempt {
+    fn from(f: Failure) -> Self {
+        Attempt::Failed(f)
+    }
+}
+
+impl From<Fallback> for Attempt {
+    fn from(f: Fallback) -> Self {
+        Attempt::Failed(Failure::Fallback(f))
+    }
+}
+
+/// One attempt of [`local`] with the elements `forced` in the patch.
+fn local_once(
+    old: &TriMesh,
+    domain: &CrackedDomain,
+    stations: &[Vec<[f64; 2]>],
+    sizing: &MeshSizing,
+    radius: f64,
+    centres: &[[f64; 2]],
+    forced: &[bool],
+) -> Result<Remeshed, Attempt> {
+    let scale = domain.width.max(domain.height);
+    let tol = 1e-12 * scale;
+    // Geometric vertices of the old mesh: the first corner node at a position.
+    let mut vertex_at: HashMap<[u64; 2], usize> = HashMap::new();
+    let geo: Vec<usize> = (0..old.corner_count)
+        .map(|n| *vertex_at.entry(key(old.nodes[n])).or_insert(n))
+        .collect();
+    let corners = |e: usize| [0, 1, 2].map(|k| geo[old.elements[e][k]]);
+    // Geometric edges → their elements (one on the boundary, two inside,
+    // the two faces' elements on a crack edge).
+    let mut edge_elements: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    let mut vertex_elements: Vec<Vec<usize>> = vec![Vec::new(); old.corner_count];
+    let edge_key = |a: usize, b: usize| if a < b { (a, b) } else { (b, a) };
+    for e in 0..old.elements.len() {
+        let c = corners(e);
+        for k in 0..3 {
+            edge_elements
+                .entry(edge_key(c[k], c[(k + 1) % 3]))
+                .or_default()
+                .push(e);
+            vertex_elements[c[k]].push(e);
+        }
+    }
+    let neighbours = |e: usize| -> Vec<usize> {
+        let c = corners(e);
+        (0..3)
+            .flat_map(|k| {
+                edge_elements[&edge_key(c[k], c[(k + 1) % 3])]
+                    .iter()
+                    .copied()
+            })
+            .filter(|&f| f != e)
+            .collect()
+    };
+    // New crack points and links.
+    let chains = chains(domain, stations);
+    let is_new = |p: [f64; 2]| !vertex_at.contains_key(&key(p));
+    let new_links: Vec<([f64; 2], [f64; 2])> = chains
+        .iter()
+        .flat_map(|c| c.windows(2).map(|w| (w[0], w[1])))
+        .filter(|&(p, q)| is_new(p) || is_new(q))
+        .collect();
+    if new_links.is_empty() && centres.is_empty() {
+        return Err(Fallback::NothingNew.into());
+    }
+    let dist = |p: [f64; 2]| {
+        new_links
+            .iter()
+            .map(|&(a, b)| segment_distance(p, a, b))
+            .chain(
+                centres
+                    .iter()
+                    .map(|c| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt()),
+            )
+            .fold(f64::INFINITY, f64::min)
+    };
+    // Step 1: the seed patch.
+    let tips = domain.tip_ends(tol);
+    let near = |p: [f64; 2]| dist(p) < radius;
+    let mut in_patch: Vec<bool> = (0..old.elements.len())
+        .map(|e| {
+            let t = old.triangle(e);
+            let c = t.point([1.0 / 3.0; 3]);
+            let (d_tip, d_crack) = domain.distances(c, &tips);
+            forced[e]
+                || t.corners.iter().any(|&p| near(p))
+                || near(c)
+                || t.area > TOO_LARGE * area_of_size(sizing.size(d_tip, d_crack))
+        })
+        .collect();
+    // The closure (a)–(c).
+    let mut closed = false;
+    for _ in 0..50 {
+        let mut changed = false;
+        for ce in &old.crack_edges {
+            let (p, m) = (ce.plus_element, ce.minus_element);
+            if in_patch[p] != in_patch[m] {
+                in_patch[p] = true;
+                in_patch[m] = true;
+                changed = true;
+            }
+        }
+        let mut degree = vec![0usize; old.corner_count];
+        for e in 0..old.elements.len() {
+            if !in_patch[e] {
+                continue;
+            }
+            let c = corners(e);
+            for k in 0..3 {
+                let els = &edge_elements[&edge_key(c[k], c[(k + 1) % 3])];
+                if els.len() == 2 && els.iter().filter(|&&f| in_patch[f]).count() == 1 {
+                    degree[c[k]] += 1;
+                    degree[c[(k + 1) % 3]] += 1;
+                }
+            }
+        }
+        for v in 0..old.corner_count {
+            if degree[v] > 2 {
+                for &e in &vertex_elements[v] {
+                    if !in_patch[e] {
+                        in_patch[e] = true;
+                        changed = true;
+                    }
+                }
+            }
+        }
+        // Holes: the elements outside the patch not reached from the boundary.
+        let mut reached = vec![false; old.elements.len()];
+        let mut todo: Vec<usize> = (0..old.elements.len())
+            .filter(|&e| {
+                let c = corners(e);
+                !in_patch[e]
+                    && (0..3).any(|k| edge_elements[&edge_key(c[k], c[(k + 1) % 3])].len() == 1)
+            })
+            .collect();
+        for &e in &todo {
+            reached[e] = true;
+        }
+        while let Some(e) = todo.pop() {
+            for f in neighbours(e) {
+                if !in_patch[f] && !reached[f] {
+                    reached[f] = true;
+                    todo.push(f);
+                }
+            }
+        }
+        for e in 0..old.elements.len() {
+            if !in_patch[e] && !reached[e] {
+                in_patch[e] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            closed = true;
+            break;
+        }
+    }
+    if !closed {
+        return Err(Fallback::NotSimple.into());
+    }
+    let patch: Vec<usize> = (0..old.elements.len()).filter(|&e| in_patch[e]).collect();
+    if patch.iter().any(|&e| {
+        corners(e)
+            .iter()
+            .any(|&v| domain.on_boundary(old.nodes[v], tol))
+    }) {
+        return Err(Fallback::Boundary.into());
+    }
+    // The loops: patch boundary edges oriented with the patch on their left.
+    let mut next: Vec<usize> = vec![usize::MAX; old.corner_count];
+    let mut loop_vertices: Vec<usize> = Vec::new();
+    for &e in &patch {
+        let c = corners(e);
+        for k in 0..3 {
+            let (a, b) = (c[k], c[(k + 1) % 3]);
+            let els = &edge_elements[&edge_key(a, b)];
+            if els.iter().filter(|&&f| in_patch[f]).count() == 1 {
+                if next[a] != usize::MAX {
+                    return Err(Fallback::NotSimple.into());
+                }
+                next[a] = b;
+                loop_vertices.push(a);
+            }
+        }
+    }
+    loop_vertices.sort_unstable();
+    let loop_edges: Vec<(usize, usize)> = loop_vertices.iter().map(|&a| (a, next[a])).collect();
+    if loop_edges.iter().any(|&(_, b)| next[b] == usize::MAX) {
+        return Err(Fallback::NotSimple.into());
+    }
+    let loop_segments: Vec<([f64; 2], [f64; 2])> = loop_edges
+        .iter()
+        .map(|&(a, b)| (old.nodes[a], old.nodes[b]))
+        .collect();
+    let on_loop: Vec<bool> = {
+        let mut f = vec![false; old.corner_count];
+        for &v in &loop_vertices {
+            f[v] = true;
+        }
+        f
+    };
+    // Old vertices inside the patch (not on a kept element).
+    let interior: Vec<bool> = (0..old.corner_count)
+        .map(|v| !vertex_elements[v].is_empty() && vertex_elements[v].iter().all(|&e| in_patch[e]))
+        .collect();
+    // The old vertices inside the patch that the new crack would crowd
+    // (closer to a new link than their largest element) are removed; the
+    // others stay, so the patch keeps the old triangulation away from the
+    // new segment and its loop edges keep their old neighbours.
+    let removed: Vec<bool> = (0..old.corner_count)
+        .map(|v| {
+            interior[v] && geo[v] == v && {
+                let p = old.nodes[v];
+                let size = vertex_elements[v]
+                    .iter()
+                    .map(|&e| old.element_size(e))
+                    .fold(0.0, f64::max);
+                dist(p)
+                    < size.max(if centres.is_empty() {
+                        0.0
+                    } else {
+                        0.5 * radius
+                    })
+            }
+        })
+        .collect();
+    let in_patch_point = |p: [f64; 2]| match vertex_at.get(&key(p)) {
+        Some(&v) => on_loop[v] || interior[v],
+        None => inside(p, &loop_segments),
+    };
+    if chains
+        .iter()
+        .flatten()
+        .any(|&p| is_new(p) && !inside(p, &loop_segments))
+    {
+        return Err(Fallback::Crossing.into());
+    }
+    // A crack link inside the patch: a new one, or an old crack edge in it.
+    let link_in_patch = |p: [f64; 2], q: [f64; 2]| {
+        if !(in_patch_point(p) && in_patch_point(q)) {
+            return false;
+        }
+        match (vertex_at.get(&key(p)), vertex_at.get(&key(q))) {
+            (Some(&a), Some(&b)) => edge_elements
+                .get(&edge_key(a, b))
+                .is_some_and(|els| els.iter().all(|&e| in_patch[e])),
+            _ => true,
+        }
+    };
+    // Step 2: the triangulation of the kept and retained old vertices (old
+    // order), the crack's points, the crack links and the loops as
+    // constraints; the refinement's size loop acts inside the loops only.
+    let mesh_err = |e: MeshError| Attempt::Failed(Failure::Mesh(e));
+    let ins = |cdt: &mut super::mesh::Cdt, p: [f64; 2]| {
+        cdt.insert(Point2::new(p[0], p[1]))
+            .map_err(|e| MeshError::Insertion(format!("{e:?}")))
+    };
+    let mut cdt = super::mesh::Cdt::new();
+    let mut handle = HashMap::new();
+    for v in 0..old.corner_count {
+        if geo[v] == v && !removed[v] {
+            handle.insert(
+                key(old.nodes[v]),
+                ins(&mut cdt, old.nodes[v]).map_err(mesh_err)?,
+            );
+        }
+    }
+    for &p in chains.iter().flatten() {
+        let h = ins(&mut cdt, p).map_err(mesh_err)?;
+        handle.insert(key(p), h);
+    }
+    let constrain = |cdt: &mut super::mesh::Cdt, p: [f64; 2], q: [f64; 2]| -> Result<(), Attempt> {
+        let (Some(&a), Some(&b)) = (handle.get(&key(p)), handle.get(&key(q))) else {
+            return Err(Fallback::Crossing.into());
+        };
+        if a == b || !cdt.can_add_constraint(a, b) {
+            return Err(Fallback::Crossing.into());
+        }
+        cdt.add_constraint(a, b);
+        Ok(())
+    };
+    for c in &chains {
+        for w in c.windows(2) {
+            constrain(&mut cdt, w[0], w[1])?;
+        }
+    }
+    for &(a, b) in &loop_segments {
+        constrain(&mut cdt, a, b)?;
+    }
+    let _ = link_in_patch;
+    loop {
+        let params = RefinementParameters::<f64>::new()
+            .with_angle_limit(AngleLimit::from_deg(sizing.min_angle_deg))
+            .with_max_allowed_area(area_of_size(sizing.h_far))
+            .with_max_additional_vertices(MAX_VERTICES.saturating_sub(cdt.num_vertices()))
+            .keep_constraint_edges();
+        if !cdt.refine(params).refinement_complete {
+            return Err(Fallback::Meshing.into());
+        }
+        let too_large: Vec<Point2<f64>> = cdt
+            .inner_faces()
+            .filter_map(|f| {
+                let c = f.center();
+                if !inside([c.x, c.y], &loop_segments) {
+                    return None;
+                }
+                let (d_tip, d_crack) = domain.distances([c.x, c.y], &tips);
+                (f.area() > area_of_size(sizing.size(d_tip, d_crack))).then_some(c)
+            })
+            .collect();
+        if too_large.is_empty() {
+            break;
+        }
+        if cdt.num_vertices() + too_large.len() > MAX_VERTICES {
+            return Err(Fallback::Meshing.into());
+        }
+        for c in too_large {
+            ins(&mut cdt, [c.x, c.y]).map_err(mesh_err)?;
+        }
+    }
+    let mesh = number_p2(&cdt, domain, &tips, tol);
+    // Check: the kept elements reproduced, the patch's quality.
+    let kept = same_elements(old, &mesh);
+    let n_kept = old.elements.len() - patch.len();
+    let kept_ok = kept
+        .iter()
+        .filter(|k| k.is_some_and(|o| !in_patch[o]))
+        .count();
+    if kept_ok != n_kept {
+        // The lost elements and their neighbours join the patch.
+        let mut found = vec![false; old.elements.len()];
+        for o in kept.iter().flatten() {
+            found[*o] = true;
+        }
+        let lost: Vec<usize> = (0..old.elements.len())
+            .filter(|&e| !in_patch[e] && !found[e])
+            .flat_map(|e| {
+                corners(e)
+                    .into_iter()
+                    .flat_map(|v| vertex_elements[v].iter().copied())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        return Err(Attempt::Lost(lost, Fallback::Changed));
+    }
+    let kept: Vec<Option<usize>> = kept
+        .into_iter()
+        .map(|k| k.filter(|&o| !in_patch[o]))
+        .collect();
+    // The global mesher's floor (its smallest angles are on the crack).
+    let floor = sizing.min_angle_deg.min(CRACK_FLOOR_DEG);
+    let min_angle = (0..mesh.elements.len())
+        .filter(|&e| kept[e].is_none())
+        .map(|e| min_interior_angle(&mesh.triangle(e)))
+        .fold(f64::INFINITY, f64::min);
+    if min_angle < floor - 1e-9 {
+        // A bad element at the loop: the old elements at its loop vertices
+        // join the patch (the loop moves away from it) and the patch is
+        // remeshed again; elsewhere the refinement could not do better.
+        let grow: Vec<usize> = (0..mesh.elements.len())
+            .filter(|&e| kept[e].is_none() && min_interior_angle(&mesh.triangle(e)) < floor - 1e-9)
+            .flat_map(|e| mesh.elements[e][..3].to_vec())
+            .filter_map(|n| vertex_at.get(&key(mesh.nodes[n])).copied())
+            .filter(|&v| on_loop[v])
+            .flat_map(|v| vertex_elements[v].iter().copied())
+            .filter(|&e| !in_patch[e])
+            .collect();
+        if grow.is_empty() {
+            return Err(Fallback::Quality(min_angle).into());
+        }
+        return Err(Attempt::Lost(grow, Fallback::Quality(min_angle)));
+    }
+    let new = kept.iter().filter(|k| k.is_none()).count();
+    Ok(Remeshed {
+        mesh,
+        kind: RemeshKind::Local {
+            patch: patch.len(),
+            kept: n_kept,
+            new,
+            min_angle_deg: min_angle,
+        },
+        kept,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::tri::mesh::subdivide_segment;
+
+    fn sizing() -> MeshSizing {
+        MeshSizing {
+            h_tip: 0.02,
+            h_crack: 0.05,
+            h_far: 0.8,
+            grading: 0.15,
+            min_angle_deg: 25.0,
+        }
+    }
+
+    /// Old domain, old stations, new domain, new stations.
+    type Advanced = (
+        CrackedDomain,
+        Vec<Vec<[f64; 2]>>,
+        CrackedDomain,
+        Vec<Vec<[f64; 2]>>,
+    );
+
+    /// The 45° centre crack of the crack-path model's tests in an 8 × 8
+    /// plate, advanced by Δs = 0.2 at both tips (kinked by `kink_deg`), or
+    /// at the end tip only: (old domain, old stations, new domain, new stations).
+    pub(crate) fn advanced(kink_deg: f64, both: bool, s: &MeshSizing) -> Advanced {
+        let d = std::f64::consts::FRAC_1_SQRT_2;
+        let crack = vec![[4.0 - d, 4.0 - d], [4.0, 4.0], [4.0 + d, 4.0 + d]];
+        let old = CrackedDomain {
+            width: 8.0,
+            height: 8.0,
+            crack: crack.clone(),
+        };
+        let st: Vec<Vec<[f64; 2]>> = crack
+            .windows(2)
+            .map(|w| subdivide_segment(w[0], w[1], s))
+            .collect();
+        let a = (45.0 + kink_deg).to_radians();
+        let end = [4.0 + d + 0.2 * a.cos(), 4.0 + d + 0.2 * a.sin()];
+        let mut new_crack = crack.clone();
+        let mut new_st = st.clone();
+        new_crack.push(end);
+        new_st.push(subdivide_segment(crack[2], end, s));
+        if both {
+            let start = [4.0 - d - 0.2 * a.cos(), 4.0 - d - 0.2 * a.sin()];
+            new_crack.insert(0, start);
+            new_st.insert(0, subdivide_segment(start, crack[0], s));
+        }
+        let new = CrackedDomain {
+            crack: new_crack,
+            ..old.clone()
+        };
+        (old, st, new, new_st)
+    }
+
+    /// Conformity of a P2 mesh: every corner pair of an element edge is
+    /// shared by at most two elements with one mid-side node; an edge of one
+    /// element is a boundary edge or a crack face's edge; the areas sum to
+    /// the domain's.
+    fn assert_conforming(m: &TriMesh, area: f64) {
+        let mut edges: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for el in &m.elements {
+            for (k, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
+                let (a, b) = (el[*a], el[*b]);
+                let e = edges.entry((a.min(b), a.max(b))).or_default();
+                e.push(el[3 + k]);
+            }
+        }
+        let mut single = 0;
+        for (&(a, b), mids) in &edges {
+            assert!(mids.len() <= 2, "edge {a}–{b} in {} elements", mids.len());
+            if mids.len() == 2 {
+                assert_eq!(mids[0], mids[1], "edge {a}–{b}: one mid-side node");
+            } else {
+                single += 1;
+                let on_boundary = m
+                    .boundary_edges
+                    .iter()
+                    .any(|be| be.nodes[1] == mids[0] && [be.nodes[0], be.nodes[2]].contains(&a));
+                let on_crack = m
+                    .crack_edges
+                    .iter()
+                    .any(|ce| ce.plus[1] == mids[0] || ce.minus[1] == mids[0]);
+                assert!(on_boundary || on_crack, "edge {a}–{b} open inside");
+            }
+        }
+        assert_eq!(single, m.boundary_edges.len() + 2 * m.crack_edges.len());
+        let total: f64 = (0..m.elements.len()).map(|e| m.triangle(e).area).sum();
+        assert!((total - area).abs() < 1e-10 * area, "area {total}");
+    }
+
+    /// Sorted positions of an element's six nodes.
+    fn node_positions(m: &TriMesh, e: usize) -> Vec<[u64; 2]> {
+        let mut v: Vec<[u64; 2]> = m.elements[e].iter().map(|&n| key(m.nodes[n])).collect();
+        v.sort();
+        v
+    }
+
+    /// A local remesh after one advance at each tip (kinks of 0°, −40°,
+    /// 30°) and at one tip: it is local (no fallback), conforming, every
+    /// old element outside the patch is in the new mesh with its six nodes
+    /// at the same positions bit for bit, the old segments' crack edges are
+    /// the same node positions, the new segment is a chain of crack edges,
+    /// the patch's smallest angle is at least the floor and at least the
+    /// global remesh's smallest angle on the crack minus nothing (measured
+    /// below), the tips are at the new ends, and the same input gives the
+    /// same mesh.
+    #[test]
+    fn a_local_remesh_keeps_the_mesh_outside_the_patch() {
+        let s = sizing();
+        for (kink, both) in [(0.0, true), (-40.0, true), (30.0, false)] {
+            let (d0, st0, d1, st1) = advanced(kink, both, &s);
+            let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
+            let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+            let RemeshKind::Local {
+                patch,
+                kept,
+                new,
+                min_angle_deg,
+            } = r.kind
+            else {
+                panic!("kink {kink}: {:?}", r.kind)
+            };
+            let m = &r.mesh;
+            let global = generate_subdivided(&d1, &st1, &old.boundary_vertices(), &s).unwrap();
+            eprintln!(
+                "kink {kink}, both {both}: {} old elements, patch {patch} → {new}, kept {kept}; \
+                 min angle patch {min_angle_deg:.2}, old {:.2}, global {:.2} ({} elements)",
+                old.elements.len(),
+                old.min_angle_deg,
+                global.min_angle_deg,
+                global.elements.len()
+            );
+            assert_eq!(kept + patch, old.elements.len());
+            assert_eq!(kept + new, m.elements.len());
+            assert_conforming(m, 64.0);
+            assert!(min_angle_deg >= CRACK_FLOOR_DEG - 1e-9);
+            assert!(m.min_angle_deg >= global.min_angle_deg.min(CRACK_FLOOR_DEG));
+            // Kept elements: six nodes at the old positions.
+            let mut seen = vec![false; old.elements.len()];
+            for (e, k) in r.kept.iter().enumerate() {
+                if let Some(o) = *k {
+                    assert_eq!(node_positions(m, e), node_positions(&old, o));
+                    seen[o] = true;
+                }
+            }
+            assert_eq!(seen.iter().filter(|&&x| x).count(), kept);
+            // Old crack edges: the same positions (both faces' nodes).
+            let faces = |m: &TriMesh, ce: &super::super::mesh::CrackEdge| {
+                [ce.plus, ce.minus].map(|f| f.map(|n| key(m.nodes[n])))
+            };
+            let new_faces: Vec<_> = m.crack_edges.iter().map(|ce| faces(m, ce)).collect();
+            for ce in &old.crack_edges {
+                let f = faces(&old, ce);
+                // The old tip becomes a crack vertex: compare positions only.
+                assert!(
+                    new_faces.iter().any(|g| g[0] == f[0]),
+                    "old crack edge lost"
+                );
+            }
+            let links: usize = st1.iter().map(|st| st.len() + 1).sum();
+            assert_eq!(m.crack_edges.len(), links);
+            assert_eq!(m.tips.len(), 2);
+            assert_eq!(m.tips[1].point, d1.crack[d1.crack.len() - 1]);
+            assert_eq!(m.nodes[m.tips[1].node], m.tips[1].point);
+            let again = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+            assert_eq!(again, r, "deterministic");
+        }
+    }
+
+    /// The fallbacks: no old mesh, nothing new, and a patch that reaches the
+    /// domain's boundary give the global remesh and say so; `Global` is global.
+    #[test]
+    fn fallbacks_are_global_and_named() {
+        let s = sizing();
+        let (d0, st0, d1, st1) = advanced(0.0, false, &s);
+        let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
+        let global = generate_subdivided(&d1, &st1, &[], &s).unwrap();
+        let r = remesh(None, &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+        assert_eq!(r.kind, RemeshKind::Fallback(Fallback::NoPrevious));
+        assert_eq!(r.mesh, global);
+        let r = remesh(Some(&old), &d0, &st0, &[], &s, RemeshMode::Local, 0.4).unwrap();
+        assert_eq!(r.kind, RemeshKind::Fallback(Fallback::NothingNew));
+        let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 4.5).unwrap();
+        assert_eq!(r.kind, RemeshKind::Fallback(Fallback::Boundary));
+        assert_eq!(r.mesh, global);
+        let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Global, 0.4).unwrap();
+        assert_eq!((r.kind, &r.mesh), (RemeshKind::Global, &global));
+        assert!(matches!(
+            remesh(Some(&old), &d1, &st1[..1], &[], &s, RemeshMode::Local, 0.4),
+            Err(MeshError::Stations { .. })
+        ));
+    }
+}
