@@ -761,6 +761,155 @@ mod tests {
         assert!(n_local >= 1, "{kinds:?}");
     }
 
+    /// The cost of one remesh + transfer against one solve at the KGD
+    /// built-in's mesh size (the fixed-path KGD mesh of hydraulic.rs: a
+    /// 300 m square, an 8 m centre crack, h_tip = h_crack = 0.2 m,
+    /// h_far = 20 m, grading 0.3), after an advance of Δs = 0.4 m at one
+    /// tip: global and local remesh, each with the transfer of a poro
+    /// state, against one backward-Euler Biot step on the new mesh (system
+    /// assembly, factorization and solve, `PoroSystem::step`). Wall clocks
+    /// are the best of 3 in one run, printed as ratios to the solve, with
+    /// the operation counts (elements made, nodes interpolated or copied).
+    /// `cargo test --release --lib remesh_cost_table -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "prints the remesh-cost table of docs/performance.md"]
+    fn remesh_cost_table() {
+        use super::super::poro::{
+            Boundary, PoroMaterial, PoroSystem, PressureCondition, SideCondition,
+        };
+        use crate::numerics::tri::local::{RemeshKind, RemeshMode, remesh};
+        use crate::numerics::tri::mesh::{generate_subdivided, subdivide_segment};
+        use std::time::Instant;
+        let (width, c, half, ds) = (300.0, 150.0, 4.0, 0.4);
+        let sizing = MeshSizing {
+            h_tip: 0.2,
+            h_crack: 0.2,
+            h_far: 20.0,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        let crack = vec![[c - half, c], [c, c], [c + half, c]];
+        let stations: Vec<Vec<[f64; 2]>> = crack
+            .windows(2)
+            .map(|w| subdivide_segment(w[0], w[1], &sizing))
+            .collect();
+        let d0 = CrackedDomain {
+            width,
+            height: width,
+            crack: crack.clone(),
+        };
+        let old = generate_subdivided(&d0, &stations, &[], &sizing).unwrap();
+        let end = [c + half + ds, c];
+        let mut d1 = d0.clone();
+        d1.crack.push(end);
+        let mut st1 = stations.clone();
+        st1.push(subdivide_segment(crack[2], end, &sizing));
+        let material = PoroMaterial {
+            shear: 6e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-18,
+            density: 2400.0,
+        };
+        let side = SideCondition {
+            displacement: [Some(0.0), Some(0.0)],
+            pressure: PressureCondition::Prescribed(0.0),
+            ..SideCondition::FREE
+        };
+        let boundary = Boundary {
+            bottom: side,
+            right: side,
+            top: side,
+            left: side,
+        };
+        let mut rng = Pcg64::seed_from_u64(3);
+        let state = PoroState {
+            u: (0..old.nodes.len())
+                .map(|_| [rng.random_range(-1e-4..1e-4), rng.random_range(-1e-4..1e-4)])
+                .collect(),
+            p: (0..old.corner_count)
+                .map(|_| rng.random_range(0.0..1e5))
+                .collect(),
+        };
+        let best = |f: &mut dyn FnMut()| {
+            (0..3)
+                .map(|_| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut meshes = Vec::new();
+        let mut rows = Vec::new();
+        for mode in [RemeshMode::Global, RemeshMode::Local] {
+            let mut made = None;
+            let t_mesh = best(&mut || {
+                made = Some(
+                    remesh(
+                        Some(&old),
+                        &d1,
+                        &st1,
+                        &old.boundary_vertices(),
+                        &sizing,
+                        mode,
+                        2.0 * ds,
+                    )
+                    .unwrap(),
+                );
+            });
+            let r = made.unwrap();
+            let mut moved = None;
+            let t_transfer = best(&mut || {
+                let t = Transfer::new(&old, &r.mesh).unwrap();
+                moved = Some(t.state(&state).unwrap());
+            });
+            let copied = exact_locations(&old, &r.mesh)
+                .iter()
+                .filter(|x| x.is_some())
+                .count();
+            let kind = match r.kind {
+                RemeshKind::Local { patch, new, .. } => {
+                    format!("local ({patch} → {new} patch elements)")
+                }
+                k => k.label(),
+            };
+            rows.push((
+                kind,
+                r.mesh.elements.len(),
+                r.mesh.nodes.len(),
+                copied,
+                t_mesh,
+                t_transfer,
+            ));
+            meshes.push(r.mesh);
+        }
+        let mesh = &meshes[1];
+        let t_solve = best(&mut || {
+            let mut sys = PoroSystem::new(mesh, material, &boundary).unwrap();
+            let s0 = PoroState::zeros(mesh);
+            let _ = sys.step(&s0, 0.2).unwrap();
+        });
+        eprintln!(
+            "old mesh {} elements; one Biot step (build + factorize + solve) on the new mesh: {:.3} s",
+            old.elements.len(),
+            t_solve
+        );
+        eprintln!(
+            "| remesh | elements | nodes | nodes copied | remesh / solve | transfer / solve | (remesh + transfer) / solve |"
+        );
+        eprintln!("|---|---|---|---|---|---|---|");
+        for (kind, elements, nodes, copied, t_mesh, t_transfer) in rows {
+            eprintln!(
+                "| {kind} | {elements} | {nodes} | {copied} | {:.3} | {:.3} | {:.3} |",
+                t_mesh / t_solve,
+                t_transfer / t_solve,
+                (t_mesh + t_transfer) / t_solve
+            );
+        }
+    }
+
     /// The table of docs/validation-crack-path.md: `cargo test --release
     /// --lib remesh_energy_table -- --ignored --nocapture`.
     #[test]
