@@ -37,7 +37,16 @@ fn deterministic_run(
     name: &str,
     tag: &str,
 ) -> (rupture::kernel::log::LogContents, std::path::PathBuf) {
-    let scenario = || common::builtin_with(name, &[]);
+    deterministic_run_with(name, &[], tag)
+}
+
+/// [`deterministic_run`] of the built-in `name` with `key=value` overrides.
+fn deterministic_run_with(
+    name: &str,
+    sets: &[&str],
+    tag: &str,
+) -> (rupture::kernel::log::LogContents, std::path::PathBuf) {
+    let scenario = || common::builtin_with(name, sets);
     let (summary, log, dir) = common::run_logged(scenario(), &format!("{tag}-a"));
     assert_eq!(summary.status, "completed");
     let (_, _, dir_b) = common::run_logged(scenario(), &format!("{tag}-b"));
@@ -427,4 +436,41 @@ fn bad_hydraulic_values_are_refused_naming_the_key() {
         &dry,
         &["[crack_path.hydraulic] needs [crack_path.saturated]"],
     );
+}
+
+/// The hydraulic crack-path model as a user runs it, small: the built-in
+/// `crack_path_kgd_smoke` in a 16 m square for its first tick (0.2 s, both
+/// tips advance): byte-identical logs, replay digest and `--verify` (also
+/// through the CLI, which re-runs the scenario stored in the run directory
+/// with its overrides); `tip.csv` has one row per advance at t = 0.2 s with
+/// a positive mouth pressure and CMOD, and the cohesive front at least the
+/// released notch's half-length (0.4 m, less the front's interpolation).
+#[test]
+fn hydraulic_run_is_deterministic_and_verifies() {
+    let sets = [
+        "crack_path.width=16.0",
+        "crack_path.height=16.0",
+        "crack_path.notch.x=8.0",
+        "crack_path.notch.y=8.0",
+        "crack_path.mesh.h_far=2.0",
+        "drive.end_time=0.2",
+    ];
+    let (log, dir) = deterministic_run_with("crack_path_kgd_smoke", &sets, "crack-path-hyd");
+    let events: Vec<_> = log.ticks.iter().flat_map(|t| &t.events).collect();
+    assert!(events.len() >= 2, "both tips advance in the first tick");
+    let tip = std::fs::read_to_string(dir.join("tip.csv")).unwrap();
+    let mut lines = tip.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), events.len(), "{tip}");
+    for r in &rows {
+        assert!((r[col("time")] - 0.2).abs() < 1e-12, "{tip}");
+        assert!(r[col("mouth_pressure")] > 0.0, "{tip}");
+        assert!(r[col("cmod")] > 0.0, "{tip}");
+        assert!(r[col("crack_length_cohesive")] > 0.39, "{tip}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

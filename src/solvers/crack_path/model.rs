@@ -69,8 +69,15 @@
 //! * The notch is released (w_max = 2 w_c at its stations, its tips'
 //!   stations intact), every new segment intact (w_max = 0): the cohesive
 //!   law opens it.
-//! * The tip rule reads σ′ at the GEOMETRIC tip, the polyline's end, as in
-//!   saturated mode; an advance adds the intact segment, the next solve
+//! * The tip rule at the GEOMETRIC tip, the polyline's end: Rankine on the
+//!   larger of σ′₁ on the ring (as in saturated mode) and the normal
+//!   traction k w of the tip edge's mid station on the law's intact branch
+//!   (k = f_t / w_floor: the cohesive FEM's own trigger), against f_t; the
+//!   advance normal to σ₁ of the TOTAL stress σ = σ′ − α (p − p₀) m on the
+//!   ring (the effective stress of an undrained, incompressible medium is
+//!   deviatoric and opens nothing ahead of the tip; docs/
+//!   validation-crack-path.md, "The hydraulic crack in the handler"). An
+//!   advance adds the intact segment, the next solve
 //!   remeshes, transfers the start-of-step state ([`transfer_start`]) and
 //!   carries the committed history to the new stations ([`carry_history`]:
 //!   exact for the old segments, whose stations are kept) and re-solves the
@@ -1665,16 +1672,30 @@ mod saturated_tests {
     #[test]
     #[ignore = "about 15 s in release"]
     fn hydraulic_fluid_balance_holds_through_remeshings() {
-        // A 16 m square (the KGD's loading, a smaller domain, 0.6 s).
+        hydraulic_balance_in_a_small_square(0.6, 2);
+    }
+
+    /// The same as [`hydraulic_fluid_balance_holds_through_remeshings`] for
+    /// the first tick only (two advances, one re-solve after a remesh; a
+    /// few seconds in debug), in the default suite.
+    #[test]
+    fn hydraulic_fluid_balance_smoke() {
+        hydraulic_balance_in_a_small_square(0.2, 1);
+    }
+
+    /// Runs `crack_path_kgd_smoke` in a 16 m square (the KGD's loading, a
+    /// smaller domain) to `end_time` and checks the three balances of
+    /// [`hydraulic_fluid_balance_holds_through_remeshings`] after every
+    /// solve, with at least `min_resolves` re-solves after a remesh.
+    fn hydraulic_balance_in_a_small_square(end_time: f64, min_resolves: usize) {
         let sets: Vec<String> = [
-            "crack_path.width=16.0",
-            "crack_path.height=16.0",
-            "crack_path.notch.x=8.0",
-            "crack_path.notch.y=8.0",
-            "crack_path.mesh.h_far=2.0",
-            "drive.end_time=0.6",
+            "crack_path.width=16.0".to_string(),
+            "crack_path.height=16.0".to_string(),
+            "crack_path.notch.x=8.0".to_string(),
+            "crack_path.notch.y=8.0".to_string(),
+            "crack_path.mesh.h_far=2.0".to_string(),
+            format!("drive.end_time={end_time}"),
         ]
-        .map(String::from)
         .to_vec();
         let (cfg, drive) = builtin_config("crack_path_kgd_smoke", &sets);
         let (ticks, model) = run(&cfg, drive);
@@ -1686,7 +1707,10 @@ mod saturated_tests {
             ticks.len(),
             balance.len()
         );
-        assert!(resolves >= 2, "{resolves} remeshes with a transfer");
+        assert!(
+            resolves >= min_resolves,
+            "{resolves} remeshes with a transfer"
+        );
         let (mut worst_step, mut worst_crack, mut worst_run) = (0.0f64, 0.0f64, 0.0f64);
         for b in balance {
             worst_step = worst_step.max(b.step_balance.imbalance());
