@@ -98,6 +98,25 @@ impl DynState {
         }
     }
 
+    /// Its fields fit `mesh` (u, u̇, ü on every node, p on the corners), else
+    /// [`PoroError::StateSize`].
+    pub fn check_size(&self, mesh: &TriMesh) -> Result<(), PoroError> {
+        let nodes = mesh.nodes.len();
+        if self.u.len() != nodes
+            || self.v.len() != nodes
+            || self.a.len() != nodes
+            || self.p.len() != mesh.corner_count
+        {
+            return Err(PoroError::StateSize {
+                nodes: self.u.len(),
+                pressures: self.p.len(),
+                mesh_nodes: nodes,
+                mesh_corners: mesh.corner_count,
+            });
+        }
+        Ok(())
+    }
+
     /// The displacements and pressures alone.
     pub fn poro(&self) -> PoroState {
         PoroState {
@@ -155,20 +174,7 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
     pub fn step(&self, prev: &DynState, load: f64) -> Result<DynState, DynamicsError> {
         let sys = self.sys;
         let mesh = sys.mesh();
-        let nodes = mesh.nodes.len();
-        if prev.u.len() != nodes
-            || prev.v.len() != nodes
-            || prev.a.len() != nodes
-            || prev.p.len() != mesh.corner_count
-        {
-            return Err(PoroError::StateSize {
-                nodes: prev.u.len(),
-                pressures: prev.p.len(),
-                mesh_nodes: nodes,
-                mesh_corners: mesh.corner_count,
-            }
-            .into());
-        }
+        prev.check_size(mesh)?;
         let d = sys.dofs();
         let (f_u, f_p) = (sys.forces(), sys.inflow());
         let (nu_raw, np_raw) = (d.u.len(), d.p.len());

@@ -761,20 +761,7 @@ impl<'m> HydraulicCrack<'m> {
     ) -> Result<DynState, HydraulicError> {
         gn22.validate()?;
         let mesh = self.mesh();
-        let nodes = mesh.nodes.len();
-        if prev.u.len() != nodes
-            || prev.v.len() != nodes
-            || prev.a.len() != nodes
-            || prev.p.len() != mesh.corner_count
-        {
-            return Err(PoroError::StateSize {
-                nodes: prev.u.len(),
-                pressures: prev.p.len(),
-                mesh_nodes: nodes,
-                mesh_corners: mesh.corner_count,
-            }
-            .into());
-        }
+        prev.check_size(mesh)?;
         let flat = |x: &[[f64; 2]]| -> Vec<f64> { x.iter().flatten().copied().collect() };
         let (un, vn, an) = (flat(&prev.u), flat(&prev.v), flat(&prev.a));
         // Predictors (G2).
@@ -1146,6 +1133,24 @@ mod tests {
         let sizing = MeshSizing {
             h_tip: h,
             h_crack: h,
+            h_far: 0.8,
+            grading: 0.3,
+            min_angle_deg: 25.0,
+        };
+        generate(&domain, &sizing).unwrap()
+    }
+
+    /// An edge notch of two segments from the mouth (0, 2) on the left side
+    /// of a 4 × 4 square, h = 0.1 on the crack.
+    fn edge_notch_mesh() -> TriMesh {
+        let domain = CrackedDomain {
+            width: 4.0,
+            height: 4.0,
+            crack: vec![[0.0, 2.0], [0.6, 2.2], [1.0, 2.3]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.1,
+            h_crack: 0.1,
             h_far: 0.8,
             grading: 0.3,
             min_angle_deg: 25.0,
@@ -1634,19 +1639,7 @@ mod tests {
     /// and a too-small iteration bound are typed errors.
     #[test]
     fn edge_notch_injects_at_the_boundary_mouth() {
-        let domain = CrackedDomain {
-            width: 4.0,
-            height: 4.0,
-            crack: vec![[0.0, 2.0], [0.6, 2.2], [1.0, 2.3]],
-        };
-        let sizing = MeshSizing {
-            h_tip: 0.1,
-            h_crack: 0.1,
-            h_far: 0.8,
-            grading: 0.3,
-            min_angle_deg: 25.0,
-        };
-        let mesh = generate(&domain, &sizing).unwrap();
+        let mesh = edge_notch_mesh();
         let material = PoroMaterial {
             shear: 6e9,
             nu: 0.2,
@@ -2303,19 +2296,7 @@ mod tests {
     /// failed with `Factor(Pattern(..))`.
     #[test]
     fn intact_mouth_of_an_edge_notch_steps() {
-        let domain = CrackedDomain {
-            width: 4.0,
-            height: 4.0,
-            crack: vec![[0.0, 2.0], [0.6, 2.2], [1.0, 2.3]],
-        };
-        let sizing = MeshSizing {
-            h_tip: 0.1,
-            h_crack: 0.1,
-            h_far: 0.8,
-            grading: 0.3,
-            min_angle_deg: 25.0,
-        };
-        let mesh = generate(&domain, &sizing).unwrap();
+        let mesh = edge_notch_mesh();
         let material = PoroMaterial {
             shear: 6e9,
             nu: 0.2,
