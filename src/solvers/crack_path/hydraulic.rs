@@ -1106,7 +1106,7 @@ impl<'m> HydraulicCrack<'m> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
     use crate::solvers::cohesive::interface::lumped_weights;
@@ -1562,7 +1562,7 @@ mod tests {
 
     /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`:
     /// per step (t, L, CMOD, p_mouth) after its last solve.
-    fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
+    pub(crate) fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
         use crate::scenario::{Scenario, builtin};
         let name = "kgd_cohesive_smoke";
         let sets = vec![format!("drive.end_time={end_time}")];

@@ -1575,22 +1575,6 @@ mod saturated_tests {
         (cfg, sc.drive())
     }
 
-    /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`:
-    /// per tick (t, L, CMOD, p_mouth) after its last solve.
-    fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
-        use crate::scenario::{Scenario, builtin};
-        let name = "kgd_cohesive_smoke";
-        let sets = vec![format!("drive.end_time={end_time}")];
-        let s = Scenario::from_toml_with(builtin(name).unwrap(), name, &sets).unwrap();
-        let mut sim = crate::simulation::Simulation::new(s).unwrap();
-        let mut ticks = Vec::new();
-        sim.run(&mut ticks).unwrap();
-        ticks
-            .iter()
-            .map(|t| [t.time, t.observables[0], t.observables[1], t.observables[2]])
-            .collect()
-    }
-
     /// The crack-path KGD (`crack_path_kgd`, `end_time`) against the cohesive
     /// FEM over the same window: prints both per tick; returns the largest
     /// (|ΔL| in m, |CMOD ratio − 1|, |p ratio − 1|) over the ticks from
@@ -1621,7 +1605,7 @@ mod saturated_tests {
             at("cmod"),
             at("mouth_pressure"),
         );
-        let theirs = kgd_cohesive_reference(end_time);
+        let theirs = super::super::hydraulic::tests::kgd_cohesive_reference(end_time);
         assert_eq!(ticks.len(), theirs.len());
         let mut worst = [0.0f64; 3];
         for (t, b) in ticks.iter().zip(&theirs) {
