@@ -66,6 +66,18 @@
 //!   p_m(t) prescribed at t_{n+1} (the paper's dynamic cases: opposite edge
 //!   velocities, a mouth-pressure ramp); a prescribed mouth lets the fluid in
 //!   as the crack's drained inflow of the balance.
+//! * **In-situ stress** ([`HydraulicCrack::with_in_situ`]): u = 0 is the
+//!   uncut medium at rest under a uniform total stress σ₀ and pore pressure
+//!   p₀ (the solved p is the excess over p₀), in equilibrium with the same
+//!   tractions on the outer boundary, which therefore carry no load in the
+//!   step. Its crack plane carried the effective traction t₀ = (σ₀ + p₀ m) n
+//!   (the faces' pressure coupling F has coefficient 1); the cut crack's
+//!   stations transmit T(w) instead, so t₀ stays on them as a load, the
+//!   superposition of fracture mechanics: the station's force is
+//!   ℓ Bᵀ (T(w) − t₀). A released station in compression closes on the
+//!   law's contact penalty and carries no shear (the in-situ shear drives
+//!   mode II); an intact one carries t₀ with a jump of t₀/k. σ₀ = 0, p₀ = 0
+//!   by default.
 //! * **History**: w_max per station (3 per crack edge, in
 //!   [`TriMesh::crack_edges`] order, start, mid, end), given at
 //!   construction and updated only by [`HydraulicCrack::accept`].
@@ -312,6 +324,9 @@ pub struct HydraulicCrack<'m> {
     driven_mouth: bool,
     /// The drive's (displacement, mouth pressure) at the end of the next step.
     drive: [f64; 2],
+    /// The crack plane's in-situ effective stress σ₀ + p₀ m (xx, yy, xy)
+    /// of the uncut state u = 0 ([`Self::with_in_situ`]).
+    in_situ: [f64; 3],
 }
 
 /// The linearized crack terms at an iterate.
@@ -465,7 +480,23 @@ impl<'m> HydraulicCrack<'m> {
             driven: Vec::new(),
             driven_mouth: false,
             drive: [0.0; 2],
+            in_situ: [0.0; 3],
         })
+    }
+
+    /// The in-situ state of u = 0 (module docs, "In-situ stress"): the
+    /// uniform total stress σ₀ (xx, yy, xy; tension positive) and pore
+    /// pressure p₀ of the uncut medium, whose crack plane carried the
+    /// effective traction (σ₀ + p₀ m) n. Cutting the crack leaves that
+    /// traction on its stations as a load (the superposition of fracture
+    /// mechanics): the interface transmits T(w) in place of it.
+    pub fn with_in_situ(mut self, stress: [f64; 3], pore_pressure: f64) -> Self {
+        self.in_situ = [
+            stress[0] + pore_pressure,
+            stress[1] + pore_pressure,
+            stress[2],
+        ];
+        self
     }
 
     /// Prescribe, by the drive ([`Self::set_drive`]), the raw displacement
@@ -589,9 +620,15 @@ impl<'m> HydraulicCrack<'m> {
                         t.stiffness.push((dofs[i], dofs[j], k[i][j]));
                     }
                 }
-                // −ℓ Bᵀ (t − k w, t_s − k_s δ); the shear part is zero (t_s = k_s δ).
-                let r = s.normal_traction - s.normal_stiffness * jumps[a].opening;
-                let g = station_force(f, l[a], r, 0.0);
+                // −ℓ Bᵀ (t − k w − t₀, t_s − k_s δ − t₀ₛ), t₀ = (σ₀ + p₀ m) n the
+                // in-situ traction (t_s = k_s δ: the shear part is −t₀ₛ).
+                let [sxx, syy, sxy] = self.in_situ;
+                let (n, tan) = (f.normal, f.tangent);
+                let t0 = [sxx * n[0] + sxy * n[1], sxy * n[0] + syy * n[1]];
+                let t0n = t0[0] * n[0] + t0[1] * n[1];
+                let t0s = t0[0] * tan[0] + t0[1] * tan[1];
+                let r = s.normal_traction - s.normal_stiffness * jumps[a].opening - t0n;
+                let g = station_force(f, l[a], r, -t0s);
                 for i in 0..4 {
                     t.forces.push((dofs[i], -g[i]));
                 }
@@ -1455,6 +1492,109 @@ pub(crate) mod tests {
         }
     }
 
+    /// The released Griffith crack of [`undrained_sneddon`] (W = 40 a,
+    /// h_tip = 0.04 a, at 30°) with the injected volume `volume` and the
+    /// in-situ stress given in the crack's frame (normal σ_nn, shear σ_ns;
+    /// tension positive): the mouth pressure and the stations.
+    fn griffith_in_situ(h_tip: f64, volume: f64, snn: f64, sns: f64) -> (f64, Vec<CrackStation>) {
+        let material = PoroMaterial {
+            shear: 1e9,
+            nu: 0.2,
+            biot_coefficient: 1.0,
+            biot_modulus: f64::INFINITY,
+            mobility: 1e-18,
+            density: 2000.0,
+        };
+        let mesh = griffith_mesh(40.0, h_tip, 30.0);
+        let roller = |d: usize| {
+            let mut disp = [None, None];
+            disp[d] = Some(0.0);
+            SideCondition {
+                displacement: disp,
+                ..SideCondition::FREE
+            }
+        };
+        let boundary = Boundary {
+            bottom: roller(1),
+            left: roller(0),
+            right: SideCondition::FREE,
+            top: SideCondition::FREE,
+        };
+        let released = vec![2.0 * LAW.critical_opening(); 3 * mesh.crack_edges.len()];
+        let (sn, cs) = 30f64.to_radians().sin_cos();
+        let (n, t) = ([-sn, cs], [cs, sn]);
+        // σ₀ = σ_nn n nᵀ + σ_ns (n tᵀ + t nᵀ).
+        let at = |i: usize, j: usize| snn * n[i] * n[j] + sns * (n[i] * t[j] + t[i] * n[j]);
+        let stress = [at(0, 0), at(1, 1), at(0, 1)];
+        let mut crack =
+            HydraulicCrack::new(&mesh, material, &boundary, LAW, 1e-6, volume, released)
+                .unwrap()
+                .with_in_situ(stress, 0.0);
+        let s = crack.step(&PoroState::zeros(&mesh), 1.0).unwrap();
+        (crack.mouth_pressure(&s), crack.stations(&s))
+    }
+
+    /// The in-situ stress is the superposition of fracture mechanics
+    /// ([`HydraulicCrack::with_in_situ`]), two closed forms on the inclined
+    /// (30°) Griffith crack of [`undrained_sneddon`] at h_tip = 0.04 a
+    /// (E′ = 4G undrained):
+    /// * a normal compression S = 0.5 MPa on the crack plane and the
+    ///   injected volume of Sneddon's crack at 1 MPa: the crack pressure is S
+    ///   plus that of the same crack without the in-situ stress, and the
+    ///   openings are the same, to the mesh's error (measured: the shift off
+    ///   S by −1.0·10⁻³ S, the openings by 8.7·10⁻³ w(0); bounds 2·10⁻³ and
+    ///   1.5·10⁻², about the Sneddon profile error of this mesh, 0.9 %: the
+    ///   undrained matrix pressure next to the crack, one element wide,
+    ///   differs between the two);
+    /// * an in-situ shear τ = 0.5 MPa on the crack plane, the faces released
+    ///   (frictionless) and nothing injected: the slip is Sneddon's mode II
+    ///   profile δ = (4τ/E′)√(a² − x²) beyond 0.05 a of the tips within 2 %
+    ///   (measured 1.47 %), and the faces stay closed (|w| below 10⁻² of the
+    ///   slip; measured 2.3·10⁻³).
+    ///
+    /// With the in-situ load left off (or applied with the wrong sign) the
+    /// shift is 0 (or −S) and the slip 0 (or −δ): both checks fail.
+    #[test]
+    fn in_situ_stress_is_the_superposition_of_fracture_mechanics() {
+        let (e_u, h) = (4.0e9, 0.04);
+        let volume = 2.0 * std::f64::consts::PI * 1e6 / e_u;
+        let big_s = 0.5e6;
+        let (pa, a) = griffith_in_situ(h, volume, 0.0, 0.0);
+        let (pb, b) = griffith_in_situ(h, volume, -big_s, 0.0);
+        let w0 = a.iter().map(|st| st.opening).fold(0.0, f64::max);
+        let dw = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x.opening - y.opening).abs())
+            .fold(0.0, f64::max);
+        let shift = (pb - pa) / big_s - 1.0;
+        eprintln!(
+            "in-situ compression: p {pa:.6e} → {pb:.6e} (shift/S − 1 {shift:+.2e}), max |Δw|/w0 {:.2e}",
+            dw / w0
+        );
+        assert!(shift.abs() < 2e-3, "shift {shift:e}");
+        assert!(dw < 1.5e-2 * w0, "{dw} vs {w0}");
+        let tau = 0.5e6;
+        let (_, c) = griffith_in_situ(h, 0.0, 0.0, tau);
+        let d0 = 4.0 * tau / e_u;
+        let total = c.last().map_or(0.0, |st| st.arc_length);
+        let (mut profile, mut open) = (0.0f64, 0.0f64);
+        for st in &c {
+            let x = st.arc_length - 0.5 * total;
+            if 1.0 - x.abs() > 0.05 {
+                let exact = d0 * (1.0 - x * x).max(0.0).sqrt();
+                profile = profile.max((st.slip.abs() - exact).abs() / d0);
+            }
+            open = open.max(st.opening.abs());
+        }
+        eprintln!(
+            "in-situ shear: slip profile error {profile:.2e}, max |w| {:.2e} of 4τa/E′",
+            open / d0
+        );
+        assert!(profile < 0.02, "{profile}");
+        assert!(open < 1e-2 * d0, "{open}");
+    }
+
     /// The KGD conditions of `kgd_cohesive_smoke` in the full domain: a
     /// 300 m × 300 m square (the quarter model's 150 m × 150 m mirrored),
     /// clamped and drained on all sides, a straight crack polyline
@@ -1560,12 +1700,14 @@ pub(crate) mod tests {
         out
     }
 
-    /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`:
-    /// per step (t, L, CMOD, p_mouth) after its last solve.
-    pub(crate) fn kgd_cohesive_reference(end_time: f64) -> Vec<[f64; 4]> {
+    /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`,
+    /// with the overrides `sets` (`key=value` under `cohesive.`): per step
+    /// (t, L, CMOD, p_mouth) after its last solve.
+    pub(crate) fn kgd_cohesive_reference(end_time: f64, sets: &[String]) -> Vec<[f64; 4]> {
         use crate::scenario::{Scenario, builtin};
         let name = "kgd_cohesive_smoke";
-        let sets = vec![format!("drive.end_time={end_time}")];
+        let mut sets: Vec<String> = sets.iter().map(|s| format!("cohesive.{s}")).collect();
+        sets.push(format!("drive.end_time={end_time}"));
         let s = Scenario::from_toml_with(builtin(name).unwrap(), name, &sets).unwrap();
         let mut sim = crate::simulation::Simulation::new(s).unwrap();
         let mut ticks = Vec::new();
@@ -1581,7 +1723,7 @@ pub(crate) mod tests {
     /// |p ratio − 1|) over the times from `from`.
     fn kgd_compare(steps: usize, from: f64) -> [f64; 3] {
         let ours = kgd_fixed_path(steps);
-        let theirs = kgd_cohesive_reference(0.2 * steps as f64);
+        let theirs = kgd_cohesive_reference(0.2 * steps as f64, &[]);
         let mut worst = [0.0f64; 3];
         for (a, b) in ours.iter().zip(&theirs) {
             assert!((a[0] - b[0]).abs() < 1e-9, "{a:?} vs {b:?}");

@@ -73,9 +73,16 @@
 //!   larger of σ′₁ on the ring (as in saturated mode) and the normal
 //!   traction k w of the tip edge's mid station on the law's intact branch
 //!   (k = f_t / w_floor: the cohesive FEM's own trigger), against f_t; the
-//!   advance normal to σ₁ of the TOTAL stress σ = σ′ − α (p − p₀) m on the
-//!   ring (the effective stress of an undrained, incompressible medium is
-//!   deviatoric and opens nothing ahead of the tip; docs/
+//!   advance normal to σ₁ of the TOTAL stress σ = σ′ − α (p − p₀) m AT the
+//!   tip point, the paper's rule read literally ([`tip::advance_at_tip`],
+//!   the stress from [`tip::stress_at_point`]: a quadratic least-squares
+//!   fit over the nodes within r_c; the nodal value where fewer than twelve
+//!   nodes lie there). The effective stress of an undrained, incompressible
+//!   medium is deviatoric and opens nothing ahead of the tip; the stress at
+//!   the end of a bonded cohesive crack is bounded, so the point value is
+//!   defined, whereas the hoop maximum on a ring inside the process zone
+//!   (r_c = 0.3 m against ≈ 0.5 m in the KGD) is flat and swung the
+//!   direction by up to ±54° from one advance to the next (docs/
 //!   validation-crack-path.md, "The hydraulic crack in the handler"). An
 //!   advance adds the intact segment, the next solve
 //!   remeshes, transfers the start-of-step state ([`transfer_start`]) and
@@ -762,7 +769,8 @@ impl CrackPath {
         remeshed: bool,
     ) -> Result<bool, HandlerError> {
         let mesh = &self.solved.as_ref().expect("meshed before").mesh;
-        let boundary = hydraulic_boundary(&setup, &hs, self.setup.far_field_per_load, self.load);
+        let boundary = hydraulic_boundary(&setup, &hs);
+        let in_situ = self.setup.far_field_per_load.map(|s| s * self.load);
         let sat = self.saturated.as_ref().expect("saturated model");
         let dt = sat.dt;
         let mut crack = HydraulicCrack::new(
@@ -779,7 +787,8 @@ impl CrackPath {
                 "the hydraulic crack could not be built",
                 ErrorSource::new(e),
             )
-        })?;
+        })?
+        .with_in_situ(in_situ, setup.initial_pressure);
         let next = crack.step(&start, dt).map_err(|e| {
             self.solve_error(
                 "the hydraulic crack step could not be solved",
@@ -806,12 +815,18 @@ impl CrackPath {
         let length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
         let trial_history = crack.history().to_vec();
         drop(crack);
-        // σ′ = D ε(u) + α p₀ m (module docs).
+        // σ′ = σ₀ + D ε(u) + α p₀ m (module docs).
         let d = elasticity(setup.material.shear, setup.material.nu);
         let offset = setup.material.biot_coefficient * setup.initial_pressure;
         let stress: Vec<[f64; 3]> = recover_stress(mesh, &d, &next.u)
             .into_iter()
-            .map(|s| [s[0] + offset, s[1] + offset, s[2]])
+            .map(|s| {
+                [
+                    s[0] + in_situ[0] + offset,
+                    s[1] + in_situ[1] + offset,
+                    s[2] + in_situ[2],
+                ]
+            })
             .collect();
         let mut unit = mesh
             .tips
@@ -821,9 +836,11 @@ impl CrackPath {
             .map_err(|e| {
                 self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
             })?;
-        // The advance direction from the TOTAL stress σ = D ε(u) − α (p − p₀) m
-        // on the ring (module docs: the effective stress of an undrained,
-        // incompressible medium is deviatoric and points nowhere).
+        // The advance direction normal to σ₁ of the TOTAL stress
+        // σ = D ε(u) − α (p − p₀) m AT the tip, read by the quadratic fit
+        // over the disc of radius r_c (module docs: the effective stress of
+        // an undrained, incompressible medium is deviatoric and points
+        // nowhere; the ring's hoop maximum is flat inside the process zone).
         let alpha = setup.material.biot_coefficient;
         let mut nodal_p = vec![0.0; mesh.nodes.len()];
         nodal_p[..next.p.len()].copy_from_slice(&next.p);
@@ -841,10 +858,10 @@ impl CrackPath {
             })
             .collect();
         for (u, t) in unit.iter_mut().zip(&mesh.tips) {
-            let d = tip::evaluate_nodal(mesh, &total, t, &self.setup.rule).map_err(|e| {
-                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
-            })?;
-            (u.advance, u.kink, u.hoop_angle) = (d.advance, d.kink, d.hoop_angle);
+            let s = tip::stress_at_point(mesh, &total, t.point, self.setup.rule.ring_radius)
+                .unwrap_or(total[t.node]);
+            (u.advance, u.kink) = tip::advance_at_tip(s, t);
+            u.hoop_angle = u.kink;
         }
         // Rankine read on the interface at the geometric tip (module docs):
         // the normal traction k w of the tip edge's mid station on the law's
@@ -1187,14 +1204,10 @@ fn poro_boundary(setup: &SaturatedSetup, far_field: [f64; 3]) -> Boundary {
 }
 
 /// The side conditions of the hydraulic model: those of [`poro_boundary`]
-/// with the tractions at the current `load`, the clamped sides at u = 0.
-fn hydraulic_boundary(
-    setup: &SaturatedSetup,
-    hydraulic: &HydraulicSetup,
-    far_field: [f64; 3],
-    load: f64,
-) -> Boundary {
-    let mut b = poro_boundary(setup, far_field.map(|s| s * load));
+/// without tractions (the far field is the in-situ state, in equilibrium
+/// with the outer boundary: module docs), the clamped sides at u = 0.
+fn hydraulic_boundary(setup: &SaturatedSetup, hydraulic: &HydraulicSetup) -> Boundary {
+    let mut b = poro_boundary(setup, [0.0; 3]);
     for (side, clamped) in [&mut b.bottom, &mut b.right, &mut b.top, &mut b.left]
         .into_iter()
         .zip(hydraulic.clamped)
@@ -1576,13 +1589,18 @@ mod saturated_tests {
     }
 
     /// The crack-path KGD (`crack_path_kgd`, `end_time`) against the cohesive
-    /// FEM over the same window: prints both per tick; returns the largest
-    /// (|ΔL| in m, |CMOD ratio − 1|, |p ratio − 1|) over the ticks from
-    /// `from`, the largest deviation of the path from the line y = 150 m,
-    /// and the model.
-    fn kgd_compare(end_time: f64, from: f64) -> ([f64; 3], f64, CrackPath) {
-        let (cfg, drive) =
-            builtin_config("crack_path_kgd", &[format!("drive.end_time={end_time}")]);
+    /// FEM over the same window, both with the overrides `sets` (`key=value`
+    /// of a key both have: under `crack_path.hydraulic.` and `cohesive.`):
+    /// prints both per tick; returns the largest (|ΔL| in m, |CMOD ratio − 1|,
+    /// |p ratio − 1|) over the ticks from `from`, the largest deviation of
+    /// the path from the line y = 150 m, and the model.
+    fn kgd_compare(end_time: f64, from: f64, sets: &[String]) -> ([f64; 3], f64, CrackPath) {
+        let mut ours: Vec<String> = sets
+            .iter()
+            .map(|s| format!("crack_path.hydraulic.{s}"))
+            .collect();
+        ours.push(format!("drive.end_time={end_time}"));
+        let (cfg, drive) = builtin_config("crack_path_kgd", &ours);
         let mut model = CrackPath::new(cfg.setup());
         let mut kernel = Kernel::new(CascadeConfig::default(), drive);
         let mut ticks = Vec::new();
@@ -1605,7 +1623,7 @@ mod saturated_tests {
             at("cmod"),
             at("mouth_pressure"),
         );
-        let theirs = super::super::hydraulic::tests::kgd_cohesive_reference(end_time);
+        let theirs = super::super::hydraulic::tests::kgd_cohesive_reference(end_time, sets);
         assert_eq!(ticks.len(), theirs.len());
         let mut worst = [0.0f64; 3];
         for (t, b) in ticks.iter().zip(&theirs) {
@@ -1725,11 +1743,31 @@ mod saturated_tests {
     #[test]
     #[ignore = "about a minute in release"]
     fn kgd_smoke_matches_the_cohesive_fem() {
-        let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2);
+        let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2, &[]);
         eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
         assert!(w < 0.05 && p < 0.05, "CMOD {w}, p {p}");
         assert!(dev < 0.2 / 2.0, "deviation {dev}");
+    }
+
+    /// Verification 1 off the built-in parameter set: twice the fracture
+    /// energy (G_f = 40 J/m²: a longer process zone) and ten times the
+    /// viscosity (μ = 10⁻² Pa s: more of the injection pressure lost in the
+    /// crack flow), the first second in both solvers: L within
+    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within BOUND_B, the path straight
+    /// (deviation below Δs/10).
+    #[test]
+    #[ignore = "about a minute in release"]
+    fn kgd_smoke_matches_the_cohesive_fem_off_the_builtin_set() {
+        let sets = [
+            "law.fracture_energy=40.0".to_string(),
+            "viscosity=1.0e-2".to_string(),
+        ];
+        let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2, &sets);
+        eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
+        assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
+        assert!(w < 0.05 && p < 0.05, "CMOD {w}, p {p}");
+        assert!(dev < 0.2 / 10.0, "deviation {dev}");
     }
 
     /// Issue 23 verification 1: 6 s of `crack_path_kgd` against the
@@ -1739,7 +1777,7 @@ mod saturated_tests {
     #[test]
     #[ignore = "minutes in the test profile"]
     fn kgd_matches_the_cohesive_fem() {
-        let ([l, w, p], dev, _) = kgd_compare(6.0, 1.0);
+        let ([l, w, p], dev, _) = kgd_compare(6.0, 1.0, &[]);
         eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
         assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");

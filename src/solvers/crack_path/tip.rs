@@ -237,14 +237,7 @@ pub fn evaluate_nodal(
     let (s, hoop_max) = smoothed(theta_star);
     let (sigma1, _, angle1) = principal(s);
     let psi = phi0 + theta_star;
-    let mut advance = [-angle1.sin(), angle1.cos()];
-    if advance[0] * psi.cos() + advance[1] * psi.sin() < 0.0 {
-        advance = [-advance[0], -advance[1]];
-    }
-    let kink = {
-        let a = advance[1].atan2(advance[0]) - phi0;
-        (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
-    };
+    let (advance, kink) = normal_to_sigma1(angle1, [psi.cos(), psi.sin()], phi0);
     Ok(TipStress {
         hoop_max,
         hoop_angle: theta_star,
@@ -255,10 +248,172 @@ pub fn evaluate_nodal(
     })
 }
 
+/// The unit vector normal to σ₁ (whose direction makes the angle `angle1`
+/// with x) on the side of `towards`, and its angle from the crack's
+/// direction `phi0` in (−π, π]: the advance and the kink.
+fn normal_to_sigma1(angle1: f64, towards: [f64; 2], phi0: f64) -> ([f64; 2], f64) {
+    let mut advance = [-angle1.sin(), angle1.cos()];
+    if advance[0] * towards[0] + advance[1] * towards[1] < 0.0 {
+        advance = [-advance[0], -advance[1]];
+    }
+    let a = advance[1].atan2(advance[0]) - phi0;
+    (advance, (a + PI).rem_euclid(2.0 * PI) - PI)
+}
+
+/// The advance of `tip` normal to σ₁ of the stress `s` AT the tip point
+/// (the paper's rule read literally), away from the crack: the advance
+/// direction and the kink. Well defined where the stress at the tip is
+/// bounded, at the end of a cohesive crack whose tip edge is bonded (the
+/// hydraulic crack, `model` module docs); at a traction-free tip the
+/// stress is singular and the ring rule ([`evaluate_nodal`]) applies.
+pub fn advance_at_tip(s: [f64; 3], tip: &Tip) -> ([f64; 2], f64) {
+    let (_, _, angle1) = principal(s);
+    let phi0 = tip.direction[1].atan2(tip.direction[0]);
+    normal_to_sigma1(angle1, tip.direction, phi0)
+}
+
+/// Functions of the point fit: 1, x, y, x², xy, y².
+const POINT_BASIS: usize = 6;
+
+/// The stress at `point` read from the nodal field `nodal` of `mesh` by a
+/// least-squares fit of each component in 1, x, y, x², xy, y² over the
+/// nodes (corner and mid-edge) within `radius` of it: the recovered
+/// field's value there with the node-to-node noise of the discrete stress
+/// averaged out (a quadratic field is reproduced exactly). `None` when
+/// fewer than twelve nodes lie within `radius`.
+pub fn stress_at_point(
+    mesh: &TriMesh,
+    nodal: &[[f64; 3]],
+    point: [f64; 2],
+    radius: f64,
+) -> Option<[f64; 3]> {
+    let near: Vec<usize> = (0..mesh.nodes.len().min(nodal.len()))
+        .filter(|&n| {
+            let [x, y] = mesh.nodes[n];
+            (x - point[0]).hypot(y - point[1]) <= radius
+        })
+        .collect();
+    if near.len() < 2 * POINT_BASIS {
+        return None;
+    }
+    let mut a = Mat::<f64>::zeros(near.len(), POINT_BASIS);
+    let mut b = Mat::<f64>::zeros(near.len(), 3);
+    for (row, &n) in near.iter().enumerate() {
+        let [x, y] = mesh.nodes[n];
+        let (dx, dy) = ((x - point[0]) / radius, (y - point[1]) / radius);
+        for (j, v) in [1.0, dx, dy, dx * dx, dx * dy, dy * dy]
+            .into_iter()
+            .enumerate()
+        {
+            a[(row, j)] = v;
+        }
+        for c in 0..3 {
+            b[(row, c)] = nodal[n][c];
+        }
+    }
+    let fit = a.qr().solve_lstsq(&b);
+    Some([fit[(0, 0)], fit[(0, 1)], fit[(0, 2)]])
+}
+
 /// Erdogan & Sih's kink angle θ = 2 arctan[(1 − √(1 + 8r²))/(4r)], r = K_II/K_I (radians).
 pub fn erdogan_sih(ratio: f64) -> f64 {
     if ratio == 0.0 {
         return 0.0;
     }
     2.0 * ((1.0 - (1.0 + 8.0 * ratio * ratio).sqrt()) / (4.0 * ratio)).atan()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing, generate};
+
+    /// A 2 × 2 square with a centre crack along x, graded to h = 0.02 at its tips.
+    fn cracked_square() -> TriMesh {
+        let domain = CrackedDomain {
+            width: 2.0,
+            height: 2.0,
+            crack: vec![[0.8, 1.0], [1.2, 1.0]],
+        };
+        let sizing = MeshSizing {
+            h_tip: 0.02,
+            h_crack: 0.04,
+            h_far: 0.3,
+            grading: 0.2,
+            min_angle_deg: 25.0,
+        };
+        generate(&domain, &sizing).unwrap()
+    }
+
+    /// The point fit reproduces a quadratic stress field exactly (to
+    /// round-off, 10⁻¹⁰ of its scale) at the tip and off the nodes, and
+    /// returns the field's value, not the noise, of a field with node-to-node
+    /// noise: a ±5 % alternating perturbation of σ_xy leaves the value
+    /// within 1 % of the field's scale (the fit averages about 100 nodes).
+    #[test]
+    fn point_fit_reproduces_quadratics_and_averages_noise() {
+        let mesh = cracked_square();
+        let field = |p: [f64; 2]| {
+            let (x, y) = (p[0] - 1.1, p[1] - 0.9);
+            [
+                1.0 + 2.0 * x - y + 3.0 * x * x,
+                -0.5 + x * y + 4.0 * y * y,
+                0.25 - x + 0.5 * y - 2.0 * x * x + y * y,
+            ]
+        };
+        let nodal: Vec<[f64; 3]> = mesh.nodes.iter().map(|&p| field(p)).collect();
+        for point in [[1.2, 1.0], [1.1, 0.9], [0.37, 1.63]] {
+            let s = stress_at_point(&mesh, &nodal, point, 0.2).unwrap();
+            let want = field(point);
+            for c in 0..3 {
+                assert!(
+                    (s[c] - want[c]).abs() < 1e-10,
+                    "{point:?} {c}: {s:?} vs {want:?}"
+                );
+            }
+        }
+        let noisy: Vec<[f64; 3]> = nodal
+            .iter()
+            .enumerate()
+            .map(|(n, s)| [s[0], s[1], s[2] + if n % 2 == 0 { 0.05 } else { -0.05 }])
+            .collect();
+        let s = stress_at_point(&mesh, &noisy, [1.2, 1.0], 0.2).unwrap();
+        let want = field([1.2, 1.0]);
+        assert!((s[2] - want[2]).abs() < 0.01, "{} vs {}", s[2], want[2]);
+        // Too few nodes in a tiny disc: no value.
+        assert_eq!(stress_at_point(&mesh, &nodal, [1.2, 1.0], 1e-4), None);
+    }
+
+    /// The advance at the tip is normal to σ₁, away from the crack: a
+    /// tension σ_yy ahead of a tip pointing in +x goes straight on; σ₁ along
+    /// the direction at angle φ (σ = σ₁ e eᵀ, e at φ) turns the advance to
+    /// φ − 90° (the normal that points forwards for 60° ≤ φ ≤ 120°); a tip
+    /// pointing in −x takes the other normal, φ + 90°, again a kink of φ − 90°.
+    #[test]
+    fn the_advance_at_the_tip_is_normal_to_sigma1() {
+        let tip = |d: [f64; 2]| Tip {
+            node: 0,
+            point: [0.0, 0.0],
+            direction: d,
+        };
+        let (a, kink) = advance_at_tip([0.2, 1.0, 0.0], &tip([1.0, 0.0]));
+        assert!((a[0] - 1.0).abs() < 1e-15 && a[1].abs() < 1e-15 && kink.abs() < 1e-15);
+        for phi_deg in [60.0f64, 75.0, 100.0, 120.0] {
+            let phi = phi_deg.to_radians();
+            let (c, s) = (phi.cos(), phi.sin());
+            let stress = [c * c, s * s, c * s];
+            let (a, kink) = advance_at_tip(stress, &tip([1.0, 0.0]));
+            let want = phi - 0.5 * PI;
+            assert!(
+                (kink - want).abs() < 1e-12,
+                "φ {phi_deg}: kink {kink} vs {want}"
+            );
+            assert!((a[0] - want.cos()).abs() < 1e-12 && (a[1] - want.sin()).abs() < 1e-12);
+            let (b, back) = advance_at_tip(stress, &tip([-1.0, 0.0]));
+            assert!(b[0] < 0.0, "φ {phi_deg}: {b:?}");
+            // The normal at φ + 90° lies in the −x half-plane for these φ:
+            // the kink from −x is again φ − 90°.
+            assert!((back - want).abs() < 1e-12, "φ {phi_deg}: back {back}");
+        }
+    }
 }
