@@ -515,19 +515,41 @@ impl LogWriter {
     /// for its length and checksum, a second straight into the file.
     fn stream_frame(&mut self, frame: &FrameRef<'_>) -> std::io::Result<()> {
         let mut sizer = CrcCounter::default();
-        bincode::serde::encode_into_std_write(frame, &mut sizer, config())
-            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+        let mut piece = Vec::with_capacity(2 * PIECE_BYTES);
+        let mut to_sizer = |piece: &mut Vec<u8>| {
+            sizer.write_all(piece)?;
+            piece.clear();
+            Ok(())
+        };
+        match hand_encode(frame, &mut piece, PIECE_BYTES, &mut to_sizer) {
+            Some(done) => done.and_then(|()| to_sizer(&mut piece))?,
+            None => bincode::serde::encode_into_std_write(frame, &mut sizer, config())
+                .map(|_| ())
+                .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?,
+        }
         check_len(sizer.len)?;
         self.pending
             .extend_from_slice(&(sizer.len as u32).to_le_bytes());
         self.pending
             .extend_from_slice(&sizer.crc.finalize().to_le_bytes());
         self.commit()?;
-        let mut out = std::io::BufWriter::with_capacity(1 << 16, &mut self.file);
-        bincode::serde::encode_into_std_write(frame, &mut out, config())
-            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
-        out.flush()?;
-        drop(out);
+        let file = &mut self.file;
+        let mut to_file = |piece: &mut Vec<u8>| {
+            file.write_all(piece)?;
+            piece.clear();
+            Ok(())
+        };
+        piece.clear();
+        match hand_encode(frame, &mut piece, PIECE_BYTES, &mut to_file) {
+            Some(done) => done.and_then(|()| to_file(&mut piece))?,
+            None => {
+                let mut out = std::io::BufWriter::with_capacity(PIECE_BYTES, &mut self.file);
+                bincode::serde::encode_into_std_write(frame, &mut out, config()).map_err(|e| {
+                    std::io::Error::other(format!("cannot encode a log frame: {e}"))
+                })?;
+                out.flush()?;
+            }
+        }
         self.bytes += (FRAME_HEAD_LEN + sizer.len) as u64;
         self.last_commit = Instant::now();
         Ok(())
@@ -647,11 +669,134 @@ fn check_len(len: usize) -> std::io::Result<()> {
 }
 
 /// Append the payload of `frame` to `out`, refusing payloads over [`MAX_FRAME_LEN`].
+/// Tick, part and disorder frames, the per-tick path and the largest frames,
+/// are encoded by [`hand_encode`] (the same bytes as bincode's serde
+/// encoding, without its machinery).
 fn encode_into(frame: &FrameRef<'_>, out: &mut Vec<u8>) -> std::io::Result<()> {
     let start = out.len();
-    bincode::serde::encode_into_std_write(frame, out, config())
-        .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+    match hand_encode(frame, out, usize::MAX, &mut |_| Ok(())) {
+        Some(done) => done?,
+        None => bincode::serde::encode_into_std_write(frame, out, config())
+            .map(|_| ())
+            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?,
+    }
     check_len(out.len() - start)
+}
+
+/// Bytes a streamed frame is encoded in at a time.
+const PIECE_BYTES: usize = 1 << 16;
+
+/// Append a tick, part or disorder frame's payload to `out`, byte for byte
+/// what bincode 2 (standard config: little-endian, varint integers) makes
+/// of it through serde: the variant index, then the fields in declaration
+/// order, integers as varints, floats as 8 bytes, an option as 0 or 1 and
+/// its value, a sequence as its length and its items. Whenever `out` holds
+/// `piece` bytes or more between two items, `flush` takes them (and leaves
+/// `out` empty or not, as it likes). None (nothing written) for the other
+/// frames. `tests::hand_encoding_is_bincodes` holds it to bincode's bytes.
+fn hand_encode(
+    frame: &FrameRef<'_>,
+    out: &mut Vec<u8>,
+    piece: usize,
+    flush: &mut dyn FnMut(&mut Vec<u8>) -> std::io::Result<()>,
+) -> Option<std::io::Result<()>> {
+    /// Variant indices of [`Frame`] (and [`FrameRef`]).
+    const DISORDER: u64 = 1;
+    const TICK: u64 = 2;
+    const PART: u64 = 5;
+    let mut events = |out: &mut Vec<u8>, events: &[RuptureEvent]| -> std::io::Result<()> {
+        put_varint(out, events.len() as u64);
+        for e in events {
+            put_varint(out, e.tick);
+            put_varint(out, u64::from(e.iteration));
+            put_varint(out, e.element);
+            out.extend_from_slice(&e.stress.to_le_bytes());
+            out.extend_from_slice(&e.threshold.to_le_bytes());
+            put_varint(out, u64::from(e.damage_after));
+            out.extend_from_slice(&e.stiffness_after.to_le_bytes());
+            put_option_f64(out, e.new_threshold);
+            if out.len() >= piece {
+                flush(out)?;
+            }
+        }
+        Ok(())
+    };
+    Some(match frame {
+        FrameRef::Tick(t) => {
+            out.reserve((48 + 8 * t.observables.len() + 40 * t.events.len()).min(piece));
+            put_varint(out, TICK);
+            put_varint(out, t.tick);
+            out.extend_from_slice(&t.time.to_le_bytes());
+            out.extend_from_slice(&t.load.to_le_bytes());
+            match t.trigger {
+                None => out.push(0),
+                Some(e) => {
+                    out.push(1);
+                    put_varint(out, e);
+                }
+            }
+            put_varint(out, u64::from(t.iterations));
+            events(out, t.events).map(|()| {
+                put_varint(out, t.observables.len() as u64);
+                for o in t.observables {
+                    out.extend_from_slice(&o.to_le_bytes());
+                }
+            })
+        }
+        FrameRef::Part { tick, events: e } => {
+            out.reserve((16 + 40 * e.len()).min(piece));
+            put_varint(out, PART);
+            put_varint(out, *tick);
+            events(out, e)
+        }
+        FrameRef::Disorder(d) => {
+            put_varint(out, DISORDER);
+            put_varint(out, d.len() as u64);
+            let mut result = Ok(());
+            for chunk in d.chunks((piece / 8).max(1)) {
+                for x in chunk {
+                    out.extend_from_slice(&x.to_le_bytes());
+                }
+                if out.len() >= piece {
+                    result = flush(out);
+                    if result.is_err() {
+                        break;
+                    }
+                }
+            }
+            result
+        }
+        _ => return None,
+    })
+}
+
+/// bincode 2's varint of an unsigned integer (any width: the encoding
+/// depends on the value alone): below 251 one byte, else a marker byte
+/// (251, 252, 253) and the value as u16, u32 or u64, little-endian.
+fn put_varint(out: &mut Vec<u8>, v: u64) {
+    if v < 251 {
+        out.push(v as u8);
+    } else if v <= u64::from(u16::MAX) {
+        out.push(251);
+        out.extend_from_slice(&(v as u16).to_le_bytes());
+    } else if v <= u64::from(u32::MAX) {
+        out.push(252);
+        out.extend_from_slice(&(v as u32).to_le_bytes());
+    } else {
+        out.push(253);
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// bincode's option of a float: 0, or 1 and the float.
+fn put_option_f64(out: &mut Vec<u8>, x: Option<f64>) {
+    match x {
+        None => out.push(0),
+        Some(x) => {
+            out.push(1);
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+    }
 }
 
 impl<H: ?Sized> TickSink<H> for LogWriter {
@@ -1145,6 +1290,90 @@ mod tests {
             encode_into(&FrameRef::from(f), &mut borrowed).unwrap();
             assert_eq!(owned, borrowed, "{}", f.kind());
         }
+    }
+
+    /// The hand encoding of tick and part frames gives bincode's bytes, on
+    /// integers at every varint width, both options, empty and full parts.
+    #[test]
+    fn hand_encoding_is_bincodes() {
+        let widths = [
+            0u64,
+            1,
+            250,
+            251,
+            65_535,
+            65_536,
+            u64::from(u32::MAX),
+            u64::from(u32::MAX) + 1,
+            u64::MAX,
+        ];
+        let mut records = Vec::new();
+        for (k, &v) in widths.iter().enumerate() {
+            let mut t = tick(v, k % 4);
+            t.trigger = if k % 2 == 0 { None } else { Some(v) };
+            t.iterations = v as u32;
+            t.observables = (0..k).map(|i| i as f64 * -1.5e300).collect();
+            for (i, e) in t.events.iter_mut().enumerate() {
+                let w = widths[(k + i) % widths.len()];
+                e.iteration = w as u32;
+                e.element = w;
+                e.damage_after = (w >> 3) as u32;
+                e.stress = f64::from_bits(w);
+                e.new_threshold = if i % 2 == 0 { Some(-0.0) } else { None };
+            }
+            records.push(t);
+        }
+        for t in &records {
+            let frames = [
+                FrameRef::Tick(t.into()),
+                FrameRef::Part {
+                    tick: t.tick,
+                    events: &t.events,
+                },
+            ];
+            for f in frames {
+                let reference = bincode::serde::encode_to_vec(f, config()).unwrap();
+                let mut hand = vec![7u8];
+                hand_encode(&f, &mut hand, usize::MAX, &mut |_| Ok(()))
+                    .unwrap()
+                    .unwrap();
+                assert_eq!(&hand[1..], reference.as_slice(), "{}", f.kind());
+                // In pieces of a few bytes: the same bytes, in order.
+                let mut pieces = Vec::new();
+                let mut last = Vec::new();
+                hand_encode(&f, &mut last, 5, &mut |p| {
+                    pieces.append(p);
+                    Ok(())
+                })
+                .unwrap()
+                .unwrap();
+                pieces.append(&mut last);
+                assert_eq!(pieces, reference, "{} in pieces", f.kind());
+            }
+        }
+        let disorder: Vec<f64> = (0..1000).map(|i| f64::from(i) / 7.0).collect();
+        let reference =
+            bincode::serde::encode_to_vec(FrameRef::Disorder(&disorder), config()).unwrap();
+        for piece in [1, 8, 100, usize::MAX] {
+            let mut pieces = Vec::new();
+            let mut last = Vec::new();
+            hand_encode(&FrameRef::Disorder(&disorder), &mut last, piece, &mut |p| {
+                pieces.append(p);
+                Ok(())
+            })
+            .unwrap()
+            .unwrap();
+            pieces.append(&mut last);
+            assert_eq!(pieces, reference, "disorder in pieces of {piece}");
+        }
+        let end = RunEnd {
+            ticks: 1,
+            avalanches: 1,
+            events: 1,
+            reason: EndReason::Collapse,
+            final_digest: 9,
+        };
+        assert!(hand_encode(&FrameRef::End(&end), &mut Vec::new(), 1, &mut |_| Ok(())).is_none());
     }
 
     /// Group commit: the file on disk never lacks more than the byte bound
