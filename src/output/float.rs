@@ -9,7 +9,8 @@
 //! whose output is shortest and closest like `{}`'s) and lays them out as `{}`
 //! does: the CSV files stay byte for byte what `{}` wrote. The tests compare
 //! the two on edge cases (zeros, subnormals, powers of ten, integers, the
-//! extremes) and on 10⁶ random floats.
+//! extremes) and on 10⁶ random floats. [`push_u64`] does the same for the
+//! CSV's integers, without `write!`'s formatting machinery.
 
 /// Append `x` to `out` exactly as `write!(out, "{x}")` would.
 pub fn push_f64(out: &mut String, x: f64) {
@@ -84,6 +85,21 @@ pub fn push_f64(out: &mut String, x: f64) {
         out.push('.');
         out.push_str(&digits[point as usize..]);
     }
+}
+
+/// Append `v` to `out` exactly as `write!(out, "{v}")` would.
+pub fn push_u64(out: &mut String, mut v: u64) {
+    let mut digits = [0u8; 20];
+    let mut at = digits.len();
+    loop {
+        at -= 1;
+        digits[at] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.push_str(std::str::from_utf8(&digits[at..]).unwrap_or("0"));
 }
 
 /// True when the exact decimal expansion of `x` (finite) may end in a 5
@@ -202,6 +218,23 @@ mod tests {
             check(i as f64);
             check((i * 1_000_003) as f64);
             check(i as f64 / 1000.0);
+        }
+    }
+
+    /// Integers: every power of ten and its neighbours, the extremes, and
+    /// random values, as `{}` prints them.
+    #[test]
+    fn integers_print_as_display() {
+        let mut rng = crate::kernel::rng::stream(27, crate::kernel::rng::Stream::Disorder);
+        let powers = (0..20).map(|e| 10u64.pow(e));
+        let values = powers
+            .flat_map(|p| [p - 1, p, p + 1])
+            .chain([0, u64::MAX, u64::MAX - 1])
+            .chain((0..100_000).map(|_| rng.random::<u64>() >> (rng.random::<u32>() % 64)));
+        for v in values {
+            let mut fast = String::from("x");
+            push_u64(&mut fast, v);
+            assert_eq!(fast, format!("x{v}"));
         }
     }
 

@@ -36,7 +36,7 @@ use crate::kernel::{SinkError, TickRecord, TickSink};
 use crate::output::ModelOutput;
 use crate::output::columns::{self, Column};
 use crate::output::drops::{DropPair, DropTracker};
-use crate::output::float::push_f64;
+use crate::output::float::{push_f64, push_u64};
 use crate::output::fs::{FsError, write_atomic};
 
 /// The lock file inside a locked directory.
@@ -932,14 +932,19 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
             self.sizes.push((r.tick, size));
         }
         self.max_avalanche = self.max_avalanche.max(size);
-        use std::fmt::Write as _;
-        // Writing into a String cannot fail; no allocation per row.
+        // No allocation per row; the bytes of `{}` for every number.
         let line = &mut self.pending;
-        let _ = write!(line, "{},{},", self.avalanche, r.tick);
+        push_u64(line, self.avalanche);
+        line.push(',');
+        push_u64(line, r.tick);
+        line.push(',');
         push_f64(line, r.time);
         line.push(',');
         push_f64(line, r.load);
-        let _ = write!(line, ",{size},{}", r.iterations);
+        line.push(',');
+        push_u64(line, size);
+        line.push(',');
+        push_u64(line, u64::from(r.iterations));
         for &o in &r.observables {
             line.push(',');
             push_f64(line, o);
