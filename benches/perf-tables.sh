@@ -16,8 +16,9 @@
 #   fbm       `rupture bench fbm` at 10⁶ and 10⁷ fibers (the run's log,
 #             600 MB at 10⁷, goes to the script's temporary folder), then
 #             the issue's numpy program (benches/fbm_numpy.py; PYTHON= a
-#             python with numpy) against `rupture run fbm_global`, whole
-#             processes                                       ≈ 2 min
+#             python with numpy, else RUPTURE_POWERLAW_PYTHON, else
+#             target/powerlaw-venv) against `rupture run fbm_global`, whole
+#             processes, with the ratio to the issue's goal    ≈ 2 min
 #   runs      whole commands timed: the default run, its `rupture view`,
 #             fbm_global, the seed-1 Fig. 1 run at 1e-4 and its replay,
 #             kgd_cohesive, `rupture figure injection-rate`   ≈ 20 min
@@ -166,6 +167,10 @@ if sys.argv[1] == "--row":
         f"{best('rupture_process_ms'):.0f}",
         f"{best('rupture_process_ms') / best('numpy_process_ms'):.2f}",
     ]
+    # Issue 26's goal: within 1.5x of numpy at 10^6 fibers, 2x at 10^7.
+    goal = 1.5 if c["fibers"] <= 1_000_000 else 2.0
+    met = best("rupture_process_ms") / best("numpy_process_ms") <= goal
+    cells.append(f"{goal} ({'met' if met else '**not met**'})")
     print("| " + " | ".join(cells) + " |")
 else:
     cut = sys.argv.index("--")
@@ -310,12 +315,17 @@ if wanted fbm; then
     echo
     # The issue's own measure: whole processes, the numpy program against
     # `rupture run fbm_global`, CPU time (user + sys) of each process.
-    py=${PYTHON:-python3}
+    # A python with numpy: PYTHON, else RUPTURE_POWERLAW_PYTHON (as in CI),
+    # else the power-law venv of target/, else python3.
+    py=${PYTHON:-${RUPTURE_POWERLAW_PYTHON:-}}
+    if [ -z "$py" ]; then
+        if [ -x target/powerlaw-venv/bin/python ]; then py=target/powerlaw-venv/bin/python; else py=python3; fi
+    fi
     if "$py" -c 'import numpy' 2>/dev/null; then
         echo '#### Whole processes: the numpy program against `rupture run fbm_global`'
         echo
-        echo "| fibers | numpy bursts | numpy: its computation CPU ms | numpy process CPU ms | rupture bursts | rupture process CPU ms | rupture / numpy process |"
-        echo "|---|---|---|---|---|---|---|"
+        echo "| fibers | numpy bursts | numpy: its computation CPU ms | numpy process CPU ms | rupture bursts | rupture process CPU ms | rupture / numpy process | goal |"
+        echo "|---|---|---|---|---|---|---|---|"
         for n in "${sizes[@]}"; do
             for _ in $(seq "${FBM_REPEAT:-3}"); do
                 rm -rf "$tmp/fbm-whole"

@@ -3,7 +3,9 @@
 //! `bench fbm` times the global fiber bundle's full `run` path (model,
 //! kernel, log, CSV) against its floor, the same bursts computed without the
 //! kernel ([`crate::solvers::fiber_bundle::records`]), in CPU time, with the
-//! peak resident memory per fiber of each.
+//! peak resident memory per fiber of each, and, when a python with numpy is
+//! found, the CPU time of the numpy program's computation
+//! (`benches/fbm_numpy.py`, run as a child) and the run's ratio to it.
 //!
 //! `bench crack-path` times the three parts of one step of the crack-path
 //! solver on the initial notch of a crack-path scenario (`crack_path_kink`
@@ -738,6 +740,12 @@ pub struct FbmBench {
     /// and written again, from its records read back; no model, no kernel,
     /// no CSV): a floor of the run that the floor above does not pay.
     pub log_only_cpu_ms: Option<f64>,
+    /// CPU ms of the numpy program's computation (draw, sort,
+    /// records; `benches/fbm_numpy.py`, its own measure), when a python with
+    /// numpy is found ([`numpy_python`]); None otherwise.
+    pub numpy_cpu_ms: Option<f64>,
+    /// run_cpu_ms / numpy_cpu_ms: the run against the numpy reference.
+    pub numpy_ratio: Option<f64>,
 }
 
 impl std::fmt::Display for FbmBench {
@@ -772,6 +780,16 @@ impl std::fmt::Display for FbmBench {
                 _ => "—".to_string(),
             }
         )?;
+        match (self.numpy_cpu_ms, self.numpy_ratio) {
+            (Some(n), Some(r)) => writeln!(
+                f,
+                "CPU time of the numpy program's computation (benches/fbm_numpy.py): {n:.0} ms; run/numpy {r:.2}"
+            )?,
+            _ => writeln!(
+                f,
+                "numpy reference: no python with numpy (set RUPTURE_POWERLAW_PYTHON)"
+            )?,
+        }
         writeln!(
             f,
             "wall time: floor {:.0} ms, run {:.0} ms",
@@ -903,6 +921,7 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
     // Best effort: a leftover temporary directory is not worth failing the benchmark.
     let _ = std::fs::remove_dir_all(&dir);
     let sizes = sizes?;
+    let numpy_cpu_ms = numpy_python().and_then(|py| numpy_reference_cpu_ms(&py, fibers, seed));
     Ok(FbmBench {
         fibers,
         seed,
@@ -920,7 +939,44 @@ pub fn bench_fbm(fibers: u64, sets: &[String]) -> Result<FbmBench, BenchError> {
         peak_reset,
         log_bytes,
         log_only_cpu_ms,
+        numpy_cpu_ms,
+        numpy_ratio: run_cpu_ms.zip(numpy_cpu_ms).map(|(r, n)| r / n),
     })
+}
+
+/// The numpy program (`benches/fbm_numpy.py`), run by [`numpy_python`].
+const FBM_NUMPY: &str = include_str!("../benches/fbm_numpy.py");
+
+/// A python that can `import numpy`: `RUPTURE_POWERLAW_PYTHON` if set (as
+/// in CI), else `python3`; None when neither can.
+pub fn numpy_python() -> Option<std::ffi::OsString> {
+    let candidates = std::env::var_os("RUPTURE_POWERLAW_PYTHON")
+        .into_iter()
+        .chain([std::ffi::OsString::from("python3")]);
+    candidates.into_iter().find(|py| {
+        std::process::Command::new(py)
+            .args(["-c", "import numpy"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    })
+}
+
+/// CPU ms of the numpy program's computation for `fibers` fibers and `seed`
+/// (the `cpu_ms` of its JSON line); None if it fails.
+fn numpy_reference_cpu_ms(python: &std::ffi::OsStr, fibers: u64, seed: u64) -> Option<f64> {
+    let out = std::process::Command::new(python)
+        .arg("-c")
+        .arg(FBM_NUMPY)
+        .args([fibers.to_string(), seed.to_string()])
+        .stderr(std::process::Stdio::null())
+        .output()
+        .ok()
+        .filter(|o| o.status.success())?;
+    let text = String::from_utf8(out.stdout).ok()?;
+    let line: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
+    line.get("cpu_ms")?.as_f64()
 }
 
 /// Result of `rupture bench crack-path`.
