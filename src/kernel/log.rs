@@ -1292,6 +1292,20 @@ mod tests {
         }
     }
 
+    /// The bytes [`hand_encode`] gives in pieces of `piece`, put together.
+    fn in_pieces(frame: &FrameRef<'_>, piece: usize) -> Vec<u8> {
+        let mut pieces = Vec::new();
+        let mut last = Vec::new();
+        hand_encode(frame, &mut last, piece, &mut |p| {
+            pieces.append(p);
+            Ok(())
+        })
+        .unwrap()
+        .unwrap();
+        pieces.append(&mut last);
+        pieces
+    }
+
     /// The hand encoding of tick and part frames gives bincode's bytes, on
     /// integers at every varint width, both options, empty and full parts.
     #[test]
@@ -1339,32 +1353,15 @@ mod tests {
                     .unwrap();
                 assert_eq!(&hand[1..], reference.as_slice(), "{}", f.kind());
                 // In pieces of a few bytes: the same bytes, in order.
-                let mut pieces = Vec::new();
-                let mut last = Vec::new();
-                hand_encode(&f, &mut last, 5, &mut |p| {
-                    pieces.append(p);
-                    Ok(())
-                })
-                .unwrap()
-                .unwrap();
-                pieces.append(&mut last);
-                assert_eq!(pieces, reference, "{} in pieces", f.kind());
+                assert_eq!(in_pieces(&f, 5), reference, "{} in pieces", f.kind());
             }
         }
         let disorder: Vec<f64> = (0..1000).map(|i| f64::from(i) / 7.0).collect();
         let reference =
             bincode::serde::encode_to_vec(FrameRef::Disorder(&disorder), config()).unwrap();
         for piece in [1, 8, 100, usize::MAX] {
-            let mut pieces = Vec::new();
-            let mut last = Vec::new();
-            hand_encode(&FrameRef::Disorder(&disorder), &mut last, piece, &mut |p| {
-                pieces.append(p);
-                Ok(())
-            })
-            .unwrap()
-            .unwrap();
-            pieces.append(&mut last);
-            assert_eq!(pieces, reference, "disorder in pieces of {piece}");
+            let bytes = in_pieces(&FrameRef::Disorder(&disorder), piece);
+            assert_eq!(bytes, reference, "disorder in pieces of {piece}");
         }
         let end = RunEnd {
             ticks: 1,
