@@ -40,6 +40,13 @@ pub trait Model: Handler + ModelOutput {
     fn solver_memory(&self) -> Option<crate::numerics::sparse::MemoryParts> {
         None
     }
+
+    /// The hydraulic crack-path model's solve counts (solves, iterations,
+    /// assemblies, symbolic and numeric factorizations), for `rupture
+    /// bench`; `None` for the other models.
+    fn solve_counts(&self) -> Option<crack_path::hydraulic::SolveCounts> {
+        None
+    }
 }
 
 /// The names `scenario.solver` may take, in the order messages list them.

@@ -269,6 +269,144 @@ impl SymMatrix {
     }
 }
 
+/// A matrix assembled again and again from a fixed stream of triplets: a
+/// constant part summed once, then the varying triplets added at every
+/// [`RepeatedAssembly::assemble`] into precomputed slots, in the order
+/// given. Bit for bit the matrix [`TripletBuilder::build`] makes of the
+/// constant triplets followed by the varying ones (each entry's two
+/// triangles summed in the order given, then averaged), without storing or
+/// sorting the triplets at each assembly; the pattern, the same at every
+/// assembly, is the builder's (the diagonal always present).
+#[derive(Debug, Clone)]
+pub struct RepeatedAssembly {
+    /// The pattern, with the values of the last assembly.
+    matrix: SymMatrix,
+    /// The constant triplets' sums of the upper and the lower triangle per stored entry.
+    base: [Vec<f64>; 2],
+    /// Per varying triplet, in order: its stored entry and triangle (1: lower).
+    slots: Vec<(u32, u8)>,
+    /// Scratch: the two triangles' sums of an assembly.
+    sums: [Vec<f64>; 2],
+}
+
+impl RepeatedAssembly {
+    /// The assembly of the `constant` triplets and the pattern of the
+    /// `varying` ones (their values ignored here), both in the full-matrix
+    /// convention of [`TripletBuilder::add`]; each stream is called more
+    /// than once and must give the same triplets each time. Out-of-range or
+    /// non-finite constant triplets, or a triangle given only once, are an
+    /// error (as for [`TripletBuilder::try_build`]).
+    pub fn new(
+        n: usize,
+        constant: impl Fn(&mut dyn FnMut(usize, usize, f64)),
+        varying: impl Fn(&mut dyn FnMut(usize, usize, f64)),
+    ) -> Result<Self, FactorError> {
+        let mut bad: Option<FactorError> = None;
+        let mut check = |i: usize, j: usize, v: f64| {
+            if bad.is_none() {
+                if i >= n || j >= n {
+                    bad = Some(FactorError::Pattern(format!(
+                        "triplet ({i}, {j}) out of range for n = {n}"
+                    )));
+                } else if !v.is_finite() {
+                    bad = Some(FactorError::NonFinite(format!("triplet ({i}, {j}) is {v}")));
+                }
+            }
+        };
+        constant(&mut check);
+        varying(&mut |i, j, _| check(i, j, 0.0));
+        if let Some(e) = bad {
+            return Err(e);
+        }
+        let mut matrix = SymMatrix::from_repeatable_triplets(n, |add| {
+            constant(&mut *add);
+            varying(&mut |i, j, _| add(i, j, 0.0));
+        });
+        let nnz = matrix.values.len();
+        let slot = |m: &SymMatrix, i: usize, j: usize| {
+            let p = m
+                .index_of(i, j)
+                .expect("from_repeatable_triplets stored it");
+            (index(p), u8::from(i > j))
+        };
+        let mut base = [vec![0.0; nnz], vec![0.0; nnz]];
+        // Entries given in one triangle only (the builder's asymmetry check).
+        let mut given = vec![0u8; nnz];
+        constant(&mut |i, j, v| {
+            let (p, t) = slot(&matrix, i, j);
+            base[t as usize][p as usize] += v;
+            given[p as usize] |= 1 << t;
+        });
+        let mut slots = Vec::new();
+        varying(&mut |i, j, _| {
+            let (p, t) = slot(&matrix, i, j);
+            given[p as usize] |= 1 << t;
+            slots.push((p, t));
+        });
+        for c in 0..n {
+            for p in matrix.col_ptr[c] as usize..matrix.col_ptr[c + 1] as usize {
+                let r = matrix.row_idx[p] as usize;
+                if r != c && given[p] != 3 {
+                    return Err(FactorError::Pattern(format!(
+                        "asymmetric input at ({r}, {c}): one triangle given only \
+                         (add both (i, j) and (j, i))"
+                    )));
+                }
+            }
+        }
+        matrix.values.iter_mut().for_each(|v| *v = 0.0);
+        Ok(RepeatedAssembly {
+            matrix,
+            base,
+            slots,
+            sums: [Vec::new(), Vec::new()],
+        })
+    }
+
+    /// Number of varying triplets.
+    pub fn varying_len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// The matrix with the varying triplets' `values` (in the order of the
+    /// stream given to [`RepeatedAssembly::new`], one per triplet); a
+    /// non-finite value or a wrong count is an error.
+    pub fn assemble(&mut self, values: &[f64]) -> Result<&SymMatrix, FactorError> {
+        if values.len() != self.slots.len() {
+            return Err(FactorError::Pattern(format!(
+                "{} varying values for {} triplets",
+                values.len(),
+                self.slots.len()
+            )));
+        }
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(FactorError::NonFinite(format!(
+                "varying triplet {k} is {}",
+                values[k]
+            )));
+        }
+        for (sum, base) in self.sums.iter_mut().zip(&self.base) {
+            sum.clear();
+            sum.extend_from_slice(base);
+        }
+        for (&(p, t), &v) in self.slots.iter().zip(values) {
+            self.sums[t as usize][p as usize] += v;
+        }
+        let m = &mut self.matrix;
+        let [up, lo] = &self.sums;
+        for c in 0..m.n {
+            for p in m.col_ptr[c] as usize..m.col_ptr[c + 1] as usize {
+                m.values[p] = if m.row_idx[p] as usize == c {
+                    up[p]
+                } else {
+                    0.5 * up[p] + 0.5 * lo[p]
+                };
+            }
+        }
+        Ok(&self.matrix)
+    }
+}
+
 /// What one pass over a matrix's entries gives a factorization: the pivot
 /// scale of every row and the norm the backward errors are measured with.
 pub(super) struct RowScan {
@@ -572,6 +710,63 @@ mod tests {
                 rel_diff(&yp, &y)
             );
         }
+    }
+
+    /// The repeated assembly gives the builder's matrix of the constant
+    /// triplets followed by the varying ones bit for bit, at every assembly
+    /// (duplicates in both triangles and across the two streams, missing
+    /// diagonals), and rejects a one-sided entry and non-finite values.
+    #[test]
+    fn repeated_assembly_gives_the_builders_matrix_bit_for_bit() {
+        use rand::RngExt;
+        let n = 40;
+        let mut rng = Pcg64::seed_from_u64(12);
+        let mut sym = |count: usize| -> Vec<(usize, usize, f64)> {
+            let mut t = Vec::new();
+            for _ in 0..count {
+                let v: f64 = rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-6..6));
+                let (i, j) = (rng.random_range(0..n), rng.random_range(0..n - 5));
+                t.push((i, j, v));
+                if i != j {
+                    t.push((j, i, v));
+                }
+            }
+            t
+        };
+        let constant = sym(1500);
+        let varying = sym(300);
+        let mut a = RepeatedAssembly::new(
+            n,
+            |add| constant.iter().for_each(|&(i, j, v)| add(i, j, v)),
+            |add| varying.iter().for_each(|&(i, j, v)| add(i, j, v)),
+        )
+        .expect("symmetric, finite input");
+        assert_eq!(a.varying_len(), varying.len());
+        for round in 0..3 {
+            let values: Vec<f64> = varying
+                .iter()
+                .map(|t| t.2 * (1.0 + round as f64 / 3.0))
+                .collect();
+            let mut b = TripletBuilder::new(n);
+            constant.iter().for_each(|&(i, j, v)| b.add(i, j, v));
+            varying
+                .iter()
+                .zip(&values)
+                .for_each(|(&(i, j, _), &v)| b.add(i, j, v));
+            let want = b.try_build().expect("symmetric");
+            let got = a.assemble(&values).expect("finite");
+            assert_eq!(
+                (got.col_ptr(), got.row_idx()),
+                (want.col_ptr(), want.row_idx())
+            );
+            assert!(same_bits(got.values(), want.values()), "round {round}");
+        }
+        let mut nan = vec![1.0; varying.len()];
+        nan[3] = f64::NAN;
+        assert!(matches!(a.assemble(&nan), Err(FactorError::NonFinite(_))));
+        assert!(matches!(a.assemble(&[1.0]), Err(FactorError::Pattern(_))));
+        let one_sided = RepeatedAssembly::new(n, |add| add(0, 1, 1.0), |_| {});
+        assert!(matches!(one_sided, Err(FactorError::Pattern(_))));
     }
 
     /// The three-pass assembly gives the builder's matrix bit for bit:

@@ -40,7 +40,7 @@ pub use cost::{BLOCK_COLUMN_WEIGHT, DENSE_FLOP_WEIGHT, FACTOR_FLOP_WEIGHT, FACTO
 pub use error::FactorError;
 pub use ldlt::{LdltFactor, PIVOT_RTOL};
 pub use lowrank::{ACCEPT_ETA, LowRankOp, LowRankSolver, LowRankState, RefactorPolicy};
-pub use matrix::{MAX_INDEX, SYMMETRY_RTOL, SymMatrix, TripletBuilder};
+pub use matrix::{MAX_INDEX, RepeatedAssembly, SYMMETRY_RTOL, SymMatrix, TripletBuilder};
 pub use memory::{MemoryParts, PhaseObserver, observe_phases, phase_end};
 pub use profile::SolveProfile;
 pub use schur::InterfaceSchur;

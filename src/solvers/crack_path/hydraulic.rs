@@ -80,9 +80,9 @@
 
 use super::dynamic::DynState;
 use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
-use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem, for_each_upper};
+use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
-use crate::numerics::sparse::{FactorError, LdltFactor, TripletBuilder};
+use crate::numerics::sparse::{FactorError, LdltFactor, RepeatedAssembly};
 use crate::numerics::tri::mesh::TriMesh;
 use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::{Entries, mul_add, mul_t_add};
@@ -280,6 +280,31 @@ pub fn carry_history(old: &[CrackStation], mesh: &TriMesh) -> Vec<f64> {
         .collect()
 }
 
+/// What the solves of a hydraulic crack cost, in machine-independent counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SolveCounts {
+    /// Steps solved (converged or not).
+    pub solves: u64,
+    /// Iterations of the nonlinear crack iteration (one linear solve each).
+    pub iterations: u64,
+    /// Assemblies of the step matrix's constant part (once per mesh and Δt).
+    pub assemblies: u64,
+    /// Symbolic analyses (ordering, elimination tree) of the step matrix.
+    pub symbolic: u64,
+    /// Numeric LDLᵀ factorizations (with the symbolic ones).
+    pub numeric: u64,
+}
+
+impl std::ops::AddAssign for SolveCounts {
+    fn add_assign(&mut self, o: Self) {
+        self.solves += o.solves;
+        self.iterations += o.iterations;
+        self.assemblies += o.assemblies;
+        self.symbolic += o.symbolic;
+        self.numeric += o.numeric;
+    }
+}
+
 /// The hydraulic crack on a fixed mesh: the Biot system, the interface and
 /// the crack flow, with the cohesive history.
 pub struct HydraulicCrack<'m> {
@@ -304,8 +329,12 @@ pub struct HydraulicCrack<'m> {
     crack_nodes: Vec<usize>,
     /// F (raw u DOF, corner node, value).
     face: Entries,
+    /// The step matrix's assembly for (Δt, c_M).
+    assembly: Option<([f64; 2], RepeatedAssembly)>,
     factor: Option<LdltFactor>,
     iterations: usize,
+    /// What the solves cost so far.
+    counts: SolveCounts,
     /// Raw u DOFs prescribed by the drive, each with its factor on the drive's displacement.
     driven: Vec<(usize, f64)>,
     /// The mouth pressure prescribed by the drive.
@@ -460,8 +489,10 @@ impl<'m> HydraulicCrack<'m> {
             n: next,
             crack_nodes,
             face,
+            assembly: None,
             factor: None,
             iterations: 0,
+            counts: SolveCounts::default(),
             driven: Vec::new(),
             driven_mouth: false,
             drive: [0.0; 2],
@@ -512,6 +543,7 @@ impl<'m> HydraulicCrack<'m> {
         }
         self.n_u = n_u;
         self.n = old.len();
+        self.assembly = None;
         self.factor = None;
         self.driven = dofs;
         self.driven_mouth = mouth_pressure;
@@ -548,6 +580,11 @@ impl<'m> HydraulicCrack<'m> {
     /// Iterations of the last converged step.
     pub fn iterations(&self) -> usize {
         self.iterations
+    }
+
+    /// What the solves cost since construction ([`SolveCounts`]).
+    pub fn counts(&self) -> SolveCounts {
+        self.counts
     }
 
     /// The corner node (plus face) that receives the injection.
@@ -628,63 +665,49 @@ impl<'m> HydraulicCrack<'m> {
     }
 
     /// Assemble and factor the step matrix with the crack terms `t` (module
-    /// docs), with the inertia c_M M in the u block when `mass_coef` > 0.
+    /// docs), with the inertia c_M M in the u block when `mass_coef` > 0:
+    /// poro's step matrix in this crack's numbering with the face coupling
+    /// ([`PoroSystem::step_triplets`]), assembled once per (Δt, c_M), the
+    /// crack terms added at every call ([`RepeatedAssembly`]); the symbolic
+    /// analysis is kept while the pattern holds.
     fn factor(&mut self, t: &CrackTerms, dt: f64, mass_coef: f64) -> Result<(), FactorError> {
         let sigma = self.poro.material().shear;
         let (uf, pf) = (&self.u_free, &self.p_free);
-        let sys = &self.poro;
-        let mut a = TripletBuilder::with_capacity(
-            self.n,
-            2 * sys.stiffness.nnz()
-                + 2 * (sys.coupling.len() + self.face.len())
-                + 4 * sys.flow.nnz()
-                + t.stiffness.len()
-                + t.flow.len(),
-        );
-        for &(i, k, v) in sys.coupling.iter().chain(&self.face) {
-            if let (Some(r), Some(c)) = (uf[i], pf[k]) {
-                a.add_sym(r, c, -sigma * v);
+        // The crack terms in the free numbering, both triangles listed.
+        let varying = |add: &mut dyn FnMut(usize, usize, f64)| {
+            for &(i, j, v) in &t.stiffness {
+                if let (Some(r), Some(c)) = (uf[i], uf[j]) {
+                    add(r, c, v);
+                }
             }
-        }
-        let mut both = |i: usize, j: usize, r: usize, c: usize, v: f64| {
-            a.add(r, c, v);
-            if i != j {
-                a.add(c, r, v);
+            for &(k, l, v) in &t.flow {
+                if let (Some(r), Some(c)) = (pf[k], pf[l]) {
+                    add(r, c, -sigma * sigma * dt * v);
+                }
             }
         };
-        for_each_upper(&sys.stiffness, |i, j, v| {
-            if let (Some(r), Some(c)) = (uf[i], uf[j]) {
-                both(i, j, r, c, v);
-            }
-        });
-        if mass_coef > 0.0 {
-            for_each_upper(&sys.mass, |i, j, v| {
-                if let (Some(r), Some(c)) = (uf[i], uf[j]) {
-                    both(i, j, r, c, mass_coef * v);
-                }
-            });
+        let key = [dt, mass_coef];
+        if self.assembly.as_ref().is_none_or(|a| a.0 != key) {
+            let (sys, face) = (&self.poro, &self.face);
+            let assembly = RepeatedAssembly::new(
+                self.n,
+                |add| sys.step_triplets(uf, pf, face, mass_coef, dt, add),
+                varying,
+            )?;
+            self.assembly = Some((key, assembly));
+            self.counts.assemblies += 1;
         }
-        for (mat, coef) in [(&sys.storage, 1.0), (&sys.flow, dt)] {
-            for_each_upper(mat, |k, l, v| {
-                if let (Some(r), Some(c)) = (pf[k], pf[l]) {
-                    both(k, l, r, c, -sigma * sigma * coef * v);
-                }
-            });
-        }
-        // Crack terms: both triangles listed.
-        for &(i, j, v) in &t.stiffness {
-            if let (Some(r), Some(c)) = (uf[i], uf[j]) {
-                a.add(r, c, v);
-            }
-        }
-        for &(k, l, v) in &t.flow {
-            if let (Some(r), Some(c)) = (pf[k], pf[l]) {
-                a.add(r, c, -sigma * sigma * dt * v);
-            }
-        }
-        let a = a.try_build()?;
+        let mut values = Vec::with_capacity(t.stiffness.len() + t.flow.len());
+        varying(&mut |_, _, v| values.push(v));
+        let a = self
+            .assembly
+            .as_mut()
+            .expect("assembled above")
+            .1
+            .assemble(&values)?;
+        self.counts.numeric += 1;
         if let Some(f) = &mut self.factor {
-            match f.refactor(&a) {
+            match f.refactor(a) {
                 Err(FactorError::Pattern(_)) => {}
                 other => return other,
             }
@@ -692,7 +715,8 @@ impl<'m> HydraulicCrack<'m> {
         let mut signs = vec![1i8; self.n];
         signs[self.n_u..].iter_mut().for_each(|x| *x = -1);
         self.factor = None;
-        self.factor = Some(LdltFactor::new(&a, Some(signs))?);
+        self.counts.symbolic += 1;
+        self.factor = Some(LdltFactor::new(a, Some(signs))?);
         Ok(())
     }
 
@@ -794,6 +818,7 @@ impl<'m> HydraulicCrack<'m> {
         dt: f64,
         inertia: Option<(f64, &[f64])>,
     ) -> Result<(Vec<f64>, Vec<f64>), HydraulicError> {
+        self.counts.solves += 1;
         let sigma = self.poro.material().shear;
         let (ubar, pbar) = self.prescribed();
         let (nu_raw, np_raw) = (ubar.len(), pbar.len());
@@ -847,7 +872,7 @@ impl<'m> HydraulicCrack<'m> {
                 Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
                     if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
                 {
-                    self.factor = None;
+                    // A failed refactorization keeps the previous factor and its symbolic analysis.
                     theta = THETA_LADDER
                         .iter()
                         .copied()
@@ -892,6 +917,7 @@ impl<'m> HydraulicCrack<'m> {
                     x[*f] += sigma * rp[k];
                 }
             }
+            self.counts.iterations += 1;
             self.factor
                 .as_ref()
                 .expect("factored above")

@@ -51,7 +51,12 @@ pub const CRACK_PATH_BYTES: f64 = 300.0;
 /// and 6 indices per cell.
 pub const STATION_BYTES_PER_ELEMENT: f64 = 2.0 * 9.0 * 8.0 + 6.0 * 8.0;
 
-impl crate::solvers::Model for model::CrackPath {}
+impl crate::solvers::Model for model::CrackPath {
+    fn solve_counts(&self) -> Option<hydraulic::SolveCounts> {
+        self.is_hydraulic()
+            .then(|| model::CrackPath::solve_counts(self))
+    }
+}
 
 impl Solver for CrackPathConfig {
     fn name(&self) -> &'static str {

@@ -101,7 +101,7 @@
 //! tick (the model keeps the snapshots of the current tick only).
 
 use super::elastic::{Elastic, Loading, Material, recover_stress};
-use super::hydraulic::{self, CrackStation, HydraulicCrack};
+use super::hydraulic::{self, CrackStation, HydraulicCrack, SolveCounts};
 use super::poro::{
     Boundary, PoroMaterial, PoroState, PoroSystem, PressureCondition, SideCondition,
 };
@@ -359,6 +359,8 @@ pub struct CrackPath {
     mouth: [f64; 2],
     /// What each remesh did.
     remesh_kinds: Vec<RemeshKind>,
+    /// What the hydraulic solves cost (not part of the state).
+    counts: SolveCounts,
 }
 
 const MODEL: &str = "crack_path";
@@ -425,6 +427,7 @@ impl CrackPath {
             }),
             mouth,
             remesh_kinds: Vec::new(),
+            counts: SolveCounts::default(),
         }
     }
 
@@ -604,6 +607,12 @@ impl CrackPath {
         tracing::debug!(kind = %r.kind.label(), elements = r.mesh.elements.len(), "crack_path remesh");
         self.remesh_kinds.push(r.kind);
         Ok(r.mesh)
+    }
+
+    /// What the hydraulic model's solves cost so far (solves, iterations,
+    /// assemblies, factorizations; zero for the other modes).
+    pub fn solve_counts(&self) -> SolveCounts {
+        self.counts
     }
 
     /// What each remesh of the run did (local, global, or a fallback and why).
@@ -805,6 +814,7 @@ impl CrackPath {
         let lengths = crack.crack_lengths();
         let length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
         let trial_history = crack.history().to_vec();
+        self.counts += crack.counts();
         drop(crack);
         // σ′ = D ε(u) + α p₀ m (module docs).
         let d = elasticity(setup.material.shear, setup.material.nu);

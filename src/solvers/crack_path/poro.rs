@@ -524,7 +524,6 @@ impl<'m> PoroSystem<'m> {
         dt: f64,
     ) -> Result<SymMatrix, FactorError> {
         let d = &self.dofs;
-        let sigma = self.material.shear;
         let inertia = mass_coefficient != 0.0;
         let mut a = TripletBuilder::with_capacity(
             d.n,
@@ -532,40 +531,65 @@ impl<'m> PoroSystem<'m> {
                 + 2 * self.coupling.len()
                 + 4 * self.flow.nnz(),
         );
+        self.step_triplets(&d.u, &d.p, &[], mass_coefficient, dt, &mut |i, j, v| {
+            a.add(i, j, v)
+        });
+        a.try_build()
+    }
+
+    /// The triplets (full-matrix convention, [`TripletBuilder::add`]) of
+    /// the step matrix of [`Self::step_matrix`] in the free numbering
+    /// `u_free`, `p_free` (raw u DOF, corner node → free index), with the
+    /// coupling entries `extra_coupling` (raw u, corner, value) after Q's:
+    /// the one assembly of the step matrix, also the hydraulic crack's
+    /// ([`super::hydraulic`]: its own pressure ties, its face coupling, its
+    /// crack terms added after these).
+    pub(crate) fn step_triplets(
+        &self,
+        u_free: &[Option<usize>],
+        p_free: &[Option<usize>],
+        extra_coupling: &[(usize, usize, f64)],
+        mass_coefficient: f64,
+        dt: f64,
+        add: &mut dyn FnMut(usize, usize, f64),
+    ) {
+        let sigma = self.material.shear;
         // u × p: the two indices never coincide.
-        for &(i, k, v) in &self.coupling {
-            if let (Some(r), Some(c)) = (d.u[i], d.p[k]) {
-                a.add_sym(r, c, -sigma * v);
+        for &(i, k, v) in self.coupling.iter().chain(extra_coupling) {
+            if let (Some(r), Some(c)) = (u_free[i], p_free[k]) {
+                add(r, c, -sigma * v);
+                if r != c {
+                    add(c, r, -sigma * v);
+                }
             }
         }
         // Both triangles of a raw off-diagonal entry (i, j), also when two
         // tied raw DOFs share the free index (then twice onto its diagonal).
-        let mut add = |i: usize, j: usize, r: usize, c: usize, v: f64| {
-            a.add(r, c, v);
+        let mut both = |i: usize, j: usize, r: usize, c: usize, v: f64| {
+            add(r, c, v);
             if i != j {
-                a.add(c, r, v);
+                add(c, r, v);
             }
         };
         for_each_upper(&self.stiffness, |i, j, v| {
-            if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
-                add(i, j, r, c, v);
+            if let (Some(r), Some(c)) = (u_free[i], u_free[j]) {
+                both(i, j, r, c, v);
             }
         });
-        if inertia {
+        if mass_coefficient != 0.0 {
             for_each_upper(&self.mass, |i, j, v| {
-                if let (Some(r), Some(c)) = (d.u[i], d.u[j]) {
-                    add(i, j, r, c, mass_coefficient * v);
+                if let (Some(r), Some(c)) = (u_free[i], u_free[j]) {
+                    both(i, j, r, c, mass_coefficient * v);
                 }
             });
         }
         for (mat, coef) in [(&self.storage, 1.0), (&self.flow, dt)] {
             for_each_upper(mat, |k, l, v| {
-                if let (Some(r), Some(c)) = (d.p[k], d.p[l]) {
-                    add(k, l, r, c, -sigma * sigma * coef * v);
+                if let (Some(r), Some(c)) = (p_free[k], p_free[l]) {
+                    both(k, l, r, c, -sigma * sigma * coef * v);
                 }
             });
         }
-        a.try_build()
     }
 
     /// The pivot signs of the quasi-definite step matrix: + for the
