@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The tables of docs/performance.md, measured anew and printed as Markdown.
 #
-#   bash benches/perf-tables.sh [--quick] [--only lattice|scaling|ensemble|fbm|runs|cohesive|counts]...
+#   bash benches/perf-tables.sh [--quick] [--only lattice|scaling|ensemble|fbm|runs|cohesive|kgd|counts]...
 #
-# Sections (default: lattice, default, ensemble, fbm, runs; `cohesive`, `counts` only when asked for):
+# Sections (default: lattice, default, ensemble, fbm, runs; `cohesive`, `kgd`, `counts` only when asked for):
 #   lattice   `rupture bench lattice --ticks 10 --repeat 3` at L = 16, 32, 64
 #             (policy `all` and `extremal`) and L = 128 (`all`, --repeat 1
 #             --no-baseline)                                  ≈ 15 min
@@ -24,6 +24,10 @@
 #   cohesive  `rupture --log debug run kgd_cohesive`: CPU time, converged
 #             solves, crack iterations, sparse and dense factorizations and
 #             sparse solves, counted from its debug lines ≈ 20 s CPU
+#   kgd       `rupture bench crack-path-kgd`: crack_path_kgd_smoke against
+#             kgd_cohesive_smoke over the same 1 s, CPU times, ratio, and
+#             the crack path's solves, iterations, assemblies and
+#             factorizations (machine-independent)             ≈ 20 s CPU
 #   scaling   `rupture bench lattice --ticks 10 --repeat 1 --no-baseline` at
 #             L = 64, 128, 256 (≈ 1–4 min, 2.6 GB): CPU per rupture event with
 #             the refactorizations, per new column of W, memory against the
@@ -44,12 +48,12 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --quick) quick=1; shift ;;
         --only) sections+=("$2"); shift 2 ;;
-        *) echo "unknown argument $1 (valid: --quick, --only lattice|scaling|default|ensemble|fbm|runs|cohesive|counts)" >&2; exit 2 ;;
+        *) echo "unknown argument $1 (valid: --quick, --only lattice|scaling|default|ensemble|fbm|runs|cohesive|kgd|counts)" >&2; exit 2 ;;
     esac
 done
 [ ${#sections[@]} -gt 0 ] || sections=(lattice default ensemble fbm runs)
 for s in "${sections[@]}"; do
-    case "$s" in lattice|scaling|default|ensemble|fbm|runs|cohesive|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
+    case "$s" in lattice|scaling|default|ensemble|fbm|runs|cohesive|kgd|counts) ;; *) echo "unknown section $s" >&2; exit 2 ;; esac
 done
 command -v python3 >/dev/null || { echo "python3 is not installed" >&2; exit 2; }
 
@@ -400,6 +404,28 @@ if condensed is None:
 else:
     print(f"| `{scen}` (condensed, {condensed} crack-line unknowns) | {cpu:.1f} s | {solves} | {iterations} | 0 (1 factorization) | {dense} | {sparse} |")
 PY
+    echo
+fi
+
+if wanted kgd; then
+    echo "### The hydraulic crack-path KGD against the cohesive FEM"
+    echo
+    # --quick: the first tick only.
+    if [ $quick = 1 ]; then args=(--set drive.end_time=0.2); else args=(); fi
+    "$exe" bench crack-path-kgd "${args[@]}" | tail -n 1 | python3 -c '
+import json, sys
+b = json.loads(sys.stdin.read())
+c = b["counts"]
+def sec(ms):
+    return "—" if ms is None else "%.2f s" % (ms / 1e3)
+ratio = "—" if b["ratio"] is None else "%.0f×" % b["ratio"]
+print("| run (first %g s) | CPU time | ratio | ticks | advances | solves | iterations | per solve | assemblies | symbolic | numeric factorizations |" % b["end_time"])
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d |" % (
+    b["crack_path"], sec(b["crack_path_cpu_ms"]), ratio, b["ticks"], b["advances"],
+    c["solves"], c["iterations"], b["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"]))
+print("| `%s` | %s | 1× | | | | | | | | |" % (b["cohesive"], sec(b["cohesive_cpu_ms"])))
+'
     echo
 fi
 

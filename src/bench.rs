@@ -13,6 +13,14 @@
 //! recovery and the ring fit at every tip), each the best CPU time of
 //! `--repeat` calls.
 //!
+//! `bench crack-path-kgd` runs the hydraulic crack-path KGD
+//! (`crack_path_kgd_smoke` with `--set` overrides) and the straight-path
+//! cohesive FEM's `kgd_cohesive_smoke` to the same end time, each once in
+//! this process, and reports their CPU times (the ticks, the builds
+//! excluded), the ratio (issue 23's goal: 2) and the crack path's
+//! machine-independent counts: solves, iterations, assemblies, symbolic and
+//! numeric factorizations.
+//!
 //! [`generate`]: crate::numerics::tri::mesh::generate
 //! [`Elastic::solve`]: crate::solvers::crack_path::elastic::Elastic::solve
 //!
@@ -41,6 +49,7 @@ use crate::kernel::TickRecord;
 use crate::numerics::sparse::{LdltFactor, MemoryParts, SolveProfile, observe_phases};
 use crate::scenario::{Scenario, builtin};
 use crate::simulation::Simulation;
+use crate::solvers::crack_path::hydraulic::SolveCounts;
 use crate::solvers::lattice::Lattice;
 
 /// Why a benchmark could not run.
@@ -1043,6 +1052,119 @@ pub fn bench_crack_path(
         tip_rule_cpu_ms: cpu(2),
         remesh_per_solve: cpu(0).zip(cpu(1)).map(|(r, s)| r / s),
         wall_ms: [best[0].1, best[1].1, best[2].1],
+    })
+}
+
+/// Result of `rupture bench crack-path-kgd`: the hydraulic crack-path KGD
+/// run against the straight-path cohesive FEM's run of the same time span.
+#[derive(Debug, Clone, Serialize)]
+pub struct CrackPathKgdBench {
+    /// The crack-path scenario.
+    pub crack_path: String,
+    /// The cohesive FEM's scenario (run to the crack path's end time).
+    pub cohesive: String,
+    /// The simulated time of both runs (s).
+    pub end_time: f64,
+    /// Drive ticks of the crack-path run.
+    pub ticks: usize,
+    /// Advances (rupture events) of the crack-path run.
+    pub advances: usize,
+    /// CPU ms of the crack-path run (the ticks; the build excluded).
+    pub crack_path_cpu_ms: Option<f64>,
+    /// CPU ms of the cohesive FEM's run (the ticks).
+    pub cohesive_cpu_ms: Option<f64>,
+    /// crack_path_cpu_ms / cohesive_cpu_ms (the issue's goal: ≤ 2).
+    pub ratio: Option<f64>,
+    /// The crack path's solve counts (machine-independent).
+    pub counts: SolveCounts,
+    /// Iterations (linear solves) per solve.
+    pub iterations_per_solve: f64,
+}
+
+impl std::fmt::Display for CrackPathKgdBench {
+    /// What `rupture bench crack-path-kgd` prints before its JSON line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ms = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{:.2} s", v / 1e3));
+        let c = &self.counts;
+        writeln!(
+            f,
+            "{} against {} over {} s: CPU {} against {}, ratio {}",
+            self.crack_path,
+            self.cohesive,
+            self.end_time,
+            ms(self.crack_path_cpu_ms),
+            ms(self.cohesive_cpu_ms),
+            self.ratio.map_or("—".to_string(), |r| format!("{r:.1}"))
+        )?;
+        write!(
+            f,
+            "{} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations",
+            self.ticks,
+            self.advances,
+            c.solves,
+            c.iterations,
+            self.iterations_per_solve,
+            c.assemblies,
+            c.symbolic,
+            c.numeric
+        )
+    }
+}
+
+/// What [`cpu_run`] gives: CPU ms, the ticks, the model's solve counts.
+type CpuRun = (Option<f64>, Vec<TickRecord>, Option<SolveCounts>);
+
+/// The ticks of `s` run in-process (the build not timed).
+fn cpu_run(s: Scenario) -> Result<CpuRun, BenchError> {
+    let mut sim = Simulation::new(s)?;
+    let mut ticks = Vec::new();
+    let (cpu0, start) = (process_cpu_ns(), Instant::now());
+    sim.run(&mut ticks)?;
+    let wall = start.elapsed().as_secs_f64() * 1e3;
+    let cpu = cpu_ms(cpu0, process_cpu_ns()).filter(|_| wall >= MIN_CPU_SPAN_MS);
+    Ok((cpu, ticks, sim.handler.solve_counts()))
+}
+
+/// Run the hydraulic crack-path scenario `name` (with `sets`) and the
+/// cohesive FEM's `cohesive` to the same end time, each once in this
+/// process, and compare their CPU times; the crack path's solve counts.
+pub fn bench_crack_path_kgd(
+    name: &str,
+    cohesive: &str,
+    sets: &[String],
+) -> Result<CrackPathKgdBench, BenchError> {
+    let s = Scenario::load(name, sets)?;
+    let end_time = match &s.drive {
+        Some(crate::kernel::DriveMode::Schedule { end_time, .. }) => *end_time,
+        _ => None,
+    }
+    .ok_or(BenchError::Usage(
+        "bench crack-path-kgd needs a scheduled crack-path scenario with drive.end_time",
+    ))?;
+    if s.solver.crack_path().is_none_or(|c| c.hydraulic.is_none()) {
+        return Err(BenchError::Usage(
+            "bench crack-path-kgd needs a hydraulic crack-path scenario",
+        ));
+    }
+    let crack_path = s.scenario.name.clone();
+    let (cp_cpu, ticks, counts) = cpu_run(s)?;
+    let counts = counts.ok_or(BenchError::Usage(
+        "the crack-path scenario did not build the hydraulic model",
+    ))?;
+    let c = Scenario::load(cohesive, &[format!("drive.end_time={end_time}")])?;
+    let cohesive = c.scenario.name.clone();
+    let (co_cpu, _, _) = cpu_run(c)?;
+    Ok(CrackPathKgdBench {
+        crack_path,
+        cohesive,
+        end_time,
+        advances: ticks.iter().map(|t| t.events.len()).sum(),
+        ticks: ticks.len(),
+        crack_path_cpu_ms: cp_cpu,
+        cohesive_cpu_ms: co_cpu,
+        ratio: cp_cpu.zip(co_cpu).map(|(a, b)| a / b),
+        iterations_per_solve: counts.iterations as f64 / counts.solves.max(1) as f64,
+        counts,
     })
 }
 

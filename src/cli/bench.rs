@@ -1,4 +1,4 @@
-//! `rupture bench lattice|ensemble|fbm|crack-path`: performance measurements, printed, the last line as JSON.
+//! `rupture bench lattice|ensemble|fbm|crack-path|crack-path-kgd`: performance measurements, printed, the last line as JSON.
 
 use std::process::ExitCode;
 
@@ -20,6 +20,8 @@ enum Target {
     Fbm,
     /// The crack-path solver: one remesh against one elastic solve.
     CrackPath,
+    /// The hydraulic crack-path KGD run against the cohesive FEM's (CPU time, solve counts).
+    CrackPathKgd,
 }
 
 /// The arguments of `rupture bench`.
@@ -43,7 +45,7 @@ pub struct Args {
     /// `bench lattice`: skip the refactor-every-iteration baseline runs (no speedup; e.g. to count instructions under callgrind).
     #[arg(long)]
     no_baseline: bool,
-    /// `bench ensemble`: the scenario (`bench crack-path`: default crack_path_kink).
+    /// `bench ensemble`: the scenario (`bench crack-path`: default crack_path_kink; `bench crack-path-kgd`: default crack_path_kgd_smoke).
     #[arg(long, default_value = DEFAULT_ENSEMBLE_SCENARIO)]
     scenario: String,
     /// `bench ensemble`: realizations per run.
@@ -64,6 +66,7 @@ impl Subcommand for Args {
             Target::Ensemble => self.ensemble(ctx),
             Target::Fbm => self.fbm(ctx),
             Target::CrackPath => self.crack_path(ctx),
+            Target::CrackPathKgd => self.crack_path_kgd(ctx),
         }
     }
 }
@@ -122,6 +125,22 @@ impl Args {
         let s = Scenario::load(name, &self.sets).map_err(bad_input)?;
         ctx.check_resources(&s, 1)?;
         let b = rupture::bench::bench_crack_path(name, &self.sets, self.repeat)
+            .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
+        say!("{b}");
+        say!("{}", serde_json::to_string(&b).unwrap_or_default());
+        Ok(ExitCode::SUCCESS)
+    }
+
+    /// `bench crack-path-kgd`: the hydraulic crack path against the cohesive FEM's KGD.
+    fn crack_path_kgd(&self, ctx: &Context) -> Result<ExitCode, Failure> {
+        let name = if self.scenario == DEFAULT_ENSEMBLE_SCENARIO {
+            "crack_path_kgd_smoke"
+        } else {
+            self.scenario.as_str()
+        };
+        let s = Scenario::load(name, &self.sets).map_err(bad_input)?;
+        ctx.check_resources(&s, 1)?;
+        let b = rupture::bench::bench_crack_path_kgd(name, "kgd_cohesive_smoke", &self.sets)
             .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());

@@ -344,9 +344,10 @@ impl RepeatedAssembly {
             slots.push((p, t));
         });
         for c in 0..n {
-            for p in matrix.col_ptr[c] as usize..matrix.col_ptr[c + 1] as usize {
-                let r = matrix.row_idx[p] as usize;
-                if r != c && given[p] != 3 {
+            let (s, e) = (matrix.col_ptr[c] as usize, matrix.col_ptr[c + 1] as usize);
+            for (&r, &g) in matrix.row_idx[s..e].iter().zip(&given[s..e]) {
+                let r = r as usize;
+                if r != c && g != 3 {
                     return Err(FactorError::Pattern(format!(
                         "asymmetric input at ({r}, {c}): one triangle given only \
                          (add both (i, j) and (j, i))"
