@@ -587,6 +587,28 @@ impl TripletBuilder {
         }
     }
 
+    /// [`TripletBuilder::try_build`] for many triplets: the same matrix,
+    /// bit for bit, placed by column counts instead of a sort of the
+    /// triplets ([`RepeatedAssembly`]); out-of-range and non-finite
+    /// triplets are errors as there, but the two triangles are checked for
+    /// presence only, not for equal sums.
+    pub fn try_build_counted(self) -> Result<SymMatrix, FactorError> {
+        if let Some((i, j)) = self.out_of_range {
+            return Err(FactorError::Pattern(format!(
+                "triplet ({i}, {j}) out of range for n = {}",
+                self.n
+            )));
+        }
+        let e = self.entries;
+        let mut a = RepeatedAssembly::new(
+            self.n,
+            |add| e.iter().for_each(|&(i, j, v)| add(i, j, v)),
+            |_| {},
+        )?;
+        a.assemble(&[])?;
+        Ok(a.matrix)
+    }
+
     fn assemble(self) -> (SymMatrix, Option<FactorError>) {
         let n = self.n;
         let mut err = self.out_of_range.map(|(i, j)| {
@@ -768,6 +790,22 @@ mod tests {
         assert!(matches!(a.assemble(&[1.0]), Err(FactorError::Pattern(_))));
         let one_sided = RepeatedAssembly::new(n, |add| add(0, 1, 1.0), |_| {});
         assert!(matches!(one_sided, Err(FactorError::Pattern(_))));
+        // The builder's counted build: the same matrix as its sorted one.
+        let mut b = TripletBuilder::new(n);
+        constant.iter().for_each(|&(i, j, v)| b.add(i, j, v));
+        let (want, got) = (b.clone().try_build(), b.try_build_counted());
+        let (want, got) = (want.expect("symmetric"), got.expect("symmetric"));
+        assert_eq!(
+            (got.col_ptr(), got.row_idx()),
+            (want.col_ptr(), want.row_idx())
+        );
+        assert!(same_bits(got.values(), want.values()));
+        let mut b = TripletBuilder::new(n);
+        b.add(n, 0, 1.0);
+        assert!(matches!(
+            b.try_build_counted(),
+            Err(FactorError::Pattern(_))
+        ));
     }
 
     /// The three-pass assembly gives the builder's matrix bit for bit:
