@@ -1421,6 +1421,26 @@ pub(crate) mod tests {
         generate(&domain, &sizing).unwrap()
     }
 
+    /// Rollers on the bottom (u_y) and the left (u_x), the other sides free:
+    /// no rigid motion, compatible with the uniform state that the
+    /// superposition removes.
+    fn griffith_boundary() -> Boundary {
+        let roller = |d: usize| {
+            let mut disp = [None, None];
+            disp[d] = Some(0.0);
+            SideCondition {
+                displacement: disp,
+                ..SideCondition::FREE
+            }
+        };
+        Boundary {
+            bottom: roller(1),
+            left: roller(0),
+            right: SideCondition::FREE,
+            top: SideCondition::FREE,
+        }
+    }
+
     /// Sneddon's errors of the pressurised crack in the undrained medium:
     /// (CMOD / (4 p a/E′) − 1, max |w − w_S|/w(0) beyond 0.05 a of the tips,
     /// max |p − p_mouth|/p_mouth along the crack).
@@ -1439,22 +1459,7 @@ pub(crate) mod tests {
         };
         let e_u = 4.0 * g; // E′ = 2G/(1 − ν_u), ν_u = ½
         let mesh = griffith_mesh(width, h_tip, angle_deg);
-        // Rollers on the bottom (u_y) and the left (u_x): no rigid motion,
-        // compatible with the uniform state that the superposition removes.
-        let roller = |d: usize| {
-            let mut disp = [None, None];
-            disp[d] = Some(0.0);
-            SideCondition {
-                displacement: disp,
-                ..SideCondition::FREE
-            }
-        };
-        let boundary = Boundary {
-            bottom: roller(1),
-            left: roller(0),
-            right: SideCondition::FREE,
-            top: SideCondition::FREE,
-        };
+        let boundary = griffith_boundary();
         // Released everywhere (w_max = 2 w_c): no cohesion, only the closing penalty.
         let released = vec![2.0 * LAW.critical_opening(); 3 * mesh.crack_edges.len()];
         // The volume of Sneddon's crack at p₀, 2π p₀ a²/E′, injected in one step;
@@ -1532,20 +1537,7 @@ pub(crate) mod tests {
             density: 2000.0,
         };
         let mesh = griffith_mesh(40.0, h_tip, 30.0);
-        let roller = |d: usize| {
-            let mut disp = [None, None];
-            disp[d] = Some(0.0);
-            SideCondition {
-                displacement: disp,
-                ..SideCondition::FREE
-            }
-        };
-        let boundary = Boundary {
-            bottom: roller(1),
-            left: roller(0),
-            right: SideCondition::FREE,
-            top: SideCondition::FREE,
-        };
+        let boundary = griffith_boundary();
         let released = vec![2.0 * LAW.critical_opening(); 3 * mesh.crack_edges.len()];
         let (sn, cs) = 30f64.to_radians().sin_cos();
         let (n, t) = ([-sn, cs], [cs, sn]);

@@ -1742,30 +1742,29 @@ mod saturated_tests {
     /// Issue 23 verification 1, the first second: `crack_path_kgd` against
     /// the cohesive FEM's `kgd_cohesive_smoke` over the same window (as
     /// `hydraulic::kgd_fixed_path_smoke` does for the fixed path). Measured
-    /// (t = 0.2 … 1 s): |ΔL| ≤ 0.100 m, CMOD +0.95 … +3.45 %, p_mouth +0.16 …
-    /// +4.54 %, both growing with t (ours higher), the path deviating up to
-    /// 0.065 m from y = 150 m (the advance direction read on the ring inside
-    /// the cohesive process zone swings by up to ±54°:
-    /// docs/validation-crack-path.md). The issue's 2 % and Δs/10 are NOT
-    /// met; this test pins the measured state: L within
-    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within 5 %, the deviation within
-    /// Δs/2.
+    /// (t = 0.2 … 1 s, the advance normal to σ₁ at the tip): |ΔL| ≤ 0.100 m,
+    /// CMOD +0.35 … +2.18 %, p_mouth +0.19 … +1.65 % (the largest at
+    /// t = 0.4 s, the start-up the 6 s case leaves out), kinks within ±2.4°,
+    /// the path within 0.011 m of y = 150 m. Bounds: L within
+    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within 3 % (the issue's 2 % holds
+    /// from t = 0.6 s), the deviation within Δs/10.
     #[test]
     #[ignore = "about a minute in release"]
     fn kgd_smoke_matches_the_cohesive_fem() {
         let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2, &[]);
         eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
-        assert!(w < 0.05 && p < 0.05, "CMOD {w}, p {p}");
-        assert!(dev < 0.2 / 2.0, "deviation {dev}");
+        assert!(w < 0.03 && p < 0.03, "CMOD {w}, p {p}");
+        assert!(dev < 0.2 / 10.0, "deviation {dev}");
     }
 
     /// Verification 1 off the built-in parameter set: twice the fracture
     /// energy (G_f = 40 J/m²: a longer process zone) and ten times the
     /// viscosity (μ = 10⁻² Pa s: more of the injection pressure lost in the
     /// crack flow), the first second in both solvers: L within
-    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within BOUND_B, the path straight
-    /// (deviation below Δs/10).
+    /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within the issue's 2 %, the path
+    /// straight (deviation below Δs/10). Measured: |ΔL| ≤ 0.027 m, CMOD
+    /// +0.53 … +1.81 %, p +0.26 … +1.45 %, deviation 0.0072 m.
     #[test]
     #[ignore = "about a minute in release"]
     fn kgd_smoke_matches_the_cohesive_fem_off_the_builtin_set() {
@@ -1776,14 +1775,17 @@ mod saturated_tests {
         let ([l, w, p], dev, _) = kgd_compare(1.0, 0.2, &sets);
         eprintln!("worst: L {l:.3} m, CMOD {w:.4}, p {p:.4}, deviation {dev:.2e} m");
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
-        assert!(w < 0.05 && p < 0.05, "CMOD {w}, p {p}");
+        assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");
         assert!(dev < 0.2 / 10.0, "deviation {dev}");
     }
 
     /// Issue 23 verification 1: 6 s of `crack_path_kgd` against the
     /// cohesive FEM's `kgd_cohesive_smoke`; from t = 1 s: the issue's 2 % for
     /// CMOD and p_mouth, L within [`KGD_LENGTH_TOLERANCE`], the path
-    /// straight (deviation below Δs/10).
+    /// straight (deviation below Δs/10). Measured (10 min in release): CMOD
+    /// ≤ 0.99 %, p ≤ 1.42 %, |ΔL| ≤ 0.100 m, met; the deviation 0.068 m
+    /// (0.34 Δs over 14 advances per tip, kinks within ±3.3°) is NOT, and
+    /// this test fails on it (docs/validation-crack-path.md).
     #[test]
     #[ignore = "minutes in the test profile"]
     fn kgd_matches_the_cohesive_fem() {
