@@ -16,7 +16,7 @@ enum Target {
     Lattice,
     /// Ensemble throughput: one worker vs --jobs workers.
     Ensemble,
-    /// The global fiber bundle: the full run vs its floor without the kernel.
+    /// The global fiber bundle: the full run vs its floor without the kernel (and vs the numpy program when a python with numpy is found).
     Fbm,
     /// The crack-path solver: one remesh against one elastic solve.
     CrackPath,

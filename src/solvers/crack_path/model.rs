@@ -1779,6 +1779,141 @@ mod saturated_tests {
         assert!(dev < 0.2 / 10.0, "deviation {dev}");
     }
 
+    /// One run of the reorientation case of
+    /// [`hydraulic_fracture_turns_towards_sigma_h`]: the wings' polylines
+    /// (from the notch's tips) and the first advance's kink per wing.
+    fn reorientation_run(contrast: f64, refine: bool) -> ([Vec<[f64; 2]>; 2], [f64; 2]) {
+        let mut sets: Vec<String> = [
+            "crack_path.width=16.0",
+            "crack_path.height=16.0",
+            "crack_path.notch.x=8.0",
+            "crack_path.notch.y=8.0",
+            "crack_path.notch.angle_deg=45.0",
+            "crack_path.mesh.h_far=2.0",
+            "crack_path.sigma_h=-1.0e6",
+            "drive.end_time=2.0",
+        ]
+        .map(String::from)
+        .to_vec();
+        sets.push(format!("crack_path.sigma_H={}", -1.0e6 - contrast));
+        if refine {
+            for s in [
+                "crack_path.delta_s=0.1",
+                "crack_path.mesh.h_tip=0.025",
+                "crack_path.mesh.h_crack=0.05",
+            ] {
+                sets.push(s.to_string());
+            }
+        }
+        let (cfg, drive) = builtin_config("crack_path_kgd_smoke", &sets);
+        let mut model = CrackPath::new(cfg.setup());
+        let mut kernel = Kernel::new(CascadeConfig::default(), drive);
+        let mut ticks = Vec::new();
+        kernel
+            .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+            .unwrap();
+        let c = 0.4 * std::f64::consts::FRAC_1_SQRT_2;
+        let mut wings = [vec![[8.0 - c, 8.0 - c]], vec![[8.0 + c, 8.0 + c]]];
+        let mut first = [f64::NAN; 2];
+        for a in model.path() {
+            if wings[a.tip].len() == 1 {
+                first[a.tip] = a.kink;
+            }
+            wings[a.tip].push(a.point);
+        }
+        (wings, first)
+    }
+
+    /// The distance from `q` to the polyline `p`.
+    fn distance_to_polyline(q: [f64; 2], p: &[[f64; 2]]) -> f64 {
+        p.windows(2)
+            .map(|w| {
+                let (a, b) = (w[0], w[1]);
+                let ab = [b[0] - a[0], b[1] - a[1]];
+                let t = (((q[0] - a[0]) * ab[0] + (q[1] - a[1]) * ab[1])
+                    / (ab[0] * ab[0] + ab[1] * ab[1]))
+                    .clamp(0.0, 1.0);
+                (q[0] - a[0] - t * ab[0]).hypot(q[1] - a[1] - t * ab[1])
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Issue 23 verification 3, reorientation: a hydraulic fracture from a
+    /// centre notch of 0.8 m at 45° to σ_H (along x) in a 16 m square
+    /// (`crack_path_kgd_smoke`'s medium and injection, 2 s), σ_h = −1 MPa
+    /// and σ_H = σ_h − Δσ for the contrasts Δσ = 0.5, 1, 2 MPa:
+    /// * it turns towards σ_H: every wing's first advance kinks towards the x
+    ///   axis (negative for the notch at +45°) and its last segment runs
+    ///   within 5° of x;
+    /// * faster for a larger contrast: the first kinks grow and the wings'
+    ///   offsets from the notch's centre line y = 8 m shrink with Δσ;
+    /// * the path converges: Δs and h (h_tip, h_crack) halved at Δσ = 1 MPa,
+    ///   every point of either path within 2 % of the crack length of the
+    ///   other path.
+    ///
+    /// Measured: first kinks −24.3°, −32.7°, −38.1° (mean of the wings), last
+    /// segments within 4.4°, 2.0°, 4.1° of x, final offsets 0.51, 0.32,
+    /// 0.23 m (upper wing), the refined path within 0.025 m = 0.68 % of the
+    /// 3.6 m crack.
+    #[test]
+    #[ignore = "2–4 minutes in release"]
+    fn hydraulic_fracture_turns_towards_sigma_h() {
+        let mut kinks = Vec::new();
+        let mut offsets = Vec::new();
+        let mut base = None;
+        for contrast in [0.5e6, 1.0e6, 2.0e6] {
+            let (wings, first) = reorientation_run(contrast, false);
+            for (w, k) in wings.iter().zip(first) {
+                let n = w.len();
+                assert!(n >= 4, "Δσ {contrast}: {w:?}");
+                let (a, b) = (w[n - 2], w[n - 1]);
+                let heading = (b[1] - a[1]).atan2(b[0] - a[0]).to_degrees();
+                let from_x = heading.abs().min(180.0 - heading.abs());
+                eprintln!(
+                    "Δσ {contrast:e}: first kink {:+.2}°, last heading {from_x:.2}° from x, tip ({:.3}, {:.3})",
+                    k.to_degrees(),
+                    b[0],
+                    b[1]
+                );
+                assert!(k < 0.0, "Δσ {contrast}: first kink {k}");
+                assert!(from_x < 5.0, "Δσ {contrast}: heading {heading}");
+            }
+            kinks.push(-0.5 * (first[0] + first[1]));
+            offsets.push(wings[1].last().unwrap()[1] - 8.0);
+            if contrast == 1.0e6 {
+                base = Some(wings);
+            }
+        }
+        eprintln!("first kinks (mean, rad) {kinks:?}, upper wing offsets (m) {offsets:?}");
+        assert!(kinks[0] < kinks[1] && kinks[1] < kinks[2], "{kinks:?}");
+        assert!(
+            offsets[0] > offsets[1] && offsets[1] > offsets[2],
+            "{offsets:?}"
+        );
+        let base = base.unwrap();
+        let (fine, _) = reorientation_run(1.0e6, true);
+        let length = |p: &[[f64; 2]]| {
+            p.windows(2)
+                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+                .sum::<f64>()
+        };
+        let crack = 0.8 + length(&base[0]) + length(&base[1]);
+        let mut worst = 0.0f64;
+        for (a, b) in base.iter().zip(&fine) {
+            for q in &a[1..] {
+                worst = worst.max(distance_to_polyline(*q, b));
+            }
+            for q in &b[1..] {
+                worst = worst.max(distance_to_polyline(*q, a));
+            }
+        }
+        eprintln!(
+            "refined path: max distance {worst:.4} m = {:.2} % of the crack length {crack:.3} m",
+            100.0 * worst / crack
+        );
+        assert!(worst < 0.02 * crack, "{worst} of {crack}");
+    }
+
     /// Issue 23 verification 1: 6 s of `crack_path_kgd` against the
     /// cohesive FEM's `kgd_cohesive_smoke`; from t = 1 s: the issue's 2 % for
     /// CMOD and p_mouth, L within [`KGD_LENGTH_TOLERANCE`], the path
