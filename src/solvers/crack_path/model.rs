@@ -1806,12 +1806,7 @@ mod saturated_tests {
             }
         }
         let (cfg, drive) = builtin_config("crack_path_kgd_smoke", &sets);
-        let mut model = CrackPath::new(cfg.setup());
-        let mut kernel = Kernel::new(CascadeConfig::default(), drive);
-        let mut ticks = Vec::new();
-        kernel
-            .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
-            .unwrap();
+        let (_, model) = run(&cfg, drive);
         let c = 0.4 * std::f64::consts::FRAC_1_SQRT_2;
         let mut wings = [vec![[8.0 - c, 8.0 - c]], vec![[8.0 + c, 8.0 + c]]];
         let mut first = [f64::NAN; 2];
