@@ -871,7 +871,6 @@ impl CrackPath {
             let s = tip::stress_at_point(mesh, &total, t.point, self.setup.rule.ring_radius)
                 .unwrap_or(total[t.node]);
             (u.advance, u.kink) = tip::advance_at_tip(s, t);
-            u.hoop_angle = u.kink;
         }
         // Rankine read on the interface at the geometric tip (module docs):
         // the normal traction k w of the tip edge's mid station on the law's
