@@ -75,9 +75,10 @@
 //!   (k = f_t / w_floor: the cohesive FEM's own trigger), against f_t; the
 //!   advance normal to σ₁ of the TOTAL stress σ = σ′ − α (p − p₀) m AT the
 //!   tip point, the paper's rule read literally ([`tip::advance_at_tip`],
-//!   the stress from [`tip::stress_at_point`]: a quadratic least-squares
-//!   fit over the nodes within r_c; the nodal value where fewer than twelve
-//!   nodes lie there). The effective stress of an undrained, incompressible
+//!   the stress there the non-local average of [`tip::weighted_stress`]:
+//!   Gaussian weight of length r_c/3 over the disc of radius r_c, the
+//!   direction rule of cohesive crack growth of Wells & Sluys 2001). The
+//!   effective stress of an undrained, incompressible
 //!   medium is deviatoric and opens nothing ahead of the tip; the stress at
 //!   the end of a bonded cohesive crack is bounded, so the point value is
 //!   defined, whereas the hoop maximum on a ring inside the process zone
@@ -847,8 +848,8 @@ impl CrackPath {
                 self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
             })?;
         // The advance direction normal to σ₁ of the TOTAL stress
-        // σ = D ε(u) − α (p − p₀) m AT the tip, read by the quadratic fit
-        // over the disc of radius r_c (module docs: the effective stress of
+        // σ = D ε(u) − α (p − p₀) m AT the tip, its Gaussian average over
+        // the disc of radius r_c (module docs: the effective stress of
         // an undrained, incompressible medium is deviatoric and points
         // nowhere; the ring's hoop maximum is flat inside the process zone).
         let alpha = setup.material.biot_coefficient;
@@ -868,7 +869,7 @@ impl CrackPath {
             })
             .collect();
         for (u, t) in unit.iter_mut().zip(&mesh.tips) {
-            let s = tip::stress_at_point(mesh, &total, t.point, self.setup.rule.ring_radius)
+            let s = tip::weighted_stress(mesh, &total, t.point, self.setup.rule.ring_radius)
                 .unwrap_or(total[t.node]);
             (u.advance, u.kink) = tip::advance_at_tip(s, t);
         }
@@ -1742,9 +1743,9 @@ mod saturated_tests {
     /// the cohesive FEM's `kgd_cohesive_smoke` over the same window (as
     /// `hydraulic::kgd_fixed_path_smoke` does for the fixed path). Measured
     /// (t = 0.2 … 1 s, the advance normal to σ₁ at the tip): |ΔL| ≤ 0.100 m,
-    /// CMOD +0.35 … +2.18 %, p_mouth +0.19 … +1.65 % (the largest at
-    /// t = 0.4 s, the start-up the 6 s case leaves out), kinks within ±2.4°,
-    /// the path within 0.011 m of y = 150 m. Bounds: L within
+    /// CMOD +0.43 … +2.32 %, p_mouth +0.14 … +1.72 % (the largest at
+    /// t = 0.4 s, the start-up the 6 s case leaves out), kinks within ±0.15°,
+    /// the path within 4.8·10⁻⁴ m of y = 150 m. Bounds: L within
     /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within 3 % (the 2 % holds
     /// from t = 0.6 s), the deviation within Δs/10.
     #[test]
@@ -1763,7 +1764,7 @@ mod saturated_tests {
     /// crack flow), the first second in both solvers: L within
     /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within the 2 %, the path
     /// straight (deviation below Δs/10). Measured: |ΔL| ≤ 0.027 m, CMOD
-    /// +0.53 … +1.81 %, p +0.26 … +1.45 %, deviation 0.0072 m.
+    /// +0.52 … +1.78 %, p +0.24 … +1.42 %, deviation 5.9·10⁻⁴ m.
     #[test]
     #[ignore = "about a minute in release"]
     fn kgd_smoke_matches_the_cohesive_fem_off_the_builtin_set() {
@@ -1845,9 +1846,9 @@ mod saturated_tests {
     ///   every point of either path within 2 % of the crack length of the
     ///   other path.
     ///
-    /// Measured: first kinks −24.3°, −32.7°, −38.1° (mean of the wings), last
-    /// segments within 4.4°, 2.0°, 4.1° of x, final offsets 0.51, 0.32,
-    /// 0.23 m (upper wing), the refined path within 0.025 m = 0.68 % of the
+    /// Measured: first kinks −29.3°, −36.3°, −40.3° (mean of the wings), last
+    /// segments within 2.8°, 1.9°, 3.6° of x, final offsets 0.48, 0.32,
+    /// 0.24 m (upper wing), the refined path within 0.011 m = 0.31 % of the
     /// 3.6 m crack.
     #[test]
     #[ignore = "2–4 minutes in release"]
@@ -1912,9 +1913,8 @@ mod saturated_tests {
     /// cohesive FEM's `kgd_cohesive_smoke`; from t = 1 s: the 2 % for
     /// CMOD and p_mouth, L within [`KGD_LENGTH_TOLERANCE`], the path
     /// straight (deviation below Δs/10). Measured (10 min in release): CMOD
-    /// ≤ 0.99 %, p ≤ 1.42 %, |ΔL| ≤ 0.100 m, met; the deviation 0.068 m
-    /// (0.34 Δs over 14 advances per tip, kinks within ±3.3°) is NOT, and
-    /// this test fails on it (docs/validation-crack-path.md).
+    /// ≤ 1.02 %, p ≤ 1.40 %, |ΔL| ≤ 0.100 m, the deviation 1.35·10⁻³ m
+    /// (15 advances per tip, kinks within ±0.19°; docs/validation-crack-path.md).
     #[test]
     #[ignore = "minutes in the test profile"]
     fn kgd_matches_the_cohesive_fem() {

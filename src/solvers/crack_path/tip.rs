@@ -272,47 +272,62 @@ pub fn advance_at_tip(s: [f64; 3], tip: &Tip) -> ([f64; 2], f64) {
     normal_to_sigma1(angle1, tip.direction, phi0)
 }
 
-/// Functions of the point fit: 1, x, y, x², xy, y².
-const POINT_BASIS: usize = 6;
-
-/// The stress at `point` read from the nodal field `nodal` of `mesh` by a
-/// least-squares fit of each component in 1, x, y, x², xy, y² over the
-/// nodes (corner and mid-edge) within `radius` of it: the recovered
-/// field's value there with the node-to-node noise of the discrete stress
-/// averaged out (a quadratic field is reproduced exactly). `None` when
-/// fewer than twelve nodes lie within `radius`.
-pub fn stress_at_point(
+/// The stress at `point` as its non-local average over the disc of radius
+/// `radius`: the nodal field `nodal` (P2-interpolated in each element),
+/// weighted by the Gaussian exp(−r²/(2ℓ²)), ℓ = radius/3 (e^{−4.5} ≈ 0.011
+/// at the disc's edge, where the integration stops), over every element
+/// quadrature point (degree-4 rule) within the disc:
+///
+/// ```text
+/// σ̄(x₀) = ∫ w(|x − x₀|) σ(x) dA / ∫ w(|x − x₀|) dA,   w(r) = exp(−r²/(2ℓ²))
+/// ```
+///
+/// the non-local stress of cohesive crack growth (Wells & Sluys 2001: the
+/// direction of a cohesive crack's advance normal to σ₁ of the Gaussian
+/// average of the stress around its tip). Being an integral, it does not
+/// depend on where the mesh puts its nodes: for a field symmetric about the
+/// crack line its shear part vanishes up to the discretization error of the
+/// field itself (measured on the KGD: docs/validation-crack-path.md). It is
+/// the value at the point to O(ℓ² ∇²σ); a linear field is reproduced to the
+/// truncation at the disc's edge. `None` when no quadrature point lies
+/// within `radius`.
+pub fn weighted_stress(
     mesh: &TriMesh,
     nodal: &[[f64; 3]],
     point: [f64; 2],
     radius: f64,
 ) -> Option<[f64; 3]> {
-    let near: Vec<usize> = (0..mesh.nodes.len().min(nodal.len()))
-        .filter(|&n| {
-            let [x, y] = mesh.nodes[n];
-            (x - point[0]).hypot(y - point[1]) <= radius
-        })
-        .collect();
-    if near.len() < 2 * POINT_BASIS {
-        return None;
-    }
-    let mut a = Mat::<f64>::zeros(near.len(), POINT_BASIS);
-    let mut b = Mat::<f64>::zeros(near.len(), 3);
-    for (row, &n) in near.iter().enumerate() {
-        let [x, y] = mesh.nodes[n];
-        let (dx, dy) = ((x - point[0]) / radius, (y - point[1]) / radius);
-        for (j, v) in [1.0, dx, dy, dx * dx, dx * dy, dy * dy]
-            .into_iter()
-            .enumerate()
-        {
-            a[(row, j)] = v;
+    let two_ell_sq = 2.0 * (radius / 3.0).powi(2);
+    let rule = crate::numerics::tri::p2::rule_degree4();
+    let (mut sum, mut weight) = ([0.0; 3], 0.0);
+    for e in 0..mesh.elements.len() {
+        let t = mesh.triangle(e);
+        // Skip elements whose circumscribing disc about the centroid misses
+        // the averaging disc.
+        let c = t.point([1.0 / 3.0; 3]);
+        let reach = t
+            .corners
+            .iter()
+            .map(|q| (q[0] - c[0]).hypot(q[1] - c[1]))
+            .fold(0.0, f64::max);
+        if (c[0] - point[0]).hypot(c[1] - point[1]) > radius + reach {
+            continue;
         }
-        for c in 0..3 {
-            b[(row, c)] = nodal[n][c];
+        for &(l, wq) in &rule {
+            let x = t.point(l);
+            let r2 = (x[0] - point[0]).powi(2) + (x[1] - point[1]).powi(2);
+            if r2 > radius * radius {
+                continue;
+            }
+            let w = (-r2 / two_ell_sq).exp() * wq * t.area;
+            let s = super::elastic::interpolate(mesh, nodal, e, l);
+            for (acc, v) in sum.iter_mut().zip(s) {
+                *acc += w * v;
+            }
+            weight += w;
         }
     }
-    let fit = a.qr().solve_lstsq(&b);
-    Some([fit[(0, 0)], fit[(0, 1)], fit[(0, 2)]])
+    (weight > 0.0).then(|| sum.map(|v| v / weight))
 }
 
 /// Erdogan & Sih's kink angle θ = 2 arctan[(1 − √(1 + 8r²))/(4r)], r = K_II/K_I (radians).
@@ -345,29 +360,35 @@ mod tests {
         generate(&domain, &sizing).unwrap()
     }
 
-    /// The point fit reproduces a quadratic stress field exactly (to
-    /// round-off, 10⁻¹⁰ of its scale) at the tip and off the nodes, and
-    /// returns the field's value, not the noise, of a field with node-to-node
-    /// noise: a ±5 % alternating perturbation of σ_xy leaves the value
-    /// within 1 % of the field's scale (the fit averages about 100 nodes).
+    /// The non-local average returns a constant field exactly (to
+    /// round-off), a linear field's value at the point to 10⁻³ of its
+    /// variation over the radius (the truncation at the disc's edge: the
+    /// weighted centroid of the quadrature points inside the disc is not
+    /// exactly the point), also at a crack tip and off the nodes, and the
+    /// field's value, not the noise, of a field with node-to-node noise: a
+    /// ±5 % alternating perturbation of σ_xy leaves it within 1 % of the
+    /// field's scale.
     #[test]
-    fn point_fit_reproduces_quadratics_and_averages_noise() {
+    fn weighted_stress_reproduces_linear_fields_and_averages_noise() {
         let mesh = cracked_square();
         let field = |p: [f64; 2]| {
             let (x, y) = (p[0] - 1.1, p[1] - 0.9);
-            [
-                1.0 + 2.0 * x - y + 3.0 * x * x,
-                -0.5 + x * y + 4.0 * y * y,
-                0.25 - x + 0.5 * y - 2.0 * x * x + y * y,
-            ]
+            [1.0 + 2.0 * x - y, -0.5 + x + 4.0 * y, 0.25 - x + 0.5 * y]
         };
         let nodal: Vec<[f64; 3]> = mesh.nodes.iter().map(|&p| field(p)).collect();
+        let constant = vec![[0.3, -1.7, 0.9]; mesh.nodes.len()];
+        let radius = 0.2;
         for point in [[1.2, 1.0], [1.1, 0.9], [0.37, 1.63]] {
-            let s = stress_at_point(&mesh, &nodal, point, 0.2).unwrap();
+            let s = weighted_stress(&mesh, &constant, point, radius).unwrap();
+            for c in 0..3 {
+                assert!((s[c] - constant[0][c]).abs() < 1e-13, "{point:?}: {s:?}");
+            }
+            let s = weighted_stress(&mesh, &nodal, point, radius).unwrap();
             let want = field(point);
             for c in 0..3 {
+                // |∇σ| ≤ 4.2 here: 10⁻³ of its variation over the radius.
                 assert!(
-                    (s[c] - want[c]).abs() < 1e-10,
+                    (s[c] - want[c]).abs() < 1e-3 * 4.2 * radius,
                     "{point:?} {c}: {s:?} vs {want:?}"
                 );
             }
@@ -377,11 +398,11 @@ mod tests {
             .enumerate()
             .map(|(n, s)| [s[0], s[1], s[2] + if n % 2 == 0 { 0.05 } else { -0.05 }])
             .collect();
-        let s = stress_at_point(&mesh, &noisy, [1.2, 1.0], 0.2).unwrap();
+        let s = weighted_stress(&mesh, &noisy, [1.2, 1.0], radius).unwrap();
         let want = field([1.2, 1.0]);
         assert!((s[2] - want[2]).abs() < 0.01, "{} vs {}", s[2], want[2]);
-        // Too few nodes in a tiny disc: no value.
-        assert_eq!(stress_at_point(&mesh, &nodal, [1.2, 1.0], 1e-4), None);
+        // No quadrature point in a tiny disc away from them: no value.
+        assert_eq!(weighted_stress(&mesh, &nodal, [1.2, 1.0], 1e-9), None);
     }
 
     /// The advance at the tip is normal to σ₁, away from the crack: a
