@@ -307,8 +307,8 @@ pub struct LogWriter {
     parts_announced: bool,
 }
 
-/// Frames that may be this large are streamed to the file in two encoding
-/// passes (length and checksum first) instead of being buffered whole, so
+/// Frames that may be this large are streamed to the file piece by piece
+/// ([`LogWriter::stream_frame`]) instead of being buffered whole, so
 /// neither the disorder of a large model nor the avalanche of half of it is
 /// ever copied.
 const STREAMED_FRAME_BYTES: usize = 1 << 20;
@@ -511,45 +511,77 @@ impl LogWriter {
         Ok(())
     }
 
-    /// Write a large frame without buffering its payload: one encoding pass
-    /// for its length and checksum, a second straight into the file.
+    /// Write a large frame without buffering its payload. A tick, part or
+    /// disorder frame is encoded once, piece by piece, straight into the
+    /// file behind a head that announces [`MAX_FRAME_LEN`] bytes, more than
+    /// the file then holds after it; the head is rewritten with the frame's
+    /// length and checksum once the payload is in the file. A run killed
+    /// before that leaves, to a reader, a frame truncated at this offset
+    /// (the log is read up to the frame before), as when the old two-pass
+    /// writing was cut inside the payload. Other frames take two encoding
+    /// passes (length and checksum first, then the payload).
     fn stream_frame(&mut self, frame: &FrameRef<'_>) -> std::io::Result<()> {
+        self.commit()?;
+        let head_at = self.file.stream_position()?;
         let mut sizer = CrcCounter::default();
         let mut piece = Vec::with_capacity(2 * PIECE_BYTES);
-        let mut to_sizer = |piece: &mut Vec<u8>| {
+        let mut unfinished = [0u8; FRAME_HEAD_LEN];
+        unfinished[..4].copy_from_slice(&(MAX_FRAME_LEN as u32).to_le_bytes());
+        self.file.write_all(&unfinished)?;
+        let file = &mut self.file;
+        let mut to_file = |piece: &mut Vec<u8>| {
             sizer.write_all(piece)?;
+            file.write_all(piece)?;
             piece.clear();
             Ok(())
         };
-        match hand_encode(frame, &mut piece, PIECE_BYTES, &mut to_sizer) {
-            Some(done) => done.and_then(|()| to_sizer(&mut piece))?,
-            None => bincode::serde::encode_into_std_write(frame, &mut sizer, config())
-                .map(|_| ())
-                .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?,
+        let once = hand_encode(frame, &mut piece, PIECE_BYTES, &mut to_file)
+            .map(|done| done.and_then(|()| to_file(&mut piece)));
+        match once {
+            Some(done) => {
+                if let Err(e) = done.and_then(|()| check_len(sizer.len)) {
+                    // Leave the log as it was before this frame.
+                    self.file.set_len(head_at)?;
+                    self.file.seek(std::io::SeekFrom::End(0))?;
+                    return Err(e);
+                }
+                let mut head = [0u8; FRAME_HEAD_LEN];
+                head[..4].copy_from_slice(&(sizer.len as u32).to_le_bytes());
+                head[4..].copy_from_slice(&sizer.crc.finalize().to_le_bytes());
+                self.file.seek(std::io::SeekFrom::Start(head_at))?;
+                self.file.write_all(&head)?;
+                self.file.seek(std::io::SeekFrom::End(0))?;
+            }
+            None => {
+                self.file.set_len(head_at)?;
+                self.file.seek(std::io::SeekFrom::End(0))?;
+                self.stream_frame_two_passes(frame)?;
+                return Ok(());
+            }
         }
+        self.bytes += (FRAME_HEAD_LEN + sizer.len) as u64;
+        self.last_commit = Instant::now();
+        Ok(())
+    }
+
+    /// Write a large frame that [`hand_encode`] does not take, without
+    /// buffering its payload: one bincode pass for its length and checksum,
+    /// a second straight into the file.
+    fn stream_frame_two_passes(&mut self, frame: &FrameRef<'_>) -> std::io::Result<()> {
+        let mut sizer = CrcCounter::default();
+        bincode::serde::encode_into_std_write(frame, &mut sizer, config())
+            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
         check_len(sizer.len)?;
         self.pending
             .extend_from_slice(&(sizer.len as u32).to_le_bytes());
         self.pending
             .extend_from_slice(&sizer.crc.finalize().to_le_bytes());
         self.commit()?;
-        let file = &mut self.file;
-        let mut to_file = |piece: &mut Vec<u8>| {
-            file.write_all(piece)?;
-            piece.clear();
-            Ok(())
-        };
-        piece.clear();
-        match hand_encode(frame, &mut piece, PIECE_BYTES, &mut to_file) {
-            Some(done) => done.and_then(|()| to_file(&mut piece))?,
-            None => {
-                let mut out = std::io::BufWriter::with_capacity(PIECE_BYTES, &mut self.file);
-                bincode::serde::encode_into_std_write(frame, &mut out, config()).map_err(|e| {
-                    std::io::Error::other(format!("cannot encode a log frame: {e}"))
-                })?;
-                out.flush()?;
-            }
-        }
+        let mut out = std::io::BufWriter::with_capacity(PIECE_BYTES, &mut self.file);
+        bincode::serde::encode_into_std_write(frame, &mut out, config())
+            .map_err(|e| std::io::Error::other(format!("cannot encode a log frame: {e}")))?;
+        out.flush()?;
+        drop(out);
         self.bytes += (FRAME_HEAD_LEN + sizer.len) as u64;
         self.last_commit = Instant::now();
         Ok(())
@@ -641,7 +673,7 @@ impl Drop for LogWriter {
     }
 }
 
-/// Counts and checksums the bytes written to it (the first pass of a streamed frame).
+/// Counts and checksums the bytes written to it (the length and checksum of a streamed frame).
 #[derive(Default)]
 struct CrcCounter {
     len: usize,
@@ -707,14 +739,23 @@ fn hand_encode(
     let mut events = |out: &mut Vec<u8>, events: &[RuptureEvent]| -> std::io::Result<()> {
         put_varint(out, events.len() as u64);
         for e in events {
-            put_varint(out, e.tick);
-            put_varint(out, u64::from(e.iteration));
-            put_varint(out, e.element);
-            out.extend_from_slice(&e.stress.to_le_bytes());
-            out.extend_from_slice(&e.threshold.to_le_bytes());
-            put_varint(out, u64::from(e.damage_after));
-            out.extend_from_slice(&e.stiffness_after.to_le_bytes());
-            put_option_f64(out, e.new_threshold);
+            // Staged on the stack, appended in one copy.
+            let mut s = Staged::<EVENT_BYTES_MAX>::new();
+            s.varint(e.tick);
+            s.varint(u64::from(e.iteration));
+            s.varint(e.element);
+            s.f64(e.stress);
+            s.f64(e.threshold);
+            s.varint(u64::from(e.damage_after));
+            s.f64(e.stiffness_after);
+            match e.new_threshold {
+                None => s.byte(0),
+                Some(x) => {
+                    s.byte(1);
+                    s.f64(x);
+                }
+            }
+            s.append_to(out);
             if out.len() >= piece {
                 flush(out)?;
             }
@@ -724,18 +765,20 @@ fn hand_encode(
     Some(match frame {
         FrameRef::Tick(t) => {
             out.reserve((48 + 8 * t.observables.len() + 40 * t.events.len()).min(piece));
-            put_varint(out, TICK);
-            put_varint(out, t.tick);
-            out.extend_from_slice(&t.time.to_le_bytes());
-            out.extend_from_slice(&t.load.to_le_bytes());
+            let mut s = Staged::<TICK_HEAD_BYTES_MAX>::new();
+            s.varint(TICK);
+            s.varint(t.tick);
+            s.f64(t.time);
+            s.f64(t.load);
             match t.trigger {
-                None => out.push(0),
+                None => s.byte(0),
                 Some(e) => {
-                    out.push(1);
-                    put_varint(out, e);
+                    s.byte(1);
+                    s.varint(e);
                 }
             }
-            put_varint(out, u64::from(t.iterations));
+            s.varint(u64::from(t.iterations));
+            s.append_to(out);
             events(out, t.events).map(|()| {
                 put_varint(out, t.observables.len() as u64);
                 for o in t.observables {
@@ -770,6 +813,74 @@ fn hand_encode(
     })
 }
 
+/// Bytes of one event's encoding at most: varints of 9 (tick), 5
+/// (iteration), 9 (element) and 5 (damage) bytes, three floats and an
+/// option of a float.
+const EVENT_BYTES_MAX: usize = 9 + 5 + 9 + 8 + 8 + 5 + 8 + 9;
+
+/// Bytes of a tick frame's fields before its events at most: the variant,
+/// the tick, time and load, the trigger's option and the iterations.
+const TICK_HEAD_BYTES_MAX: usize = 1 + 9 + 8 + 8 + 10 + 5;
+
+/// A few fields encoded on the stack, appended to the frame in one copy
+/// (no capacity check per byte); the caller sizes `N` for its fields.
+struct Staged<const N: usize> {
+    buf: [u8; N],
+    len: usize,
+}
+
+impl<const N: usize> Staged<N> {
+    fn new() -> Self {
+        Self {
+            buf: [0; N],
+            len: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn byte(&mut self, b: u8) {
+        self.buf[self.len] = b;
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn put(&mut self, bytes: &[u8]) {
+        self.buf[self.len..self.len + bytes.len()].copy_from_slice(bytes);
+        self.len += bytes.len();
+    }
+
+    #[inline(always)]
+    fn f64(&mut self, x: f64) {
+        self.put(&x.to_le_bytes());
+    }
+
+    /// [`put_varint`]'s bytes.
+    #[inline(always)]
+    fn varint(&mut self, v: u64) {
+        if v < 251 {
+            self.byte(v as u8);
+        } else if v <= u64::from(u16::MAX) {
+            self.byte(251);
+            self.put(&(v as u16).to_le_bytes());
+        } else if v <= u64::from(u32::MAX) {
+            self.byte(252);
+            self.put(&(v as u32).to_le_bytes());
+        } else {
+            self.byte(253);
+            self.put(&v.to_le_bytes());
+        }
+    }
+
+    /// Append the staged bytes to `out`: all `N` copied at once (a copy of
+    /// a constant size, without a call to `memcpy`), the unused tail cut off.
+    #[inline(always)]
+    fn append_to(&self, out: &mut Vec<u8>) {
+        let end = out.len() + self.len;
+        out.extend_from_slice(&self.buf);
+        out.truncate(end);
+    }
+}
+
 /// bincode 2's varint of an unsigned integer (any width: the encoding
 /// depends on the value alone): below 251 one byte, else a marker byte
 /// (251, 252, 253) and the value as u16, u32 or u64, little-endian.
@@ -785,17 +896,6 @@ fn put_varint(out: &mut Vec<u8>, v: u64) {
     } else {
         out.push(253);
         out.extend_from_slice(&v.to_le_bytes());
-    }
-}
-
-/// bincode's option of a float: 0, or 1 and the float.
-fn put_option_f64(out: &mut Vec<u8>, x: Option<f64>) {
-    match x {
-        None => out.push(0),
-        Some(x) => {
-            out.push(1);
-            out.extend_from_slice(&x.to_le_bytes());
-        }
     }
 }
 
@@ -1440,6 +1540,39 @@ mod tests {
             .windows(owned.len())
             .position(|w| w == owned.as_slice());
         assert!(at.is_some(), "the streamed payload is the owned frame's");
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+    }
+
+    /// While a streamed frame's payload goes to the file its head announces
+    /// [`MAX_FRAME_LEN`] bytes: a run killed then (payload cut anywhere or
+    /// whole, head not yet rewritten) leaves a log read up to the frame
+    /// before, a truncated frame at the streamed one.
+    #[test]
+    fn a_streamed_frame_is_damage_until_its_head_is_written() {
+        let path = scratch_path("streamed-head");
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write_frame(&Frame::Header(header(4))).unwrap();
+        w.write_frame(FrameRef::Disorder(&[0.1, 0.2, 0.3, 0.4]))
+            .unwrap();
+        w.append_tick(&tick(1, 2)).unwrap();
+        let at = w.bytes() as usize;
+        let large = tick(2, 20_000);
+        assert!(
+            frame_size_bound(&FrameRef::Tick(TickRef::with_events(&large, &large.events)))
+                >= STREAMED_FRAME_BYTES
+        );
+        w.append_tick(&large).unwrap();
+        w.finish().unwrap();
+        let mut file = std::fs::read(&path).unwrap();
+        file[at..at + 4].copy_from_slice(&(MAX_FRAME_LEN as u32).to_le_bytes());
+        file[at + 4..at + FRAME_HEAD_LEN].fill(0);
+        for end in [at + FRAME_HEAD_LEN, at + FRAME_HEAD_LEN + 1000, file.len()] {
+            let c = read_log_bytes(&file[..end], "killed").unwrap();
+            assert_eq!(c.ticks, vec![tick(1, 2)]);
+            let damage = c.damage.unwrap();
+            assert_eq!(damage.offset, at as u64);
+            assert!(damage.what.starts_with("truncated frame"), "{damage}");
+        }
         let _ = std::fs::remove_dir_all(path.parent().unwrap());
     }
 

@@ -10,25 +10,42 @@
 //! does: the CSV files stay byte for byte what `{}` wrote. The tests compare
 //! the two on edge cases (zeros, subnormals, powers of ten, integers, the
 //! extremes) and on 10⁶ random floats. [`push_u64`] does the same for the
-//! CSV's integers, without `write!`'s formatting machinery.
+//! CSV's integers, without `write!`'s formatting machinery. Both append to a
+//! byte buffer (ASCII only, so no UTF-8 check per number); a float that is
+//! an integer below 2⁵³ in magnitude (a tick's time under the quasi-static
+//! drive) is printed as that integer, which is what `{}` prints for it, and
+//! zmij's text is taken as it is when it has no exponent and the float is
+//! not an integer (the CSV's loads and fractions).
 
 /// Append `x` to `out` exactly as `write!(out, "{x}")` would.
-pub fn push_f64(out: &mut String, x: f64) {
+pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
-        out.push_str(if x.is_nan() {
-            "NaN"
+        out.extend_from_slice(if x.is_nan() {
+            b"NaN"
         } else if x > 0.0 {
-            "inf"
+            b"inf"
         } else {
-            "-inf"
+            b"-inf"
         });
+        return;
+    }
+    // An integer below 2⁵³: the floats around it are at most 1 apart, so
+    // the only shortest digits that read back to it are its own, laid out
+    // as that integer (`-0` for −0).
+    const EXACT: f64 = (1u64 << 53) as f64;
+    let integral = x.trunc() == x;
+    if integral && x.abs() < EXACT {
+        if x.is_sign_negative() {
+            out.push(b'-');
+        }
+        push_u64(out, x.abs() as u64);
         return;
     }
     if tie_possible(x) {
         // The exact value lies halfway between two shortest candidates:
         // `{}` takes the upper one, zmij the even one. Rare (a float with at
         // most 18 significant digits, the last a 5); `{}` itself decides.
-        use std::fmt::Write as _;
+        use std::io::Write as _;
         let _ = write!(out, "{x}");
         return;
     }
@@ -37,6 +54,13 @@ pub fn push_f64(out: &mut String, x: f64) {
     // `text` is [-]d[.ddd][e±x]: the significant digits d₁d₂…dₙ and the
     // position of the point after them, value = ±0.d₁d₂…dₙ × 10^point.
     let text = text.as_bytes();
+    // Without an exponent (within its last 5 bytes, `e-324` at the longest)
+    // zmij's text of a float that is not an integer is `{}`'s: the same
+    // shortest digits, the same sign and point, no trailing zero.
+    if !integral && !text[text.len().saturating_sub(5)..].contains(&b'e') {
+        out.extend_from_slice(text);
+        return;
+    }
     let negative = text.first() == Some(&b'-');
     let mut digits = [0u8; 40];
     let mut n = 0;
@@ -68,38 +92,51 @@ pub fn push_f64(out: &mut String, x: f64) {
         n -= 1;
     }
     if negative {
-        out.push('-');
+        out.push(b'-');
     }
-    let digits = std::str::from_utf8(&digits[..n]).unwrap_or("0");
+    let digits = &digits[..n];
     if n == 0 {
-        out.push('0');
+        out.push(b'0');
     } else if point <= 0 {
-        out.push_str("0.");
+        out.extend_from_slice(b"0.");
         push_zeros(out, -point as usize);
-        out.push_str(digits);
+        out.extend_from_slice(digits);
     } else if point as usize >= n {
-        out.push_str(digits);
+        out.extend_from_slice(digits);
         push_zeros(out, point as usize - n);
     } else {
-        out.push_str(&digits[..point as usize]);
-        out.push('.');
-        out.push_str(&digits[point as usize..]);
+        out.extend_from_slice(&digits[..point as usize]);
+        out.push(b'.');
+        out.extend_from_slice(&digits[point as usize..]);
     }
 }
 
+/// The two-digit groups 00, 01, …, 99.
+const PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+2021222324252627282930313233343536373839\
+4041424344454647484950515253545556575859\
+6061626364656667686970717273747576777879\
+8081828384858687888990919293949596979899";
+
 /// Append `v` to `out` exactly as `write!(out, "{v}")` would.
-pub fn push_u64(out: &mut String, mut v: u64) {
+pub fn push_u64(out: &mut Vec<u8>, mut v: u64) {
     let mut digits = [0u8; 20];
     let mut at = digits.len();
-    loop {
-        at -= 1;
-        digits[at] = b'0' + (v % 10) as u8;
-        v /= 10;
-        if v == 0 {
-            break;
-        }
+    while v >= 100 {
+        let pair = (v % 100) as usize * 2;
+        v /= 100;
+        at -= 2;
+        digits[at..at + 2].copy_from_slice(&PAIRS[pair..pair + 2]);
     }
-    out.push_str(std::str::from_utf8(&digits[at..]).unwrap_or("0"));
+    if v >= 10 {
+        let pair = v as usize * 2;
+        at -= 2;
+        digits[at..at + 2].copy_from_slice(&PAIRS[pair..pair + 2]);
+    } else {
+        at -= 1;
+        digits[at] = b'0' + v as u8;
+    }
+    out.extend_from_slice(&digits[at..]);
 }
 
 /// True when the exact decimal expansion of `x` (finite) may end in a 5
@@ -163,8 +200,8 @@ fn parse_exponent(text: &[u8]) -> i32 {
         .fold(0i32, |e, &d| e * 10 + i32::from(d.wrapping_sub(b'0')))
 }
 
-fn push_zeros(out: &mut String, count: usize) {
-    out.extend(std::iter::repeat_n('0', count));
+fn push_zeros(out: &mut Vec<u8>, count: usize) {
+    out.resize(out.len() + count, b'0');
 }
 
 #[cfg(test)]
@@ -173,9 +210,14 @@ mod tests {
     use rand::RngExt;
 
     fn check(x: f64) {
-        let mut fast = String::new();
+        let mut fast = Vec::new();
         push_f64(&mut fast, x);
-        assert_eq!(fast, format!("{x}"), "bits {:#018x}", x.to_bits());
+        assert_eq!(
+            String::from_utf8(fast).unwrap(),
+            format!("{x}"),
+            "bits {:#018x}",
+            x.to_bits()
+        );
     }
 
     /// Zeros, subnormals, the extremes, powers of ten and two, integers and
@@ -221,6 +263,41 @@ mod tests {
         }
     }
 
+    /// Integral floats on both sides of 2⁵³ (the integer path's bound) and
+    /// random integers below it, as `{}` prints them.
+    #[test]
+    fn integral_floats_print_as_display() {
+        let edge = (1u64 << 53) as f64;
+        for x in [edge, edge - 1.0, edge + 2.0, edge * 2.0, edge / 2.0] {
+            for y in [x, x.next_up(), x.next_down()] {
+                check(y);
+                check(-y);
+            }
+        }
+        let mut rng = crate::kernel::rng::stream(28, crate::kernel::rng::Stream::Disorder);
+        for _ in 0..100_000 {
+            let v = rng.random::<u64>() >> (11 + rng.random::<u32>() % 53);
+            check(v as f64);
+            check(-(v as f64));
+        }
+    }
+
+    /// Random floats in every decade from 10⁻⁹ to 10¹⁸, across zmij's
+    /// switch between fixed and exponent notation, as `{}` prints them.
+    #[test]
+    fn floats_across_the_notation_switch_print_as_display() {
+        let mut rng = crate::kernel::rng::stream(29, crate::kernel::rng::Stream::Disorder);
+        for e in -9..=18 {
+            let scale: f64 = format!("1e{e}").parse().unwrap();
+            for _ in 0..20_000 {
+                let x = rng.random::<f64>() * scale;
+                check(x);
+                check(-x);
+                check((x * 8.0).round() / 8.0);
+            }
+        }
+    }
+
     /// Integers: every power of ten and its neighbours, the extremes, and
     /// random values, as `{}` prints them.
     #[test]
@@ -232,9 +309,9 @@ mod tests {
             .chain([0, u64::MAX, u64::MAX - 1])
             .chain((0..100_000).map(|_| rng.random::<u64>() >> (rng.random::<u32>() % 64)));
         for v in values {
-            let mut fast = String::from("x");
+            let mut fast = b"x".to_vec();
             push_u64(&mut fast, v);
-            assert_eq!(fast, format!("x{v}"));
+            assert_eq!(String::from_utf8(fast).unwrap(), format!("x{v}"));
         }
     }
 

@@ -576,8 +576,11 @@ pub type SeriesRow = (f64, f64, Vec<f64>);
 /// of the per-tick series, the field stations, and the progress display.
 pub struct RunFiles {
     csv: File,
-    pending: String,
-    /// FNV-1a of the CSV bytes written so far.
+    /// Whole CSV lines not yet appended to the file.
+    pending: Vec<u8>,
+    /// FNV-1a of the CSV bytes so far (pending lines included: each line is
+    /// hashed as it is made, where its serial multiplications overlap with
+    /// the rest of the tick instead of running alone at the flush).
     csv_hash: Fnv64,
     csv_path: PathBuf,
     avalanche: u64,
@@ -699,7 +702,7 @@ impl RunFiles {
             .map_err(|e| FsError::new(&csv_path, e))?;
         Ok(Self {
             csv,
-            pending: String::new(),
+            pending: Vec::new(),
             csv_hash: {
                 let mut h = Fnv64::new();
                 h.bytes(head.as_bytes());
@@ -858,9 +861,8 @@ impl RunFiles {
     /// Append the pending whole lines to the CSV file.
     fn flush_csv(&mut self) -> Result<(), FsError> {
         self.csv
-            .write_all(self.pending.as_bytes())
+            .write_all(&self.pending)
             .map_err(|e| FsError::new(&self.csv_path, e))?;
-        self.csv_hash.bytes(self.pending.as_bytes());
         self.pending.clear();
         Ok(())
     }
@@ -934,22 +936,24 @@ impl<H: ModelOutput + ?Sized> TickSink<H> for RunFiles {
         self.max_avalanche = self.max_avalanche.max(size);
         // No allocation per row; the bytes of `{}` for every number.
         let line = &mut self.pending;
+        let start = line.len();
         push_u64(line, self.avalanche);
-        line.push(',');
+        line.push(b',');
         push_u64(line, r.tick);
-        line.push(',');
+        line.push(b',');
         push_f64(line, r.time);
-        line.push(',');
+        line.push(b',');
         push_f64(line, r.load);
-        line.push(',');
+        line.push(b',');
         push_u64(line, size);
-        line.push(',');
+        line.push(b',');
         push_u64(line, u64::from(r.iterations));
         for &o in &r.observables {
-            line.push(',');
+            line.push(b',');
             push_f64(line, o);
         }
-        line.push('\n');
+        line.push(b'\n');
+        self.csv_hash.bytes(&line[start..]);
         if self.pending.len() >= 1 << 16 {
             self.flush_csv().map_err(SinkError::failed)?;
         }
