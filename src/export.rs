@@ -326,7 +326,7 @@ pub fn observable_unit(model: &str, name: &str) -> Option<&'static str> {
         }
         ("crack_path", "advances" | "tip" | "load") => Some("1"),
         ("crack_path", "kink_deg" | "angle_deg") => Some("deg"),
-        ("crack_path", "mouth_pressure" | "tip_pressure") => Some("Pa"),
+        ("crack_path", "mouth_pressure" | "tip_pressure" | "notch_pressure") => Some("Pa"),
         _ => None,
     }
 }

@@ -94,6 +94,14 @@ pub const BUILTINS: &[(&str, &str)] = &[
         "crack_path_kgd_smoke",
         include_str!("../scenarios/crack_path_kgd_smoke.toml"),
     ),
+    (
+        "crack_path_dynamic_hydraulic_smoke",
+        include_str!("../scenarios/crack_path_dynamic_hydraulic_smoke.toml"),
+    ),
+    (
+        "crack_path_dynamic_mechanical_smoke",
+        include_str!("../scenarios/crack_path_dynamic_mechanical_smoke.toml"),
+    ),
     ("fbm_global", include_str!("../scenarios/fbm_global.toml")),
     ("fbm_local", include_str!("../scenarios/fbm_local.toml")),
     ("fbm_weibull", include_str!("../scenarios/fbm_weibull.toml")),

@@ -474,3 +474,92 @@ fn hydraulic_run_is_deterministic_and_verifies() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `crack_path_dynamic_hydraulic_smoke` (issue 23, verification 6: GN22 with
+/// advance and remeshing), twice into run directories: byte-identical logs,
+/// the log replays and `--verify` re-runs it identically, and it advances.
+#[test]
+fn dynamic_hydraulic_run_is_deterministic() {
+    let (log, dir) = deterministic_run("crack_path_dynamic_hydraulic_smoke", "crack-path-dyn");
+    let events: usize = log.ticks.iter().map(|t| t.events.len()).sum();
+    assert!(events >= 5, "{events} advances");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A scenario file from the built-in `crack_path_dynamic_hydraulic_smoke` with `from` replaced by `to`.
+fn dynamic_variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_dynamic_hydraulic_smoke").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// The dynamic analysis's keys (`analysis`, `density`, `beta1`, `beta2`)
+/// and the drives (`mouth_pressure`, `edge_velocity`): every bad value
+/// refused through the CLI, the message naming the key and what is valid.
+#[test]
+fn bad_dynamic_values_are_refused_naming_the_key() {
+    let density = "density = 2400.0 ";
+    refused(
+        "dyn-density",
+        &dynamic_variant(density, "density = -1.0 "),
+        &["crack_path.density", "≥ 0"],
+    );
+    refused(
+        "dyn-no-density",
+        &dynamic_variant(density, "# "),
+        &["crack_path.density", "needs"],
+    );
+    refused(
+        "dyn-beta",
+        &dynamic_variant(density, "beta1 = 0.4\ndensity = 2400.0 "),
+        &["crack_path.beta1", "[0.5"],
+    );
+    refused(
+        "dyn-quasistatic",
+        &dynamic_variant("analysis = \"dynamic\"", "analysis = \"quasistatic\""),
+        &["crack_path.density", "dynamic analysis"],
+    );
+    refused(
+        "dyn-analysis",
+        &dynamic_variant("analysis = \"dynamic\"", "analysis = \"implicit\""),
+        &["unknown variant `implicit`", "`dynamic`"],
+    );
+    refused(
+        "dyn-injection",
+        &dynamic_variant(
+            "viscosity = 1.0e-3",
+            "injection = 1.0e-4\nviscosity = 1.0e-3",
+        ),
+        &["crack_path.hydraulic.mouth_pressure", "injection must be 0"],
+    );
+    refused(
+        "dyn-rate",
+        &dynamic_variant("rate = 5.0e11", "rate = -5.0e11"),
+        &["crack_path.hydraulic.mouth_pressure.rate", "> 0"],
+    );
+    refused(
+        "dyn-edge",
+        &dynamic_variant(
+            "clamped = [\"right\"]",
+            "clamped = [\"right\", \"top\"]\nedge_velocity = { velocity = 1.0, length = 0.02 }",
+        ),
+        &["crack_path.hydraulic.edge_velocity", "must not list Top"],
+    );
+    refused(
+        "dyn-direction",
+        &dynamic_variant(
+            "direction = \"straight\"       #",
+            "direction = \"curved\" #",
+        ),
+        &["unknown variant `curved`", "`sigma1`"],
+    );
+    let text = rupture::scenario::builtin("crack_path_saturated").unwrap();
+    refused(
+        "dyn-dry",
+        &text.replace(
+            "[crack_path]\n",
+            "[crack_path]\nanalysis = \"dynamic\"\ndensity = 2400.0\n",
+        ),
+        &["crack_path.analysis", "needs [crack_path.hydraulic]"],
+    );
+}

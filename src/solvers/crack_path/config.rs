@@ -7,7 +7,12 @@
 //! `[crack_path.hydraulic]` as well, the crack is a hydraulic fracture:
 //! cohesive interface segments with cubic-law crack flow, fed at the mouth
 //! by Q₀ (its keys those of the cohesive FEM's `[cohesive]` where the
-//! concept is the same: `law`, `viscosity`, `injection`).
+//! concept is the same: `law`, `viscosity`, `injection`), or driven by a
+//! mouth-pressure ramp (`mouth_pressure`) and edge velocities
+//! (`edge_velocity`), the cohesive FEM's two dynamic loadings. With
+//! `analysis = "dynamic"` (hydraulic mode only) each tick is one GN22 step
+//! with the mixture density `density` and `beta1`, `beta2` (the cohesive
+//! FEM's keys).
 //!
 //! Sign convention: stresses are positive in tension (compression
 //! negative). `sigma_H` acts along the direction at `sigma_H_angle_deg`
@@ -24,9 +29,12 @@ use crate::numerics::tri::mesh::{CrackedDomain, MeshSizing};
 use crate::units;
 
 use super::elastic::Material;
-use super::model::{CrackPathSetup, HydraulicSetup, SaturatedSetup};
+use super::model::{
+    AdvanceDirection, CrackPathSetup, DynamicSetup, HydraulicSetup, SaturatedSetup,
+};
 use super::poro::PoroMaterial;
 use super::tip::TipRule;
+use crate::solvers::cohesive::config::{Analysis, EdgeVelocity, PressureRamp};
 use crate::solvers::cohesive::interface::CohesiveLaw;
 
 /// Which point of the notch `notch.x`, `notch.y` give.
@@ -112,7 +120,7 @@ pub struct SaturatedConfig {
 pub struct HydraulicConfig {
     /// Injection rate Q₀ (m²/s per unit thickness), the TOTAL into the crack
     /// (both wings of a centre notch; the cohesive FEM's `injection` is per wing).
-    #[serde(deserialize_with = "units::scalar::<_, units::si::PlaneFlux>")]
+    #[serde(default, deserialize_with = "units::scalar::<_, units::si::PlaneFlux>")]
     pub injection: f64,
     /// Fluid viscosity μ (Pa·s).
     #[serde(deserialize_with = "units::scalar::<_, units::si::Viscosity>")]
@@ -121,6 +129,20 @@ pub struct HydraulicConfig {
     pub law: CohesiveLaw,
     /// The sides held at u = 0; at least one (the hydraulic crack has no point supports).
     pub clamped: Vec<SideName>,
+    /// The crack pressure at the mouth prescribed as p₀ + min(rate·t, max)
+    /// (the cohesive FEM's `mouth_pressure`; the fluid enters there, no `injection`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mouth_pressure: Option<PressureRamp>,
+    /// Opposite vertical displacements ±velocity·t on the top (+) and bottom
+    /// (−) edge nodes with x ≤ length (the cohesive FEM's `edge_velocity`
+    /// mirrored into the full specimen).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge_velocity: Option<EdgeVelocity>,
+    /// The advance direction: "sigma1" (the default: normal to σ₁ of the
+    /// total stress at the tip) or "straight" (along the tip segment: the
+    /// symmetric specimen's path, for the dynamic cases).
+    #[serde(default, skip_serializing_if = "AdvanceDirection::is_sigma1")]
+    pub direction: AdvanceDirection,
 }
 
 impl HydraulicConfig {
@@ -162,6 +184,33 @@ impl HydraulicConfig {
                     key("clamped"),
                     format!("crack_path.hydraulic.clamped lists {s:?} twice"),
                 ));
+            }
+        }
+        if let Some(r) = &self.mouth_pressure {
+            crate::checks::positive(&key("mouth_pressure.rate"), r.rate)?;
+            crate::checks::positive(&key("mouth_pressure.max"), r.max)?;
+            if self.injection != 0.0 {
+                return Err(ConfigError::rule(
+                    key("mouth_pressure"),
+                    format!(
+                        "crack_path.hydraulic.mouth_pressure prescribes the mouth's pressure, so the fluid enters there: crack_path.hydraulic.injection must be 0 (got {})",
+                        self.injection
+                    ),
+                ));
+            }
+        }
+        if let Some(v) = &self.edge_velocity {
+            crate::checks::finite(&key("edge_velocity.velocity"), v.velocity)?;
+            crate::checks::positive(&key("edge_velocity.length"), v.length)?;
+            for side in [SideName::Top, SideName::Bottom] {
+                if self.clamped.contains(&side) {
+                    return Err(ConfigError::rule(
+                        key("edge_velocity"),
+                        format!(
+                            "crack_path.hydraulic.edge_velocity drives the top and bottom edges: crack_path.hydraulic.clamped must not list {side:?}"
+                        ),
+                    ));
+                }
             }
         }
         Ok(())
@@ -300,6 +349,30 @@ pub struct CrackPathConfig {
     /// The hydraulic fracture (needs `saturated`); absent: traction-free, impervious crack faces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hydraulic: Option<HydraulicConfig>,
+    /// "quasistatic" (the default: backward Euler) or "dynamic" (GN22 with
+    /// inertia; needs `[crack_path.hydraulic]`), the cohesive FEM's `analysis`.
+    #[serde(default = "d_analysis", skip_serializing_if = "is_quasistatic")]
+    pub analysis: Analysis,
+    /// Mixture density ρ (kg/m³, ≥ 0; ρ = 0 is the quasi-static limit), dynamic only.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "units::option::<_, units::si::Density>"
+    )]
+    pub density: Option<f64>,
+    /// GN22 β₁ (dynamic; default 0.6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta1: Option<f64>,
+    /// GN22 β₂ (dynamic; default 0.605).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta2: Option<f64>,
+}
+
+fn d_analysis() -> Analysis {
+    Analysis::Quasistatic
+}
+fn is_quasistatic(a: &Analysis) -> bool {
+    *a == Analysis::Quasistatic
 }
 
 fn d_min_angle() -> f64 {
@@ -339,6 +412,7 @@ impl CrackPathConfig {
             }
             h.validate(self.tensile_strength)?;
         }
+        self.validate_dynamic()?;
         if let Some(sat) = &self.saturated {
             sat.validate()?;
         } else if self.sigma_major <= 0.0 && self.sigma_minor <= 0.0 {
@@ -381,6 +455,57 @@ impl CrackPathConfig {
         self.validate_notch()
     }
 
+    /// `analysis`, `density`, `beta1`, `beta2`.
+    fn validate_dynamic(&self) -> Result<(), ConfigError> {
+        if self.analysis == Analysis::Quasistatic {
+            for (k, given) in [
+                ("density", self.density.is_some()),
+                ("beta1", self.beta1.is_some()),
+                ("beta2", self.beta2.is_some()),
+            ] {
+                if given {
+                    return Err(ConfigError::rule(
+                        format!("crack_path.{k}"),
+                        format!(
+                            "crack_path.{k} is a key of the dynamic analysis: set crack_path.analysis = \"dynamic\" or remove it"
+                        ),
+                    ));
+                }
+            }
+            return Ok(());
+        }
+        if self.hydraulic.is_none() {
+            return Err(ConfigError::rule(
+                "crack_path.analysis",
+                "crack_path.analysis = \"dynamic\" needs [crack_path.hydraulic] (and [crack_path.saturated]): the GN22 step is the hydraulic crack's",
+            ));
+        }
+        let Some(rho) = self.density else {
+            return Err(ConfigError::rule(
+                "crack_path.density",
+                "crack_path.analysis = \"dynamic\" needs crack_path.density, the mixture density ρ in kg/m³ (≥ 0)",
+            ));
+        };
+        if !(0.0..=crate::checks::MAX_MAGNITUDE).contains(&rho) {
+            return Err(ConfigError::rule(
+                "crack_path.density",
+                format!(
+                    "crack_path.density must be ≥ 0 kg/m³ (got {rho}); 0 is the quasi-static limit"
+                ),
+            ));
+        }
+        let (b1, b2) = self.gn22_betas();
+        crate::checks::gn22("crack_path", b1, b2)
+    }
+
+    /// GN22's (β₁, β₂), the cohesive FEM's defaults where not given.
+    pub fn gn22_betas(&self) -> (f64, f64) {
+        (
+            self.beta1.unwrap_or(crate::numerics::gn22::DEFAULT_BETA1),
+            self.beta2.unwrap_or(crate::numerics::gn22::DEFAULT_BETA2),
+        )
+    }
+
     /// The saturated setup, when `[crack_path.saturated]` is there.
     pub fn saturated_setup(&self) -> Option<SaturatedSetup> {
         let sat = self.saturated.as_ref()?;
@@ -399,7 +524,7 @@ impl CrackPathConfig {
                 biot_coefficient: sat.biot_coefficient,
                 biot_modulus: sat.biot_modulus.unwrap_or(f64::INFINITY),
                 mobility: sat.mobility,
-                density: 0.0,
+                density: self.density.unwrap_or(0.0),
             },
             initial_pressure: sat.initial_pressure,
             drained,
@@ -604,10 +729,17 @@ impl CrackPathConfig {
             delta_s: self.delta_s,
             max_advances: self.max_advances,
             saturated: self.saturated_setup(),
+            dynamic: (self.analysis == Analysis::Dynamic).then(|| {
+                let (beta1, beta2) = self.gn22_betas();
+                DynamicSetup { beta1, beta2 }
+            }),
             hydraulic: self.hydraulic.as_ref().map(|h| HydraulicSetup {
                 law: h.law,
                 viscosity: h.viscosity,
                 injection: h.injection,
+                mouth_pressure: h.mouth_pressure,
+                edge_velocity: h.edge_velocity,
+                direction: h.direction,
                 clamped: [
                     SideName::Bottom,
                     SideName::Right,

@@ -1922,7 +1922,7 @@ pub(crate) mod tests {
     /// The paper's dynamic cases (§4, ref. [25]) on a fixed straight path:
     /// which loading.
     #[derive(Debug, Clone, Copy, PartialEq)]
-    enum DynCase {
+    pub(crate) enum DynCase {
         /// Opposite vertical velocities 2.35·10⁻² m/s on the top and bottom
         /// edges over x ≤ 0.02 m.
         Mechanical,
@@ -1931,7 +1931,7 @@ pub(crate) mod tests {
     }
 
     /// One step of a dynamic run: (t, L, p_mouth, p_notch).
-    type DynRow = [f64; 4];
+    pub(crate) type DynRow = [f64; 4];
 
     /// The cohesive FEM's dynamic smoke scenarios on the crack-path mesh:
     /// the saturated 2 m × 0.2 m specimen in the full domain (the cohesive
@@ -1944,7 +1944,7 @@ pub(crate) mod tests {
     /// G_F = 100 J/m², GN22 with the cohesive FEM's defaults (β₁ = 0.6,
     /// β₂ = 0.605), Δt = 5 µs, element size `h`. Asserts the fluid balance
     /// (10⁻⁶) at every step; returns the rows and the crack.
-    fn dynamic_case(case: DynCase, h: f64, dt: f64, steps: usize) -> Vec<DynRow> {
+    pub(crate) fn dynamic_case(case: DynCase, h: f64, dt: f64, steps: usize) -> Vec<DynRow> {
         let law = CohesiveLaw::Linear {
             tensile_strength: 2e6,
             fracture_energy: 100.0,
@@ -2066,7 +2066,7 @@ pub(crate) mod tests {
     /// squares line removed, Hann window, as benches/fem-dynamic-spectra.sh):
     /// the largest DFT bin above 0, refined by a parabola through ln A at
     /// the three bins. Returns (f, Δf = 1/T).
-    fn dominant_frequency(x: &[f64], dt: f64) -> (f64, f64) {
+    pub(crate) fn dominant_frequency(x: &[f64], dt: f64) -> (f64, f64) {
         let n = x.len();
         let nf = n as f64;
         let mt = 0.5 * (nf - 1.0);
@@ -2114,7 +2114,7 @@ pub(crate) mod tests {
 
     /// Steps in which L grew by more than 10⁻⁶ m (the advance jumps) and the
     /// first time L left the notch.
-    fn advance_jumps(rows: &[DynRow], notch: f64) -> (usize, Option<f64>) {
+    pub(crate) fn advance_jumps(rows: &[DynRow], notch: f64) -> (usize, Option<f64>) {
         let jumps = rows.windows(2).filter(|w| w[1][1] > w[0][1] + 1e-6).count();
         let onset = rows.iter().find(|r| r[1] > notch + 1e-6).map(|r| r[0]);
         (jumps, onset)

@@ -14,11 +14,11 @@
 //! (`[crack_path.saturated]`: the Taylor–Hood P2/P1 Biot u–p continuum of
 //! [`poro`] stepped by the drive's ticks, the start-of-step state carried
 //! to each new mesh by [`transfer`], the tip rule on the effective stress).
-//! The crack faces are traction-free and impervious (the cohesive
-//! interface and the crack flow come later).
-//! Built and tested, not yet wired into the handler: the cohesive interface
-//! with crack flow on a fixed mesh ([`interface`], [`hydraulic`]) and the
-//! GN22 dynamics ([`dynamic`]).
+//! In saturated mode the crack faces are traction-free and impervious; in
+//! hydraulic mode (`[crack_path.hydraulic]`) the crack is the cohesive
+//! interface with crack flow ([`interface`], [`hydraulic`]), stepped by
+//! backward Euler or, with `analysis = "dynamic"`, by GN22 ([`dynamic`]),
+//! the state (u, u̇, ü, p) carried to each new mesh.
 //! Checks against Sneddon, Erdogan & Sih, the edge crack, Terzaghi, Mandel
 //! and Skempton: docs/validation-crack-path.md.
 

@@ -102,11 +102,29 @@
 //!   current state, through remeshings (the transfer keeps the crack's
 //!   openings on its old edges, the new segment closed, and the content).
 //!
+//! Dynamic mode (`setup.dynamic`, hydraulic mode only; PHYSICS.md §3):
+//! each tick is one GN22 step ([`HydraulicCrack::step_dynamic`]) over the
+//! tick's Δt from the committed (u, u̇, ü, p) ([`DynState`]) and history; the
+//! commit takes the last solve's state. After an advance the next solve
+//! remeshes and carries the START-of-step state over ([`transfer_dyn_start`]:
+//! u, u̇, ü by the P2 transfer, p by P1 with the storage shift, so u and p
+//! are [`transfer_start`]'s), carries the history and re-solves the step,
+//! exactly as the quasi-static mode does; the fluid balance is the same
+//! (the GN22 step's fluid rows are the backward-Euler ones). The mixture
+//! density ρ is the saturated material's; ρ = 0 gives the backward-Euler
+//! step. The drives of the paper's dynamic cases ([`HydraulicSetup`]'s
+//! `mouth_pressure`, `edge_velocity`; [`HydraulicCrack::with_driven`]) are
+//! set at t_{n+1} on every solve, in either mode. The observables add
+//! `notch_pressure`, the pore pressure at the initial notch's tip.
+//! `direction = Straight` advances along the tip segment instead of normal
+//! to σ₁ (the dynamic hydraulic case's σ₁ turns the crack at the notch).
+//!
 //! Output ([`crate::output::ModelOutput`], `output.rs` of this folder): the
 //! path table `crack_path.csv` ([`PATH_COLUMNS`], one row per advance) and,
 //! with `fields = "every-remesh"`, a field station after every remesh of a
 //! tick (the model keeps the snapshots of the current tick only).
 
+use super::dynamic::DynState;
 use super::elastic::{Elastic, Loading, Material, recover_stress};
 use super::hydraulic::{self, CrackStation, HydraulicCrack, SolveCounts};
 use super::poro::{
@@ -119,11 +137,13 @@ use crate::kernel::{
     ElementFault, ElementId, EquilibriumError, ErrorSource, Exceedance, Handler, HandlerError,
     RuptureOutcome, Trigger,
 };
+use crate::numerics::gn22::Gn22;
 use crate::numerics::tri::local::{PATCH_RADIUS_PER_DS, RemeshKind, RemeshMode, remesh};
 use crate::numerics::tri::mesh::{
     CrackedDomain, MeshError, MeshSizing, TriMesh, subdivide_segment,
 };
 use crate::output::fields::FieldSnapshot;
+use crate::solvers::cohesive::config::{EdgeVelocity, PressureRamp};
 use crate::solvers::cohesive::continuum::elasticity;
 use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::mul_t_add;
@@ -153,6 +173,18 @@ pub struct CrackPathSetup {
     pub saturated: Option<SaturatedSetup>,
     /// The hydraulic fracture (with `saturated`); `None`: traction-free, impervious crack faces.
     pub hydraulic: Option<HydraulicSetup>,
+    /// GN22 dynamics of the hydraulic mode (the density is the saturated
+    /// material's); `None`: quasi-static (backward Euler).
+    pub dynamic: Option<DynamicSetup>,
+}
+
+/// The dynamic analysis of the hydraulic mode: GN22's parameters (Δt is the drive's tick).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynamicSetup {
+    /// GN22 β₁.
+    pub beta1: f64,
+    /// GN22 β₂.
+    pub beta2: f64,
 }
 
 /// The hydraulic fracture of a crack-path run.
@@ -166,6 +198,32 @@ pub struct HydraulicSetup {
     pub injection: f64,
     /// Clamped sides (u = 0), in the order bottom, right, top, left.
     pub clamped: [bool; 4],
+    /// The mouth's excess pressure min(rate·t, max) over p₀, prescribed.
+    pub mouth_pressure: Option<PressureRamp>,
+    /// ±velocity·t on u_y of the top (+) and bottom (−) edge nodes with x ≤ length.
+    pub edge_velocity: Option<EdgeVelocity>,
+    /// The advance direction: normal to σ₁ (the paper's rule) or straight on.
+    pub direction: AdvanceDirection,
+}
+
+/// The direction of an advance in hydraulic mode (`crack_path.hydraulic.direction`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AdvanceDirection {
+    /// Normal to σ₁ of the total stress at the tip point (the default; module docs).
+    #[default]
+    Sigma1,
+    /// Along the tip segment's own direction (kink 0): a straight path, the
+    /// known path of a symmetric specimen, for the dynamic cases, whose
+    /// σ₁ at the notch tip turns the crack (docs/validation-crack-path.md).
+    Straight,
+}
+
+impl AdvanceDirection {
+    /// True for the default (not written back to a scenario).
+    pub fn is_sigma1(&self) -> bool {
+        *self == AdvanceDirection::Sigma1
+    }
 }
 
 /// The fluid balance of one solve of the hydraulic model (volumes per unit
@@ -330,6 +388,10 @@ struct Hydraulic {
     observed: [f64; 3],
     /// One row per solve.
     balance: Vec<HydraulicBalance>,
+    /// Dynamic: the start-of-step (u, u̇, ü, p) on the start mesh.
+    dyn_start: Option<DynState>,
+    /// Dynamic: the last solve of the current step.
+    dyn_trial: Option<DynState>,
 }
 
 /// The crack-path handler.
@@ -430,6 +492,8 @@ impl CrackPath {
                     injected_trial: 0.0,
                     observed: [f64::NAN; 3],
                     balance: Vec::new(),
+                    dyn_start: None,
+                    dyn_trial: None,
                 }),
             }),
             mouth,
@@ -537,6 +601,13 @@ impl CrackPath {
                 ]
             })
             .collect()
+    }
+
+    /// The initial notch's tip (its polyline's end; a crack vertex on every
+    /// mesh), where the dynamic mode reads `notch_pressure`.
+    fn notch_tip(&self) -> [f64; 2] {
+        let c = &self.setup.domain.crack;
+        c[c.len() - 1]
     }
 
     /// The position of tip `k`.
@@ -667,6 +738,9 @@ impl CrackPath {
                 sat.start = Some((mesh.clone(), PoroState::zeros(&mesh)));
                 if let Some(h) = &mut sat.hydraulic {
                     h.start_history = notch_history(&mesh, &self.setup.domain, &h.setup.law);
+                    if self.setup.dynamic.is_some() {
+                        h.dyn_start = Some(DynState::at_rest(&mesh));
+                    }
                 }
             }
             self.solved = Some(Solved {
@@ -698,7 +772,22 @@ impl CrackPath {
                 hydraulic::carry_history(&old, mesh)
             };
             let hs = h.setup;
-            return self.solve_hydraulic(hs, setup, start_here, history, remeshed);
+            // Dynamic: the start-of-step (u, u̇, ü, p) carried over as
+            // (u, p) are (transfer_start), u̇ and ü by the same P2 transfer.
+            let start_dyn = match &h.dyn_start {
+                Some(d) if start_mesh == mesh => Some(d.clone()),
+                Some(d) => Some(
+                    transfer_dyn_start(start_mesh, d, mesh, &setup.material).map_err(|e| {
+                        self.solve_error(
+                            "the start-of-step state could not be transferred to the new mesh",
+                            ErrorSource::new(e),
+                        )
+                    })?,
+                ),
+                None => None,
+            };
+            let start_here = start_dyn.as_ref().map_or(start_here, DynState::poro);
+            return self.solve_hydraulic(hs, setup, start_here, start_dyn, history, remeshed);
         }
         let boundary = poro_boundary(&setup, self.setup.far_field_per_load);
         let supports = point_supports(mesh, self.setup.domain.width);
@@ -774,6 +863,7 @@ impl CrackPath {
         hs: HydraulicSetup,
         setup: SaturatedSetup,
         start: PoroState,
+        start_dyn: Option<DynState>,
         history: Vec<f64>,
         remeshed: bool,
     ) -> Result<bool, HandlerError> {
@@ -798,12 +888,47 @@ impl CrackPath {
             )
         })?
         .with_in_situ(in_situ, setup.initial_pressure);
-        let next = crack.step(&start, dt).map_err(|e| {
-            self.solve_error(
-                "the hydraulic crack step could not be solved",
-                ErrorSource::new(e),
-            )
-        })?;
+        if hs.mouth_pressure.is_some() || hs.edge_velocity.is_some() {
+            let dofs = hs.edge_velocity.map_or_else(Vec::new, |v| {
+                edge_velocity_dofs(mesh, &self.setup.domain, &v)
+            });
+            crack = crack
+                .with_driven(dofs, hs.mouth_pressure.is_some())
+                .map_err(|e| {
+                    self.solve_error(
+                        "the driven edge nodes or the mouth could not be prescribed",
+                        ErrorSource::new(e),
+                    )
+                })?;
+            let t = self.time;
+            crack.set_drive(
+                hs.edge_velocity.map_or(0.0, |v| v.velocity * t),
+                hs.mouth_pressure.map_or(0.0, |r| (r.rate * t).min(r.max)),
+            );
+        }
+        let (next, next_dyn) = match (&start_dyn, self.setup.dynamic) {
+            (Some(d), Some(dynamic)) => {
+                let stepped = Gn22::new(dynamic.beta1, dynamic.beta2, dt)
+                    .map_err(hydraulic::HydraulicError::from)
+                    .and_then(|g| crack.step_dynamic(d, g))
+                    .map_err(|e| {
+                        self.solve_error(
+                            "the hydraulic crack's GN22 step could not be solved",
+                            ErrorSource::new(e),
+                        )
+                    })?;
+                (stepped.poro(), Some(stepped))
+            }
+            _ => (
+                crack.step(&start, dt).map_err(|e| {
+                    self.solve_error(
+                        "the hydraulic crack step could not be solved",
+                        ErrorSource::new(e),
+                    )
+                })?,
+                None,
+            ),
+        };
         let step_balance = crack.balance(&start, &next, dt);
         let (volumetric, storage) = fluid_content(crack.poro(), &next);
         let crack_volume = crack.crack_volume(&next);
@@ -868,9 +993,15 @@ impl CrackPath {
             })
             .collect();
         for (u, t) in unit.iter_mut().zip(&mesh.tips) {
-            let s = tip::stress_at_point(mesh, &total, t.point, self.setup.rule.ring_radius)
-                .unwrap_or(total[t.node]);
-            (u.advance, u.kink) = tip::advance_at_tip(s, t);
+            (u.advance, u.kink) = match hs.direction {
+                AdvanceDirection::Sigma1 => {
+                    let s =
+                        tip::stress_at_point(mesh, &total, t.point, self.setup.rule.ring_radius)
+                            .unwrap_or(total[t.node]);
+                    tip::advance_at_tip(s, t)
+                }
+                AdvanceDirection::Straight => (t.direction, 0.0),
+            };
         }
         // Rankine read on the interface at the geometric tip (module docs):
         // the normal traction k w of the tip edge's mid station on the law's
@@ -914,6 +1045,7 @@ impl CrackPath {
         });
         h.injected_trial = step_balance.injected;
         h.trial_history = trial_history;
+        h.dyn_trial = next_dyn;
         h.observed = [cmod, p_mouth, length];
         sat.inflow_trial = boundary_trial;
         sat.trial = Some(next);
@@ -970,6 +1102,9 @@ impl Handler for CrackPath {
                 sat.inflow_committed += sat.inflow_trial;
                 sat.inflow_trial = 0.0;
                 if let Some(h) = &mut sat.hydraulic {
+                    if let Some(d) = h.dyn_trial.take() {
+                        h.dyn_start = Some(d);
+                    }
                     h.start_history = std::mem::take(&mut h.trial_history);
                     h.injected_committed += h.injected_trial;
                     h.injected_trial = 0.0;
@@ -1146,6 +1281,9 @@ impl Handler for CrackPath {
         }
         if self.is_hydraulic() {
             names.extend(["crack_length_cohesive", "cmod", "mouth_pressure"].map(String::from));
+            if self.setup.dynamic.is_some() {
+                names.push("notch_pressure".to_string());
+            }
         }
         names
     }
@@ -1164,6 +1302,9 @@ impl Handler for CrackPath {
         if let Some(h) = self.hydraulic() {
             let [cmod, p, l] = h.observed;
             out.extend([l, cmod, p]);
+            if self.setup.dynamic.is_some() {
+                out.push(self.pressure_at(self.notch_tip()));
+            }
         }
         out
     }
@@ -1184,6 +1325,11 @@ impl Handler for CrackPath {
         if let Some(h) = self.hydraulic() {
             for x in h.start_history.iter().chain(&h.trial_history) {
                 d.f64(*x);
+            }
+            if let Some(t) = &h.dyn_trial {
+                for x in t.v.iter().chain(&t.a).flatten() {
+                    d.f64(*x);
+                }
             }
         }
         d.finish()
@@ -1296,6 +1442,30 @@ pub fn fluid_content(sys: &PoroSystem, state: &PoroState) -> (f64, f64) {
     (qu.iter().sum(), sp.iter().sum())
 }
 
+/// The u_y DOFs the edge velocity drives ([`HydraulicSetup::edge_velocity`]):
+/// the top edge's nodes with x ≤ length at +1, the bottom edge's at −1.
+fn edge_velocity_dofs(
+    mesh: &TriMesh,
+    domain: &CrackedDomain,
+    v: &EdgeVelocity,
+) -> Vec<(usize, f64)> {
+    let eps = 1e-12 * domain.height.max(domain.width);
+    mesh.nodes
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| x[0] <= v.length + eps)
+        .filter_map(|(n, x)| {
+            if (x[1] - domain.height).abs() <= eps {
+                Some((2 * n + 1, 1.0))
+            } else if x[1].abs() <= eps {
+                Some((2 * n + 1, -1.0))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
 /// Why a state could not be carried to a new mesh.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StartTransferError {
@@ -1315,6 +1485,34 @@ pub fn transfer_start(
     material: &PoroMaterial,
 ) -> Result<PoroState, StartTransferError> {
     let mut moved = Transfer::new(old, new)?.state(state)?;
+    restore_storage(old, &state.p, new, &mut moved.p, material);
+    Ok(moved)
+}
+
+/// The dynamic start-of-step state of `old` on `new`: u, u̇, ü by P2 and p
+/// by P1 ([`DynState::transfer`]), p shifted as in [`transfer_start`] (so u
+/// and p are [`transfer_start`]'s).
+pub fn transfer_dyn_start(
+    old: &TriMesh,
+    state: &DynState,
+    new: &TriMesh,
+    material: &PoroMaterial,
+) -> Result<DynState, StartTransferError> {
+    let mut moved = state.transfer(&Transfer::new(old, new)?)?;
+    restore_storage(old, &state.p, new, &mut moved.p, material);
+    Ok(moved)
+}
+
+/// Shift the transferred `new_p` by the constant δ = (∫ p_old − ∫ p_new)/A
+/// that restores the storage content ∫ p/M (1/M uniform; nothing to do for
+/// incompressible constituents).
+fn restore_storage(
+    old: &TriMesh,
+    old_p: &[f64],
+    new: &TriMesh,
+    new_p: &mut [f64],
+    material: &PoroMaterial,
+) {
     if material.storage() > 0.0 {
         let integral = |mesh: &TriMesh, p: &[f64]| -> (f64, f64) {
             mesh.elements
@@ -1326,12 +1524,11 @@ pub fn transfer_start(
                 })
                 .fold((0.0, 0.0), |(s, t), (x, a)| (s + x, t + a))
         };
-        let (before, _) = integral(old, &state.p);
-        let (after, area) = integral(new, &moved.p);
+        let (before, _) = integral(old, old_p);
+        let (after, area) = integral(new, new_p);
         let delta = (before - after) / area;
-        moved.p.iter_mut().for_each(|p| *p += delta);
+        new_p.iter_mut().for_each(|p| *p += delta);
     }
-    Ok(moved)
 }
 
 #[cfg(test)]
@@ -1376,6 +1573,7 @@ mod tests {
             max_advances: 6,
             saturated: None,
             hydraulic: None,
+            dynamic: None,
         }
     }
 
@@ -2069,5 +2267,266 @@ fn path_table() {
             a.kink.to_degrees(),
             a.load
         );
+    }
+}
+
+/// Issue 23, verification 6 in the handler: the paper's two dynamic cases
+/// (§4, Fig. 15) with advance and remeshing (`analysis = "dynamic"`),
+/// against the fixed-path runs of `hydraulic::tests::dynamic_case`.
+#[cfg(test)]
+mod dynamic_tests {
+    use super::*;
+    use crate::kernel::rng::{Stream, stream};
+    use crate::kernel::{CascadeConfig, Kernel, TickRecord};
+    use crate::solvers::SolverConfig;
+    use crate::solvers::cohesive::config::Analysis;
+    use crate::solvers::crack_path::hydraulic::tests::{
+        DynCase, DynRow, advance_jumps, dominant_frequency, dynamic_case,
+    };
+
+    /// The built-in `name` with `edit` applied, run through the kernel.
+    fn run(
+        name: &str,
+        edit: impl Fn(&mut super::super::CrackPathConfig),
+    ) -> (Vec<TickRecord>, CrackPath) {
+        run_with(name, &[], edit)
+    }
+
+    /// [`run`] with `key=value` overrides `sets` applied first.
+    fn run_with(
+        name: &str,
+        sets: &[String],
+        edit: impl Fn(&mut super::super::CrackPathConfig),
+    ) -> (Vec<TickRecord>, CrackPath) {
+        let text = crate::scenario::builtin(name).unwrap();
+        let sc = crate::scenario::Scenario::from_toml_with(text, name, sets).unwrap();
+        let SolverConfig::CrackPath(mut cfg) = sc.solver.clone() else {
+            panic!("a crack-path scenario")
+        };
+        edit(&mut cfg);
+        cfg.validate().unwrap();
+        let mut model = CrackPath::new(cfg.setup());
+        let mut kernel = Kernel::new(CascadeConfig::default(), sc.drive());
+        let mut ticks = Vec::new();
+        kernel
+            .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
+            .unwrap();
+        (ticks, model)
+    }
+
+    /// Per tick (t, L, p_mouth, p_notch) as the fixed-path rows, the
+    /// pressures in excess of p₀ = 0.
+    fn rows(ticks: &[TickRecord], model: &CrackPath) -> Vec<DynRow> {
+        let names = model.observable_names();
+        let at = |n: &str| names.iter().position(|m| m == n).unwrap();
+        let (l, pm, pn) = (
+            at("crack_length_cohesive"),
+            at("mouth_pressure"),
+            at("notch_pressure"),
+        );
+        ticks
+            .iter()
+            .map(|t| {
+                [
+                    t.time,
+                    t.observables[l],
+                    t.observables[pm],
+                    t.observables[pn],
+                ]
+            })
+            .collect()
+    }
+
+    /// The fluid balance of every solve (10⁻⁶; module docs): the step's on
+    /// its mesh and the run's through the remeshings. Returns the worst
+    /// (step, run) and the number of re-solves after a remesh.
+    fn balance_holds(model: &CrackPath) -> (f64, f64, usize) {
+        let (mut step, mut run) = (0.0f64, 0.0f64);
+        for b in model.hydraulic_balance() {
+            assert!(b.step_balance.imbalance() < 1e-6, "{b:?}");
+            assert!(b.imbalance < 1e-6, "{b:?}");
+            step = step.max(b.step_balance.imbalance());
+            run = run.max(b.imbalance);
+        }
+        let resolves = model
+            .hydraulic_balance()
+            .iter()
+            .filter(|b| b.advance > 0)
+            .count();
+        (step, run, resolves)
+    }
+
+    /// (a) + (c): `crack_path_dynamic_hydraulic_smoke` advances stepwise
+    /// (advances in some ticks, none in others; L jumps), its notch pressure
+    /// oscillates at the fixed path's dominant frequency (within one bin,
+    /// 4 kHz for the 0.25 ms record), L(t) and the notch pressure follow the
+    /// fixed-path run, and the fluid balance holds at every solve through
+    /// the remeshings (10⁻⁶). Measured: 10 advances in 10 of the 28 ticks
+    /// from the onset (one each), 20 L jumps (fixed 23), onset 0.155 ms
+    /// (fixed 0.135 ms), |ΔL| ≤ 0.130 m (the 4-step onset shift at the
+    /// front's ≈ 4 000 m/s is 0.08 m, plus the 0.025 m station quantum of
+    /// each: bound 0.15 m), the notch pressure from 0.165 ms (both fronts
+    /// past it) within 3.6 % (bound 5 %), 4.7 kHz (fixed 5.8 kHz),
+    /// imbalance ≤ 3.4·10⁻⁷.
+    #[test]
+    fn dynamic_hydraulic_case_in_the_handler() {
+        let (ticks, model) = run("crack_path_dynamic_hydraulic_smoke", |_| {});
+        let ours = rows(&ticks, &model);
+        let fixed = dynamic_case(DynCase::Hydraulic, 0.05, 5e-6, ours.len());
+        let (step, run_imbalance, resolves) = balance_holds(&model);
+        let per_tick: Vec<usize> = ticks.iter().map(|t| t.events.len()).collect();
+        let onset_tick = per_tick.iter().position(|&n| n > 0);
+        let clustered = per_tick.iter().filter(|&&n| n >= 2).count();
+        let advancing = per_tick.iter().filter(|&&n| n >= 1).count();
+        let idle_after =
+            onset_tick.map_or(0, |k| per_tick[k..].iter().filter(|&&n| n == 0).count());
+        let (jumps, onset) = advance_jumps(&ours, 0.1);
+        let (jumps_fixed, onset_fixed) = advance_jumps(&fixed, 0.1);
+        let dl = ours
+            .iter()
+            .zip(&fixed)
+            .map(|(a, b)| (a[1] - b[1]).abs())
+            .fold(0.0, f64::max);
+        let settled = 1.65e-4;
+        let dp = ours
+            .iter()
+            .zip(&fixed)
+            .filter(|(a, _)| a[0] >= settled - 1e-12)
+            .map(|(a, b)| (a[3] - b[3]).abs() / b[3].abs())
+            .fold(0.0, f64::max);
+        let notch = |r: &[DynRow]| r.iter().map(|r| r[3]).collect::<Vec<_>>();
+        let (f, df) = dominant_frequency(&notch(&ours), 5e-6);
+        let (f_fixed, _) = dominant_frequency(&notch(&fixed), 5e-6);
+        let deviation = model
+            .crack()
+            .iter()
+            .map(|p| (p[1] - 0.1).abs())
+            .fold(0.0, f64::max);
+        for (a, b) in ours.iter().zip(&fixed) {
+            eprintln!(
+                "t {:.3e}: L {:.4} (fixed {:.4}), p_notch {:.4e} (fixed {:.4e}), p_mouth {:.4e}",
+                a[0], a[1], b[1], a[3], b[3], a[2]
+            );
+        }
+        eprintln!(
+            "advances per tick {per_tick:?}; {} advances, {resolves} re-solves; clustered ticks {clustered}, idle ticks after the onset {idle_after}; jumps {jumps} (fixed {jumps_fixed}), onset {onset:?} (fixed {onset_fixed:?}); |ΔL| ≤ {dl:.4} m, notch pressure after {settled} s within {dp:.4}; frequency {f:.0} Hz (fixed {f_fixed:.0}, bin {df:.0}); deviation {deviation:.2e} m; imbalance step {step:.2e} run {run_imbalance:.2e}; remeshes {}",
+            model.path().len(),
+            model.remesh_kinds().len()
+        );
+        assert!(resolves >= 5, "{resolves} re-solves after a remesh");
+        assert!(advancing >= 5 && idle_after >= 5, "{per_tick:?}");
+        assert!(jumps >= 10, "stepwise advance: {jumps}");
+        assert!(
+            (f - f_fixed).abs() <= df,
+            "{f} against {f_fixed} (bin {df})"
+        );
+        assert!(dl <= 0.15, "|ΔL| {dl}");
+        assert!(dp <= 0.05, "notch pressure {dp}");
+        assert_eq!(deviation, 0.0, "direction = \"straight\"");
+    }
+
+    /// The rule normal to σ₁ (`direction = "sigma1"`, the default) on the
+    /// same case, in a 0.6 m tall specimen (the 0.2 m one has no room for a
+    /// kink: the advance leaves the 2 r_c margin and ends the run): the
+    /// first advance turns by about 90° (measured −89.4°), not straight on.
+    /// The quasi-static run of the same set-up goes straight (kinks within
+    /// ±9°): the dynamic state at the notch tip has σ_xx > σ_yy.
+    #[test]
+    fn the_sigma1_rule_turns_the_dynamic_hydraulic_crack() {
+        let (_, model) = run("crack_path_dynamic_hydraulic_smoke", |c| {
+            c.hydraulic.as_mut().unwrap().direction = AdvanceDirection::Sigma1;
+            c.height = 0.6;
+            c.notch.y = 0.3;
+            c.max_advances = 1;
+        });
+        let first = model.path().first().expect("an advance");
+        eprintln!(
+            "first advance at step {} to {:?}, kink {:.2}°",
+            first.step,
+            first.point,
+            first.kink.to_degrees()
+        );
+        assert!(first.kink.abs() > 45f64.to_radians(), "{first:?}");
+    }
+
+    /// (b) + (c): `crack_path_dynamic_mechanical_smoke`: no advance within
+    /// 0.3 ms, as on the fixed path, and the mouth pressure turns to suction
+    /// as the notch opens; the fluid balance holds at every solve.
+    #[test]
+    fn dynamic_mechanical_case_in_the_handler() {
+        let (ticks, model) = run("crack_path_dynamic_mechanical_smoke", |_| {});
+        let ours = rows(&ticks, &model);
+        let fixed = dynamic_case(DynCase::Mechanical, 0.05, 5e-6, ours.len());
+        let (step, run_imbalance, _) = balance_holds(&model);
+        let last = ours.last().unwrap();
+        let (f, df) = dominant_frequency(&ours.iter().map(|r| r[2]).collect::<Vec<_>>(), 5e-6);
+        let (f_fixed, _) =
+            dominant_frequency(&fixed.iter().map(|r| r[2]).collect::<Vec<_>>(), 5e-6);
+        eprintln!(
+            "{} advances; L {:.4} (fixed {:.4}); p_mouth at {:.2e} s {:.4e} (fixed {:.4e}); frequency {f:.0} Hz (fixed {f_fixed:.0}, bin {df:.0}); imbalance step {step:.2e} run {run_imbalance:.2e}",
+            model.path().len(),
+            last[1],
+            fixed.last().unwrap()[1],
+            last[0],
+            last[2],
+            fixed.last().unwrap()[2]
+        );
+        assert!(model.path().is_empty(), "{:?}", model.path());
+        assert!((last[1] - 0.1).abs() < 1e-6, "L {}", last[1]);
+        assert!(last[2] < 0.0, "suction: {}", last[2]);
+        assert!(
+            (f - f_fixed).abs() <= df,
+            "{f} against {f_fixed} (bin {df})"
+        );
+    }
+
+    /// (e): ρ = 0 in the dynamic mode is the quasi-static handler's run (the
+    /// GN22 step without inertia is the backward-Euler step): the same
+    /// advances at the same ticks and points, the observables within 10⁻⁹.
+    /// The smoke's set-up with a slower ramp (5·10⁷ Pa/s, Δt = 10 ms: 6
+    /// advances, all in the fifth tick, each re-solved on a new mesh): at
+    /// Δt = 5 µs (5·10¹¹ Pa/s) and at Δt = 1 ms (5·10⁸ Pa/s) without inertia
+    /// the crack iteration of the quasi-static step does not converge (200
+    /// iterations at ticks 17 and 11).
+    #[test]
+    fn without_inertia_the_dynamic_handler_is_the_quasi_static_one() {
+        let name = "crack_path_dynamic_hydraulic_smoke";
+        let sets = [
+            "drive.dt=1.0e-2",
+            "drive.end_time=0.1",
+            "crack_path.max_advances=6",
+            "crack_path.hydraulic.mouth_pressure.rate=5.0e7",
+        ]
+        .map(String::from);
+        let (dt, dm) = run_with(name, &sets, |c| c.density = Some(0.0));
+        let (qt, qm) = run_with(name, &sets, |c| {
+            c.analysis = Analysis::Quasistatic;
+            c.density = None;
+        });
+        assert_eq!(dt.len(), qt.len());
+        assert!(!qm.path().is_empty(), "the quasi-static run advances");
+        assert_eq!(dm.path().len(), qm.path().len());
+        let mut worst = 0.0f64;
+        for (a, b) in dm.path().iter().zip(qm.path()) {
+            assert_eq!((a.step, a.tip), (b.step, b.tip));
+            for k in 0..2 {
+                worst = worst.max((a.point[k] - b.point[k]).abs());
+            }
+        }
+        for (a, b) in dt.iter().zip(&qt) {
+            assert_eq!(a.events.len(), b.events.len(), "tick {}", a.tick);
+            // The quasi-static run has no notch_pressure: compare its columns.
+            for (x, y) in a.observables.iter().zip(&b.observables) {
+                let d = (x - y).abs() / y.abs().max(1e-300);
+                if *y != 0.0 {
+                    worst = worst.max(d);
+                }
+            }
+        }
+        eprintln!(
+            "ρ = 0: {} advances, worst relative difference {worst:.2e}",
+            dm.path().len()
+        );
+        assert!(worst < 1e-9, "{worst}");
     }
 }
