@@ -1717,7 +1717,10 @@ mod saturated_tests {
         (cfg, sc.drive())
     }
 
-    fn run(cfg: &super::super::CrackPathConfig, drive: DriveMode) -> (Vec<TickRecord>, CrackPath) {
+    pub(super) fn run(
+        cfg: &super::super::CrackPathConfig,
+        drive: DriveMode,
+    ) -> (Vec<TickRecord>, CrackPath) {
         let mut model = CrackPath::new(cfg.setup());
         let mut kernel = Kernel::new(CascadeConfig::default(), drive);
         let mut ticks = Vec::new();
@@ -1786,7 +1789,10 @@ mod saturated_tests {
     }
 
     /// The built-in `name`'s crack-path configuration and drive, `sets` applied.
-    fn builtin_config(name: &str, sets: &[String]) -> (super::super::CrackPathConfig, DriveMode) {
+    pub(super) fn builtin_config(
+        name: &str,
+        sets: &[String],
+    ) -> (super::super::CrackPathConfig, DriveMode) {
         let text = crate::scenario::builtin(name).unwrap();
         let sc = crate::scenario::Scenario::from_toml_with(text, name, sets).unwrap();
         let SolverConfig::CrackPath(cfg) = sc.solver.clone() else {
@@ -2276,9 +2282,7 @@ fn path_table() {
 #[cfg(test)]
 mod dynamic_tests {
     use super::*;
-    use crate::kernel::rng::{Stream, stream};
-    use crate::kernel::{CascadeConfig, Kernel, TickRecord};
-    use crate::solvers::SolverConfig;
+    use crate::kernel::TickRecord;
     use crate::solvers::cohesive::config::Analysis;
     use crate::solvers::crack_path::hydraulic::tests::{
         DynCase, DynRow, advance_jumps, dominant_frequency, dynamic_case,
@@ -2298,20 +2302,10 @@ mod dynamic_tests {
         sets: &[String],
         edit: impl Fn(&mut super::super::CrackPathConfig),
     ) -> (Vec<TickRecord>, CrackPath) {
-        let text = crate::scenario::builtin(name).unwrap();
-        let sc = crate::scenario::Scenario::from_toml_with(text, name, sets).unwrap();
-        let SolverConfig::CrackPath(mut cfg) = sc.solver.clone() else {
-            panic!("a crack-path scenario")
-        };
+        let (mut cfg, drive) = super::saturated_tests::builtin_config(name, sets);
         edit(&mut cfg);
         cfg.validate().unwrap();
-        let mut model = CrackPath::new(cfg.setup());
-        let mut kernel = Kernel::new(CascadeConfig::default(), sc.drive());
-        let mut ticks = Vec::new();
-        kernel
-            .run(&mut model, &mut stream(1, Stream::Rupture), &mut ticks)
-            .unwrap();
-        (ticks, model)
+        super::saturated_tests::run(&cfg, drive)
     }
 
     /// Per tick (t, L, p_mouth, p_notch) as the fixed-path rows, the
