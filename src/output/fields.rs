@@ -573,6 +573,9 @@ pub fn plot_truss_map(
 /// piecewise-constant picture of the P2 field at half the element size).
 /// The scale, the colour bar, the axes (in `length_unit`) and the file
 /// handling are those of [`plot_truss_map`]; NaN values are drawn gray.
+/// `window` = Some([lower-left, upper-right]) frames that rectangle (padded
+/// as the whole mesh would be) instead of the whole snapshot; the elements
+/// are clipped at the frame.
 #[allow(clippy::too_many_arguments)]
 pub fn plot_triangle_map(
     path: &Path,
@@ -584,6 +587,7 @@ pub fn plot_triangle_map(
     title: &str,
     label: &str,
     length_unit: &str,
+    window: Option<[[f64; 2]; 2]>,
 ) -> Result<(), FieldsError> {
     let invalid = |m: String| FieldsError::Invalid(format!("cannot plot {}: {m}", path.display()));
     check_png_path(path, s, &invalid)?;
@@ -601,7 +605,17 @@ pub fn plot_triangle_map(
     {
         return Err(invalid("an overlay point is not finite".into()));
     }
-    let (scale, domain) = map_frame(path, s, lo, hi, "mesh", &invalid)?;
+    if let Some([a, b]) = window
+        && !(a.iter().chain(&b).all(|v| v.is_finite()) && a[0] < b[0] && a[1] < b[1])
+    {
+        return Err(invalid(format!(
+            "the window {a:?} to {b:?} is not a finite rectangle (lower-left below and left of upper-right)"
+        )));
+    }
+    let (scale, mut domain) = map_frame(path, s, lo, hi, "mesh", &invalid)?;
+    if let Some(w) = window {
+        domain = Domain::around(&w).expect("two corners");
+    }
     let map = TrussMap {
         snapshot: s,
         values: &[],

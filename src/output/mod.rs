@@ -206,6 +206,8 @@ pub struct FieldMap {
     pub label: String,
     /// Unit of the axes.
     pub length_unit: String,
+    /// The drawn rectangle [lower-left, upper-right]; `None`: the whole mesh.
+    pub window: Option<[[f64; 2]; 2]>,
 }
 
 /// Which observable's drops a run maps, and how many of the largest.

@@ -1075,6 +1075,7 @@ impl Stations {
                 &map.title,
                 &map.label,
                 &map.length_unit,
+                map.window,
             )?;
         }
         self.written.push((snap.time, parts));

@@ -1533,13 +1533,13 @@ fn restore_storage(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::kernel::rng::{Stream, stream};
     use crate::kernel::{CascadeConfig, DriveMode, Kernel, TickRecord};
 
     /// A crack of half-length 1 at 45° to σ_yy in an 8 × 8 plate, Δs = 0.2.
-    pub(super) fn setup() -> CrackPathSetup {
+    pub(in crate::solvers::crack_path) fn setup() -> CrackPathSetup {
         let d = [std::f64::consts::FRAC_1_SQRT_2; 2];
         let ring_radius = 0.05;
         CrackPathSetup {

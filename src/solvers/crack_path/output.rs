@@ -43,6 +43,33 @@ use crate::output::{FieldMap, ModelOutput, SeriesTable};
 use crate::solvers::cohesive::continuum::principal;
 
 impl CrackPath {
+    /// The square around the crack, in the domain, whose maps show it when
+    /// it is small against the domain: centred on the polyline's bounding
+    /// box, of side 1.5 × the larger of its larger side and 8 r_c; `None`
+    /// when that square would cover a quarter of the domain or more (the
+    /// whole-domain maps show the crack then).
+    pub fn crack_window(&self) -> Option<[[f64; 2]; 2]> {
+        let crack = self.crack();
+        let first = crack.first()?;
+        let (mut lo, mut hi) = (*first, *first);
+        for p in crack {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let half = 0.75 * extent.max(8.0 * self.setup.rule.ring_radius);
+        let (w, h) = (self.setup.domain.width, self.setup.domain.height);
+        if (2.0 * half).powi(2) >= 0.25 * w * h {
+            return None;
+        }
+        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+        let a = [(centre[0] - half).max(0.0), (centre[1] - half).max(0.0)];
+        let b = [(centre[0] + half).min(w), (centre[1] + half).min(h)];
+        Some([a, b])
+    }
+
     /// The current mesh with u and the stresses at the current load.
     pub fn snapshot(&self) -> FieldSnapshot {
         let time = self.path().len() as f64;
@@ -233,6 +260,7 @@ impl ModelOutput for CrackPath {
             ),
             label: format!("σ{}₁ (Pa)", if effective.is_empty() { "" } else { "′" }),
             length_unit: "m".into(),
+            window: None,
         }];
         if let Some((_, p)) = snapshot.point_scalars.iter().find(|(n, _)| n == "p_Pa") {
             let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
@@ -255,7 +283,22 @@ impl ModelOutput for CrackPath {
                 ),
                 label: "p (Pa)".into(),
                 length_unit: "m".into(),
+                window: None,
             });
+        }
+        // A crack small against its domain (the KGD's 8 m in 300 m) is a dot
+        // on the whole-domain maps: each map again, framed around the crack.
+        if let Some(window) = self.crack_window() {
+            let zoomed: Vec<FieldMap> = maps
+                .iter()
+                .map(|m| FieldMap {
+                    stem: format!("{}_crack", m.stem),
+                    title: format!("{} (around the crack)", m.title),
+                    window: Some(window),
+                    ..m.clone()
+                })
+                .collect();
+            maps.extend(zoomed);
         }
         maps
     }
@@ -263,5 +306,32 @@ impl ModelOutput for CrackPath {
     /// The current tip positions (m), by tip id.
     fn element_positions(&self) -> Option<Vec<[f64; 2]>> {
         Some((0..self.tip_count()).map(|k| self.tip_point(k)).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::model::{CrackPath, tests::setup};
+
+    /// The crack's window frames the polyline inside the domain, centred on
+    /// it, 1.5 × its extent wide (here larger than 8 r_c), and is not made
+    /// where it would cover a quarter of the domain.
+    #[test]
+    fn the_crack_window_frames_a_small_crack_only() {
+        let model = CrackPath::new(setup());
+        let [a, b] = model.crack_window().expect("a 1.4 m crack in an 8 m plate");
+        let half = 0.75 * std::f64::consts::SQRT_2;
+        for c in 0..2 {
+            assert!((a[c] - (4.0 - half)).abs() < 1e-12, "{a:?}");
+            assert!((b[c] - (4.0 + half)).abs() < 1e-12, "{b:?}");
+        }
+        let mut small = setup();
+        small.domain.width = 4.0;
+        small.domain.height = 4.0;
+        for p in &mut small.domain.crack {
+            p[0] -= 2.0;
+            p[1] -= 2.0;
+        }
+        assert_eq!(CrackPath::new(small).crack_window(), None);
     }
 }
