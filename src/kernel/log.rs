@@ -854,7 +854,7 @@ impl<const N: usize> Staged<N> {
         self.put(&x.to_le_bytes());
     }
 
-    /// [`put_varint`]'s bytes.
+    /// bincode 2's varint of `v` ([`put_varint`]).
     #[inline(always)]
     fn varint(&mut self, v: u64) {
         if v < 251 {
@@ -885,18 +885,9 @@ impl<const N: usize> Staged<N> {
 /// depends on the value alone): below 251 one byte, else a marker byte
 /// (251, 252, 253) and the value as u16, u32 or u64, little-endian.
 fn put_varint(out: &mut Vec<u8>, v: u64) {
-    if v < 251 {
-        out.push(v as u8);
-    } else if v <= u64::from(u16::MAX) {
-        out.push(251);
-        out.extend_from_slice(&(v as u16).to_le_bytes());
-    } else if v <= u64::from(u32::MAX) {
-        out.push(252);
-        out.extend_from_slice(&(v as u32).to_le_bytes());
-    } else {
-        out.push(253);
-        out.extend_from_slice(&v.to_le_bytes());
-    }
+    let mut s = Staged::<9>::new();
+    s.varint(v);
+    s.append_to(out);
 }
 
 impl<H: ?Sized> TickSink<H> for LogWriter {
