@@ -548,7 +548,7 @@ fn bad_dynamic_values_are_refused_naming_the_key() {
     refused(
         "dyn-direction",
         &dynamic_variant(
-            "direction = \"straight\"       #",
+            "direction = \"sigma1\"         #",
             "direction = \"curved\" #",
         ),
         &["unknown variant `curved`", "`sigma1`"],

@@ -345,6 +345,9 @@ pub struct HydraulicCrack<'m> {
     assembly: Option<([f64; 2], RepeatedAssembly)>,
     factor: Option<LdltFactor>,
     iterations: usize,
+    /// The crack flow H_c of the last converged solve's matrix (what its
+    /// fluid rows hold exactly; [`Self::balance`]).
+    solved_flow: Option<Entries>,
     /// What the solves cost so far.
     counts: SolveCounts,
     /// Raw u DOFs prescribed by the drive, each with its factor on the drive's displacement.
@@ -507,6 +510,7 @@ impl<'m> HydraulicCrack<'m> {
             assembly: None,
             factor: None,
             iterations: 0,
+            solved_flow: None,
             counts: SolveCounts::default(),
             driven: Vec::new(),
             driven_mouth: false,
@@ -856,6 +860,7 @@ impl<'m> HydraulicCrack<'m> {
         inertia: Option<(f64, &[f64])>,
     ) -> Result<(Vec<f64>, Vec<f64>), HydraulicError> {
         self.counts.solves += 1;
+        self.solved_flow = None;
         let sigma = self.poro.material().shear;
         let (ubar, pbar) = self.prescribed();
         let (nu_raw, np_raw) = (ubar.len(), pbar.len());
@@ -1006,6 +1011,7 @@ impl<'m> HydraulicCrack<'m> {
             p_guess = p;
             if converged {
                 self.iterations = it;
+                self.solved_flow = Some(terms.flow);
                 return Ok((guess, p_guess));
             }
             it += 1;
@@ -1120,7 +1126,8 @@ impl<'m> HydraulicCrack<'m> {
             .sum()
     }
 
-    /// The fluid volumes of the step `prev` → `next` over `dt` (module docs).
+    /// The fluid volumes of the step `prev` → `next` over `dt` (module docs),
+    /// `next` the last solve's result (its crack flow H_c is the solve's).
     pub fn balance(&self, prev: &PoroState, next: &PoroState, dt: f64) -> FluidBalance {
         let sys = &self.poro;
         let np = self.mesh().corner_count;
@@ -1139,9 +1146,19 @@ impl<'m> HydraulicCrack<'m> {
         sys.storage.mul_vec(&dp, &mut sdp);
         let mut hp = vec![0.0; np];
         sys.flow.mul_vec(&next.p, &mut hp);
-        let terms = self.crack_terms(&next.u_flat(), 0.0);
+        // H_c as the last solve's matrix held it (from the iterate before
+        // the converged one): the fluid rows at the free pressures hold
+        // with it exactly, so the residual at a prescribed crack pressure
+        // (the mouth of the dynamic hydraulic case) is the volume let in
+        // there to round-off. H_c(w) of `next` itself differs by the
+        // iteration's tolerance, and Σ_k (H_c p)_k = 0 over all nodes moves
+        // that difference onto the prescribed ones (an imbalance ≈ 10⁻⁷).
+        let flow = match &self.solved_flow {
+            Some(f) => f.clone(),
+            None => self.crack_terms(&next.u_flat(), 0.0).flow,
+        };
         let mut hcp = vec![0.0; np];
-        mul_add(&terms.flow, &next.p, &mut hcp);
+        mul_add(&flow, &next.p, &mut hcp);
         let f = self.fluid_sources();
         let side = sys.inflow();
         // The full residual per node; at prescribed nodes, the volume let in.

@@ -84,7 +84,19 @@
 //!   defined, whereas the hoop maximum on a ring inside the process zone
 //!   (r_c = 0.3 m against ≈ 0.5 m in the KGD) is flat and swung the
 //!   direction by up to ±54° from one advance to the next (docs/
-//!   validation-crack-path.md, "The hydraulic crack in the handler"). An
+//!   validation-crack-path.md, "The hydraulic crack in the handler").
+//! * First advance: an advance of the hydraulic crack fractures nothing, it
+//!   lays intact interface that the cohesive law opens once its traction
+//!   reaches f_t. A tip whose edge is released (w_max ≥ w_c at the edge's
+//!   mid station: the notch at the start) has no traction to check, only
+//!   the notch's own opening, and its stress need not be that of a tip
+//!   about to fracture (the dynamic hydraulic case: the notch tip is in
+//!   compression across the notch when its edge first opens, σ′_xx ≈
+//!   +0.5 MPa > σ′_yy ≈ −0.5 MPa, and σ₁ would turn the crack by 90°). So
+//!   its advance, triggered by that opening, lays the ligament straight on
+//!   (the cohesive FEM's pre-meshed ligament ahead of the notch), and every
+//!   later advance is triggered by the traction of an intact station, when
+//!   the material at the tip reaches f_t, and goes normal to σ₁ there. An
 //!   advance adds the intact segment, the next solve
 //!   remeshes, transfers the start-of-step state ([`transfer_start`]) and
 //!   carries the committed history to the new stations ([`carry_history`]:
@@ -944,6 +956,14 @@ impl CrackPath {
                 .and_then(|i| stations.get(i))
                 .map_or(0.0, |s| s.opening),
         );
+        // A tip edge whose mid station is released (w_max ≥ w_c: the notch
+        // at the start) carries no traction (module docs, "first advance").
+        let w_c = hs.law.critical_opening();
+        let released = |s: Option<&CrackStation>| s.is_some_and(|s| s.w_max >= w_c);
+        let tip_released = (
+            released(stations.get(1)),
+            released(stations.len().checked_sub(2).and_then(|i| stations.get(i))),
+        );
         let p_mouth = crack.mouth_pressure(&next) + setup.initial_pressure;
         crack.accept(&next);
         let lengths = crack.crack_lengths();
@@ -993,13 +1013,34 @@ impl CrackPath {
                 [s[0] - q, s[1] - q, s[2]]
             })
             .collect();
-        for (u, t) in unit.iter_mut().zip(&mesh.tips) {
+        for (k, (u, t)) in unit.iter_mut().zip(&mesh.tips).enumerate() {
+            let released = if self.at_start[k] {
+                tip_released.0
+            } else {
+                tip_released.1
+            };
             (u.advance, u.kink) = match hs.direction {
                 AdvanceDirection::Sigma1 => {
                     let s =
                         tip::weighted_stress(mesh, &total, t.point, self.setup.rule.ring_radius)
                             .unwrap_or(total[t.node]);
-                    tip::advance_at_tip(s, t)
+                    let (advance, kink) = tip::advance_at_tip(s, t);
+                    tracing::debug!(
+                        tip = k,
+                        released,
+                        sigma_xx = s[0],
+                        sigma_yy = s[1],
+                        sigma_xy = s[2],
+                        sigma1_kink_deg = kink.to_degrees(),
+                        "crack_path tip: total stress averaged at the tip"
+                    );
+                    // The first advance from a released edge lays the
+                    // ligament straight on (module docs, "first advance").
+                    if released {
+                        (t.direction, 0.0)
+                    } else {
+                        (advance, kink)
+                    }
                 }
                 AdvanceDirection::Straight => (t.direction, 0.0),
             };
@@ -2015,7 +2056,9 @@ mod saturated_tests {
         let mut wings = [vec![[8.0 - c, 8.0 - c]], vec![[8.0 + c, 8.0 + c]]];
         let mut first = [f64::NAN; 2];
         for a in model.path() {
-            if wings[a.tip].len() == 1 {
+            // The first advance of a wing lays the ligament from the released
+            // notch straight on; its first turn is the second advance's.
+            if wings[a.tip].len() == 2 {
                 first[a.tip] = a.kink;
             }
             wings[a.tip].push(a.point);
@@ -2041,9 +2084,13 @@ mod saturated_tests {
     /// centre notch of 0.8 m at 45° to σ_H (along x) in a 16 m square
     /// (`crack_path_kgd_smoke`'s medium and injection, 2 s), σ_h = −1 MPa
     /// and σ_H = σ_h − Δσ for the contrasts Δσ = 0.5, 1, 2 MPa:
-    /// * it turns towards σ_H: every wing's first advance kinks towards the x
-    ///   axis (negative for the notch at +45°) and its last segment runs
-    ///   within 5° of x;
+    /// * it turns towards σ_H: every wing's first advance normal to σ₁ (its
+    ///   second: the first lays the ligament from the released notch
+    ///   straight on) kinks towards the x axis (negative for the notch at
+    ///   +45°) and its last segment runs
+    ///   within 10° of x (from the notch's 45°; the ligament puts each wing
+    ///   Δs sin 45° off the notch's line before its first turn, and the
+    ///   wings then curve back towards the centre line by a few degrees);
     /// * faster for a larger contrast: the first kinks grow and the wings'
     ///   offsets from the notch's centre line y = 8 m shrink with Δσ;
     /// * the path converges: Δs and h (h_tip, h_crack) halved at Δσ = 1 MPa,
@@ -2075,7 +2122,7 @@ mod saturated_tests {
                     b[1]
                 );
                 assert!(k < 0.0, "Δσ {contrast}: first kink {k}");
-                assert!(from_x < 5.0, "Δσ {contrast}: heading {heading}");
+                assert!(from_x < 10.0, "Δσ {contrast}: heading {heading}");
             }
             kinks.push(-0.5 * (first[0] + first[1]));
             offsets.push(wings[1].last().unwrap()[1] - 8.0);
@@ -2416,31 +2463,98 @@ mod dynamic_tests {
         );
         assert!(dl <= 0.15, "|ΔL| {dl}");
         assert!(dp <= 0.05, "notch pressure {dp}");
-        assert_eq!(deviation, 0.0, "direction = \"straight\"");
+        let (ligament, kink) = kinks(&model);
+        assert_eq!(ligament, 0.0, "the ligament from the released notch");
+        assert!(kink <= 3f64.to_radians(), "kink {}°", kink.to_degrees());
+        assert!(deviation <= 0.05 / 10.0, "deviation {deviation} (Δs/10)");
     }
 
-    /// The rule normal to σ₁ (`direction = "sigma1"`, the default) on the
-    /// same case, in a 0.6 m tall specimen (the 0.2 m one has no room for a
-    /// kink: the advance leaves the 2 r_c margin and ends the run): the
-    /// first advance turns by about 90° (measured −89.8°), not straight on.
-    /// The quasi-static run of the same set-up goes straight (kinks within
-    /// ±9°): the dynamic state at the notch tip has σ_xx > σ_yy.
+    /// The first advance's kink (the ligament from the released notch) and
+    /// the largest |kink| of the later advances, normal to σ₁.
+    fn kinks(model: &CrackPath) -> (f64, f64) {
+        let path = model.path();
+        let first = path.first().expect("an advance").kink;
+        let later = path[1..].iter().map(|a| a.kink.abs()).fold(0.0, f64::max);
+        (first, later)
+    }
+
+    /// The σ₁ rule off the built-in: the same case in a 0.6 m tall specimen
+    /// (notch at mid-height), whose notch tip is in compression across the
+    /// notch when the notch's edge first opens (σ′_xx ≈ +0.5 MPa, σ′_yy ≈
+    /// −0.5 MPa at 0.11 ms; σ₁ read then turned the crack by −89.8°): the
+    /// ligament goes straight on, and the advances normal to σ₁ from the
+    /// intact tips keep the symmetric specimen's straight path. Measured: 11
+    /// advances in 0.25 ms, kinks within 3.9° (the largest where the cohesive
+    /// zone forms, the second and third advance), deviation 6.9 mm over
+    /// 0.55 m of growth (1.3 %; bound 2 % of the growth, verification 3's
+    /// refinement bound: the unstructured mesh is not symmetric) and kinks
+    /// within 5°.
     #[test]
-    fn the_sigma1_rule_turns_the_dynamic_hydraulic_crack() {
+    fn the_sigma1_rule_keeps_a_taller_dynamic_crack_straight() {
         let (_, model) = run("crack_path_dynamic_hydraulic_smoke", |c| {
-            c.hydraulic.as_mut().unwrap().direction = AdvanceDirection::Sigma1;
             c.height = 0.6;
             c.notch.y = 0.3;
-            c.max_advances = 1;
         });
-        let first = model.path().first().expect("an advance");
+        let (ligament, kink) = kinks(&model);
+        let growth = model.path().last().expect("advances").point[0] - 0.1;
+        let deviation = model
+            .crack()
+            .iter()
+            .map(|p| (p[1] - 0.3).abs())
+            .fold(0.0, f64::max);
         eprintln!(
-            "first advance at step {} to {:?}, kink {:.2}°",
-            first.step,
-            first.point,
-            first.kink.to_degrees()
+            "{} advances, growth {growth:.3} m, later kinks within {:.2}°, deviation {deviation:.2e} m",
+            model.path().len(),
+            kink.to_degrees()
         );
-        assert!(first.kink.abs() > 45f64.to_radians(), "{first:?}");
+        assert!(model.path().len() >= 5, "{:?}", model.path());
+        assert_eq!(ligament, 0.0);
+        assert!(kink <= 5f64.to_radians(), "kink {}°", kink.to_degrees());
+        assert!(
+            deviation <= 0.02 * growth,
+            "deviation {deviation} over {growth}"
+        );
+    }
+
+    /// Several advances inside one dynamic step (issue 23: "any number of
+    /// successive advances inside one time step ... in dynamics"): with
+    /// Δs = h/4 = 0.0125 m the front outruns one segment per re-solve, so
+    /// some ticks advance twice (each advance remeshed and re-solved from
+    /// the start of the step), the path stays straight within Δs/10 and
+    /// L(t) follows the fixed path as at Δs = h (|ΔL| ≤ 0.15 m). Measured:
+    /// 37 advances, 11 ticks with two, kinks within 0.26°, deviation
+    /// 0.74 mm.
+    #[test]
+    fn several_advances_inside_one_dynamic_step() {
+        let sets = ["crack_path.delta_s=0.0125", "crack_path.max_advances=200"].map(String::from);
+        let (ticks, model) = run_with("crack_path_dynamic_hydraulic_smoke", &sets, |_| {});
+        let ours = rows(&ticks, &model);
+        let fixed = dynamic_case(DynCase::Hydraulic, 0.05, 5e-6, ours.len());
+        balance_holds(&model);
+        let doubled = ticks.iter().filter(|t| t.events.len() >= 2).count();
+        let (ligament, kink) = kinks(&model);
+        let deviation = model
+            .crack()
+            .iter()
+            .map(|p| (p[1] - 0.1).abs())
+            .fold(0.0, f64::max);
+        let dl = ours
+            .iter()
+            .zip(&fixed)
+            .map(|(a, b)| (a[1] - b[1]).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{} advances, {doubled} ticks with two or more; kinks within {:.2}°, deviation {deviation:.2e} m; |ΔL| ≤ {dl:.4} m (L {:.4}, fixed {:.4})",
+            model.path().len(),
+            kink.to_degrees(),
+            ours.last().unwrap()[1],
+            fixed.last().unwrap()[1]
+        );
+        assert!(doubled >= 3, "ticks with several advances: {doubled}");
+        assert_eq!(ligament, 0.0);
+        assert!(kink <= 3f64.to_radians(), "kink {}°", kink.to_degrees());
+        assert!(deviation <= 0.0125 / 10.0, "deviation {deviation}");
+        assert!(dl <= 0.15, "|ΔL| {dl}");
     }
 
     /// (b) + (c): `crack_path_dynamic_mechanical_smoke`: no advance within
@@ -2492,8 +2606,18 @@ mod dynamic_tests {
             "crack_path.hydraulic.mouth_pressure.rate=5.0e7",
         ]
         .map(String::from);
-        let (dt, dm) = run_with(name, &sets, |c| c.density = Some(0.0));
+        // Straight on: after the ligament, σ₁ at this slow ramp turns the
+        // crack by −89.8° out of the 0.2 m specimen (the arms' bending,
+        // docs/validation-crack-path.md, verification 6) and ends the run.
+        let straight = |c: &mut super::super::CrackPathConfig| {
+            c.hydraulic.as_mut().unwrap().direction = AdvanceDirection::Straight;
+        };
+        let (dt, dm) = run_with(name, &sets, |c| {
+            straight(c);
+            c.density = Some(0.0);
+        });
         let (qt, qm) = run_with(name, &sets, |c| {
+            straight(c);
             c.analysis = Analysis::Quasistatic;
             c.density = None;
         });
