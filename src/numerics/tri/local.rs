@@ -7,11 +7,17 @@
 //! 1. the patch: the old elements within `radius` of a new crack link, or
 //!    too large for the new size field, closed so that (a) a crack edge has
 //!    both its faces in the patch or none, (b) a patch boundary vertex
-//!    carries exactly two patch boundary edges (no pinch), (c) the patch
-//!    has no hole (every element outside it is connected to the domain's
-//!    boundary outside it); the patch boundary is then one or more simple
-//!    loops (one per advanced tip) that avoid the crack except where the
-//!    crack enters them;
+//!    carries exactly two patch boundary edges (no pinch; the domain's
+//!    boundary edges of patch elements count), (c) the patch has no hole
+//!    (every element outside it is connected to the domain's boundary
+//!    outside it); the patch boundary is then one or more simple loops (one
+//!    per advanced tip) that avoid the crack except where the crack enters
+//!    them. A loop may run along the domain's boundary (through a crack's
+//!    mouth too): the old boundary edges of patch elements are loop edges,
+//!    so constraints that the refinement does not split, and the old
+//!    boundary vertices in the patch are never removed: the outer boundary
+//!    keeps its vertices and edges exactly (its boundary conditions, side
+//!    edge sets and the transfer's boundary traces stay the old ones);
 //! 2. the patch is meshed alone (a constrained Delaunay triangulation of
 //!    its loop vertices and the crack's points inside it, the loops and the
 //!    crack links inside as constraints, Ruppert refinement that keeps the
@@ -25,10 +31,12 @@
 //!    as a global mesh (the P2 numbering of [`super::mesh`]).
 //!
 //! It falls back to the global remesh ([`super::mesh::generate_subdivided`])
-//! and says why ([`Fallback`]) when there is no old mesh or nothing new, the
-//! patch reaches the domain's boundary, its boundary is not simple after
-//! the closure, a new crack link cannot be constrained, a kept element is
-//! not reproduced, or a new element's smallest angle is below the global mesher's floor
+//! and says why ([`Fallback`]) when there is no old mesh or nothing new, a
+//! new crack point lies on the domain's boundary (a tip reaching it would
+//! add a boundary vertex) or the outer boundary's vertices changed, the
+//! patch's boundary is not simple after the closure, a new crack link
+//! cannot be constrained, a kept element is not reproduced, or a new
+//! element's smallest angle is below the global mesher's floor
 //! min(min_angle_deg, [`CRACK_FLOOR_DEG`]) (the global mesh meets
 //! min_angle_deg away from the crack and 20° on it, where
 //! `keep_constraint_edges` cannot split a crack edge; the patch cannot split
@@ -80,7 +88,7 @@ pub enum Fallback {
     NoPrevious,
     /// The polyline has no new point.
     NothingNew,
-    /// The patch reaches the domain's boundary.
+    /// A new crack point on the domain's boundary, or the outer boundary's vertices changed.
     Boundary,
     /// The patch boundary is not simple loops after the closure.
     NotSimple,
@@ -422,8 +430,10 @@ fn local_once(
             }
             let c = corners(e);
             for k in 0..3 {
+                // A patch boundary edge: one of its elements in the patch (an
+                // edge on the domain's boundary has only that one).
                 let els = &edge_elements[&edge_key(c[k], c[(k + 1) % 3])];
-                if els.len() == 2 && els.iter().filter(|&&f| in_patch[f]).count() == 1 {
+                if els.iter().filter(|&&f| in_patch[f]).count() == 1 {
                     degree[c[k]] += 1;
                     degree[c[(k + 1) % 3]] += 1;
                 }
@@ -474,11 +484,13 @@ fn local_once(
         return Err(Fallback::NotSimple.into());
     }
     let patch: Vec<usize> = (0..old.elements.len()).filter(|&e| in_patch[e]).collect();
-    if patch.iter().any(|&e| {
-        corners(e)
-            .iter()
-            .any(|&v| domain.on_boundary(old.nodes[v], tol))
-    }) {
+    // A new crack point on the domain's boundary (a tip reaching it) would
+    // add a boundary vertex: the boundary is kept exactly, so that is global.
+    if chains
+        .iter()
+        .flatten()
+        .any(|&p| is_new(p) && domain.on_boundary(p, tol))
+    {
         return Err(Fallback::Boundary.into());
     }
     // The loops: patch boundary edges oriented with the patch on their left.
@@ -524,7 +536,7 @@ fn local_once(
     // new segment and its loop edges keep their old neighbours.
     let removed: Vec<bool> = (0..old.corner_count)
         .map(|v| {
-            interior[v] && geo[v] == v && {
+            interior[v] && geo[v] == v && !domain.on_boundary(old.nodes[v], tol) && {
                 let p = old.nodes[v];
                 let size = vertex_elements[v]
                     .iter()
@@ -645,6 +657,16 @@ fn local_once(
         .into_iter()
         .map(|k| k.filter(|&o| !in_patch[o]))
         .collect();
+    // The outer boundary: the old vertices exactly (its edges in the patch
+    // are loop constraints, those of kept elements are kept).
+    let boundary_keys = |m: &TriMesh| {
+        let mut k: Vec<[u64; 2]> = m.boundary_vertices().into_iter().map(key).collect();
+        k.sort_unstable();
+        k
+    };
+    if boundary_keys(&mesh) != boundary_keys(old) {
+        return Err(Fallback::Boundary.into());
+    }
     // The global mesher's floor (its smallest angles are on the crack).
     let floor = sizing.min_angle_deg.min(CRACK_FLOOR_DEG);
     let min_angle = (0..mesh.elements.len())
@@ -852,7 +874,156 @@ mod tests {
         }
     }
 
-    /// The fallbacks: no old mesh, nothing new, and a patch that reaches the
+    /// The positions of the boundary edges' corners and their sides, sorted:
+    /// the outer boundary's subdivision.
+    fn boundary_subdivision(m: &TriMesh) -> Vec<([[u64; 2]; 2], u8)> {
+        let mut v: Vec<_> = m
+            .boundary_edges
+            .iter()
+            .map(|b| {
+                let mut c = [key(m.nodes[b.nodes[0]]), key(m.nodes[b.nodes[2]])];
+                c.sort();
+                (c, b.side as u8)
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// A local remesh whose patch reaches the domain's boundary: local (no
+    /// fallback), conforming with the domain's area, the outer boundary's
+    /// vertices and edges those of the old mesh exactly, every kept element's
+    /// six nodes at the old positions, at least one new element on the
+    /// boundary (the patch does reach it), the angle floor met, the same
+    /// input the same mesh. Returns the kind.
+    fn assert_local_at_boundary(
+        old: &TriMesh,
+        d1: &CrackedDomain,
+        st1: &[Vec<[f64; 2]>],
+        s: &MeshSizing,
+        radius: f64,
+    ) -> RemeshKind {
+        let r = remesh(Some(old), d1, st1, &[], s, RemeshMode::Local, radius).unwrap();
+        let RemeshKind::Local {
+            patch,
+            kept,
+            new,
+            min_angle_deg,
+        } = r.kind
+        else {
+            panic!("not local: {:?}", r.kind)
+        };
+        let m = &r.mesh;
+        assert_eq!(kept + patch, old.elements.len());
+        assert_eq!(kept + new, m.elements.len());
+        assert_conforming(m, d1.width * d1.height);
+        assert!(min_angle_deg >= CRACK_FLOOR_DEG.min(s.min_angle_deg) - 1e-9);
+        assert_eq!(boundary_subdivision(m), boundary_subdivision(old));
+        let mut bv: Vec<_> = m.boundary_vertices().into_iter().map(key).collect();
+        let mut bv_old: Vec<_> = old.boundary_vertices().into_iter().map(key).collect();
+        bv.sort();
+        bv_old.sort();
+        assert_eq!(bv, bv_old, "boundary vertices");
+        let mut seen = 0;
+        for (e, k) in r.kept.iter().enumerate() {
+            if let Some(o) = *k {
+                assert_eq!(node_positions(m, e), node_positions(old, o));
+                seen += 1;
+            }
+        }
+        assert_eq!(seen, kept);
+        // The patch reaches the boundary: a new element has a boundary edge.
+        let new_on_boundary = m.boundary_edges.iter().any(|b| {
+            (0..m.elements.len())
+                .any(|e| r.kept[e].is_none() && b.nodes.iter().all(|n| m.elements[e].contains(n)))
+        });
+        assert!(new_on_boundary, "the patch does not reach the boundary");
+        let links: usize = st1.iter().map(|st| st.len() + 1).sum();
+        assert_eq!(m.crack_edges.len(), links);
+        let again = remesh(Some(old), d1, st1, &[], s, RemeshMode::Local, radius).unwrap();
+        assert_eq!(again, r, "deterministic");
+        eprintln!(
+            "patch {patch} → {new}, kept {kept} of {}; min angle {min_angle_deg:.2}; {} boundary edges",
+            old.elements.len(),
+            m.boundary_edges.len()
+        );
+        r.kind
+    }
+
+    /// An edge notch of 0.3 from the left edge of the 8 × 8 plate at
+    /// mid-height, advanced by Δs = 0.2 (kinks 0° and 30°) with the patch
+    /// radius 2 Δs: the patch holds the whole notch and its mouth on the
+    /// boundary (before the boundary was allowed in a patch this was the
+    /// `Boundary` fallback), and the remesh is local.
+    #[test]
+    fn an_edge_notch_remeshes_locally_at_the_boundary() {
+        let s = sizing();
+        for kink in [0.0f64, 30.0] {
+            let crack = vec![[0.0, 4.0], [0.3, 4.0]];
+            let d0 = CrackedDomain {
+                width: 8.0,
+                height: 8.0,
+                crack: crack.clone(),
+            };
+            let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
+            let a = kink.to_radians();
+            let end = [0.3 + 0.2 * a.cos(), 4.0 + 0.2 * a.sin()];
+            let d1 = CrackedDomain {
+                crack: vec![crack[0], crack[1], end],
+                ..d0.clone()
+            };
+            let mut st1 = st0.clone();
+            st1.push(subdivide_segment(crack[1], end, &s));
+            let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
+            assert_eq!(old.tips.len(), 1);
+            let kind = assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
+            eprintln!("edge notch, kink {kink}: {kind:?}");
+            let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+            // The mouth: two nodes at (0, 4), one per face, both on the boundary.
+            let mouth: Vec<usize> = (0..r.mesh.corner_count)
+                .filter(|&n| r.mesh.nodes[n] == [0.0, 4.0])
+                .collect();
+            assert_eq!(mouth.len(), 2);
+            assert_eq!(r.mesh.tips.len(), 1);
+            assert_eq!(r.mesh.tips[0].point, end);
+        }
+    }
+
+    /// A crack tip near the corner (8, 8) of the plate advanced towards it:
+    /// the patch of radius 0.4 holds the corner and runs along both sides
+    /// meeting there; the remesh is local and keeps the boundary exactly.
+    #[test]
+    fn a_tip_near_a_corner_remeshes_locally() {
+        let s = sizing();
+        let crack = vec![[7.0, 7.0], [7.6, 7.6]];
+        let d0 = CrackedDomain {
+            width: 8.0,
+            height: 8.0,
+            crack: crack.clone(),
+        };
+        let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
+        let end = [7.6 + 0.2 * 0.8, 7.6 + 0.2 * 0.6];
+        let d1 = CrackedDomain {
+            crack: vec![crack[0], crack[1], end],
+            ..d0.clone()
+        };
+        let mut st1 = st0.clone();
+        st1.push(subdivide_segment(crack[1], end, &s));
+        let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
+        assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
+        let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+        // The corner is a vertex of a new element.
+        let corner = (0..r.mesh.corner_count)
+            .find(|&n| r.mesh.nodes[n] == [8.0, 8.0])
+            .expect("the corner is a vertex");
+        assert!(
+            (0..r.mesh.elements.len())
+                .any(|e| r.kept[e].is_none() && r.mesh.elements[e][..3].contains(&corner)),
+            "the corner is not in the patch"
+        );
+    }
+
+    /// The fallbacks: no old mesh, nothing new, and a tip that reaches the
     /// domain's boundary give the global remesh and say so; `Global` is global.
     #[test]
     fn fallbacks_are_global_and_named() {
@@ -866,8 +1037,26 @@ mod tests {
         let r = remesh(Some(&old), &d0, &st0, &[], &s, RemeshMode::Local, 0.4).unwrap();
         assert_eq!(r.kind, RemeshKind::Fallback(Fallback::NothingNew));
         let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 4.5).unwrap();
+        // A patch of nearly the whole plate, its loop along the boundary: local.
+        assert!(matches!(r.kind, RemeshKind::Local { .. }), "{:?}", r.kind);
+        // A tip that reaches the boundary away from an old boundary vertex:
+        // a new boundary vertex, global.
+        let crack = vec![[6.0, 3.7], [7.9, 3.7]];
+        let e0 = CrackedDomain {
+            crack: crack.clone(),
+            ..d0.clone()
+        };
+        let et0 = vec![subdivide_segment(crack[0], crack[1], &s)];
+        let e1 = CrackedDomain {
+            crack: vec![crack[0], crack[1], [8.0, 3.7]],
+            ..d0.clone()
+        };
+        let mut et1 = et0.clone();
+        et1.push(subdivide_segment(crack[1], [8.0, 3.7], &s));
+        let old_e = generate_subdivided(&e0, &et0, &[], &s).unwrap();
+        let r = remesh(Some(&old_e), &e1, &et1, &[], &s, RemeshMode::Local, 0.2).unwrap();
         assert_eq!(r.kind, RemeshKind::Fallback(Fallback::Boundary));
-        assert_eq!(r.mesh, global);
+        assert_eq!(r.mesh, generate_subdivided(&e1, &et1, &[], &s).unwrap());
         let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Global, 0.4).unwrap();
         assert_eq!((r.kind, &r.mesh), (RemeshKind::Global, &global));
         assert!(matches!(
