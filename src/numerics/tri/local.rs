@@ -100,6 +100,9 @@ pub enum Fallback {
     Changed,
     /// The patch's smallest angle (degrees) is below the quality floor.
     Quality(f64),
+    /// The caller refused the local mesh (the crack-path model: a new tip's
+    /// ring not resolved, `crack_path::tip::ring_resolution`).
+    Refused,
 }
 
 /// What [`remesh`] did.

@@ -836,6 +836,13 @@ impl TriMesh {
         Triangle::new([self.nodes[el[0]], self.nodes[el[1]], self.nodes[el[2]]])
     }
 
+    /// The size of element `e` as the mesher's size field bounds it: the
+    /// side h of the equilateral triangle of the element's area (the
+    /// refinement's area bound is that of h, `area_of_size`).
+    pub fn element_area_size(&self, e: usize) -> f64 {
+        (self.triangle(e).area / area_of_size(1.0)).sqrt()
+    }
+
     /// The longest edge of element `e`.
     pub fn element_size(&self, e: usize) -> f64 {
         let c = self.triangle(e).corners;

@@ -85,20 +85,21 @@
 //!   (r_c = 0.3 m against ≈ 0.5 m in the KGD) is flat and swung the
 //!   direction by up to ±54° from one advance to the next (docs/
 //!   validation-crack-path.md, "The hydraulic crack in the handler").
-//! * First advance: an advance of the hydraulic crack fractures nothing, it
-//!   lays intact interface that the cohesive law opens once its traction
-//!   reaches f_t. A tip whose edge is released (w_max ≥ w_c at the edge's
-//!   mid station: the notch at the start) has no traction to check, only
-//!   the notch's own opening, and its stress need not be that of a tip
-//!   about to fracture (the dynamic hydraulic case: the notch tip is in
-//!   compression across the notch when its edge first opens, σ′_xx ≈
-//!   +0.5 MPa > σ′_yy ≈ −0.5 MPa, and σ₁ would turn the crack by 90°). So
-//!   its advance, triggered by that opening, lays the ligament straight on
-//!   (the cohesive FEM's pre-meshed ligament ahead of the notch), and every
-//!   later advance is triggered by the traction of an intact station, when
-//!   the material at the tip reaches f_t, and goes normal to σ₁ there. An
-//!   advance adds the intact segment, the next solve
-//!   remeshes, transfers the start-of-step state ([`transfer_start`]) and
+//! * First advance (dynamics): an advance of the hydraulic crack fractures
+//!   nothing, it lays intact interface that the cohesive law opens once its
+//!   traction reaches f_t. A tip whose edge is released (w_max ≥ w_c at the
+//!   edge's mid station: the notch at the start) has no traction to check,
+//!   only the notch's own opening. In a quasi-static step that opening is
+//!   the equilibrium of the pressurized notch, and σ₁ at its tip is the
+//!   notch-tip field's (verification 3 reads its turn there). In a dynamic
+//!   step (ρ > 0) the loading wave can open the notch's edge while its tip
+//!   is in compression across the notch (the paper's dynamic hydraulic case:
+//!   σ′_xx ≈ +0.5 MPa > σ′_yy ≈ −0.5 MPa at 0.11 ms, where σ₁ would turn the
+//!   crack by 90°). So in dynamics that advance lays the ligament straight
+//!   on (the cohesive FEM's pre-meshed ligament ahead of the notch), and
+//!   every later advance is triggered by the traction of an intact station,
+//!   when the material at the tip reaches f_t, and goes normal to σ₁ there.
+//! * An advance adds the intact segment; the next solve remeshes, transfers the start-of-step state ([`transfer_start`]) and
 //!   carries the committed history to the new stations ([`carry_history`]:
 //!   exact for the old segments, whose stations are kept) and re-solves the
 //!   step.
@@ -151,7 +152,9 @@ use crate::kernel::{
     RuptureOutcome, Trigger,
 };
 use crate::numerics::gn22::Gn22;
-use crate::numerics::tri::local::{PATCH_RADIUS_PER_DS, RemeshKind, RemeshMode, remesh};
+use crate::numerics::tri::local::{
+    Fallback, PATCH_RADIUS_PER_DS, RemeshKind, RemeshMode, Remeshed, remesh,
+};
 use crate::numerics::tri::mesh::{
     CrackedDomain, MeshError, MeshSizing, TriMesh, subdivide_segment,
 };
@@ -695,6 +698,33 @@ impl CrackPath {
             self.setup.remesh,
             radius,
         )?;
+        // A local patch that leaves a new tip's ring coarser than the tip
+        // rule reads (h > r_c/2, `TipError::CoarseRing`: kept or loop-bound
+        // elements graded for the old tip; measured h = 0.024 m on the
+        // 0.045 m ring of the dynamic smoke at Δs = 0.0125 m) is refused for
+        // the global remesh, which grades the ring from the new tip.
+        let rule = &self.setup.rule;
+        let coarse = matches!(r.kind, RemeshKind::Local { .. })
+            && r.mesh.tips.iter().any(|t| {
+                tip::ring_resolution(&r.mesh, t, rule).is_ok_and(|h| h > 0.5 * rule.ring_radius)
+            });
+        let r = if coarse {
+            let g = remesh(
+                old,
+                domain,
+                &self.stations,
+                boundary,
+                &self.setup.sizing,
+                RemeshMode::Global,
+                radius,
+            )?;
+            Remeshed {
+                kind: RemeshKind::Fallback(Fallback::Refused),
+                ..g
+            }
+        } else {
+            r
+        };
         tracing::debug!(kind = %r.kind.label(), elements = r.mesh.elements.len(), "crack_path remesh");
         self.remesh_kinds.push(r.kind);
         Ok(r.mesh)
@@ -956,10 +986,12 @@ impl CrackPath {
                 .and_then(|i| stations.get(i))
                 .map_or(0.0, |s| s.opening),
         );
-        // A tip edge whose mid station is released (w_max ≥ w_c: the notch
-        // at the start) carries no traction (module docs, "first advance").
+        // In dynamics, a tip edge whose mid station is released (w_max ≥
+        // w_c: the notch at the start) carries no traction (module docs,
+        // "First advance").
         let w_c = hs.law.critical_opening();
-        let released = |s: Option<&CrackStation>| s.is_some_and(|s| s.w_max >= w_c);
+        let inertia = self.setup.dynamic.is_some() && setup.material.density > 0.0;
+        let released = |s: Option<&CrackStation>| inertia && s.is_some_and(|s| s.w_max >= w_c);
         let tip_released = (
             released(stations.get(1)),
             released(stations.len().checked_sub(2).and_then(|i| stations.get(i))),
@@ -1034,8 +1066,9 @@ impl CrackPath {
                         sigma1_kink_deg = kink.to_degrees(),
                         "crack_path tip: total stress averaged at the tip"
                     );
-                    // The first advance from a released edge lays the
-                    // ligament straight on (module docs, "first advance").
+                    // In dynamics the first advance from a released edge
+                    // lays the ligament straight on (module docs, "First
+                    // advance").
                     if released {
                         (t.direction, 0.0)
                     } else {
@@ -2056,9 +2089,7 @@ mod saturated_tests {
         let mut wings = [vec![[8.0 - c, 8.0 - c]], vec![[8.0 + c, 8.0 + c]]];
         let mut first = [f64::NAN; 2];
         for a in model.path() {
-            // The first advance of a wing lays the ligament from the released
-            // notch straight on; its first turn is the second advance's.
-            if wings[a.tip].len() == 2 {
+            if wings[a.tip].len() == 1 {
                 first[a.tip] = a.kink;
             }
             wings[a.tip].push(a.point);
@@ -2084,13 +2115,9 @@ mod saturated_tests {
     /// centre notch of 0.8 m at 45° to σ_H (along x) in a 16 m square
     /// (`crack_path_kgd_smoke`'s medium and injection, 2 s), σ_h = −1 MPa
     /// and σ_H = σ_h − Δσ for the contrasts Δσ = 0.5, 1, 2 MPa:
-    /// * it turns towards σ_H: every wing's first advance normal to σ₁ (its
-    ///   second: the first lays the ligament from the released notch
-    ///   straight on) kinks towards the x axis (negative for the notch at
-    ///   +45°) and its last segment runs
-    ///   within 10° of x (from the notch's 45°; the ligament puts each wing
-    ///   Δs sin 45° off the notch's line before its first turn, and the
-    ///   wings then curve back towards the centre line by a few degrees);
+    /// * it turns towards σ_H: every wing's first advance kinks towards the x
+    ///   axis (negative for the notch at +45°) and its last segment runs
+    ///   within 5° of x;
     /// * faster for a larger contrast: the first kinks grow and the wings'
     ///   offsets from the notch's centre line y = 8 m shrink with Δσ;
     /// * the path converges: Δs and h (h_tip, h_crack) halved at Δσ = 1 MPa,
@@ -2122,7 +2149,7 @@ mod saturated_tests {
                     b[1]
                 );
                 assert!(k < 0.0, "Δσ {contrast}: first kink {k}");
-                assert!(from_x < 10.0, "Δσ {contrast}: heading {heading}");
+                assert!(from_x < 5.0, "Δσ {contrast}: heading {heading}");
             }
             kinks.push(-0.5 * (first[0] + first[1]));
             offsets.push(wings[1].last().unwrap()[1] - 8.0);
@@ -2543,8 +2570,9 @@ mod dynamic_tests {
             .zip(&fixed)
             .map(|(a, b)| (a[1] - b[1]).abs())
             .fold(0.0, f64::max);
+        let kinds: Vec<String> = model.remesh_kinds().iter().map(|k| k.label()).collect();
         eprintln!(
-            "{} advances, {doubled} ticks with two or more; kinks within {:.2}°, deviation {deviation:.2e} m; |ΔL| ≤ {dl:.4} m (L {:.4}, fixed {:.4})",
+            "{} advances, {doubled} ticks with two or more; kinks within {:.2}°, deviation {deviation:.2e} m; |ΔL| ≤ {dl:.4} m (L {:.4}, fixed {:.4}); remeshes {kinds:?}",
             model.path().len(),
             kink.to_degrees(),
             ours.last().unwrap()[1],

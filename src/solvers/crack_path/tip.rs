@@ -156,6 +156,31 @@ pub fn evaluate(sol: &Elastic, tip: &Tip, rule: &TipRule) -> Result<TipStress, T
     evaluate_nodal(sol.mesh(), &sol.recovered_stress(), tip, rule)
 }
 
+/// The largest element on the ring of radius r_c around `tip`, at the
+/// rule's sample points, in the measure the mesher's size field bounds
+/// ([`TriMesh::element_area_size`]): what [`TipError::CoarseRing`] checks
+/// (h ≤ r_c/2) before the stress is read, so that a mesh whose size field
+/// meets `crack_path.mesh`'s check on the ring passes it.
+pub fn ring_resolution(mesh: &TriMesh, tip: &Tip, rule: &TipRule) -> Result<f64, TipError> {
+    let r = rule.ring_radius;
+    let candidates = elements_near(mesh, tip.point, 1.01 * r);
+    let phi0 = tip.direction[1].atan2(tip.direction[0]);
+    let n = rule.samples.max(4 * HARMONIC_BASIS);
+    let dtheta = 2.0 * PI / n as f64;
+    let mut ring_h = 0.0f64;
+    for k in 0..n {
+        let psi = phi0 - PI + (k as f64 + 0.5) * dtheta;
+        let x = [tip.point[0] + r * psi.cos(), tip.point[1] + r * psi.sin()];
+        let (e, _) = locate(mesh, &candidates, x).ok_or(TipError::Outside {
+            radius: r,
+            x: x[0],
+            y: x[1],
+        })?;
+        ring_h = ring_h.max(mesh.element_area_size(e));
+    }
+    Ok(ring_h)
+}
+
 /// Evaluate the tip rule at `tip` on the nodal stress field `nodal` of
 /// `mesh` (P2-interpolated; e.g. a poro-elastic state's effective stress
 /// σ′ = σ + α p m): the same reading as [`evaluate`].
@@ -178,7 +203,7 @@ pub fn evaluate_nodal(
             x: x[0],
             y: x[1],
         })?;
-        ring_h = ring_h.max(mesh.element_size(e));
+        ring_h = ring_h.max(mesh.element_area_size(e));
         Ok((interpolate(mesh, nodal, e, l), e))
     };
     let hoop = |s: [f64; 3], t: [f64; 2]| {
