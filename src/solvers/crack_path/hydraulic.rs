@@ -1153,12 +1153,16 @@ impl<'m> HydraulicCrack<'m> {
         // there to round-off. H_c(w) of `next` itself differs by the
         // iteration's tolerance, and Σ_k (H_c p)_k = 0 over all nodes moves
         // that difference onto the prescribed ones (an imbalance ≈ 10⁻⁷).
+        let computed;
         let flow = match &self.solved_flow {
-            Some(f) => f.clone(),
-            None => self.crack_terms(&next.u_flat(), 0.0).flow,
+            Some(f) => f,
+            None => {
+                computed = self.crack_terms(&next.u_flat(), 0.0).flow;
+                &computed
+            }
         };
         let mut hcp = vec![0.0; np];
-        mul_add(&flow, &next.p, &mut hcp);
+        mul_add(flow, &next.p, &mut hcp);
         let f = self.fluid_sources();
         let side = sys.inflow();
         // The full residual per node; at prescribed nodes, the volume let in.

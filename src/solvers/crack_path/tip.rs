@@ -191,11 +191,17 @@ pub fn evaluate_nodal(
     rule: &TipRule,
 ) -> Result<TipStress, TipError> {
     let r = rule.ring_radius;
+    let ring_h = ring_resolution(mesh, tip, rule)?;
+    if ring_h > 0.5 * r {
+        return Err(TipError::CoarseRing {
+            h: ring_h,
+            radius: r,
+        });
+    }
     let candidates = elements_near(mesh, tip.point, 1.01 * r);
     let phi0 = tip.direction[1].atan2(tip.direction[0]);
-    let mut ring_h = 0.0f64;
     // σ at the ring point of angle θ from the crack's direction.
-    let mut stress_on_ring = |theta: f64| -> Result<([f64; 3], usize), TipError> {
+    let stress_on_ring = |theta: f64| -> Result<([f64; 3], usize), TipError> {
         let psi = phi0 + theta;
         let x = [tip.point[0] + r * psi.cos(), tip.point[1] + r * psi.sin()];
         let (e, l) = locate(mesh, &candidates, x).ok_or(TipError::Outside {
@@ -203,7 +209,6 @@ pub fn evaluate_nodal(
             x: x[0],
             y: x[1],
         })?;
-        ring_h = ring_h.max(mesh.element_area_size(e));
         Ok((interpolate(mesh, nodal, e, l), e))
     };
     let hoop = |s: [f64; 3], t: [f64; 2]| {
@@ -223,12 +228,6 @@ pub fn evaluate_nodal(
         for r in 0..3 {
             b[(k, r)] = s[r];
         }
-    }
-    if ring_h > 0.5 * r {
-        return Err(TipError::CoarseRing {
-            h: ring_h,
-            radius: r,
-        });
     }
     let coefficients = a.qr().solve_lstsq(&b);
     let smoothed = |theta: f64| {
