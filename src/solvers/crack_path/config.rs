@@ -258,27 +258,28 @@ pub struct MeshConfig {
     /// Smallest interior angle the refinement enforces (degrees, in (0, 30]).
     #[serde(default = "d_min_angle")]
     pub min_angle_deg: f64,
-    /// The remesh after an advance: "global" (the default) or "local" (a
-    /// patch around the new segment, global when that fails; `numerics::tri::local`).
-    #[serde(default, skip_serializing_if = "RemeshChoice::is_global")]
+    /// The remesh after an advance: "local" (the default: a patch around
+    /// the new segment, global when that fails; `numerics::tri::local`) or
+    /// "global" (the whole domain).
+    #[serde(default, skip_serializing_if = "RemeshChoice::is_local")]
     pub remesh: RemeshChoice,
 }
 
-/// `crack_path.mesh.remesh`: "global" or "local".
+/// `crack_path.mesh.remesh`: "local" or "global".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RemeshChoice {
     /// The whole domain after every advance.
-    #[default]
     Global,
     /// A patch around the new segments, the rest of the mesh kept.
+    #[default]
     Local,
 }
 
 impl RemeshChoice {
     /// True for the default (not written back to a scenario).
-    fn is_global(&self) -> bool {
-        *self == RemeshChoice::Global
+    fn is_local(&self) -> bool {
+        *self == RemeshChoice::Local
     }
 
     /// The mesher's mode.
