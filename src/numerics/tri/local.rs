@@ -14,16 +14,24 @@
 //!    per advanced tip) that avoid the crack except where the crack enters
 //!    them. A loop may run along the domain's boundary (through a crack's
 //!    mouth too): the old boundary edges of patch elements are loop edges,
-//!    so constraints that the refinement does not split, and the old
-//!    boundary vertices in the patch are never removed: the outer boundary
-//!    keeps its vertices and edges exactly (its boundary conditions, side
-//!    edge sets and the transfer's boundary traces stay the old ones);
+//!    each split into n = ⌈ℓ/h⌉ equal pieces where the new size field h
+//!    (its smallest value at the edge's ends and midpoint) is finer than
+//!    the edge's length ℓ, and the old boundary vertices are never removed:
+//!    the outer boundary keeps its old vertices and refines its old edges
+//!    only inside the patch, as the global remesh refines the old boundary
+//!    subdivision (the transfer's P2 boundary traces are then carried over
+//!    exactly, to round-off where an edge was split). Without the split, a
+//!    constraint edge coarser than the new size field beside it leaves thin
+//!    triangles (measured: 14.4° against the 20° floor, the `Quality`
+//!    fallback, for a tip advanced to 0.1 from an edge; `local::tests`);
 //! 2. the patch is meshed alone (a constrained Delaunay triangulation of
-//!    its loop vertices and the crack's points inside it, the loops and the
-//!    crack links inside as constraints, Ruppert refinement that keeps the
-//!    constraint edges, then the same size loop as [`super::mesh::generate`]
-//!    on the faces inside the loops): the loop edges are not split, so the
-//!    patch's edges (and their P2 mid-side nodes) on the loop are the old ones;
+//!    its loop vertices and the crack's points inside it, the loops (with
+//!    the boundary pieces of step 1) and the crack links inside as
+//!    constraints, Ruppert refinement that keeps the constraint edges, then
+//!    the same size loop as [`super::mesh::generate`] on the faces inside
+//!    the loops): the loop edges between the patch and kept elements are not
+//!    split, so the patch's edges (and their P2 mid-side nodes) there are the
+//!    old ones;
 //! 3. the whole mesh is the constrained Delaunay triangulation of the kept
 //!    old vertices (old order) and the patch's new vertices (patch order),
 //!    every kept element's edges, the loops and all crack links as
@@ -33,7 +41,8 @@
 //! It falls back to the global remesh ([`super::mesh::generate_subdivided`])
 //! and says why ([`Fallback`]) when there is no old mesh or nothing new, a
 //! new crack point lies on the domain's boundary (a tip reaching it would
-//! add a boundary vertex) or the outer boundary's vertices changed, the
+//! add a boundary vertex) or the outer boundary's vertices are not the old
+//! ones and the pieces of step 1, the
 //! patch's boundary is not simple after the closure, a new crack link
 //! cannot be constrained, a kept element is not reproduced, or a new
 //! element's smallest angle is below the global mesher's floor
@@ -88,7 +97,7 @@ pub enum Fallback {
     NoPrevious,
     /// The polyline has no new point.
     NothingNew,
-    /// A new crack point on the domain's boundary, or the outer boundary's vertices changed.
+    /// A new crack point on the domain's boundary, or the outer boundary's vertices not the old ones and the split points.
     Boundary,
     /// The patch boundary is not simple loops after the closure.
     NotSimple,
@@ -583,6 +592,41 @@ fn local_once(
         let h = ins(&mut cdt, p).map_err(mesh_err)?;
         handle.insert(key(p), h);
     }
+    // The loop edges on the domain's boundary (one old element each) are
+    // split where the new size field is finer than the old edge: n equal
+    // pieces, n = ⌈ℓ / h⌉ with h the smallest size at the edge's ends and
+    // midpoint, the old vertices kept (the new boundary subdivision refines
+    // the old one, as the global remesh's boundary does). A long constraint
+    // edge beside a finer size field would otherwise leave thin triangles
+    // (the quality fallbacks beside a coarse boundary edge). The other loop
+    // edges border kept elements and stay whole.
+    let mut split_points: Vec<[f64; 2]> = Vec::new();
+    let mut loop_chains: Vec<Vec<[f64; 2]>> = Vec::with_capacity(loop_edges.len());
+    for (&(a, b), &(pa, pb)) in loop_edges.iter().zip(&loop_segments) {
+        let at = |t: f64| [pa[0] + t * (pb[0] - pa[0]), pa[1] + t * (pb[1] - pa[1])];
+        let n = if edge_elements[&edge_key(a, b)].len() == 1 {
+            let len = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
+            let h = [0.0, 0.5, 1.0]
+                .map(|t| {
+                    let (d_tip, d_crack) = domain.distances(at(t), &tips);
+                    sizing.size(d_tip, d_crack)
+                })
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
+            ((len / h) * (1.0 - 1e-9)).ceil().max(1.0) as usize
+        } else {
+            1
+        };
+        let mut chain = vec![pa];
+        for k in 1..n {
+            let p = at(k as f64 / n as f64);
+            handle.insert(key(p), ins(&mut cdt, p).map_err(mesh_err)?);
+            split_points.push(p);
+            chain.push(p);
+        }
+        chain.push(pb);
+        loop_chains.push(chain);
+    }
     let constrain = |cdt: &mut super::mesh::Cdt, p: [f64; 2], q: [f64; 2]| -> Result<(), Attempt> {
         let (Some(&a), Some(&b)) = (handle.get(&key(p)), handle.get(&key(q))) else {
             return Err(Fallback::Crossing.into());
@@ -598,8 +642,10 @@ fn local_once(
             constrain(&mut cdt, w[0], w[1])?;
         }
     }
-    for &(a, b) in &loop_segments {
-        constrain(&mut cdt, a, b)?;
+    for chain in &loop_chains {
+        for w in chain.windows(2) {
+            constrain(&mut cdt, w[0], w[1])?;
+        }
     }
     loop {
         let params = RefinementParameters::<f64>::new()
@@ -660,14 +706,17 @@ fn local_once(
         .into_iter()
         .map(|k| k.filter(|&o| !in_patch[o]))
         .collect();
-    // The outer boundary: the old vertices exactly (its edges in the patch
-    // are loop constraints, those of kept elements are kept).
+    // The outer boundary: the old vertices and the split points exactly (its
+    // edges in the patch are loop constraints, those of kept elements are kept).
     let boundary_keys = |m: &TriMesh| {
         let mut k: Vec<[u64; 2]> = m.boundary_vertices().into_iter().map(key).collect();
         k.sort_unstable();
         k
     };
-    if boundary_keys(&mesh) != boundary_keys(old) {
+    let mut expected = boundary_keys(old);
+    expected.extend(split_points.iter().map(|&p| key(p)));
+    expected.sort_unstable();
+    if boundary_keys(&mesh) != expected {
         return Err(Fallback::Boundary.into());
     }
     // The global mesher's floor (its smallest angles are on the crack).
@@ -893,9 +942,45 @@ mod tests {
         v
     }
 
+    /// The outer boundary of `m` refines that of `old`: every old boundary
+    /// vertex is one of `m`'s, and every boundary edge of `m` lies inside an
+    /// old boundary edge on the same side (an old edge kept, or split).
+    /// Returns the number of old boundary edges that were split.
+    fn assert_refines_boundary(m: &TriMesh, old: &TriMesh) -> usize {
+        let bv: Vec<_> = m.boundary_vertices().into_iter().map(key).collect();
+        for v in old.boundary_vertices() {
+            assert!(bv.contains(&key(v)), "old boundary vertex {v:?} lost");
+        }
+        let old_edges = boundary_subdivision(old);
+        let inside_old = |p: [f64; 2], q: [f64; 2], side: u8| {
+            old.boundary_edges.iter().position(|b| {
+                let (a, c) = (old.nodes[b.nodes[0]], old.nodes[b.nodes[2]]);
+                let within = |x: [f64; 2]| {
+                    let t = |k: usize| (x[k] - a[k]) * (c[k] - a[k]);
+                    let len2 = (c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2);
+                    let cross = (c[0] - a[0]) * (x[1] - a[1]) - (c[1] - a[1]) * (x[0] - a[0]);
+                    cross.abs() <= 1e-12 * len2 && (0.0..=len2).contains(&(t(0) + t(1)))
+                };
+                b.side as u8 == side && within(p) && within(q)
+            })
+        };
+        let mut split = std::collections::BTreeSet::new();
+        for b in &m.boundary_edges {
+            let (p, q) = (m.nodes[b.nodes[0]], m.nodes[b.nodes[2]]);
+            let o = inside_old(p, q, b.side as u8).expect("a new boundary edge off the old ones");
+            let mut c = [key(p), key(q)];
+            c.sort();
+            if !old_edges.contains(&(c, b.side as u8)) {
+                split.insert(o);
+            }
+        }
+        split.len()
+    }
+
     /// A local remesh whose patch reaches the domain's boundary: local (no
-    /// fallback), conforming with the domain's area, the outer boundary's
-    /// vertices and edges those of the old mesh exactly, every kept element's
+    /// fallback), conforming with the domain's area, the outer boundary a
+    /// refinement of the old one (old vertices kept, old edges kept or
+    /// split where the new size field is finer), every kept element's
     /// six nodes at the old positions, at least one new element on the
     /// boundary (the patch does reach it), the angle floor met, the same
     /// input the same mesh. Returns the kind.
@@ -921,12 +1006,7 @@ mod tests {
         assert_eq!(kept + new, m.elements.len());
         assert_conforming(m, d1.width * d1.height);
         assert!(min_angle_deg >= CRACK_FLOOR_DEG.min(s.min_angle_deg) - 1e-9);
-        assert_eq!(boundary_subdivision(m), boundary_subdivision(old));
-        let mut bv: Vec<_> = m.boundary_vertices().into_iter().map(key).collect();
-        let mut bv_old: Vec<_> = old.boundary_vertices().into_iter().map(key).collect();
-        bv.sort();
-        bv_old.sort();
-        assert_eq!(bv, bv_old, "boundary vertices");
+        assert_refines_boundary(m, old);
         let mut seen = 0;
         for (e, k) in r.kept.iter().enumerate() {
             if let Some(o) = *k {
@@ -994,7 +1074,7 @@ mod tests {
 
     /// A crack tip near the corner (8, 8) of the plate advanced towards it:
     /// the patch of radius 0.4 holds the corner and runs along both sides
-    /// meeting there; the remesh is local and keeps the boundary exactly.
+    /// meeting there; the remesh is local and refines the boundary (old vertices kept).
     #[test]
     fn a_tip_near_a_corner_remeshes_locally() {
         let s = sizing();
@@ -1024,6 +1104,55 @@ mod tests {
                 .any(|e| r.kept[e].is_none() && r.mesh.elements[e][..3].contains(&corner)),
             "the corner is not in the patch"
         );
+    }
+
+    /// A tip advanced towards the top edge (0.3 → 0.1 from it, Δs = 0.2):
+    /// the new tip's size field at the edge (h_tip + g·0.1 = 0.035) is finer
+    /// than the old boundary edges there (graded for a tip 0.3 away, up to
+    /// 0.065). The patch's boundary edges are split to the new size
+    /// field, so the remesh is local (not a `Quality` fallback beside a
+    /// coarse edge), the boundary refines the old one, and every new
+    /// boundary edge within 0.3 of the new tip (inside the patch) is at most the size field
+    /// where it lies.
+    #[test]
+    fn a_coarse_boundary_edge_in_the_patch_is_split() {
+        let s = sizing();
+        let crack = vec![[4.0, 7.0], [4.0, 7.7]];
+        let d0 = CrackedDomain {
+            width: 8.0,
+            height: 8.0,
+            crack: crack.clone(),
+        };
+        let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
+        let end = [4.0, 7.9];
+        let d1 = CrackedDomain {
+            crack: vec![crack[0], crack[1], end],
+            ..d0.clone()
+        };
+        let mut st1 = st0.clone();
+        st1.push(subdivide_segment(crack[1], end, &s));
+        let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
+        assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
+        let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+        let split = assert_refines_boundary(&r.mesh, &old);
+        assert!(split > 0, "no old boundary edge was split");
+        let tips = d1.tip_ends(1e-12);
+        for b in &r.mesh.boundary_edges {
+            let (p, q) = (r.mesh.nodes[b.nodes[0]], r.mesh.nodes[b.nodes[2]]);
+            let mid = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])];
+            if (mid[0] - end[0]).hypot(mid[1] - end[1]) < 0.3 {
+                let len = (q[0] - p[0]).hypot(q[1] - p[1]);
+                let h = [p, mid, q]
+                    .map(|x| {
+                        let (dt, dc) = d1.distances(x, &tips);
+                        s.size(dt, dc)
+                    })
+                    .into_iter()
+                    .fold(f64::INFINITY, f64::min);
+                assert!(len <= h * (1.0 + 1e-9), "edge {len} > size {h} at {mid:?}");
+            }
+        }
+        eprintln!("coarse boundary edge: {split} old boundary edges split");
     }
 
     /// The fallbacks: no old mesh, nothing new, and a tip that reaches the
