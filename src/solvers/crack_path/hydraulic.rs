@@ -38,16 +38,31 @@
 //!
 //!   (prescribed values moved to the right-hand side), K_c, f_c the
 //!   linearized cohesive stations and H_c(w) evaluated at the current
-//!   iterate: the iteration of `cohesive::mod::solve_step`. The softening
+//!   iterate x_k: one linear solve is the fixed-point map x_k → G(x_k)
+//!   (Newton on the cohesive law, Picard on the cubic law). The softening
 //!   tangent enters scaled by θ, starting at 1 and stepping down
 //!   `THETA_LADDER` for the rest of the step when the matrix loses its
-//!   quasi-definite inertia; after `KINK_AFTER` full corrections each
-//!   correction stops 10⁻⁶ past the first kink of the law (w = 0, w_floor,
-//!   w_max, w_c) a station reaches. Converged when, after at least two
-//!   solves and with a full correction, max |Δu| ≤ tol · max |u| and
-//!   max |Δp| ≤ tol · max(max |p|, 1 Pa) ([`Iteration`]: tol = 10⁻⁶ and 200
-//!   iterations, the cohesive FEM's defaults); else
-//!   [`HydraulicError::NotConverged`].
+//!   quasi-definite inertia. The next iterate is G(x_k), or the secant step
+//!   (Anderson acceleration of depth one, `Secant`) of (x_{k−1}, G(x_{k−1}))
+//!   and (x_k, G(x_k)) when no station changed the branch of its law
+//!   (separated by the kinks w = 0, w_floor, w_max, w_c) in this correction
+//!   nor in the last, or when a station reverses its last change of branch.
+//!   The Picard iteration on H_c alone can fail to contract: on the
+//!   inclined Griffith crack under in-situ shear at h_tip = 0.02 a (faces
+//!   closed, w ≈ 0) its correction grows by about 0.5 % per iteration with
+//!   every branch fixed and one closed station flips between contact and
+//!   open; the secant step converges it (22 iterations). While stations
+//!   open or close progressively a plain step is kept (the secant there
+//!   mixes branches and cycled in the ρ = 0 dynamic check). Converged when,
+//!   after at least two solves, the full correction of G is small:
+//!   max |G(x_k) − x_k| ≤ tol · max |u| for u and ≤ tol · max(max |p|, 1 Pa)
+//!   for p ([`Iteration`]: tol = 10⁻⁶ and 200 iterations, the cohesive
+//!   FEM's defaults); the result is G(x_k). Else
+//!   [`HydraulicError::NotConverged`]. (The cohesive FEM's cut of each
+//!   correction at the first kink after `KINK_AFTER` = 30 iterations is not
+//!   used: it opened or closed one station per iteration and needed 188
+//!   iterations for the in-situ compression case at h_tip = 0.02 a, 51
+//!   without it.)
 //! * **Dynamics** ([`HydraulicCrack::step_dynamic`], PHYSICS.md §3): GN22
 //!   for u as [`super::dynamic`] ((G1)–(G3), predictors ȧ̂, ä̂ from
 //!   (uₙ, u̇ₙ, üₙ), correctors u̇ = ȧ̂ + c_C u, ü = ä̂ + c_M u, c_M =
@@ -96,9 +111,9 @@ use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
 use crate::numerics::sparse::{FactorError, LdltFactor, RepeatedAssembly};
 use crate::numerics::tri::mesh::TriMesh;
+use crate::solvers::cohesive::THETA_LADDER;
 use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::{Entries, mul_add, mul_t_add};
-use crate::solvers::cohesive::{KINK_AFTER, THETA_LADDER};
 
 /// Settings of the nonlinear crack iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -377,6 +392,61 @@ fn pairs(x: &[f64]) -> Vec<[f64; 2]> {
 
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Anderson acceleration of depth one (a secant step) of the crack
+/// iteration's fixed-point map x → G(x), G the linear solve with the crack
+/// terms at x (module docs, "One step"): with f = G(x) − x and the previous
+/// pair, x_{k+1} = G(x_k) − γ (G(x_k) − G(x_{k−1})), γ minimizing
+/// ‖f_k − γ (f_k − f_{k−1})‖₂, u scaled by max |u| and p by max(max |p|, 1 Pa).
+#[derive(Default)]
+struct Secant {
+    /// (x, G(x)) of the last iterate, u then p (raw).
+    last: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl Secant {
+    /// The next iterate from x_k = (`u`, `p`) and G(x_k) = (`gu`, `gp`): the
+    /// secant step when `accelerate` (and a previous pair exists), else G(x_k).
+    fn next(
+        &mut self,
+        u: &[f64],
+        p: &[f64],
+        gu: Vec<f64>,
+        gp: Vec<f64>,
+        scale: [f64; 2],
+        accelerate: bool,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let nu = u.len();
+        let x: Vec<f64> = u.iter().chain(p).copied().collect();
+        let g: Vec<f64> = gu.iter().chain(&gp).copied().collect();
+        let mut out = g.clone();
+        if let (true, Some((x0, g0))) = (accelerate, &self.last) {
+            let w = |i: usize| {
+                if i < nu {
+                    1.0 / scale[0]
+                } else {
+                    1.0 / scale[1]
+                }
+            };
+            let (mut num, mut den) = (0.0, 0.0);
+            for i in 0..x.len() {
+                let f1 = (g[i] - x[i]) * w(i);
+                let df = f1 - (g0[i] - x0[i]) * w(i);
+                num += df * f1;
+                den += df * df;
+            }
+            let gamma = num / den;
+            if den > 0.0 && gamma.is_finite() {
+                for i in 0..out.len() {
+                    out[i] -= gamma * (g[i] - g0[i]);
+                }
+            }
+        }
+        self.last = Some((x, g));
+        let p_out = out.split_off(nu);
+        (out, p_out)
+    }
 }
 
 impl<'m> HydraulicCrack<'m> {
@@ -685,24 +755,35 @@ impl<'m> HydraulicCrack<'m> {
         t
     }
 
-    /// The fraction λ ∈ [10⁻³, 1] of the correction `from` → `to` at which the
-    /// first station reaches a kink of the law (w = 0, w_floor, w_max, w_c),
-    /// pushed 10⁻⁶ past it (cohesive::mod's `kink_fraction`).
-    fn kink_fraction(&self, from: &[f64], to: &[f64]) -> f64 {
+    /// The stations whose branch of the law differs between the iterates
+    /// `from` and `to`: (station, branch at `from`, branch at `to`), the
+    /// branches separated by the law's kinks (0 penalty: w ≤ 0 or intact
+    /// below w_floor; 1 secant unloading; 2 softening envelope; 3 past w_c).
+    fn branch_changes(&self, from: &[f64], to: &[f64]) -> Vec<(usize, u8, u8)> {
         let (wf, wc) = (self.law.w_floor(), self.law.critical_opening());
-        let mut lambda: f64 = 1.0;
+        let branch = |w: f64, m: f64| -> u8 {
+            if w <= 0.0 || w.max(m) <= wf {
+                0
+            } else if w < m {
+                1
+            } else if w < wc {
+                2
+            } else {
+                3
+            }
+        };
+        let mut out = Vec::new();
         for e in 0..self.frames.len() {
             let (j0, j1) = (self.edge_jumps(e, from), self.edge_jumps(e, to));
             for a in 0..3 {
-                let (w0, w1) = (j0[a].opening, j1[a].opening);
-                for k in [0.0, wf, self.w_max[3 * e + a], wc] {
-                    if (w0 - k) * (w1 - k) < 0.0 {
-                        lambda = lambda.min((k - w0) / (w1 - w0) * (1.0 + 1e-6));
-                    }
+                let m = self.w_max[3 * e + a];
+                let (b0, b1) = (branch(j0[a].opening, m), branch(j1[a].opening, m));
+                if b0 != b1 {
+                    out.push((3 * e + a, b0, b1));
                 }
             }
         }
-        lambda.clamp(1e-3, 1.0)
+        out
     }
 
     /// Assemble and factor the step matrix with the crack terms `t` (module
@@ -907,6 +988,8 @@ impl<'m> HydraulicCrack<'m> {
         let mut theta = 1.0;
         let mut it = 0;
         let (mut du_rel, mut dp_rel) = (f64::NAN, f64::NAN);
+        let mut secant = Secant::default();
+        let mut last_change: Vec<(usize, u8, u8)> = Vec::new();
         while it < max_it {
             let terms = self.crack_terms(&guess, theta);
             match self.factor(&terms, dt, mass_coef) {
@@ -915,6 +998,8 @@ impl<'m> HydraulicCrack<'m> {
                     if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
                 {
                     // A failed refactorization keeps the previous factor and its symbolic analysis.
+                    secant = Secant::default();
+                    last_change.clear();
                     theta = THETA_LADDER
                         .iter()
                         .copied()
@@ -967,24 +1052,14 @@ impl<'m> HydraulicCrack<'m> {
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
             }
-            let mut u: Vec<f64> = (0..nu_raw)
+            let u: Vec<f64> = (0..nu_raw)
                 .map(|i| self.u_free[i].map_or(ubar[i], |f| x[f]))
                 .collect();
-            let mut p: Vec<f64> = (0..np_raw)
+            let p: Vec<f64> = (0..np_raw)
                 .map(|k| self.p_free[k].map_or(pbar[k], |f| sigma * x[f]))
                 .collect();
-            let mut lambda = 1.0;
-            if it >= KINK_AFTER {
-                lambda = self.kink_fraction(&guess, &u);
-                if lambda < 1.0 {
-                    for (a, b) in u.iter_mut().zip(&guess) {
-                        *a = b + lambda * (*a - b);
-                    }
-                    for (a, b) in p.iter_mut().zip(&p_guess) {
-                        *a = b + lambda * (*a - b);
-                    }
-                }
-            }
+            // The full correction x_k → G(x_k) (the linear solve's result):
+            // the convergence test and the secant's residual f_k = G(x_k) − x_k.
             let du = u
                 .iter()
                 .zip(&guess)
@@ -998,22 +1073,31 @@ impl<'m> HydraulicCrack<'m> {
             let umax = max_abs(&u).max(1e-300);
             let pmax = max_abs(&p).max(1.0);
             (du_rel, dp_rel) = (du / umax, dpm / pmax);
-            let converged = it > 0 && lambda == 1.0 && du <= tol * umax && dpm <= tol * pmax;
+            let converged = it > 0 && du <= tol * umax && dpm <= tol * pmax;
+            // Accelerate on the smooth tail (no station changed branch in
+            // this correction nor the last) and where a station reverses
+            // its last change of branch; a plain step while stations open
+            // or close progressively (module docs).
+            let change = self.branch_changes(&guess, &u);
+            let reversed = change
+                .iter()
+                .any(|&(i, a, b)| last_change.contains(&(i, b, a)));
+            let accelerate = reversed || (it > 1 && change.is_empty() && last_change.is_empty());
             tracing::trace!(
                 iteration = it,
                 theta,
-                lambda,
+                accelerate,
                 du = du / umax,
                 dp = dpm / pmax,
                 "hydraulic crack iteration"
             );
-            guess = u;
-            p_guess = p;
             if converged {
                 self.iterations = it;
                 self.solved_flow = Some(terms.flow);
-                return Ok((guess, p_guess));
+                return Ok((u, p));
             }
+            (guess, p_guess) = secant.next(&guess, &p_guess, u, p, [umax, pmax], accelerate);
+            last_change = change;
             it += 1;
         }
         Err(HydraulicError::NotConverged {
@@ -1595,7 +1679,19 @@ pub(crate) mod tests {
     /// shift is 0 (or −S) and the slip 0 (or −δ): both checks fail.
     #[test]
     fn in_situ_stress_is_the_superposition_of_fracture_mechanics() {
-        let (e_u, h) = (4.0e9, 0.04);
+        let (shift, dw) = in_situ_compression(0.04);
+        assert!(shift.abs() < 2e-3, "shift {shift:e}");
+        assert!(dw < 1.5e-2, "max |Δw|/w0 {dw}");
+        let (profile, open) = in_situ_shear(0.04);
+        assert!(profile < 0.02, "{profile}");
+        assert!(open < 1e-2, "{open}");
+    }
+
+    /// The compression case of
+    /// [`in_situ_stress_is_the_superposition_of_fracture_mechanics`] at
+    /// `h_tip`: (shift/S − 1, max |Δw|/w(0)).
+    fn in_situ_compression(h: f64) -> (f64, f64) {
+        let e_u = 4.0e9;
         let volume = 2.0 * std::f64::consts::PI * 1e6 / e_u;
         let big_s = 0.5e6;
         let (pa, a) = griffith_in_situ(h, volume, 0.0, 0.0);
@@ -1608,12 +1704,18 @@ pub(crate) mod tests {
             .fold(0.0, f64::max);
         let shift = (pb - pa) / big_s - 1.0;
         eprintln!(
-            "in-situ compression: p {pa:.6e} → {pb:.6e} (shift/S − 1 {shift:+.2e}), max |Δw|/w0 {:.2e}",
+            "in-situ compression h_tip {h}: p {pa:.6e} → {pb:.6e} (shift/S − 1 {shift:+.2e}), max |Δw|/w0 {:.2e}",
             dw / w0
         );
-        assert!(shift.abs() < 2e-3, "shift {shift:e}");
-        assert!(dw < 1.5e-2 * w0, "{dw} vs {w0}");
-        let tau = 0.5e6;
+        (shift, dw / w0)
+    }
+
+    /// The shear case of
+    /// [`in_situ_stress_is_the_superposition_of_fracture_mechanics`] at
+    /// `h_tip`: (the slip's error against Sneddon's mode II beyond 0.05 a
+    /// of the tips, max |w|, both relative to 4τa/E′).
+    fn in_situ_shear(h: f64) -> (f64, f64) {
+        let (e_u, tau) = (4.0e9, 0.5e6);
         let (_, c) = griffith_in_situ(h, 0.0, 0.0, tau);
         let d0 = 4.0 * tau / e_u;
         let total = c.last().map_or(0.0, |st| st.arc_length);
@@ -1627,11 +1729,38 @@ pub(crate) mod tests {
             open = open.max(st.opening.abs());
         }
         eprintln!(
-            "in-situ shear: slip profile error {profile:.2e}, max |w| {:.2e} of 4τa/E′",
+            "in-situ shear h_tip {h}: slip profile error {profile:.2e}, max |w| {:.2e} of 4τa/E′",
             open / d0
         );
+        (profile, open / d0)
+    }
+
+    /// The in-situ shear case on the finer mesh (h_tip = 0.02 a), where
+    /// the plain Picard iteration did not converge (200 iterations: with
+    /// every branch fixed its correction grew by about 0.5 % per
+    /// iteration, one closed station flipping between contact and open;
+    /// module docs, "One step"): it converges with the secant step, and
+    /// the slip is Sneddon's mode II profile within the coarse mesh's 2 %
+    /// (measured 1.17 %) with the faces closed (|w| below 10⁻² of
+    /// the slip; measured 2.3·10⁻³).
+    #[test]
+    fn in_situ_shear_converges_on_the_finer_mesh() {
+        let (profile, open) = in_situ_shear(0.02);
         assert!(profile < 0.02, "{profile}");
-        assert!(open < 1e-2 * d0, "{open}");
+        assert!(open < 1e-2, "{open}");
+    }
+
+    /// The in-situ compression case at h_tip = 0.02 a (188 iterations with
+    /// the kink cut, 54 now; module docs): the shift and the openings within
+    /// the coarse mesh's bounds (measured −4.7·10⁻⁴ S and 5.4·10⁻³ w(0)).
+    /// *Ignored* (about 9 s in release):
+    /// `cargo test --release --lib in_situ_compression_on_the_finer_mesh -- --ignored`.
+    #[test]
+    #[ignore]
+    fn in_situ_compression_on_the_finer_mesh() {
+        let (shift, dw) = in_situ_compression(0.02);
+        assert!(shift.abs() < 2e-3, "shift {shift:e}");
+        assert!(dw < 1.5e-2, "max |Δw|/w0 {dw}");
     }
 
     /// The KGD conditions of `kgd_cohesive_smoke` in the full domain: a
