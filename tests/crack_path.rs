@@ -273,6 +273,41 @@ fn bad_crack_path_values_are_refused_naming_the_key() {
         &variant("delta_s = 0.2   ", "delta_s = 0.2\nfields = \"all\"   "),
         &["unknown variant `all`", "every-remesh", "end"],
     );
+    refused(
+        "remesh",
+        &variant(
+            "min_angle_deg = 25.0",
+            "min_angle_deg = 25.0\nremesh = \"patch\"",
+        ),
+        &["unknown variant `patch`", "global", "local"],
+    );
+}
+
+/// `crack_path.mesh.remesh`: `rupture validate` prints the default
+/// ("local") in the resolved scenario, so a run's log names its choice, and
+/// "global" is accepted and printed back.
+#[test]
+fn the_remesh_choice_is_printed_by_validate() {
+    let dir = Scratch::new("crack-path", "remesh-choice");
+    for (body, want) in [
+        (
+            variant("min_angle_deg = 25.0", "min_angle_deg = 25.0"),
+            "remesh = \"local\"",
+        ),
+        (
+            variant(
+                "min_angle_deg = 25.0",
+                "min_angle_deg = 25.0\nremesh = \"global\"",
+            ),
+            "remesh = \"global\"",
+        ),
+    ] {
+        let file = dir.join("remesh.toml");
+        std::fs::write(&file, body).unwrap();
+        let o = rupture(&["validate", file.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        assert!(text(&o).contains(want), "wants {want:?} in {}", text(&o));
+    }
 }
 
 /// A scenario file from the built-in `crack_path_saturated` with `from` replaced by `to`.

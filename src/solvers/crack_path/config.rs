@@ -260,8 +260,9 @@ pub struct MeshConfig {
     pub min_angle_deg: f64,
     /// The remesh after an advance: "local" (the default: a patch around
     /// the new segment, global when that fails; `numerics::tri::local`) or
-    /// "global" (the whole domain).
-    #[serde(default, skip_serializing_if = "RemeshChoice::is_local")]
+    /// "global" (the whole domain). Always written back (the log's
+    /// scenario names the choice: the default changed from "global").
+    #[serde(default)]
     pub remesh: RemeshChoice,
 }
 
@@ -277,11 +278,6 @@ pub enum RemeshChoice {
 }
 
 impl RemeshChoice {
-    /// True for the default (not written back to a scenario).
-    fn is_local(&self) -> bool {
-        *self == RemeshChoice::Local
-    }
-
     /// The mesher's mode.
     pub fn mode(self) -> RemeshMode {
         match self {

@@ -2434,9 +2434,10 @@ mod dynamic_tests {
     /// (fixed 0.135 ms), |ΔL| ≤ 0.130 m (the 4-step onset shift at the
     /// front's ≈ 4 000 m/s is 0.08 m, plus the 0.025 m station quantum of
     /// each: bound 0.15 m), the notch pressure from 0.165 ms (both fronts
-    /// past it) within 3.6 % (bound 5 %), 4.7 kHz (fixed 5.8 kHz),
-    /// imbalance ≤ 1.6·10⁻¹¹; the path normal to σ₁ after the ligament
-    /// within 2.0·10⁻³ m of the line (Δs/10), kinks within 0.41°.
+    /// past it) within 3.3 % (bound 5 %), 4.7 kHz (fixed 5.8 kHz),
+    /// imbalance ≤ 7.7·10⁻¹²; the path normal to σ₁ after the ligament
+    /// within 1.8·10⁻³ m of the line (bound Δs/10), kinks within 3°
+    /// (local remesh, the default; 2.0·10⁻³ m and 0.41° under the global one).
     #[test]
     fn dynamic_hydraulic_case_in_the_handler() {
         let (ticks, model) = run("crack_path_dynamic_hydraulic_smoke", |_| {});
