@@ -1042,21 +1042,9 @@ mod tests {
     fn an_edge_notch_remeshes_locally_at_the_boundary() {
         let s = sizing();
         for kink in [0.0f64, 30.0] {
-            let crack = vec![[0.0, 4.0], [0.3, 4.0]];
-            let d0 = CrackedDomain {
-                width: 8.0,
-                height: 8.0,
-                crack: crack.clone(),
-            };
-            let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
             let a = kink.to_radians();
             let end = [0.3 + 0.2 * a.cos(), 4.0 + 0.2 * a.sin()];
-            let d1 = CrackedDomain {
-                crack: vec![crack[0], crack[1], end],
-                ..d0.clone()
-            };
-            let mut st1 = st0.clone();
-            st1.push(subdivide_segment(crack[1], end, &s));
+            let (d0, st0, d1, st1) = one_segment_advanced([[0.0, 4.0], [0.3, 4.0]], end, &s);
             let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
             assert_eq!(old.tips.len(), 1);
             let kind = assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
@@ -1072,26 +1060,32 @@ mod tests {
         }
     }
 
+    /// A one-segment crack `crack` in the 8 × 8 plate advanced straight to
+    /// `end`: (old domain, old stations, new domain, new stations).
+    fn one_segment_advanced(crack: [[f64; 2]; 2], end: [f64; 2], s: &MeshSizing) -> Advanced {
+        let d0 = CrackedDomain {
+            width: 8.0,
+            height: 8.0,
+            crack: crack.to_vec(),
+        };
+        let st0 = vec![subdivide_segment(crack[0], crack[1], s)];
+        let d1 = CrackedDomain {
+            crack: vec![crack[0], crack[1], end],
+            ..d0.clone()
+        };
+        let mut st1 = st0.clone();
+        st1.push(subdivide_segment(crack[1], end, s));
+        (d0, st0, d1, st1)
+    }
+
     /// A crack tip near the corner (8, 8) of the plate advanced towards it:
     /// the patch of radius 0.4 holds the corner and runs along both sides
     /// meeting there; the remesh is local and refines the boundary (old vertices kept).
     #[test]
     fn a_tip_near_a_corner_remeshes_locally() {
         let s = sizing();
-        let crack = vec![[7.0, 7.0], [7.6, 7.6]];
-        let d0 = CrackedDomain {
-            width: 8.0,
-            height: 8.0,
-            crack: crack.clone(),
-        };
-        let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
         let end = [7.6 + 0.2 * 0.8, 7.6 + 0.2 * 0.6];
-        let d1 = CrackedDomain {
-            crack: vec![crack[0], crack[1], end],
-            ..d0.clone()
-        };
-        let mut st1 = st0.clone();
-        st1.push(subdivide_segment(crack[1], end, &s));
+        let (d0, st0, d1, st1) = one_segment_advanced([[7.0, 7.0], [7.6, 7.6]], end, &s);
         let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
         assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
         let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
@@ -1117,20 +1111,8 @@ mod tests {
     #[test]
     fn a_coarse_boundary_edge_in_the_patch_is_split() {
         let s = sizing();
-        let crack = vec![[4.0, 7.0], [4.0, 7.7]];
-        let d0 = CrackedDomain {
-            width: 8.0,
-            height: 8.0,
-            crack: crack.clone(),
-        };
-        let st0 = vec![subdivide_segment(crack[0], crack[1], &s)];
         let end = [4.0, 7.9];
-        let d1 = CrackedDomain {
-            crack: vec![crack[0], crack[1], end],
-            ..d0.clone()
-        };
-        let mut st1 = st0.clone();
-        st1.push(subdivide_segment(crack[1], end, &s));
+        let (d0, st0, d1, st1) = one_segment_advanced([[4.0, 7.0], [4.0, 7.7]], end, &s);
         let old = generate_subdivided(&d0, &st0, &[], &s).unwrap();
         assert_local_at_boundary(&old, &d1, &st1, &s, 0.4);
         let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
