@@ -99,10 +99,10 @@
 //!   on (the cohesive FEM's pre-meshed ligament ahead of the notch), and
 //!   every later advance is triggered by the traction of an intact station,
 //!   when the material at the tip reaches f_t, and goes normal to σ₁ there.
-//! * An advance adds the intact segment; the next solve remeshes, transfers the start-of-step state ([`transfer_start`]) and
-//!   carries the committed history to the new stations ([`carry_history`]:
-//!   exact for the old segments, whose stations are kept) and re-solves the
-//!   step.
+//! * An advance adds the intact segment; the next solve remeshes,
+//!   transfers the start-of-step state ([`transfer_start`]), carries the
+//!   committed history to the new stations ([`carry_history`]: exact for
+//!   the old segments, whose stations are kept) and re-solves the step.
 //! * The crack length L(t) is the COHESIVE FRONT per wing
 //!   ([`HydraulicCrack::crack_lengths`]: the farthest station past the peak
 //!   of the law, as the cohesive FEM measures it), not the geometric tip:

@@ -170,15 +170,28 @@ pub fn ring_resolution(mesh: &TriMesh, tip: &Tip, rule: &TipRule) -> Result<f64,
     let mut ring_h = 0.0f64;
     for k in 0..n {
         let psi = phi0 - PI + (k as f64 + 0.5) * dtheta;
-        let x = [tip.point[0] + r * psi.cos(), tip.point[1] + r * psi.sin()];
-        let (e, _) = locate(mesh, &candidates, x).ok_or(TipError::Outside {
-            radius: r,
-            x: x[0],
-            y: x[1],
-        })?;
+        let (e, _) = locate_on_ring(mesh, &candidates, tip.point, r, psi)?;
         ring_h = ring_h.max(mesh.element_area_size(e));
     }
     Ok(ring_h)
+}
+
+/// The element and area coordinates of the point at polar angle `psi` on
+/// the ring of radius `r` about `centre`, among `candidates`; a point
+/// outside the mesh is [`TipError::Outside`].
+fn locate_on_ring(
+    mesh: &TriMesh,
+    candidates: &[usize],
+    centre: [f64; 2],
+    r: f64,
+    psi: f64,
+) -> Result<(usize, [f64; 3]), TipError> {
+    let x = [centre[0] + r * psi.cos(), centre[1] + r * psi.sin()];
+    locate(mesh, candidates, x).ok_or(TipError::Outside {
+        radius: r,
+        x: x[0],
+        y: x[1],
+    })
 }
 
 /// Evaluate the tip rule at `tip` on the nodal stress field `nodal` of
@@ -202,13 +215,7 @@ pub fn evaluate_nodal(
     let phi0 = tip.direction[1].atan2(tip.direction[0]);
     // σ at the ring point of angle θ from the crack's direction.
     let stress_on_ring = |theta: f64| -> Result<([f64; 3], usize), TipError> {
-        let psi = phi0 + theta;
-        let x = [tip.point[0] + r * psi.cos(), tip.point[1] + r * psi.sin()];
-        let (e, l) = locate(mesh, &candidates, x).ok_or(TipError::Outside {
-            radius: r,
-            x: x[0],
-            y: x[1],
-        })?;
+        let (e, l) = locate_on_ring(mesh, &candidates, tip.point, r, phi0 + theta)?;
         Ok((interpolate(mesh, nodal, e, l), e))
     };
     let hoop = |s: [f64; 3], t: [f64; 2]| {
