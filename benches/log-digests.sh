@@ -21,7 +21,7 @@ scenarios=(
     fem_dynamic_hydraulic_smoke fem_dynamic_mechanical_smoke
     fbm_local fbm_weibull fbm_schedule fbm_global
     beam_debond_dynamic beam_fig19_mid lattice_flux_dynamic kgd_fig5
-    crack_path_kink crack_path_saturated crack_path_kgd_smoke
+    crack_path_kink crack_path_saturated crack_path_kgd_smoke crack_path_kgd_half_smoke
     crack_path_dynamic_hydraulic_smoke crack_path_dynamic_mechanical_smoke
 )
 # The log without its checkpoint frames (frame = len u32 · crc u32 · payload;

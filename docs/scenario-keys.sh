@@ -13,7 +13,7 @@ if [ -n "${RUPTURE:-}" ]; then exe=$RUPTURE; else cargo build --release --quiet;
 builtins=(
     fbm_global lattice_flux_smoke beam_debond_dynamic
     kgd_cohesive_smoke fem_dynamic_hydraulic_smoke fem_dynamic_mechanical_smoke
-    crack_path_kink crack_path_saturated crack_path_kgd_smoke
+    crack_path_kink crack_path_saturated crack_path_kgd_smoke crack_path_kgd_half_smoke
     crack_path_dynamic_hydraulic_smoke crack_path_dynamic_mechanical_smoke
 )
 cat <<'HEAD'

@@ -95,6 +95,10 @@ pub const BUILTINS: &[(&str, &str)] = &[
         include_str!("../scenarios/crack_path_kgd_smoke.toml"),
     ),
     (
+        "crack_path_kgd_half_smoke",
+        include_str!("../scenarios/crack_path_kgd_half_smoke.toml"),
+    ),
+    (
         "crack_path_dynamic_hydraulic_smoke",
         include_str!("../scenarios/crack_path_dynamic_hydraulic_smoke.toml"),
     ),

@@ -473,6 +473,74 @@ fn bad_hydraulic_values_are_refused_naming_the_key() {
     );
 }
 
+/// A scenario file from the built-in `crack_path_kgd_half_smoke` with `from` replaced by `to`.
+fn half_variant(from: &str, to: &str) -> String {
+    let text = rupture::scenario::builtin("crack_path_kgd_half_smoke").unwrap();
+    assert_eq!(text.matches(from).count(), 1, "{from}");
+    text.replace(from, to)
+}
+
+/// `crack_path.hydraulic.symmetry`: a side listed twice, a side both
+/// symmetry and clamped, both symmetry and drained, a symmetry top or
+/// bottom under `edge_velocity`, and no clamped side are refused through
+/// the CLI, the message naming the key.
+#[test]
+fn bad_symmetry_sides_are_refused_naming_the_key() {
+    let symmetry = "symmetry = [\"left\"]";
+    let clamped = "clamped = [\"bottom\", \"right\", \"top\"]";
+    refused(
+        "sym-twice",
+        &half_variant(symmetry, "symmetry = [\"left\", \"left\"]"),
+        &["crack_path.hydraulic.symmetry", "twice"],
+    );
+    refused(
+        "sym-clamped",
+        &half_variant(
+            clamped,
+            "clamped = [\"bottom\", \"right\", \"top\", \"left\"]",
+        ),
+        &[
+            "crack_path.hydraulic.symmetry",
+            "crack_path.hydraulic.clamped",
+        ],
+    );
+    refused(
+        "sym-drained",
+        &half_variant(
+            "drained = [\"bottom\", \"right\", \"top\"]",
+            "drained = [\"bottom\", \"right\", \"top\", \"left\"]",
+        ),
+        &[
+            "crack_path.hydraulic.symmetry",
+            "crack_path.saturated.drained",
+            "impervious",
+        ],
+    );
+    refused(
+        "sym-edge-velocity",
+        &half_variant(
+            &format!("{clamped}\n{symmetry}"),
+            "clamped = [\"right\"]\nsymmetry = [\"left\", \"top\"]\nedge_velocity = { velocity = 1.0, length = 1.0 }",
+        ),
+        &[
+            "crack_path.hydraulic.edge_velocity",
+            "crack_path.hydraulic.symmetry",
+        ],
+    );
+    refused(
+        "sym-unclamped",
+        &half_variant(clamped, "clamped = []"),
+        &["crack_path.hydraulic.clamped", "at least one side"],
+    );
+    // A tip needs r_c (not 2 r_c) from a symmetry side: 0.4 m from the
+    // mirror plane is valid (the built-in), 0.25 m < r_c = 0.3 m is not.
+    refused(
+        "sym-short",
+        &half_variant("length = 0.4", "length = 0.25"),
+        &["crack_path.notch", "ring_radius"],
+    );
+}
+
 /// The hydraulic crack-path model as a user runs it, small: the built-in
 /// `crack_path_kgd_smoke` in a 16 m square for its first tick (0.2 s, both
 /// tips advance): byte-identical logs, replay digest and `--verify` (also

@@ -9,7 +9,10 @@
 //! by Q₀ (its keys those of the cohesive FEM's `[cohesive]` where the
 //! concept is the same: `law`, `viscosity`, `injection`), or driven by a
 //! mouth-pressure ramp (`mouth_pressure`) and edge velocities
-//! (`edge_velocity`), the cohesive FEM's two dynamic loadings. With
+//! (`edge_velocity`), the cohesive FEM's two dynamic loadings; its
+//! `symmetry` sides are mirror planes (normal displacement 0, tangential
+//! free and traction-free, impervious): a half model of a symmetric
+//! problem, injected with the half of Q₀ that enters it. With
 //! `analysis = "dynamic"` (hydraulic mode only) each tick is one GN22 step
 //! with the mixture density `density` and `beta1`, `beta2` (the cohesive
 //! FEM's keys).
@@ -30,7 +33,7 @@ use crate::units;
 
 use super::elastic::Material;
 use super::model::{
-    AdvanceDirection, CrackPathSetup, DynamicSetup, HydraulicSetup, SaturatedSetup,
+    AdvanceDirection, CrackPathSetup, DynamicSetup, HydraulicSetup, SaturatedSetup, tip_margins,
 };
 use super::poro::PoroMaterial;
 use super::tip::TipRule;
@@ -129,6 +132,13 @@ pub struct HydraulicConfig {
     pub law: CohesiveLaw,
     /// The sides held at u = 0; at least one (the hydraulic crack has no point supports).
     pub clamped: Vec<SideName>,
+    /// Symmetry sides (a mirror plane of the problem): the normal
+    /// displacement 0 (left, right: u_x; top, bottom: u_y), the tangential
+    /// one free and traction-free, impervious; none of `clamped` nor of
+    /// `saturated.drained`. A half model's `injection` is half the full
+    /// model's total Q₀ (what enters this domain).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub symmetry: Vec<SideName>,
     /// The crack pressure at the mouth prescribed as p₀ + min(rate·t, max)
     /// (the cohesive FEM's `mouth_pressure`; the fluid enters there, no `injection`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -186,6 +196,22 @@ impl HydraulicConfig {
                 ));
             }
         }
+        for (i, s) in self.symmetry.iter().enumerate() {
+            if self.symmetry[..i].contains(s) {
+                return Err(ConfigError::rule(
+                    key("symmetry"),
+                    format!("crack_path.hydraulic.symmetry lists {s:?} twice"),
+                ));
+            }
+            if self.clamped.contains(s) {
+                return Err(ConfigError::rule(
+                    key("symmetry"),
+                    format!(
+                        "crack_path.hydraulic.symmetry lists {s:?}, which crack_path.hydraulic.clamped lists too: a side is either clamped (u = 0) or a symmetry side (normal u = 0, tangential free)"
+                    ),
+                ));
+            }
+        }
         if let Some(r) = &self.mouth_pressure {
             crate::checks::positive(&key("mouth_pressure.rate"), r.rate)?;
             crate::checks::positive(&key("mouth_pressure.max"), r.max)?;
@@ -203,13 +229,15 @@ impl HydraulicConfig {
             crate::checks::finite(&key("edge_velocity.velocity"), v.velocity)?;
             crate::checks::positive(&key("edge_velocity.length"), v.length)?;
             for side in [SideName::Top, SideName::Bottom] {
-                if self.clamped.contains(&side) {
-                    return Err(ConfigError::rule(
-                        key("edge_velocity"),
-                        format!(
-                            "crack_path.hydraulic.edge_velocity drives the top and bottom edges: crack_path.hydraulic.clamped must not list {side:?}"
-                        ),
-                    ));
+                for (list, listed) in [("clamped", &self.clamped), ("symmetry", &self.symmetry)] {
+                    if listed.contains(&side) {
+                        return Err(ConfigError::rule(
+                            key("edge_velocity"),
+                            format!(
+                                "crack_path.hydraulic.edge_velocity drives the top and bottom edges: crack_path.hydraulic.{list} must not list {side:?}"
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -408,6 +436,15 @@ impl CrackPathConfig {
                 ));
             }
             h.validate(self.tensile_strength)?;
+            let drained = self.saturated.as_ref().map_or(&[][..], |s| &s.drained[..]);
+            if let Some(s) = h.symmetry.iter().find(|s| drained.contains(s)) {
+                return Err(ConfigError::rule(
+                    "crack_path.hydraulic.symmetry",
+                    format!(
+                        "crack_path.hydraulic.symmetry lists {s:?}, which crack_path.saturated.drained lists too: a symmetry side is impervious (no flux across the mirror plane)"
+                    ),
+                ));
+            }
         }
         self.validate_dynamic()?;
         if let Some(sat) = &self.saturated {
@@ -602,21 +639,35 @@ impl CrackPathConfig {
                 ));
             }
         }
-        // Every tip at least 2 r_c inside (the ring and the model's stop rule).
-        let margin = 2.0 * self.ring_radius;
+        // Every tip at least 2 r_c inside, r_c from a symmetry side (the
+        // ring and the model's stop rule, model::tip_margins).
+        let symmetry = [
+            SideName::Bottom,
+            SideName::Right,
+            SideName::Top,
+            SideName::Left,
+        ]
+        .map(|s| {
+            self.hydraulic
+                .as_ref()
+                .is_some_and(|h| h.symmetry.contains(&s))
+        });
+        let [bottom, right, top, left] = tip_margins(self.ring_radius, symmetry);
         for (k, p) in self.notch_points().iter().enumerate() {
             let is_mouth = k == 0 && n.at == NotchAnchor::Mouth;
             let inside = if is_mouth {
                 true
             } else {
-                p[0] > margin && p[1] > margin && p[0] < w - margin && p[1] < h - margin
+                p[0] > left && p[1] > bottom && p[0] < w - right && p[1] < h - top
             };
             if !inside {
                 return Err(ConfigError::rule(
                     "crack_path.notch",
                     format!(
-                        "crack_path.notch: its tip at ({:.6}, {:.6}) must lie inside the {w} × {h} rectangle by more than 2·ring_radius = {margin} (check notch.x, notch.y, notch.length, notch.angle_deg)",
-                        p[0], p[1]
+                        "crack_path.notch: its tip at ({:.6}, {:.6}) must lie inside the {w} × {h} rectangle by more than 2·ring_radius = {} (ring_radius from a crack_path.hydraulic.symmetry side; check notch.x, notch.y, notch.length, notch.angle_deg)",
+                        p[0],
+                        p[1],
+                        2.0 * self.ring_radius
                     ),
                 ));
             }
@@ -744,6 +795,13 @@ impl CrackPathConfig {
                     SideName::Left,
                 ]
                 .map(|s| h.clamped.contains(&s)),
+                symmetry: [
+                    SideName::Bottom,
+                    SideName::Right,
+                    SideName::Top,
+                    SideName::Left,
+                ]
+                .map(|s| h.symmetry.contains(&s)),
             }),
         }
     }

@@ -21,8 +21,8 @@
 //!   remeshes and re-solves at the same load, so the cascade goes on while
 //!   the criterion holds (any number of advances per drive tick).
 //! * The run ends ([`Handler::is_collapsed`]) when a tip would come closer
-//!   than 2 r_c to the boundary (the ring would leave the domain; that
-//!   advance is not made) or after `max_advances` advances in all; the
+//!   than 2 r_c to the boundary, r_c to a symmetry side of the hydraulic
+//!   mode (the ring would leave the domain; that advance is not made) or after `max_advances` advances in all; the
 //!   other ruptures of the same cascade iteration still apply, then no tip
 //!   exceeds any more.
 //!
@@ -61,7 +61,17 @@
 //! §4): the crack is a hydraulic fracture ([`HydraulicCrack`]): cohesive
 //! interface segments on every crack edge, cubic-law crack flow, leak-off
 //! by pressure continuity, Q₀ injected at the mouth; the listed sides
-//! clamped, the far field × load as tractions on the others.
+//! clamped, the far field × load the in-situ state of the uncut medium
+//! (no traction load on the sides: [`hydraulic_boundary`]); a symmetry
+//! side (`HydraulicSetup::symmetry`, [`hydraulic_boundary`]) a mirror
+//! plane: normal u = 0 (bottom, top: u_y; right, left: u_x), the tangential
+//! component free and traction-free, impervious. An edge notch with its
+//! mouth on a symmetry side is the half of a centre notch: the two face
+//! copies of the mouth node both take u_n = 0 and open by the tangential
+//! component, the injection (the half model's share of Q₀) enters the
+//! mouth station's one pressure unknown, and L, CMOD and the mouth
+//! pressure are the full model's (`crack_path_kgd_half_smoke` against
+//! `crack_path_kgd_smoke`: the model tests).
 //! * Each tick is one step of [`HydraulicCrack::step`] from the committed
 //!   start state and its committed cohesive history w_max; the commit
 //!   ([`Handler::apply_drive`]) also accepts the history
@@ -214,6 +224,8 @@ pub struct HydraulicSetup {
     pub injection: f64,
     /// Clamped sides (u = 0), in the order bottom, right, top, left.
     pub clamped: [bool; 4],
+    /// Symmetry sides (normal u = 0, tangential free, impervious), in the same order.
+    pub symmetry: [bool; 4],
     /// The mouth's excess pressure min(rate·t, max) over p₀, prescribed.
     pub mouth_pressure: Option<PressureRamp>,
     /// ±velocity·t on u_y of the top (+) and bottom (−) edge nodes with x ≤ length.
@@ -1285,12 +1297,11 @@ impl Handler for CrackPath {
             p[0] + self.setup.delta_s * d[0],
             p[1] + self.setup.delta_s * d[1],
         ];
-        let margin = 2.0 * self.setup.rule.ring_radius;
+        let symmetry = self.setup.hydraulic.map_or([false; 4], |h| h.symmetry);
+        let [bottom, right, top, left] = tip_margins(self.setup.rule.ring_radius, symmetry);
         let dom = &self.setup.domain;
-        let inside = q[0] > margin
-            && q[1] > margin
-            && q[0] < dom.width - margin
-            && q[1] < dom.height - margin;
+        let inside =
+            q[0] > left && q[1] > bottom && q[0] < dom.width - right && q[1] < dom.height - top;
         self.advances[k] += 1;
         if let Some(sat) = &mut self.saturated {
             sat.advances_in_step += 1;
@@ -1433,17 +1444,30 @@ fn poro_boundary(setup: &SaturatedSetup, far_field: [f64; 3]) -> Boundary {
     }
 }
 
+/// The distance a tip must keep from each side (bottom, right, top, left):
+/// 2 r_c (the tip ring inside the domain with a margin), r_c from a
+/// symmetry side (the mirror plane is no free surface, the mirrored crack
+/// beyond it is the model's own; the ring of radius r_c stays inside).
+pub(super) fn tip_margins(ring_radius: f64, symmetry: [bool; 4]) -> [f64; 4] {
+    symmetry.map(|s| if s { ring_radius } else { 2.0 * ring_radius })
+}
+
 /// The side conditions of the hydraulic model: those of [`poro_boundary`]
 /// without tractions (the far field is the in-situ state, in equilibrium
-/// with the outer boundary: module docs), the clamped sides at u = 0.
+/// with the outer boundary: module docs), the clamped sides at u = 0, the
+/// symmetry sides at normal u = 0 (bottom, top: u_y; right, left: u_x),
+/// impervious.
 fn hydraulic_boundary(setup: &SaturatedSetup, hydraulic: &HydraulicSetup) -> Boundary {
     let mut b = poro_boundary(setup, [0.0; 3]);
-    for (side, clamped) in [&mut b.bottom, &mut b.right, &mut b.top, &mut b.left]
-        .into_iter()
-        .zip(hydraulic.clamped)
-    {
-        if clamped {
+    let sides = [&mut b.bottom, &mut b.right, &mut b.top, &mut b.left];
+    for (k, side) in sides.into_iter().enumerate() {
+        if hydraulic.clamped[k] {
             side.displacement = [Some(0.0), Some(0.0)];
+        }
+        if hydraulic.symmetry[k] {
+            let normal = if k % 2 == 0 { 1 } else { 0 };
+            side.displacement[normal] = Some(0.0);
+            side.pressure = PressureCondition::Inflow(0.0);
         }
     }
     b
@@ -2055,6 +2079,171 @@ mod saturated_tests {
         assert!(l < KGD_LENGTH_TOLERANCE, "L: {l}");
         assert!(w < 0.02 && p < 0.02, "CMOD {w}, p {p}");
         assert!(dev < 0.2 / 10.0, "deviation {dev}");
+    }
+
+    /// The half model `crack_path_kgd_half_smoke` against the full
+    /// `crack_path_kgd_smoke`, both with the overrides of `sets` (the half's
+    /// keys; the full's `width` twice the half's, its notch at the half's
+    /// left side, a centre notch twice as long): per tick the largest
+    /// |CMOD ratio − 1|, |p_mouth ratio − 1| and |ΔL| (m), the L of the half
+    /// the one wing's cohesive front, the full's the mean of its two
+    /// (`crack_length_cohesive`, the same quantity by symmetry); the
+    /// largest deviation of the half's path from y = y_notch; and checks
+    /// that the half's tip advances at the ticks of the full's right tip
+    /// (tip 1, from the notch's end at larger x) to the same points, and
+    /// the half's fluid balance (issue 23 verification 4) at every solve.
+    fn half_against_full(half_sets: &[String], full_sets: &[String]) -> [f64; 4] {
+        let (hcfg, hdrive) = builtin_config("crack_path_kgd_half_smoke", half_sets);
+        let (fcfg, fdrive) = builtin_config("crack_path_kgd_smoke", full_sets);
+        assert_eq!(
+            fcfg.width,
+            2.0 * hcfg.width,
+            "the full domain mirrors the half"
+        );
+        let (x0, y0) = (fcfg.notch.x, hcfg.notch.y);
+        let (hticks, half) = run(&hcfg, hdrive);
+        let (fticks, full) = run(&fcfg, fdrive);
+        assert_eq!(hticks.len(), fticks.len());
+        let at = |m: &CrackPath, n: &str| m.observable_names().iter().position(|x| x == n).unwrap();
+        let ids = |m: &CrackPath| {
+            [
+                at(m, "cmod"),
+                at(m, "mouth_pressure"),
+                at(m, "crack_length_cohesive"),
+            ]
+        };
+        let (hi, fi) = (ids(&half), ids(&full));
+        let mut worst = [0.0f64; 4];
+        for (h, f) in hticks.iter().zip(&fticks) {
+            assert!((h.time - f.time).abs() < 1e-9);
+            let a = hi.map(|i| h.observables[i]);
+            let b = fi.map(|i| f.observables[i]);
+            let d = [a[0] / b[0] - 1.0, a[1] / b[1] - 1.0, a[2] - b[2]];
+            eprintln!(
+                "half vs full t {:.1}: CMOD {:.6e} vs {:.6e} ({:+.3e}), p {:.6e} vs {:.6e} ({:+.3e}), L {:.5} vs {:.5} ({:+.2e} m), advances {} vs {}",
+                h.time,
+                a[0],
+                b[0],
+                d[0],
+                a[1],
+                b[1],
+                d[1],
+                a[2],
+                b[2],
+                d[2],
+                h.events.len(),
+                f.events.len()
+            );
+            for k in 0..3 {
+                worst[k] = worst[k].max(d[k].abs());
+            }
+        }
+        let right: Vec<&Advance> = full.path().iter().filter(|a| a.tip == 1).collect();
+        assert_eq!(
+            half.path().len(),
+            right.len(),
+            "one advance per right-tip advance"
+        );
+        for (a, b) in half.path().iter().zip(&right) {
+            assert_eq!(a.step, b.step, "the same tick: {a:?} vs {b:?}");
+            let gap = (a.point[0] + x0 - b.point[0]).hypot(a.point[1] - b.point[1]);
+            eprintln!(
+                "advance at tick {}: half ({:.6}, {:.6}) + {x0} vs full ({:.6}, {:.6}): {gap:.2e} m",
+                a.step, a.point[0], a.point[1], b.point[0], b.point[1]
+            );
+            assert!(gap < hcfg.delta_s / 10.0, "{a:?} vs {b:?}");
+        }
+        // The mouth on the symmetry side: its two face copies both at u_x = 0,
+        // opened by u_y (the mouth notch's edge is the mesh's first crack edge).
+        let solved = half.solved.as_ref().unwrap();
+        let first = solved.mesh.crack_edges[0];
+        let (plus, minus) = (first.plus[0], first.minus[0]);
+        assert_ne!(plus, minus, "two face copies of the mouth node");
+        assert_eq!(solved.mesh.nodes[plus], [0.0, y0]);
+        assert_eq!([solved.u[plus][0], solved.u[minus][0]], [0.0, 0.0]);
+        assert!(
+            solved.u[plus][1] - solved.u[minus][1] > 0.0,
+            "the mouth opens"
+        );
+        worst[3] = half
+            .crack()
+            .iter()
+            .map(|p| (p[1] - y0).abs())
+            .fold(0.0, f64::max);
+        for b in half.hydraulic_balance() {
+            assert!(b.step_balance.imbalance() < 1e-6, "{b:?}");
+            assert!(b.step_balance.crack_imbalance() < 1e-6, "{b:?}");
+            assert!(b.imbalance < 1e-6, "{b:?}");
+        }
+        let balance = half.hydraulic_balance();
+        eprintln!(
+            "half: {} solves, {} after a remesh, worst run imbalance {:.2e}",
+            balance.len(),
+            balance.iter().filter(|b| b.advance > 0).count(),
+            balance.iter().map(|b| b.imbalance).fold(0.0, f64::max)
+        );
+        eprintln!(
+            "worst: CMOD {:.3e}, p {:.3e}, L {:.2e} m, half's path deviation {:.2e} m",
+            worst[0], worst[1], worst[2], worst[3]
+        );
+        worst
+    }
+
+    /// Issue 23, the symmetry side: `crack_path_kgd_half_smoke` against
+    /// `crack_path_kgd_smoke` over their second, tick by tick
+    /// ([`half_against_full`]). Measured (t = 0.2 … 1 s): CMOD within
+    /// 0.11 %, p_mouth within 0.11 %, |ΔL| ≤ 1.2·10⁻⁴ m, the four advances
+    /// at the right tip's ticks within 8.2·10⁻⁴ m of its points, the half's
+    /// path within 4.9·10⁻⁴ m of y = 150 m, the fluid balance within
+    /// 1.7·10⁻¹⁴. Bounds ([`assert_half_matches_full`]).
+    #[test]
+    #[ignore = "about 25 s in release"]
+    fn kgd_half_model_matches_the_full_smoke() {
+        assert_half_matches_full(half_against_full(&[], &[]));
+    }
+
+    /// The bounds of the half model against the full one. Both are mesh
+    /// solutions of the same problem on different unstructured meshes of
+    /// the same size field, and the full smoke agrees with the cohesive FEM
+    /// (another discretization) to about 2 % (verification 1): CMOD and
+    /// p_mouth within half of that, 1 %. The cohesive front lies on the
+    /// stations of the same subdivision of the same Δs segments in both,
+    /// interpolated between them, so L agrees to a fraction of their spacing
+    /// h_crack/2: within h_crack/10 = 0.01 m. The path straight as in
+    /// verification 1 (deviation below Δs/10; the advance points are
+    /// checked to that in [`half_against_full`]).
+    fn assert_half_matches_full([w, p, l, dev]: [f64; 4]) {
+        assert!(w < 0.01 && p < 0.01, "CMOD {w}, p {p}");
+        assert!(l < 0.1 / 10.0, "L {l}");
+        assert!(dev < 0.2 / 10.0, "deviation {dev}");
+    }
+
+    /// The same as [`kgd_half_model_matches_the_full_smoke`] in a 16 m
+    /// square (the half 8 m × 16 m, `h_far` = 2 m) for the first
+    /// and second ticks (one advance per tip each), in the default suite.
+    /// Measured: CMOD within 0.056 %, p_mouth within 0.54 % (t = 0.4 s),
+    /// |ΔL| ≤ 5.5·10⁻⁵ m, the advances within 1.7·10⁻³ m of the right
+    /// tip's, the path within 9.1·10⁻⁴ m of y = 8 m; bounds
+    /// [`assert_half_matches_full`].
+    #[test]
+    fn kgd_half_model_matches_the_full_model_small() {
+        let common = [
+            "crack_path.height=16.0",
+            "crack_path.mesh.h_far=2.0",
+            "drive.end_time=0.4",
+        ];
+        let mut half: Vec<String> = common.map(String::from).to_vec();
+        half.extend(["crack_path.width=8.0", "crack_path.notch.y=8.0"].map(String::from));
+        let mut full: Vec<String> = common.map(String::from).to_vec();
+        full.extend(
+            [
+                "crack_path.width=16.0",
+                "crack_path.notch.x=8.0",
+                "crack_path.notch.y=8.0",
+            ]
+            .map(String::from),
+        );
+        assert_half_matches_full(half_against_full(&half, &full));
     }
 
     /// One run of the reorientation case of
