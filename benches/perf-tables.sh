@@ -25,7 +25,8 @@
 #   cohesive  `rupture --log debug run kgd_cohesive`: CPU time, converged
 #             solves, crack iterations, sparse and dense factorizations and
 #             sparse solves, counted from its debug lines ≈ 20 s CPU
-#   kgd       `rupture bench crack-path-kgd`: crack_path_kgd_smoke against
+#   kgd       `rupture bench crack-path-kgd`: crack_path_kgd_smoke and its
+#             half model crack_path_kgd_half_smoke against
 #             kgd_cohesive_smoke over the same 1 s, CPU times, ratio, and
 #             the crack path's solves, iterations, assemblies and
 #             factorizations (machine-independent)             ≈ 20 s CPU
@@ -434,6 +435,13 @@ print("|---|---|---|---|---|---|---|---|---|---|---|")
 print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d |" % (
     b["crack_path"], sec(b["crack_path_cpu_ms"]), ratio, b["ticks"], b["advances"],
     c["solves"], c["iterations"], b["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"]))
+h = b.get("half")
+if h:
+    c = h["counts"]
+    hr = "—" if h["ratio"] is None else "%.0f×" % h["ratio"]
+    print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d |" % (
+        h["crack_path"], sec(h["cpu_ms"]), hr, h["ticks"], h["advances"],
+        c["solves"], c["iterations"], h["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"]))
 print("| `%s` | %s | 1× | | | | | | | | |" % (b["cohesive"], sec(b["cohesive_cpu_ms"])))
 '
     echo

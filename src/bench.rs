@@ -16,8 +16,9 @@
 //! `--repeat` calls.
 //!
 //! `bench crack-path-kgd` runs the hydraulic crack-path KGD
-//! (`crack_path_kgd_smoke` with `--set` overrides) and the straight-path
-//! cohesive FEM's `kgd_cohesive_smoke` to the same end time, each once in
+//! (`crack_path_kgd_smoke` with `--set` overrides), by default also its
+//! half model (`crack_path_kgd_half_smoke`, the same overrides), and the
+//! straight-path cohesive FEM's `kgd_cohesive_smoke` to the same end time, each once in
 //! this process, and reports their CPU times (the ticks, the builds
 //! excluded), the ratio (issue 23's goal: 2) and the crack path's
 //! machine-independent counts: solves, iterations, assemblies, symbolic and
@@ -1135,6 +1136,27 @@ pub struct CrackPathKgdBench {
     pub counts: SolveCounts,
     /// Iterations (linear solves) per solve.
     pub iterations_per_solve: f64,
+    /// The same problem on its half domain (a symmetry side), run with the same overrides.
+    pub half: Option<CrackPathKgdRow>,
+}
+
+/// One more crack-path run of a [`CrackPathKgdBench`] (the half model).
+#[derive(Debug, Clone, Serialize)]
+pub struct CrackPathKgdRow {
+    /// The crack-path scenario.
+    pub crack_path: String,
+    /// Drive ticks.
+    pub ticks: usize,
+    /// Advances (rupture events).
+    pub advances: usize,
+    /// CPU ms of the run (the ticks; the build excluded).
+    pub cpu_ms: Option<f64>,
+    /// cpu_ms / the cohesive FEM's CPU ms.
+    pub ratio: Option<f64>,
+    /// Its solve counts (machine-independent).
+    pub counts: SolveCounts,
+    /// Iterations (linear solves) per solve.
+    pub iterations_per_solve: f64,
 }
 
 impl std::fmt::Display for CrackPathKgdBench {
@@ -1163,7 +1185,26 @@ impl std::fmt::Display for CrackPathKgdBench {
             c.assemblies,
             c.symbolic,
             c.numeric
-        )
+        )?;
+        if let Some(h) = &self.half {
+            let c = &h.counts;
+            write!(
+                f,
+                "\n{}: CPU {}, ratio {}; {} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations",
+                h.crack_path,
+                ms(h.cpu_ms),
+                h.ratio.map_or("—".to_string(), |r| format!("{r:.1}")),
+                h.ticks,
+                h.advances,
+                c.solves,
+                c.iterations,
+                h.iterations_per_solve,
+                c.assemblies,
+                c.symbolic,
+                c.numeric
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -1181,11 +1222,13 @@ fn cpu_run(s: Scenario) -> Result<CpuRun, BenchError> {
     Ok((cpu, ticks, sim.handler.solve_counts()))
 }
 
-/// Run the hydraulic crack-path scenario `name` (with `sets`) and the
-/// cohesive FEM's `cohesive` to the same end time, each once in this
-/// process, and compare their CPU times; the crack path's solve counts.
+/// Run the hydraulic crack-path scenario `name` (with `sets`), its half
+/// model `half` when given (with the same `sets`) and the cohesive FEM's
+/// `cohesive` to the same end time, each once in this process, and compare
+/// their CPU times; the crack paths' solve counts.
 pub fn bench_crack_path_kgd(
     name: &str,
+    half: Option<&str>,
     cohesive: &str,
     sets: &[String],
 ) -> Result<CrackPathKgdBench, BenchError> {
@@ -1207,10 +1250,32 @@ pub fn bench_crack_path_kgd(
     let counts = counts.ok_or(BenchError::Usage(
         "the crack-path scenario did not build the hydraulic model",
     ))?;
+    let half = match half {
+        Some(h) => {
+            let s = Scenario::load(h, sets)?;
+            let crack_path = s.scenario.name.clone();
+            let (cpu, ticks, counts) = cpu_run(s)?;
+            let counts = counts.ok_or(BenchError::Usage(
+                "the half crack-path scenario did not build the hydraulic model",
+            ))?;
+            Some((crack_path, cpu, ticks, counts))
+        }
+        None => None,
+    };
     let c = Scenario::load(cohesive, &[format!("drive.end_time={end_time}")])?;
     let cohesive = c.scenario.name.clone();
     let (co_cpu, _, _) = cpu_run(c)?;
+    let half = half.map(|(crack_path, cpu, ticks, counts)| CrackPathKgdRow {
+        crack_path,
+        advances: ticks.iter().map(|t| t.events.len()).sum(),
+        ticks: ticks.len(),
+        cpu_ms: cpu,
+        ratio: cpu.zip(co_cpu).map(|(a, b)| a / b),
+        iterations_per_solve: counts.iterations as f64 / counts.solves.max(1) as f64,
+        counts,
+    });
     Ok(CrackPathKgdBench {
+        half,
         crack_path,
         cohesive,
         end_time,

@@ -45,7 +45,7 @@ pub struct Args {
     /// `bench lattice`: skip the refactor-every-iteration baseline runs (no speedup; e.g. to count instructions under callgrind).
     #[arg(long)]
     no_baseline: bool,
-    /// `bench ensemble`: the scenario (`bench crack-path`: default crack_path_kink; `bench crack-path-kgd`: default crack_path_kgd_smoke).
+    /// `bench ensemble`: the scenario (`bench crack-path`: default crack_path_kink; `bench crack-path-kgd`: default crack_path_kgd_smoke, with its half model crack_path_kgd_half_smoke beside it).
     #[arg(long, default_value = DEFAULT_ENSEMBLE_SCENARIO)]
     scenario: String,
     /// `bench ensemble`: realizations per run.
@@ -140,7 +140,9 @@ impl Args {
         };
         let s = Scenario::load(name, &self.sets).map_err(bad_input)?;
         ctx.check_resources(&s, 1)?;
-        let b = rupture::bench::bench_crack_path_kgd(name, "kgd_cohesive_smoke", &self.sets)
+        // The half model beside the default scenario only (another scenario has none).
+        let half = (name == "crack_path_kgd_smoke").then_some("crack_path_kgd_half_smoke");
+        let b = rupture::bench::bench_crack_path_kgd(name, half, "kgd_cohesive_smoke", &self.sets)
             .map_err(|e| Failure(e.exit_code(), e.to_string()))?;
         say!("{b}");
         say!("{}", serde_json::to_string(&b).unwrap_or_default());
