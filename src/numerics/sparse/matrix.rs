@@ -364,6 +364,11 @@ impl RepeatedAssembly {
         })
     }
 
+    /// The matrix of the last [`RepeatedAssembly::assemble`] (zero values before the first).
+    pub fn matrix(&self) -> &SymMatrix {
+        &self.matrix
+    }
+
     /// Number of varying triplets.
     pub fn varying_len(&self) -> usize {
         self.slots.len()

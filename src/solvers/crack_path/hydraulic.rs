@@ -63,6 +63,25 @@
 //!   used: it opened or closed one station per iteration and needed 188
 //!   iterations for the in-situ compression case at h_tip = 0.02 a, 51
 //!   without it.)
+//! * **Linear algebra.** The crack terms (K_c on the crack faces' u, H_c on
+//!   the crack pressures) are the only entries that change between the
+//!   iterations of a step, so the step matrix is condensed onto them as the
+//!   straight-path cohesive FEM does ([`InterfaceSchur`]): the interface I
+//!   is the free crack pressures and the u DOFs of every nonzero K_c entry
+//!   (a released open station has none), the rest's A_RR is factored once,
+//!   S = A_II − A_IR A_RR⁻¹ A_RI is formed from |I| solves, and every later
+//!   iteration is a dense LDLᵀ of S + Δ (its pivots checked, so a softening
+//!   tangent that breaks the inertia is found as the sparse LDLᵀ finds it:
+//!   the θ ladder above) and one sparse solve. The first iterations of each
+//!   (mesh, Δt, c_M) are sparse factorizations of the whole matrix; it is
+//!   condensed when a dense iteration, |I|³/3 + 2|I|² flops and two sparse
+//!   solves, is cheaper than a sparse factorization and the factorizations
+//!   so far have cost as much (in flops, [`LdltFactor::factor_flops`]) as
+//!   the condensation would (one factorization and |I| solves): a solve
+//!   that converges in a few iterations never pays for S. A crack term
+//!   that appears off I (a released station closing) sends that iteration
+//!   back to a sparse factorization. Both paths solve the same system; their
+//!   results differ by round-off (then within the iteration's tolerance).
 //! * **Dynamics** ([`HydraulicCrack::step_dynamic`], PHYSICS.md §3): GN22
 //!   for u as [`super::dynamic`] ((G1)–(G3), predictors ȧ̂, ä̂ from
 //!   (uₙ, u̇ₙ, üₙ), correctors u̇ = ȧ̂ + c_C u, ü = ä̂ + c_M u, c_M =
@@ -109,7 +128,7 @@ use super::dynamic::DynState;
 use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
 use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
-use crate::numerics::sparse::{FactorError, LdltFactor, RepeatedAssembly};
+use crate::numerics::sparse::{FactorError, InterfaceSchur, LdltFactor, RepeatedAssembly};
 use crate::numerics::tri::mesh::TriMesh;
 use crate::solvers::cohesive::THETA_LADDER;
 use crate::solvers::cohesive::interface::CohesiveLaw;
@@ -122,14 +141,19 @@ pub struct Iteration {
     pub tolerance: f64,
     /// Iteration bound.
     pub max_iterations: usize,
+    /// Condense the step matrix onto the crack terms when it pays (module
+    /// docs, "Linear algebra"); `false`: a sparse factorization at every
+    /// iteration (the reference the condensation is tested against).
+    pub condense: bool,
 }
 
 impl Default for Iteration {
-    /// The cohesive FEM's defaults: 10⁻⁶ and 200.
+    /// The cohesive FEM's defaults: 10⁻⁶ and 200; condensed.
     fn default() -> Self {
         Iteration {
             tolerance: 1e-6,
             max_iterations: 200,
+            condense: true,
         }
     }
 }
@@ -318,8 +342,15 @@ pub struct SolveCounts {
     pub assemblies: u64,
     /// Symbolic analyses (ordering, elimination tree) of the step matrix.
     pub symbolic: u64,
-    /// Numeric LDLᵀ factorizations (with the symbolic ones).
+    /// Numeric sparse LDLᵀ factorizations (with the symbolic ones; those of
+    /// the condensed systems' A_RR included).
     pub numeric: u64,
+    /// Condensations of the step matrix onto the crack's varying unknowns
+    /// (one A_RR factorization and the Schur complement S each).
+    pub condensations: u64,
+    /// Iterations solved on a condensation (a dense LDLᵀ of S + Δ each, no
+    /// sparse factorization).
+    pub condensed: u64,
 }
 
 impl std::ops::AddAssign for SolveCounts {
@@ -329,6 +360,8 @@ impl std::ops::AddAssign for SolveCounts {
         self.assemblies += o.assemblies;
         self.symbolic += o.symbolic;
         self.numeric += o.numeric;
+        self.condensations += o.condensations;
+        self.condensed += o.condensed;
     }
 }
 
@@ -359,6 +392,12 @@ pub struct HydraulicCrack<'m> {
     /// The step matrix's assembly for (Δt, c_M).
     assembly: Option<([f64; 2], RepeatedAssembly)>,
     factor: Option<LdltFactor>,
+    /// The step matrix condensed onto the crack's varying unknowns (module
+    /// docs, "Linear algebra").
+    condensed: Option<Condensed>,
+    /// Flops of the sparse numeric factorizations since the assembly or the
+    /// condensation last changed (the condensation rule's account).
+    refactor_flops: f64,
     iterations: usize,
     /// The crack flow H_c of the last converged solve's matrix (what its
     /// fluid rows hold exactly; [`Self::balance`]).
@@ -384,6 +423,40 @@ struct CrackTerms {
     forces: Vec<(usize, f64)>,
     /// H_c: corner × corner, both triangles.
     flow: Entries,
+}
+
+/// The step matrix condensed onto the crack's varying unknowns
+/// ([`InterfaceSchur`]): its constant part's A_RR factored once, every
+/// iteration a dense LDLᵀ of S + Δ (Δ the crack terms).
+struct Condensed {
+    /// Interface position of each free unknown (`usize::MAX`: in the rest).
+    pos: Vec<usize>,
+    /// Every interface unknown free.
+    active: Vec<bool>,
+    schur: InterfaceSchur,
+}
+
+impl Condensed {
+    /// The crack terms `t` as Δ in interface positions, or `None` when a
+    /// nonzero term lies off the interface.
+    fn delta(
+        &self,
+        crack: &HydraulicCrack,
+        t: &CrackTerms,
+        dt: f64,
+    ) -> Option<Vec<(usize, usize, f64)>> {
+        let mut delta = Vec::with_capacity(t.stiffness.len() + t.flow.len());
+        let mut off = false;
+        crack.varying(t, dt, &mut |r, c, v| {
+            let (p, q) = (self.pos[r], self.pos[c]);
+            if p != usize::MAX && q != usize::MAX {
+                delta.push((p, q, v));
+            } else if v != 0.0 {
+                off = true;
+            }
+        });
+        (!off).then_some(delta)
+    }
 }
 
 fn pairs(x: &[f64]) -> Vec<[f64; 2]> {
@@ -579,6 +652,8 @@ impl<'m> HydraulicCrack<'m> {
             face,
             assembly: None,
             factor: None,
+            condensed: None,
+            refactor_flops: 0.0,
             iterations: 0,
             solved_flow: None,
             counts: SolveCounts::default(),
@@ -650,6 +725,8 @@ impl<'m> HydraulicCrack<'m> {
         self.n = old.len();
         self.assembly = None;
         self.factor = None;
+        self.condensed = None;
+        self.refactor_flops = 0.0;
         self.driven = dofs;
         self.driven_mouth = mouth_pressure;
         Ok(self)
@@ -786,60 +863,194 @@ impl<'m> HydraulicCrack<'m> {
         out
     }
 
-    /// Assemble and factor the step matrix with the crack terms `t` (module
-    /// docs), with the inertia c_M M in the u block when `mass_coef` > 0:
-    /// poro's step matrix in this crack's numbering with the face coupling
-    /// ([`PoroSystem::step_triplets`]), assembled once per (Δt, c_M), the
-    /// crack terms added at every call ([`RepeatedAssembly`]); the symbolic
-    /// analysis is kept while the pattern holds.
-    fn factor(&mut self, t: &CrackTerms, dt: f64, mass_coef: f64) -> Result<(), FactorError> {
+    /// The crack terms `t` in the free numbering, both triangles listed:
+    /// K_c on free u × u and −σ² Δt H_c on free p × p, in the order of `t`.
+    fn varying(&self, t: &CrackTerms, dt: f64, add: &mut dyn FnMut(usize, usize, f64)) {
         let sigma = self.poro.material().shear;
         let (uf, pf) = (&self.u_free, &self.p_free);
-        // The crack terms in the free numbering, both triangles listed.
-        let varying = |add: &mut dyn FnMut(usize, usize, f64)| {
-            for &(i, j, v) in &t.stiffness {
-                if let (Some(r), Some(c)) = (uf[i], uf[j]) {
-                    add(r, c, v);
-                }
+        for &(i, j, v) in &t.stiffness {
+            if let (Some(r), Some(c)) = (uf[i], uf[j]) {
+                add(r, c, v);
             }
-            for &(k, l, v) in &t.flow {
-                if let (Some(r), Some(c)) = (pf[k], pf[l]) {
-                    add(r, c, -sigma * sigma * dt * v);
-                }
+        }
+        for &(k, l, v) in &t.flow {
+            if let (Some(r), Some(c)) = (pf[k], pf[l]) {
+                add(r, c, -sigma * sigma * dt * v);
             }
-        };
+        }
+    }
+
+    /// Assemble the step matrix with the crack terms `t` (module docs), with
+    /// the inertia c_M M in the u block when `mass_coef` > 0, or its
+    /// constant part alone (`zero`: the crack terms' slots at zero): poro's
+    /// step matrix in this crack's numbering with the face coupling
+    /// ([`PoroSystem::step_triplets`]), assembled once per (Δt, c_M), the
+    /// crack terms added at every call ([`RepeatedAssembly`]). The matrix
+    /// is the assembly's ([`Self::assembled`]).
+    fn assemble(
+        &mut self,
+        t: &CrackTerms,
+        zero: bool,
+        dt: f64,
+        mass_coef: f64,
+    ) -> Result<(), FactorError> {
         let key = [dt, mass_coef];
         if self.assembly.as_ref().is_none_or(|a| a.0 != key) {
+            let (uf, pf) = (&self.u_free, &self.p_free);
             let (sys, face) = (&self.poro, &self.face);
             let assembly = RepeatedAssembly::new(
                 self.n,
                 |add| sys.step_triplets(uf, pf, face, mass_coef, dt, add),
-                varying,
+                |add| self.varying(t, dt, add),
             )?;
             self.assembly = Some((key, assembly));
             self.counts.assemblies += 1;
+            self.condensed = None;
+            self.refactor_flops = 0.0;
         }
         let mut values = Vec::with_capacity(t.stiffness.len() + t.flow.len());
-        varying(&mut |_, _, v| values.push(v));
-        let a = self
-            .assembly
+        self.varying(t, dt, &mut |_, _, v| {
+            values.push(if zero { 0.0 } else { v })
+        });
+        self.assembly
             .as_mut()
             .expect("assembled above")
             .1
             .assemble(&values)?;
+        Ok(())
+    }
+
+    /// The matrix of the last [`Self::assemble`].
+    fn assembled(&self) -> &crate::numerics::sparse::SymMatrix {
+        self.assembly.as_ref().expect("assembled").1.matrix()
+    }
+
+    /// Factor the step matrix with the crack terms `t` (sparse LDLᵀ; the
+    /// symbolic analysis is kept while the pattern holds, and a failed
+    /// refactorization keeps the previous factor).
+    fn factor(&mut self, t: &CrackTerms, dt: f64, mass_coef: f64) -> Result<(), FactorError> {
+        self.assemble(t, false, dt, mass_coef)?;
         self.counts.numeric += 1;
+        let a = self.assembly.as_ref().expect("assembled above").1.matrix();
         if let Some(f) = &mut self.factor {
             match f.refactor(a) {
                 Err(FactorError::Pattern(_)) => {}
-                other => return other,
+                other => {
+                    self.refactor_flops += f.factor_flops();
+                    return other;
+                }
             }
         }
         let mut signs = vec![1i8; self.n];
         signs[self.n_u..].iter_mut().for_each(|x| *x = -1);
         self.factor = None;
         self.counts.symbolic += 1;
-        self.factor = Some(LdltFactor::new(a, Some(signs))?);
+        let f = LdltFactor::new(a, Some(signs))?;
+        self.refactor_flops += f.factor_flops();
+        self.factor = Some(f);
         Ok(())
+    }
+
+    /// Solve the step system with the crack terms `t` for the right-hand
+    /// side `x` in place (module docs, "Linear algebra"): on the
+    /// condensation when one holds for these terms, else by a sparse
+    /// factorization, after which the step matrix is condensed once the
+    /// factorizations of this (Δt, c_M) have cost as much as a condensation.
+    fn linear_solve(
+        &mut self,
+        t: &CrackTerms,
+        dt: f64,
+        mass_coef: f64,
+        x: &mut [f64],
+    ) -> Result<(), FactorError> {
+        let key = [dt, mass_coef];
+        if self.assembly.as_ref().is_some_and(|a| a.0 != key) {
+            self.condensed = None;
+        }
+        if let Some(mut c) = self.condensed.take() {
+            match c.delta(self, t, dt) {
+                Some(delta) => {
+                    let r = c.schur.solve_in_place(&c.active, &delta, x);
+                    self.condensed = Some(c);
+                    self.counts.condensed += 1;
+                    return r;
+                }
+                None => {
+                    // A crack term off the interface (a released station
+                    // closed): the direct solve, condensed anew by the rule.
+                    self.refactor_flops = 0.0;
+                    tracing::debug!("hydraulic crack: a crack term left the condensed interface");
+                }
+            }
+        }
+        self.factor(t, dt, mass_coef)?;
+        let f = self.factor.as_ref().expect("factored above");
+        f.solve_in_place(x);
+        let (factor_flops, solve_flops) = (f.factor_flops(), f.solve_flops());
+        let interface = self.interface(t);
+        let m = interface.len() as f64;
+        let dense = m * m * m / 3.0 + 2.0 * m * m + 2.0 * solve_flops;
+        let build = factor_flops + m * solve_flops;
+        if self.iteration.condense && dense < factor_flops && self.refactor_flops >= build {
+            let n = self.n;
+            let n_u = self.n_u;
+            let mut signs = vec![1i8; n];
+            signs[n_u..].iter_mut().for_each(|x| *x = -1);
+            self.assemble(t, true, dt, mass_coef)?;
+            match InterfaceSchur::new(self.assembled(), &signs, &interface) {
+                Ok(schur) => {
+                    let mut pos = vec![usize::MAX; n];
+                    for (k, &i) in interface.iter().enumerate() {
+                        pos[i] = k;
+                    }
+                    self.counts.condensations += 1;
+                    self.counts.symbolic += 1;
+                    self.counts.numeric += 1;
+                    self.condensed = Some(Condensed {
+                        pos,
+                        active: vec![true; interface.len()],
+                        schur,
+                    });
+                }
+                // The constant part alone need not be quasi-definite (a
+                // released path's openings are held by the springs only):
+                // stay direct for this (Δt, c_M).
+                Err(e) => {
+                    tracing::debug!(error = %e, "hydraulic crack: not condensed");
+                    self.refactor_flops = f64::NEG_INFINITY;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The interface of a condensation at the crack terms `t`: the free
+    /// crack pressures (H_c), then the free u DOFs of every nonzero K_c
+    /// entry (a released open station has none), each once in order of
+    /// first appearance; the pressures first so that the dense pivots check
+    /// the whole matrix's inertia ([`InterfaceSchur`]).
+    fn interface(&self, t: &CrackTerms) -> Vec<usize> {
+        let mut seen = vec![false; self.n];
+        let mut out = Vec::new();
+        let mut take = |f: Option<usize>, out: &mut Vec<usize>| {
+            if let Some(f) = f
+                && !seen[f]
+            {
+                seen[f] = true;
+                out.push(f);
+            }
+        };
+        for &(k, l, _) in &t.flow {
+            take(self.p_free[k], &mut out);
+            take(self.p_free[l], &mut out);
+        }
+        for &(i, j, v) in &t.stiffness {
+            if v != 0.0 {
+                take(self.u_free[i], &mut out);
+                take(self.u_free[j], &mut out);
+            }
+        }
+        out
     }
 
     /// The prescribed values ū, p̄ (zero at free DOFs), the driven ones
@@ -992,31 +1203,6 @@ impl<'m> HydraulicCrack<'m> {
         let mut last_change: Vec<(usize, u8, u8)> = Vec::new();
         while it < max_it {
             let terms = self.crack_terms(&guess, theta);
-            match self.factor(&terms, dt, mass_coef) {
-                Ok(()) => {}
-                Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
-                    if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
-                {
-                    // A failed refactorization keeps the previous factor and its symbolic analysis.
-                    secant = Secant::default();
-                    last_change.clear();
-                    theta = THETA_LADDER
-                        .iter()
-                        .copied()
-                        .find(|&t| t < theta)
-                        .unwrap_or(0.0);
-                    tracing::debug!(
-                        iteration = it,
-                        theta,
-                        "hydraulic crack: softening tangent scaled"
-                    );
-                    continue;
-                }
-                Err(e) => {
-                    self.factor = None;
-                    return Err(e.into());
-                }
-            }
             // Right-hand side: r_u = r_u⁰ + f_c − K_c ū, r_p = r_p⁰ + Δt H_c p̄.
             let mut ru = ru0.clone();
             for &(i, f) in &terms.forces {
@@ -1044,11 +1230,33 @@ impl<'m> HydraulicCrack<'m> {
                     x[*f] += sigma * rp[k];
                 }
             }
+            match self.linear_solve(&terms, dt, mass_coef, &mut x) {
+                Ok(()) => {}
+                Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
+                    if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
+                {
+                    // A failed refactorization keeps the previous factor and its symbolic analysis.
+                    secant = Secant::default();
+                    last_change.clear();
+                    theta = THETA_LADDER
+                        .iter()
+                        .copied()
+                        .find(|&t| t < theta)
+                        .unwrap_or(0.0);
+                    tracing::debug!(
+                        iteration = it,
+                        theta,
+                        "hydraulic crack: softening tangent scaled"
+                    );
+                    continue;
+                }
+                Err(e) => {
+                    self.factor = None;
+                    self.condensed = None;
+                    return Err(e.into());
+                }
+            }
             self.counts.iterations += 1;
-            self.factor
-                .as_ref()
-                .expect("factored above")
-                .solve_in_place(&mut x);
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
             }
@@ -1772,6 +1980,15 @@ pub(crate) mod tests {
     /// at the centre, Δt = 0.2 s. Returns per step (t, L, CMOD, p_mouth), L
     /// the mean of the two wings.
     fn kgd_fixed_path(steps: usize) -> Vec<[f64; 4]> {
+        kgd_fixed_path_with(steps, Iteration::default()).0
+    }
+
+    /// [`kgd_fixed_path`] with the crack iteration's settings `iteration`:
+    /// also the iterations of every step and the solve counts.
+    fn kgd_fixed_path_with(
+        steps: usize,
+        iteration: Iteration,
+    ) -> (Vec<[f64; 4]>, Vec<usize>, SolveCounts) {
         let law = CohesiveLaw::Linear {
             tensile_strength: 1e6,
             fracture_energy: 20.0,
@@ -1839,13 +2056,15 @@ pub(crate) mod tests {
                 }
             })
             .collect();
-        let mut crack =
-            HydraulicCrack::new(&mesh, material, &boundary, law, 1e-3, 2e-4, history).unwrap();
+        let mut crack = HydraulicCrack::new(&mesh, material, &boundary, law, 1e-3, 2e-4, history)
+            .unwrap()
+            .with_iteration(iteration);
         let mouth = mesh.nodes[crack.mouth_node()];
         assert_eq!(mouth, [c, c]);
         let dt = 0.2;
         let mut state = PoroState::zeros(&mesh);
         let mut out = Vec::new();
+        let mut iterations = Vec::new();
         for k in 1..=steps {
             let next = crack.step(&state, dt).unwrap();
             crack.accept(&next);
@@ -1863,9 +2082,40 @@ pub(crate) mod tests {
                 crack.iterations()
             );
             out.push(row);
+            iterations.push(crack.iterations());
             state = next;
         }
-        out
+        (out, iterations, crack.counts())
+    }
+
+    /// The condensed crack iteration (module docs, "Linear algebra") against
+    /// a sparse factorization at every iteration, on the fixed-path KGD
+    /// (3 steps of 0.2 s): the same iterations step by step, L, CMOD and
+    /// mouth pressure within 10⁻⁸ relative (the two paths solve the same
+    /// systems to round-off; the iteration's 10⁻⁶ tolerance bounds how far
+    /// that can carry), and the condensation pays: fewer sparse numeric
+    /// factorizations, most iterations dense.
+    #[test]
+    fn condensed_iteration_matches_the_sparse_factorizations() {
+        let (dense, it_dense, c_dense) = kgd_fixed_path_with(3, Iteration::default());
+        let direct = Iteration {
+            condense: false,
+            ..Iteration::default()
+        };
+        let (sparse, it_sparse, c_sparse) = kgd_fixed_path_with(3, direct);
+        eprintln!("condensed: {it_dense:?} {c_dense:?}\nsparse: {it_sparse:?} {c_sparse:?}");
+        assert_eq!(it_dense, it_sparse);
+        for (a, b) in dense.iter().zip(&sparse) {
+            for k in 1..4 {
+                let rel = (a[k] - b[k]).abs() / b[k].abs();
+                assert!(rel < 1e-8, "column {k}: {} against {}", a[k], b[k]);
+            }
+        }
+        assert_eq!(c_sparse.condensations, 0);
+        assert_eq!(c_sparse.numeric, c_sparse.iterations);
+        assert!(c_dense.condensations >= 1, "{c_dense:?}");
+        assert!(2 * c_dense.condensed > c_dense.iterations, "{c_dense:?}");
+        assert!(c_dense.numeric < c_sparse.numeric / 2, "{c_dense:?}");
     }
 
     /// The straight-path cohesive FEM's `kgd_cohesive_smoke` to `end_time`,
@@ -2005,8 +2255,8 @@ pub(crate) mod tests {
             "released to the tip: {lengths:?}"
         );
         let mut once = build(history, 1e-3).unwrap().with_iteration(Iteration {
-            tolerance: 1e-6,
             max_iterations: 1,
+            ..Iteration::default()
         });
         assert!(matches!(
             once.step(&prev, 0.1),
