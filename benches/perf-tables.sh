@@ -430,19 +430,21 @@ c = b["counts"]
 def sec(ms):
     return "—" if ms is None else "%.2f s" % (ms / 1e3)
 ratio = "—" if b["ratio"] is None else "%.0f×" % b["ratio"]
-print("| run (first %g s) | CPU time | ratio | ticks | advances | solves | iterations | per solve | assemblies | symbolic | numeric factorizations |" % b["end_time"])
-print("|---|---|---|---|---|---|---|---|---|---|---|")
-print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d |" % (
+print("| run (first %g s) | CPU time | ratio | ticks | advances | solves | iterations | per solve | assemblies | symbolic | numeric factorizations | condensations | condensed iterations |" % b["end_time"])
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d | %d | %d |" % (
     b["crack_path"], sec(b["crack_path_cpu_ms"]), ratio, b["ticks"], b["advances"],
-    c["solves"], c["iterations"], b["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"]))
+    c["solves"], c["iterations"], b["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"],
+    c["condensations"], c["condensed"]))
 h = b.get("half")
 if h:
     c = h["counts"]
     hr = "—" if h["ratio"] is None else "%.0f×" % h["ratio"]
-    print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d |" % (
+    print("| `%s` | %s | %s | %d | %d | %d | %d | %.1f | %d | %d | %d | %d | %d |" % (
         h["crack_path"], sec(h["cpu_ms"]), hr, h["ticks"], h["advances"],
-        c["solves"], c["iterations"], h["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"]))
-print("| `%s` | %s | 1× | | | | | | | | |" % (b["cohesive"], sec(b["cohesive_cpu_ms"])))
+        c["solves"], c["iterations"], h["iterations_per_solve"], c["assemblies"], c["symbolic"], c["numeric"],
+        c["condensations"], c["condensed"]))
+print("| `%s` | %s | 1× | | | | | | | | | | |" % (b["cohesive"], sec(b["cohesive_cpu_ms"])))
 '
     echo
 fi

@@ -22,7 +22,8 @@
 //! this process, and reports their CPU times (the ticks, the builds
 //! excluded), the ratio (issue 23's goal: 2) and the crack path's
 //! machine-independent counts: solves, iterations, assemblies, symbolic and
-//! numeric factorizations.
+//! numeric factorizations, condensations onto the crack terms and the
+//! iterations solved on them.
 //!
 //! [`generate`]: crate::numerics::tri::mesh::generate
 //! [`Elastic::solve`]: crate::solvers::crack_path::elastic::Elastic::solve
@@ -1176,7 +1177,7 @@ impl std::fmt::Display for CrackPathKgdBench {
         )?;
         write!(
             f,
-            "{} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations",
+            "{} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations, {} condensations ({} condensed iterations)",
             self.ticks,
             self.advances,
             c.solves,
@@ -1184,13 +1185,15 @@ impl std::fmt::Display for CrackPathKgdBench {
             self.iterations_per_solve,
             c.assemblies,
             c.symbolic,
-            c.numeric
+            c.numeric,
+            c.condensations,
+            c.condensed
         )?;
         if let Some(h) = &self.half {
             let c = &h.counts;
             write!(
                 f,
-                "\n{}: CPU {}, ratio {}; {} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations",
+                "\n{}: CPU {}, ratio {}; {} ticks, {} advances: {} solves, {} iterations ({:.1} per solve), {} assemblies, {} symbolic and {} numeric factorizations, {} condensations ({} condensed iterations)",
                 h.crack_path,
                 ms(h.cpu_ms),
                 h.ratio.map_or("—".to_string(), |r| format!("{r:.1}")),
@@ -1201,7 +1204,9 @@ impl std::fmt::Display for CrackPathKgdBench {
                 h.iterations_per_solve,
                 c.assemblies,
                 c.symbolic,
-                c.numeric
+                c.numeric,
+                c.condensations,
+                c.condensed
             )?;
         }
         Ok(())

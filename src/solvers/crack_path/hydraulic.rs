@@ -67,8 +67,8 @@
 //!   the crack pressures) are the only entries that change between the
 //!   iterations of a step, so the step matrix is condensed onto them as the
 //!   straight-path cohesive FEM does ([`InterfaceSchur`]): the interface I
-//!   is the free crack pressures and the u DOFs of every nonzero K_c entry
-//!   (a released open station has none), the rest's A_RR is factored once,
+//!   is the free crack pressures and the crack faces' u DOFs (the crack
+//!   terms' pattern), the rest's A_RR is factored once,
 //!   S = A_II − A_IR A_RR⁻¹ A_RI is formed from |I| solves, and every later
 //!   iteration is a dense LDLᵀ of S + Δ (its pivots checked, so a softening
 //!   tangent that breaks the inertia is found as the sparse LDLᵀ finds it:
@@ -78,10 +78,13 @@
 //!   solves, is cheaper than a sparse factorization and the factorizations
 //!   so far have cost as much (in flops, [`LdltFactor::factor_flops`]) as
 //!   the condensation would (one factorization and |I| solves): a solve
-//!   that converges in a few iterations never pays for S. A crack term
-//!   that appears off I (a released station closing) sends that iteration
-//!   back to a sparse factorization. Both paths solve the same system; their
-//!   results differ by round-off (then within the iteration's tolerance).
+//!   that converges in a few iterations never pays for S. (I holds the
+//!   released stations too: with only the stations of nonzero K_c it was
+//!   smaller, but released notch stations by the mouth of the half KGD
+//!   closed onto the contact penalty in 8 of its 9 solves, each time
+//!   leaving I and costing a new condensation.) Both paths solve the same
+//!   system; their results differ by round-off (then within the
+//!   iteration's tolerance).
 //! * **Dynamics** ([`HydraulicCrack::step_dynamic`], PHYSICS.md §3): GN22
 //!   for u as [`super::dynamic`] ((G1)–(G3), predictors ȧ̂, ä̂ from
 //!   (uₙ, u̇ₙ, üₙ), correctors u̇ = ȧ̂ + c_C u, ü = ä̂ + c_M u, c_M =
@@ -437,25 +440,30 @@ struct Condensed {
 }
 
 impl Condensed {
-    /// The crack terms `t` as Δ in interface positions, or `None` when a
-    /// nonzero term lies off the interface.
+    /// The crack terms `t` as Δ in interface positions (the interface is
+    /// their pattern: a term off it is an indexing error).
     fn delta(
         &self,
         crack: &HydraulicCrack,
         t: &CrackTerms,
         dt: f64,
-    ) -> Option<Vec<(usize, usize, f64)>> {
+    ) -> Result<Vec<(usize, usize, f64)>, FactorError> {
         let mut delta = Vec::with_capacity(t.stiffness.len() + t.flow.len());
-        let mut off = false;
+        let mut off = None;
         crack.varying(t, dt, &mut |r, c, v| {
             let (p, q) = (self.pos[r], self.pos[c]);
             if p != usize::MAX && q != usize::MAX {
                 delta.push((p, q, v));
-            } else if v != 0.0 {
-                off = true;
+            } else if off.is_none() {
+                off = Some((r, c));
             }
         });
-        (!off).then_some(delta)
+        match off {
+            None => Ok(delta),
+            Some((r, c)) => Err(FactorError::Pattern(format!(
+                "crack term ({r}, {c}) off the condensed interface"
+            ))),
+        }
     }
 }
 
@@ -953,7 +961,7 @@ impl<'m> HydraulicCrack<'m> {
 
     /// Solve the step system with the crack terms `t` for the right-hand
     /// side `x` in place (module docs, "Linear algebra"): on the
-    /// condensation when one holds for these terms, else by a sparse
+    /// condensation when one holds for this (Δt, c_M), else by a sparse
     /// factorization, after which the step matrix is condensed once the
     /// factorizations of this (Δt, c_M) have cost as much as a condensation.
     fn linear_solve(
@@ -968,20 +976,11 @@ impl<'m> HydraulicCrack<'m> {
             self.condensed = None;
         }
         if let Some(mut c) = self.condensed.take() {
-            match c.delta(self, t, dt) {
-                Some(delta) => {
-                    let r = c.schur.solve_in_place(&c.active, &delta, x);
-                    self.condensed = Some(c);
-                    self.counts.condensed += 1;
-                    return r;
-                }
-                None => {
-                    // A crack term off the interface (a released station
-                    // closed): the direct solve, condensed anew by the rule.
-                    self.refactor_flops = 0.0;
-                    tracing::debug!("hydraulic crack: a crack term left the condensed interface");
-                }
-            }
+            let delta = c.delta(self, t, dt)?;
+            let r = c.schur.solve_in_place(&c.active, &delta, x);
+            self.condensed = Some(c);
+            self.counts.condensed += 1;
+            return r;
         }
         self.factor(t, dt, mass_coef)?;
         let f = self.factor.as_ref().expect("factored above");
@@ -1024,11 +1023,11 @@ impl<'m> HydraulicCrack<'m> {
         Ok(())
     }
 
-    /// The interface of a condensation at the crack terms `t`: the free
-    /// crack pressures (H_c), then the free u DOFs of every nonzero K_c
-    /// entry (a released open station has none), each once in order of
-    /// first appearance; the pressures first so that the dense pivots check
-    /// the whole matrix's inertia ([`InterfaceSchur`]).
+    /// The interface of a condensation: every free unknown the crack terms
+    /// `t` touch (their pattern, the same at every iterate), the crack
+    /// pressures (H_c) first so that the dense pivots check the whole
+    /// matrix's inertia ([`InterfaceSchur`]), then the crack faces' u DOFs
+    /// (K_c), each once in order of first appearance.
     fn interface(&self, t: &CrackTerms) -> Vec<usize> {
         let mut seen = vec![false; self.n];
         let mut out = Vec::new();
@@ -1044,11 +1043,9 @@ impl<'m> HydraulicCrack<'m> {
             take(self.p_free[k], &mut out);
             take(self.p_free[l], &mut out);
         }
-        for &(i, j, v) in &t.stiffness {
-            if v != 0.0 {
-                take(self.u_free[i], &mut out);
-                take(self.u_free[j], &mut out);
-            }
+        for &(i, j, _) in &t.stiffness {
+            take(self.u_free[i], &mut out);
+            take(self.u_free[j], &mut out);
         }
         out
     }
