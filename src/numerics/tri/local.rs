@@ -31,12 +31,23 @@
 //!    the same size loop as [`super::mesh::generate`] on the faces inside
 //!    the loops): the loop edges between the patch and kept elements are not
 //!    split, so the patch's edges (and their P2 mid-side nodes) there are the
-//!    old ones;
+//!    old ones. The size loop asks a face on a loop piece for no less than
+//!    the piece's own size (the size h = max(h_new, ℓ) for a piece of
+//!    length ℓ): a kept edge coarser than the new size field beside it
+//!    (kept elements graded for the old tip, up to about 1.8 h_new on the
+//!    built-ins) otherwise got a centroid close to it, a flat triangle whose
+//!    circumcentre encroaches the piece (so the refinement does not insert
+//!    it) or lies beyond it among kept elements (and was inserted there,
+//!    changing them): the `Quality` and `Changed` fallbacks of the KGD and
+//!    saturated built-ins;
 //! 3. the whole mesh is the constrained Delaunay triangulation of the kept
 //!    old vertices (old order) and the patch's new vertices (patch order),
 //!    every kept element's edges, the loops and all crack links as
-//!    constraints (so the kept elements are reproduced exactly), numbered
-//!    as a global mesh (the P2 numbering of [`super::mesh`]).
+//!    constraints (so the kept elements are reproduced exactly: steps 2 and
+//!    3 are one triangulation, and a circumcentre the refinement would put
+//!    into a kept element encroaches one of its constrained edges and is
+//!    not inserted), numbered as a global mesh (the P2 numbering of
+//!    [`super::mesh`]).
 //!
 //! It falls back to the global remesh ([`super::mesh::generate_subdivided`])
 //! and says why ([`Fallback`]) when there is no old mesh or nothing new, a
@@ -51,7 +62,9 @@
 //! `keep_constraint_edges` cannot split a crack edge; the patch cannot split
 //! its loop edges either, so the floor applies to all its elements), after
 //! [`ATTEMPTS`] attempts (an attempt that changed a kept element, or made a
-//! bad element at the loop, grows the patch there and tries again).
+//! bad element at the loop, grows the patch there and tries again; a bad
+//! element at an old vertex the removal rule kept inside the patch removes
+//! that vertex in the next attempt).
 //!
 //! Deterministic: no hash-map iteration order enters the result (maps are
 //! only looked up); nodes and elements follow the triangulation's indices.
@@ -295,7 +308,8 @@ fn inside(p: [f64; 2], edges: &[([f64; 2], [f64; 2])]) -> bool {
 
 /// Attempts of a local remesh: a kept element the refinement changed, or
 /// the old elements at the loop vertices of a new element below the angle
-/// floor, join the patch, and the patch is remeshed again.
+/// floor, join the patch (the old vertices the removal rule kept at such an
+/// element leave it), and the patch is remeshed again.
 const ATTEMPTS: usize = 6;
 
 /// The local remesh (module docs, steps 1–3), retried with a grown patch
@@ -308,14 +322,20 @@ fn local(
     radius: f64,
     centres: &[[f64; 2]],
 ) -> Result<Remeshed, Failure> {
-    let mut forced = vec![false; old.elements.len()];
+    let mut forced = Forced {
+        elements: vec![false; old.elements.len()],
+        removed: vec![false; old.corner_count],
+    };
     let mut last = Fallback::Changed;
     for _ in 0..ATTEMPTS {
         match local_once(old, domain, stations, sizing, radius, centres, &forced) {
-            Err(Attempt::Lost(lost, why)) => {
+            Err(Attempt::Lost(retry, why)) => {
                 last = why;
-                for e in lost {
-                    forced[e] = true;
+                for e in retry.elements {
+                    forced.elements[e] = true;
+                }
+                for v in retry.removed {
+                    forced.removed[v] = true;
                 }
             }
             Err(Attempt::Failed(f)) => return Err(f),
@@ -325,9 +345,24 @@ fn local(
     Err(last.into())
 }
 
-/// A failed attempt: kept elements lost (to retry), or a failure.
+/// What the attempts so far put into the next one: old elements forced
+/// into the patch, old vertices inside it forced out.
+struct Forced {
+    elements: Vec<bool>,
+    removed: Vec<bool>,
+}
+
+/// What a failed attempt puts into the next one.
+struct Retry {
+    /// Old elements that join the patch.
+    elements: Vec<usize>,
+    /// Old vertices inside the patch that are removed.
+    removed: Vec<usize>,
+}
+
+/// A failed attempt: what to change for a retry, or a failure.
 enum Attempt {
-    Lost(Vec<usize>, Fallback),
+    Lost(Retry, Fallback),
     Failed(Failure),
 }
 
@@ -343,7 +378,8 @@ impl From<Fallback> for Attempt {
     }
 }
 
-/// One attempt of [`local`] with the elements `forced` in the patch.
+/// One attempt of [`local`] with the elements and vertices `forced` in
+/// and out of the patch.
 fn local_once(
     old: &TriMesh,
     domain: &CrackedDomain,
@@ -351,7 +387,7 @@ fn local_once(
     sizing: &MeshSizing,
     radius: f64,
     centres: &[[f64; 2]],
-    forced: &[bool],
+    forced: &Forced,
 ) -> Result<Remeshed, Attempt> {
     let scale = domain.width.max(domain.height);
     let tol = 1e-12 * scale;
@@ -417,7 +453,7 @@ fn local_once(
             let t = old.triangle(e);
             let c = t.point([1.0 / 3.0; 3]);
             let (d_tip, d_crack) = domain.distances(c, &tips);
-            forced[e]
+            forced.elements[e]
                 || t.corners.iter().any(|&p| near(p))
                 || near(c)
                 || t.area > TOO_LARGE * area_of_size(sizing.size(d_tip, d_crack))
@@ -543,24 +579,28 @@ fn local_once(
         .map(|v| !vertex_elements[v].is_empty() && vertex_elements[v].iter().all(|&e| in_patch[e]))
         .collect();
     // The old vertices inside the patch that the new crack would crowd
-    // (closer to a new link than their largest element) are removed; the
-    // others stay, so the patch keeps the old triangulation away from the
-    // new segment and its loop edges keep their old neighbours.
+    // (closer to a new link than their largest element), and those an
+    // earlier attempt found at a bad element, are removed; the others
+    // stay, so the patch keeps the old triangulation away from the new
+    // segment and its loop edges keep their old neighbours.
     let removed: Vec<bool> = (0..old.corner_count)
         .map(|v| {
-            interior[v] && geo[v] == v && !domain.on_boundary(old.nodes[v], tol) && {
-                let p = old.nodes[v];
-                let size = vertex_elements[v]
-                    .iter()
-                    .map(|&e| old.element_size(e))
-                    .fold(0.0, f64::max);
-                dist(p)
-                    < size.max(if centres.is_empty() {
-                        0.0
-                    } else {
-                        0.5 * radius
-                    })
-            }
+            interior[v]
+                && geo[v] == v
+                && !domain.on_boundary(old.nodes[v], tol)
+                && (forced.removed[v] || {
+                    let p = old.nodes[v];
+                    let size = vertex_elements[v]
+                        .iter()
+                        .map(|&e| old.element_size(e))
+                        .fold(0.0, f64::max);
+                    dist(p)
+                        < size.max(if centres.is_empty() {
+                            0.0
+                        } else {
+                            0.5 * radius
+                        })
+                })
         })
         .collect();
     if chains
@@ -647,6 +687,47 @@ fn local_once(
             constrain(&mut cdt, w[0], w[1])?;
         }
     }
+    // Every kept element's edges are constraints too: a circumcentre the
+    // refinement would put into a kept element encroaches one of its edges
+    // (seen from inside a triangle one edge subtends more than 90°) and is
+    // not inserted, so the refinement acts inside the loops only. Without
+    // them the circumcentre of a flat patch triangle on a loop edge could
+    // land beyond the loop among kept elements and change them (the
+    // `Changed` attempts of the built-ins). An edge that cannot be
+    // constrained is left to the check below.
+    let mut kept_edges: Vec<(usize, usize)> = (0..old.elements.len())
+        .filter(|&e| !in_patch[e])
+        .flat_map(|e| {
+            let c = corners(e);
+            (0..3).map(move |k| edge_key(c[k], c[(k + 1) % 3]))
+        })
+        .collect();
+    kept_edges.sort_unstable();
+    kept_edges.dedup();
+    for (a, b) in kept_edges {
+        let (Some(&ha), Some(&hb)) = (
+            handle.get(&key(old.nodes[a])),
+            handle.get(&key(old.nodes[b])),
+        ) else {
+            continue;
+        };
+        if ha != hb && cdt.can_add_constraint(ha, hb) {
+            cdt.add_constraint(ha, hb);
+        }
+    }
+    // The loop pieces: a face on one is not asked to be smaller than the
+    // piece (a kept edge coarser than the new size field beside it would
+    // otherwise get a centroid close to it, a flat triangle whose
+    // circumcentre encroaches the piece, which stays whole).
+    let piece = |p: [f64; 2], q: [f64; 2]| {
+        let (a, b) = (key(p), key(q));
+        if a < b { (a, b) } else { (b, a) }
+    };
+    let mut loop_pieces: Vec<([u64; 2], [u64; 2])> = loop_chains
+        .iter()
+        .flat_map(|c| c.windows(2).map(|w| piece(w[0], w[1])))
+        .collect();
+    loop_pieces.sort_unstable();
     loop {
         let params = RefinementParameters::<f64>::new()
             .with_angle_limit(AngleLimit::from_deg(sizing.min_angle_deg))
@@ -664,7 +745,21 @@ fn local_once(
                     return None;
                 }
                 let (d_tip, d_crack) = domain.distances([c.x, c.y], &tips);
-                (f.area() > area_of_size(sizing.size(d_tip, d_crack))).then_some(c)
+                let on_loop = f
+                    .adjacent_edges()
+                    .into_iter()
+                    .filter(|e| e.is_constraint_edge())
+                    .map(|e| {
+                        let [p, q] = e.positions().map(|v| [v.x, v.y]);
+                        if loop_pieces.binary_search(&piece(p, q)).is_ok() {
+                            (q[0] - p[0]).hypot(q[1] - p[1])
+                        } else {
+                            0.0
+                        }
+                    })
+                    .fold(0.0, f64::max);
+                let h = sizing.size(d_tip, d_crack).max(on_loop);
+                (f.area() > area_of_size(h)).then_some(c)
             })
             .collect();
         if too_large.is_empty() {
@@ -700,7 +795,13 @@ fn local_once(
                     .collect::<Vec<_>>()
             })
             .collect();
-        return Err(Attempt::Lost(lost, Fallback::Changed));
+        return Err(Attempt::Lost(
+            Retry {
+                elements: lost,
+                removed: Vec::new(),
+            },
+            Fallback::Changed,
+        ));
     }
     let kept: Vec<Option<usize>> = kept
         .into_iter()
@@ -729,18 +830,43 @@ fn local_once(
         // A bad element at the loop: the old elements at its loop vertices
         // join the patch (the loop moves away from it) and the patch is
         // remeshed again; elsewhere the refinement could not do better.
-        let grow: Vec<usize> = (0..mesh.elements.len())
+        let bad_corners: Vec<usize> = (0..mesh.elements.len())
             .filter(|&e| kept[e].is_none() && min_interior_angle(&mesh.triangle(e)) < floor - 1e-9)
             .flat_map(|e| mesh.elements[e][..3].to_vec())
             .filter_map(|n| vertex_at.get(&key(mesh.nodes[n])).copied())
-            .filter(|&v| on_loop[v])
-            .flat_map(|v| vertex_elements[v].iter().copied())
+            .collect();
+        let grow: Vec<usize> = bad_corners
+            .iter()
+            .filter(|&&v| on_loop[v])
+            .flat_map(|&v| vertex_elements[v].iter().copied())
             .filter(|&e| !in_patch[e])
             .collect();
-        if grow.is_empty() {
+        // A retained old vertex inside the patch at a bad element (one the
+        // removal rule kept beside a crack: the refinement cannot move it,
+        // and its circumcentre encroaches the crack edge it crowds) is
+        // removed in the next attempt.
+        let crack_keys: Vec<[u64; 2]> = chains.iter().flatten().map(|&p| key(p)).collect();
+        let removed_next: Vec<usize> = bad_corners
+            .iter()
+            .copied()
+            .filter(|&v| {
+                interior[v]
+                    && !removed[v]
+                    && geo[v] == v
+                    && !domain.on_boundary(old.nodes[v], tol)
+                    && !crack_keys.contains(&key(old.nodes[v]))
+            })
+            .collect();
+        if grow.is_empty() && removed_next.is_empty() {
             return Err(Fallback::Quality(min_angle).into());
         }
-        return Err(Attempt::Lost(grow, Fallback::Quality(min_angle)));
+        return Err(Attempt::Lost(
+            Retry {
+                elements: grow,
+                removed: removed_next,
+            },
+            Fallback::Quality(min_angle),
+        ));
     }
     let new = kept.iter().filter(|k| k.is_none()).count();
     Ok(Remeshed {
@@ -1135,6 +1261,107 @@ mod tests {
             }
         }
         eprintln!("coarse boundary edge: {split} old boundary edges split");
+    }
+
+    /// The dynamic smoke's strip (2 × 0.2, edge notch of 0.1 at mid-height,
+    /// its sizing) grown straight by `advances` steps of Δs = 0.05 from the
+    /// notch, each mesh the local remesh of the one before (radius 2 Δs):
+    /// the kinds of the remeshes.
+    fn strip_grown(advances: usize) -> Vec<RemeshKind> {
+        let s = MeshSizing {
+            h_tip: 0.01,
+            h_crack: 0.05,
+            h_far: 0.05,
+            grading: 0.15,
+            min_angle_deg: 25.0,
+        };
+        let mut d = CrackedDomain {
+            width: 2.0,
+            height: 0.2,
+            crack: vec![[0.0, 0.1], [0.1, 0.1]],
+        };
+        let mut st = vec![subdivide_segment(d.crack[0], d.crack[1], &s)];
+        let mut mesh = generate_subdivided(&d, &st, &[], &s).unwrap();
+        let mut kinds = Vec::new();
+        for k in 1..=advances {
+            let end = [0.1 + 0.05 * k as f64, 0.1];
+            let tip = d.crack[d.crack.len() - 1];
+            st.push(subdivide_segment(tip, end, &s));
+            d.crack.push(end);
+            let r = remesh(Some(&mesh), &d, &st, &[], &s, RemeshMode::Local, 0.1).unwrap();
+            assert_conforming(&r.mesh, 0.4);
+            kinds.push(r.kind);
+            mesh = r.mesh;
+        }
+        kinds
+    }
+
+    /// The strip of the dynamic smoke grown straight by ten advances: every
+    /// remesh is local. Before a retained old vertex at a bad element was
+    /// removed, the first advance fell back as in the built-in
+    /// (`Quality(19.11°)`: an old vertex 0.006 above a notch edge of 0.015,
+    /// kept by the removal rule since it lies 0.048 from the new segment)
+    /// and the second too (`Quality(19.86°)`).
+    #[test]
+    fn a_strip_grown_straight_remeshes_locally() {
+        let kinds = strip_grown(10);
+        for (k, kind) in kinds.iter().enumerate() {
+            eprintln!("advance {}: {kind:?}", k + 1);
+        }
+        assert!(
+            kinds.iter().all(|k| matches!(k, RemeshKind::Local { .. })),
+            "{kinds:?}"
+        );
+    }
+
+    /// An old mesh graded coarser (grading 0.2) than the size field of the
+    /// remesh (0.15), the 45° crack of [`advanced`] advanced at both tips
+    /// (kinks 0°, −40°): the patch's loop edges border kept elements made
+    /// for the coarser field (up to twice the new size beside them). The
+    /// remesh is local, conforming, keeps the kept elements' six nodes and
+    /// meets the floor. Without the loop pieces' size bound the −40° case
+    /// fell back (`Quality(18.98°)`: flat triangles of a centroid and a
+    /// loop edge, e.g. 0.216 long where h = 0.134; and `Changed` without the
+    /// kept edges' constraints too).
+    #[test]
+    fn a_loop_coarser_than_the_new_size_field_remeshes_locally() {
+        let s = sizing();
+        let coarse = MeshSizing { grading: 0.2, ..s };
+        for kink in [0.0, -40.0] {
+            let (d0, st0, d1, st1) = advanced(kink, true, &coarse);
+            let old = generate_subdivided(&d0, &st0, &[], &coarse).unwrap();
+            let st1: Vec<Vec<[f64; 2]>> = st1
+                .iter()
+                .zip(d1.crack.windows(2))
+                .map(|(st, w)| {
+                    if st0.contains(st) {
+                        st.clone()
+                    } else {
+                        subdivide_segment(w[0], w[1], &s)
+                    }
+                })
+                .collect();
+            let r = remesh(Some(&old), &d1, &st1, &[], &s, RemeshMode::Local, 0.4).unwrap();
+            eprintln!("coarse loop, kink {kink}: {:?}", r.kind);
+            let RemeshKind::Local {
+                kept,
+                min_angle_deg,
+                ..
+            } = r.kind
+            else {
+                panic!("kink {kink}: {:?}", r.kind)
+            };
+            assert_conforming(&r.mesh, 64.0);
+            assert!(min_angle_deg >= CRACK_FLOOR_DEG - 1e-9);
+            let mut seen = 0;
+            for (e, k) in r.kept.iter().enumerate() {
+                if let Some(o) = *k {
+                    assert_eq!(node_positions(&r.mesh, e), node_positions(&old, o));
+                    seen += 1;
+                }
+            }
+            assert_eq!(seen, kept);
+        }
     }
 
     /// The fallbacks: no old mesh, nothing new, and a tip that reaches the

@@ -643,7 +643,8 @@ mod tests {
     /// issue 23's verification 4 (the boundary inflow equals the change of
     /// the fluid content within 10⁻⁶ relative after every solve, through
     /// the remeshes inside a step) for both constituent sets of the
-    /// global-remesh test in model.rs, with at least two local remeshes.
+    /// global-remesh test in model.rs, with at least two local remeshes and
+    /// no `Changed` fallback.
     #[test]
     fn local_remeshing_keeps_the_fluid_balance() {
         use super::super::CrackPathConfig;
@@ -651,7 +652,7 @@ mod tests {
         use super::super::model::CrackPath;
         use crate::kernel::rng::{Stream, stream};
         use crate::kernel::{CascadeConfig, Kernel};
-        use crate::numerics::tri::local::RemeshKind;
+        use crate::numerics::tri::local::{Fallback, RemeshKind};
         use crate::solvers::SolverConfig;
         for compressible in [false, true] {
             let text = crate::scenario::builtin("crack_path_saturated").unwrap();
@@ -690,7 +691,13 @@ mod tests {
                 kinds.iter().map(|k| k.label()).collect::<Vec<_>>(),
                 model.fluid_balance().len()
             );
+            // No kept element changed (the `Changed` fallback of a loop
+            // piece coarser than the new size field is gone).
             assert!(local >= 2, "{local} local remeshes");
+            assert!(
+                !kinds.contains(&RemeshKind::Fallback(Fallback::Changed)),
+                "{kinds:?}"
+            );
             assert!(worst < 1e-6, "{worst}");
         }
     }
