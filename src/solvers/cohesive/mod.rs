@@ -215,6 +215,15 @@ pub(crate) const KINK_AFTER: usize = 30;
 pub(crate) const THETA_LADDER: [f64; 11] =
     [0.97, 0.94, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.3, 0.1, 0.0];
 
+/// The next rung of [`THETA_LADDER`] below `theta` (0 past the last).
+pub(crate) fn theta_below(theta: f64) -> f64 {
+    THETA_LADDER
+        .iter()
+        .copied()
+        .find(|&t| t < theta)
+        .unwrap_or(0.0)
+}
+
 /// The crack-line grid column of the nearest element corner to x.
 fn corner(mesh: &Mesh, x: f64) -> usize {
     mesh.nearest_corner_column(x)
@@ -588,11 +597,7 @@ impl Cohesive {
                     e @ (sparse::FactorError::WrongInertia { .. }
                     | sparse::FactorError::Singular { .. }),
                 ) if springs.iter().any(|s| s.1 < 0.0) => {
-                    theta = THETA_LADDER
-                        .iter()
-                        .copied()
-                        .find(|&t| t < theta)
-                        .unwrap_or(0.0);
+                    theta = theta_below(theta);
                     tracing::debug!(
                         time = step_time,
                         iteration = it,

@@ -78,7 +78,10 @@
 //!   solves, is cheaper than a sparse factorization and the factorizations
 //!   so far have cost as much (in flops, [`LdltFactor::factor_flops`]) as
 //!   the condensation would (one factorization and |I| solves): a solve
-//!   that converges in a few iterations never pays for S. (I holds the
+//!   that converges in a few iterations never pays for S. The assembly,
+//!   factor and condensation go on to the next crack on the same mesh
+//!   ([`LinearCache`]: the crack-path model's next solve before a remesh).
+//!   (I holds the
 //!   released stations too: with only the stations of nonzero K_c it was
 //!   smaller, but released notch stations by the mouth of the half KGD
 //!   closed onto the contact penalty in 8 of its 9 solves, each time
@@ -133,9 +136,9 @@ use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
 use crate::numerics::sparse::{FactorError, InterfaceSchur, LdltFactor, RepeatedAssembly};
 use crate::numerics::tri::mesh::TriMesh;
-use crate::solvers::cohesive::THETA_LADDER;
 use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::{Entries, mul_add, mul_t_add};
+use crate::solvers::cohesive::theta_below;
 
 /// Settings of the nonlinear crack iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -467,6 +470,43 @@ impl Condensed {
     }
 }
 
+/// A hydraulic crack's free numbering: (u_free, p_free, n_u, n).
+type Numbering = (Vec<Option<usize>>, Vec<Option<usize>>, usize, usize);
+
+/// The linear algebra of a hydraulic crack that holds across its solves on
+/// one mesh (module docs, "Linear algebra"): the step matrix's assembly, its
+/// last sparse factor and its condensation, with the free numbering they
+/// were made in ([`HydraulicCrack::take_linear`],
+/// [`HydraulicCrack::with_linear`]). A clone is empty: it is a cache, and a
+/// model that held one would have to drop it wherever a checkpoint of it
+/// restarts, to continue bit for bit.
+#[derive(Default)]
+pub struct LinearCache {
+    /// The free numbering of the crack that made it.
+    numbering: Option<Numbering>,
+    assembly: Option<([f64; 2], RepeatedAssembly)>,
+    factor: Option<LdltFactor>,
+    condensed: Option<Condensed>,
+    refactor_flops: f64,
+}
+
+impl Clone for LinearCache {
+    /// Empty (a cache).
+    fn clone(&self) -> Self {
+        LinearCache::default()
+    }
+}
+
+impl std::fmt::Debug for LinearCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinearCache")
+            .field("assembled", &self.assembly.as_ref().map(|a| a.0))
+            .field("factored", &self.factor.is_some())
+            .field("condensed", &self.condensed.is_some())
+            .finish()
+    }
+}
+
 fn pairs(x: &[f64]) -> Vec<[f64; 2]> {
     x.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
@@ -738,6 +778,36 @@ impl<'m> HydraulicCrack<'m> {
         self.driven = dofs;
         self.driven_mouth = mouth_pressure;
         Ok(self)
+    }
+
+    /// The linear algebra of this crack, for the next crack on the same
+    /// mesh ([`Self::with_linear`]); this crack keeps none.
+    pub fn take_linear(&mut self) -> LinearCache {
+        LinearCache {
+            numbering: Some((self.u_free.clone(), self.p_free.clone(), self.n_u, self.n)),
+            assembly: self.assembly.take(),
+            factor: self.factor.take(),
+            condensed: self.condensed.take(),
+            refactor_flops: std::mem::take(&mut self.refactor_flops),
+        }
+    }
+
+    /// Start from the linear algebra of an earlier crack ([`Self::take_linear`]),
+    /// which the caller guarantees was built on the same mesh with the same
+    /// material, boundary and drive (after [`Self::with_driven`]): the
+    /// assembly, factor and condensation for a (Δt, c_M) hold for any
+    /// history and load. Ignored when its free numbering is not this one.
+    pub fn with_linear(mut self, cache: LinearCache) -> Self {
+        let same = cache.numbering.as_ref().is_some_and(|(u, p, n_u, n)| {
+            *u == self.u_free && *p == self.p_free && *n_u == self.n_u && *n == self.n
+        });
+        if same {
+            self.assembly = cache.assembly;
+            self.factor = cache.factor;
+            self.condensed = cache.condensed;
+            self.refactor_flops = cache.refactor_flops;
+        }
+        self
     }
 
     /// The drive's displacement d and mouth pressure at the end of the next
@@ -1235,11 +1305,7 @@ impl<'m> HydraulicCrack<'m> {
                     // A failed refactorization keeps the previous factor and its symbolic analysis.
                     secant = Secant::default();
                     last_change.clear();
-                    theta = THETA_LADDER
-                        .iter()
-                        .copied()
-                        .find(|&t| t < theta)
-                        .unwrap_or(0.0);
+                    theta = theta_below(theta);
                     tracing::debug!(
                         iteration = it,
                         theta,

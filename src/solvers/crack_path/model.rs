@@ -150,7 +150,7 @@
 
 use super::dynamic::DynState;
 use super::elastic::{Elastic, Loading, Material, recover_stress};
-use super::hydraulic::{self, CrackStation, HydraulicCrack, SolveCounts};
+use super::hydraulic::{self, CrackStation, HydraulicCrack, LinearCache, SolveCounts};
 use super::poro::{
     Boundary, PoroMaterial, PoroState, PoroSystem, PressureCondition, SideCondition,
 };
@@ -440,6 +440,9 @@ pub struct CrackPath {
     /// The polyline `solved` was computed for.
     solved_for: Option<Vec<[f64; 2]>>,
     pub(super) solved: Option<Solved>,
+    /// The hydraulic crack's linear algebra on `solved`'s mesh (emptied
+    /// with every new mesh).
+    linear: LinearCache,
     advances: Vec<u32>,
     path: Vec<Advance>,
     collapsed: bool,
@@ -496,6 +499,7 @@ impl CrackPath {
             unit: Vec::new(),
             solved_for: None,
             solved: None,
+            linear: LinearCache::default(),
             path: Vec::new(),
             collapsed: false,
             keep_tick_snapshots: false,
@@ -682,6 +686,7 @@ impl CrackPath {
             .map_err(|e| fail("refine h_tip against the ring radius", ErrorSource::new(e)))?;
         let (u, stress) = (sol.u.clone(), sol.recovered_stress());
         drop(sol);
+        self.linear = LinearCache::default();
         self.solved = Some(Solved {
             mesh,
             u,
@@ -798,6 +803,7 @@ impl CrackPath {
                     }
                 }
             }
+            self.linear = LinearCache::default();
             self.solved = Some(Solved {
                 mesh,
                 u: Vec::new(),
@@ -961,6 +967,9 @@ impl CrackPath {
                 hs.mouth_pressure.map_or(0.0, |r| (r.rate * t).min(r.max)),
             );
         }
+        // The assembly, factor and condensation of the last solve on this
+        // mesh (the next tick's solve after a re-solve; emptied by a remesh).
+        crack = crack.with_linear(std::mem::take(&mut self.linear));
         let (next, next_dyn) = match (&start_dyn, self.setup.dynamic) {
             (Some(d), Some(dynamic)) => {
                 let stepped = Gn22::new(dynamic.beta1, dynamic.beta2, dt)
@@ -1014,6 +1023,7 @@ impl CrackPath {
         let length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
         let trial_history = crack.history().to_vec();
         self.counts += crack.counts();
+        self.linear = crack.take_linear();
         drop(crack);
         // σ′ = σ₀ + D ε(u) + α p₀ m (module docs).
         let d = elasticity(setup.material.shear, setup.material.nu);
@@ -2045,9 +2055,9 @@ mod saturated_tests {
     /// the cohesive FEM's `kgd_cohesive_smoke` over the same window (as
     /// `hydraulic::kgd_fixed_path_smoke` does for the fixed path). Measured
     /// (t = 0.2 … 1 s, the advance normal to σ₁ at the tip): |ΔL| ≤ 0.100 m,
-    /// CMOD +0.43 … +2.32 %, p_mouth +0.14 … +1.72 % (the largest at
-    /// t = 0.4 s, the start-up the 6 s case leaves out), kinks within ±0.15°,
-    /// the path within 4.8·10⁻⁴ m of y = 150 m. Bounds: L within
+    /// CMOD within 2.16 %, p_mouth within 1.57 % (the largest at t = 0.4 s,
+    /// the start-up the 6 s case leaves out), the path within 1.43·10⁻³ m
+    /// of y = 150 m. Bounds: L within
     /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within 3 % (the issue's 2 % holds
     /// from t = 0.6 s), the deviation within Δs/10.
     #[test]
@@ -2066,7 +2076,7 @@ mod saturated_tests {
     /// crack flow), the first second in both solvers: L within
     /// [`KGD_LENGTH_TOLERANCE`], CMOD and p within the issue's 2 %, the path
     /// straight (deviation below Δs/10). Measured: |ΔL| ≤ 0.027 m, CMOD
-    /// +0.52 … +1.78 %, p +0.24 … +1.42 %, deviation 5.9·10⁻⁴ m.
+    /// within 1.82 %, p within 1.44 %, deviation 6.9·10⁻⁴ m.
     #[test]
     #[ignore = "about a minute in release"]
     fn kgd_smoke_matches_the_cohesive_fem_off_the_builtin_set() {
@@ -2192,10 +2202,10 @@ mod saturated_tests {
     /// Issue 23, the symmetry side: `crack_path_kgd_half_smoke` against
     /// `crack_path_kgd_smoke` over their second, tick by tick
     /// ([`half_against_full`]). Measured (t = 0.2 … 1 s): CMOD within
-    /// 0.11 %, p_mouth within 0.11 %, |ΔL| ≤ 1.2·10⁻⁴ m, the four advances
-    /// at the right tip's ticks within 8.2·10⁻⁴ m of its points, the half's
-    /// path within 4.9·10⁻⁴ m of y = 150 m, the fluid balance within
-    /// 1.7·10⁻¹⁴. Bounds ([`assert_half_matches_full`]).
+    /// 0.072 %, p_mouth within 0.048 %, |ΔL| ≤ 1.2·10⁻⁴ m, the four
+    /// advances at the right tip's ticks within 7.3·10⁻⁴ m of its points,
+    /// the half's path within 4.8·10⁻⁴ m of y = 150 m, the fluid balance
+    /// within 1.3·10⁻¹⁴. Bounds ([`assert_half_matches_full`]).
     #[test]
     #[ignore = "about 25 s in release"]
     fn kgd_half_model_matches_the_full_smoke() {
@@ -2379,9 +2389,10 @@ mod saturated_tests {
     /// Issue 23 verification 1: 6 s of `crack_path_kgd` against the
     /// cohesive FEM's `kgd_cohesive_smoke`; from t = 1 s: the issue's 2 % for
     /// CMOD and p_mouth, L within [`KGD_LENGTH_TOLERANCE`], the path
-    /// straight (deviation below Δs/10). Measured (10 min in release): CMOD
-    /// ≤ 1.02 %, p ≤ 1.40 %, |ΔL| ≤ 0.100 m, the deviation 1.35·10⁻³ m
-    /// (15 advances per tip, kinks within ±0.19°; docs/validation-crack-path.md).
+    /// straight (deviation below Δs/10). Measured (97 s in release): CMOD
+    /// +0.54 … +0.98 %, p +0.87 … +1.37 %, |ΔL| ≤ 0.100 m, the deviation
+    /// 1.94·10⁻³ m (15 advances per tip, kinks within 0.25°;
+    /// docs/validation-crack-path.md).
     #[test]
     #[ignore = "minutes in the test profile"]
     fn kgd_matches_the_cohesive_fem() {
