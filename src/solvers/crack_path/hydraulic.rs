@@ -1019,8 +1019,7 @@ impl<'m> HydraulicCrack<'m> {
                 }
             }
         }
-        let mut signs = vec![1i8; self.n];
-        signs[self.n_u..].iter_mut().for_each(|x| *x = -1);
+        let signs = self.pivot_signs();
         self.factor = None;
         self.counts.symbolic += 1;
         let f = LdltFactor::new(a, Some(signs))?;
@@ -1056,15 +1055,18 @@ impl<'m> HydraulicCrack<'m> {
         let f = self.factor.as_ref().expect("factored above");
         f.solve_in_place(x);
         let (factor_flops, solve_flops) = (f.factor_flops(), f.solve_flops());
+        // The condensation costs at least one factorization: until the
+        // account holds that, the interface need not be gathered.
+        if !(self.iteration.condense && self.refactor_flops >= factor_flops) {
+            return Ok(());
+        }
         let interface = self.interface(t);
         let m = interface.len() as f64;
         let dense = m * m * m / 3.0 + 2.0 * m * m + 2.0 * solve_flops;
         let build = factor_flops + m * solve_flops;
-        if self.iteration.condense && dense < factor_flops && self.refactor_flops >= build {
+        if dense < factor_flops && self.refactor_flops >= build {
             let n = self.n;
-            let n_u = self.n_u;
-            let mut signs = vec![1i8; n];
-            signs[n_u..].iter_mut().for_each(|x| *x = -1);
+            let signs = self.pivot_signs();
             self.assemble(t, true, dt, mass_coef)?;
             match InterfaceSchur::new(self.assembled(), &signs, &interface) {
                 Ok(schur) => {
@@ -1091,6 +1093,14 @@ impl<'m> HydraulicCrack<'m> {
             }
         }
         Ok(())
+    }
+
+    /// The expected pivot sign of every free unknown: +1 for u, −1 for p
+    /// (the quasi-definite step matrix).
+    fn pivot_signs(&self) -> Vec<i8> {
+        let mut signs = vec![1i8; self.n];
+        signs[self.n_u..].iter_mut().for_each(|x| *x = -1);
+        signs
     }
 
     /// The interface of a condensation: every free unknown the crack terms
