@@ -587,8 +587,19 @@ impl Scenario {
         if !sets.is_empty() {
             let mut table: toml::Table = toml::from_str(text)
                 .map_err(|e| ScenarioError::new(origin, toml_error(&e, text)))?;
+            let solver = file.scenario.solver.0;
             for set in sets {
+                let top = set
+                    .split_once('=')
+                    .map(|(k, _)| k.split('.').next().unwrap_or("").trim());
+                let created = top.filter(|t| !table.contains_key(*t));
                 apply_set(&mut table, set)?;
+                if let Some(message) = created.and_then(|t| foreign_table(solver, t)) {
+                    return Err(ScenarioError::new(
+                        origin,
+                        format!("--set {}: {message}", cut_to(set, SET_CHARS)),
+                    ));
+                }
             }
             file = toml::Value::Table(table).try_into().map_err(|e| {
                 let sets: Vec<String> = sets.iter().map(|s| cut_to(s, SET_CHARS)).collect();
@@ -879,6 +890,27 @@ fn toml_error(e: &toml::de::Error, text: &str) -> String {
     )
 }
 
+/// Why a `--set` that creates the top-level table `table` cannot apply to a
+/// scenario of `solver` (a table of another solver, or the other kind of
+/// time stepping); `None` when the table may be created.
+fn foreign_table(solver: &str, table: &str) -> Option<String> {
+    if SOLVER_NAMES.contains(&table) && table != solver {
+        return Some(format!(
+            "this is a {solver} scenario, it has no [{table}] table ([{table}] configures scenarios with scenario.solver = \"{table}\"; set keys under [{solver}])"
+        ));
+    }
+    match (table, solver == "beam") {
+        ("time", false) => Some(format!(
+            "[time] is the time stepping of beam scenarios; a {solver} scenario is driven by [drive] (e.g. --set drive.dt=...)"
+        )),
+        ("drive", true) => Some(
+            "a beam scenario is driven by [time] (keys mode, dt, end; e.g. --set time.dt=1e-5), not [drive]"
+                .to_string(),
+        ),
+        _ => None,
+    }
+}
+
 /// Apply one `key.path=value` override to a TOML table.
 fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
     let origin = format!("--set {}", cut_to(set, SET_CHARS));
@@ -944,6 +976,63 @@ mod tests {
             let again = Scenario::from_toml(&s.resolved_toml(), "resolved").unwrap();
             assert_eq!(s, again, "{name}: resolved TOML reads back identically");
         }
+    }
+
+    /// A `--set` that creates another solver's table, or the other kind of
+    /// time stepping, names what the scenario uses instead of failing on the
+    /// new table's missing keys; a table the scenario may have is created.
+    #[test]
+    fn set_creating_a_foreign_table_says_what_the_scenario_uses() {
+        let err = |name: &str, set: &str| {
+            Scenario::from_toml_with(builtin(name).unwrap(), name, &[set.into()])
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err("beam_debond_dynamic", "drive.dt=1e-5");
+        assert!(
+            e.contains("--set drive.dt=1e-5") && e.contains("driven by [time]"),
+            "{e}"
+        );
+        let e = err("fbm_global", "time.dt=1");
+        assert!(e.contains("driven by [drive]"), "{e}");
+        let e = err("fbm_global", "lattice.nx=3");
+        assert!(
+            e.contains("fiber_bundle scenario") && e.contains("no [lattice] table"),
+            "{e}"
+        );
+        let s = Scenario::from_toml_with(
+            builtin("fbm_global").unwrap(),
+            "t",
+            &["output.checkpoint_every=5".into()],
+        )
+        .unwrap();
+        assert_eq!(s.checkpoint_every(), 5);
+        let s = Scenario::from_toml_with(
+            builtin("beam_debond_dynamic").unwrap(),
+            "t",
+            &["time.dt=2e-5".into()],
+        )
+        .unwrap();
+        match s.drive() {
+            DriveMode::Schedule { dt, .. } => assert_eq!(dt, 2e-5),
+            d => panic!("{d:?}"),
+        }
+    }
+
+    /// A schedule that would run no tick is refused, naming both keys.
+    #[test]
+    fn an_end_time_shorter_than_one_tick_is_refused() {
+        let e = Scenario::from_toml_with(
+            builtin("kgd_cohesive_smoke").unwrap(),
+            "t",
+            &["drive.end_time=0.05".into()],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("drive.end_time = 0.05") && e.contains("drive.dt = 0.2"),
+            "{e}"
+        );
     }
 
     #[test]

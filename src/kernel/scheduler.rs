@@ -158,6 +158,13 @@ impl DriveMode {
                         "drive.ticks",
                         "drive.ticks must be ≥ 1 (got 0)",
                     )),
+                    _ if self.planned_ticks() == Some(0) => Err(ConfigError::rule(
+                        "drive.end_time",
+                        format!(
+                            "drive.end_time = {} is shorter than one drive.dt = {dt}: no drive tick would run (tick n runs at time n·dt ≤ end_time)",
+                            end_time.unwrap_or(0.0)
+                        ),
+                    )),
                     _ => Ok(()),
                 }
             }

@@ -1,5 +1,5 @@
 //! The solvers, each registered with the kernel as a
-//! [`Handler`](crate::kernel::Handler), and the registry of them.
+//! [`Handler`], and the registry of them.
 //!
 //! The registry is [`SolverConfig`]: one variant per solver, holding its
 //! configuration (the scenario's `[fiber_bundle]`, `[lattice]`, `[beam]` with
@@ -150,7 +150,7 @@ impl SolverConfig {
             lattice.map(|c| SolverConfig::Lattice(Box::new(c))),
             beam.map(|beam| SolverConfig::Beam(beam::BeamSetup { beam, time, output })),
             cohesive.map(SolverConfig::Cohesive),
-            crack_path.map(SolverConfig::CrackPath),
+            crack_path.map(|c| SolverConfig::CrackPath(c.with_defaults())),
         ]
         .into_iter()
         .flatten()

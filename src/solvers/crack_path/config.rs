@@ -532,6 +532,19 @@ impl CrackPathConfig {
         crate::checks::gn22("crack_path", b1, b2)
     }
 
+    /// The configuration with the defaults that depend on other keys filled
+    /// in, so that the resolved scenario (`rupture validate`, the log's
+    /// header) shows every value a run uses: GN22's β₁, β₂ of the dynamic
+    /// analysis ([`Self::gn22_betas`]).
+    pub fn with_defaults(mut self) -> Self {
+        if self.analysis == Analysis::Dynamic {
+            let (b1, b2) = self.gn22_betas();
+            self.beta1 = Some(b1);
+            self.beta2 = Some(b2);
+        }
+        self
+    }
+
     /// GN22's (β₁, β₂), the cohesive FEM's defaults where not given.
     pub fn gn22_betas(&self) -> (f64, f64) {
         (
@@ -661,10 +674,18 @@ impl CrackPathConfig {
                 p[0] > left && p[1] > bottom && p[0] < w - right && p[1] < h - top
             };
             if !inside {
+                let mirror = if symmetry.contains(&true) {
+                    format!(
+                        ", ring_radius = {} from a side listed in crack_path.hydraulic.symmetry",
+                        self.ring_radius
+                    )
+                } else {
+                    String::new()
+                };
                 return Err(ConfigError::rule(
                     "crack_path.notch",
                     format!(
-                        "crack_path.notch: its tip at ({:.6}, {:.6}) must lie inside the {w} × {h} rectangle by more than 2·ring_radius = {} (ring_radius from a crack_path.hydraulic.symmetry side; check notch.x, notch.y, notch.length, notch.angle_deg)",
+                        "crack_path.notch: its tip at ({:.6}, {:.6}) must lie inside the {w} × {h} rectangle by more than 2·ring_radius = {}{mirror} (check notch.x, notch.y, notch.length, notch.angle_deg)",
                         p[0],
                         p[1],
                         2.0 * self.ring_radius

@@ -2850,6 +2850,8 @@ mod dynamic_tests {
             straight(c);
             c.analysis = Analysis::Quasistatic;
             c.density = None;
+            // The resolved dynamic scenario holds GN22's β₁, β₂.
+            (c.beta1, c.beta2) = (None, None);
         });
         assert_eq!(dt.len(), qt.len());
         assert!(!qm.path().is_empty(), "the quasi-static run advances");

@@ -644,7 +644,15 @@ mod tests {
     /// the fluid content within 10⁻⁶ relative after every solve, through
     /// the remeshes inside a step) for both constituent sets of the
     /// global-remesh test in model.rs, with at least two local remeshes and
-    /// no `Changed` fallback.
+    /// no `Changed` fallback. Measured: 3 of 4 remeshes after the first mesh
+    /// local for the incompressible set, 4 of 4 for the compressible one.
+    /// The incompressible set's fourth falls back with `Quality(18.07°)`:
+    /// its first attempt's bad element (15.9°, at a loop vertex) grows the
+    /// patch and removes a retained old vertex; the second attempt's is a
+    /// triangle on a new crack edge (0.011 long) whose third corner is a
+    /// vertex the patch's refinement put 0.0047 from the edge's other end,
+    /// so no corner is an old vertex to move or remove and the crack edge
+    /// cannot be split (the global mesh it falls back to reaches 22.7°).
     #[test]
     fn local_remeshing_keeps_the_fluid_balance() {
         use super::super::CrackPathConfig;
