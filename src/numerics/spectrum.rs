@@ -161,11 +161,11 @@ impl std::error::Error for SpectrumError {}
 /// Single-sided amplitude spectrum (see the module docs for the normalisation).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spectrum {
-    /// Bin frequencies `f_k = k/(M Δt)` [Hz], from 0 to Nyquist.
+    /// Bin frequencies `f_k = k/(M Δt)` \[Hz\], from 0 to Nyquist.
     pub frequencies: Vec<f64>,
     /// Single-sided amplitudes `A_k`, in the units of the signal.
     pub amplitudes: Vec<f64>,
-    /// Uniform sample interval `Δt` used for the FFT [s].
+    /// Uniform sample interval `Δt` used for the FFT \[s\].
     pub sample_interval: f64,
     /// Number of signal samples used (after the onset, before zero-padding).
     pub samples: usize,
@@ -180,7 +180,7 @@ pub struct Spectrum {
 pub struct Peak {
     /// Index of the local-maximum bin.
     pub bin: usize,
-    /// Parabolically interpolated peak frequency [Hz].
+    /// Parabolically interpolated peak frequency \[Hz\].
     pub frequency: f64,
     /// Peak amplitude corrected for scalloping at the interpolated frequency.
     pub amplitude: f64,
@@ -189,7 +189,7 @@ pub struct Peak {
 }
 
 impl Spectrum {
-    /// Frequency resolution `Δf = 1/(M Δt)` [Hz].
+    /// Frequency resolution `Δf = 1/(M Δt)` \[Hz\].
     pub fn bin_width(&self) -> f64 {
         self.frequencies[1] - self.frequencies[0]
     }

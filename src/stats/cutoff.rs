@@ -10,16 +10,16 @@
 //! ```
 //!
 //! with λ ≥ 0 (λ = 0 is the pure power law, which needs α > 1). Z and the
-//! moments below are the sums of [`super::sums`]: exact direct sums up to
+//! moments below are the sums of `super::sums`: exact direct sums up to
 //! 2¹⁴, or until the terms fall below e^{−100} of the largest, and
 //! Euler–Maclaurin beyond, with a truncation error below 2·10⁻¹² relative.
 //!
 //! **MLE.** The law is an exponential family in (α, λ) with sufficient
 //! statistics (−Σ ln s, −Σ s), so ℓ = −n ln Z − α Σ ln s_i − λ Σ s_i is
-//! strictly concave, with gradient n(E[ln S] − mean ln s, E[S] − mean s) and
+//! strictly concave, with gradient n(E[ln S] − mean ln s, E\[S\] − mean s) and
 //! Hessian −n Cov(ln S, S). The maximum on λ ≥ 0 is either on the boundary
 //! λ = 0 — exactly when the pure power law's MLE α̂ > 2 and its mean
-//! E[S] = ζ(α̂ − 1, s_min)/ζ(α̂, s_min) does not exceed the sample mean (the
+//! E\[S\] = ζ(α̂ − 1, s_min)/ζ(α̂, s_min) does not exceed the sample mean (the
 //! KKT conditions) — or interior, found by Newton's method with Armijo
 //! backtracking kept inside λ > 0. Standard errors come from the inverse
 //! Fisher matrix (n Cov)⁻¹.

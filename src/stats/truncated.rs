@@ -14,7 +14,7 @@
 //! root of E_α[ln S] = mean ln s_i, found by bisection-safeguarded Newton on
 //! [[`ALPHA_FLOOR`], [`super::ALPHA_MAX`]]; σ_α = 1/√(n Var_α(ln S)). The sums
 //! are exact finite sums below 2¹⁴ and Euler–Maclaurin beyond
-//! ([`super::sums`], ~10⁻¹³ relative).
+//! (`super::sums`, ~10⁻¹³ relative).
 //!
 //! **Goodness of fit** (D&C §2.2). The KS distance between the empirical
 //! and the fitted CDF on the window (the exact supremum over the integers,

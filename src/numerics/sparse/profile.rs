@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-/// Where the wall time of [`LowRankSolver::solve`] went, phase by phase, with
+/// Where the wall time of [`LowRankSolver::solve`](super::LowRankSolver::solve) went, phase by phase, with
 /// the counts that explain it; accumulated since construction.
 ///
 /// The solver only ever writes these numbers (a clock read costs tens of
@@ -11,11 +11,11 @@ use std::time::Instant;
 /// that depended on a clock would make results machine-dependent.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct SolveProfile {
-    /// Calls of [`LowRankSolver::solve`] that returned a solution.
+    /// Calls of [`LowRankSolver::solve`](super::LowRankSolver::solve) that returned a solution.
     pub solves: u64,
     /// Of them, solved on the held updates by Woodbury (the rest after a refactorization or with none held).
     pub low_rank_solves: u64,
-    /// Numeric refactorizations since construction (attempts: by the cost model, `max_rank`, a fallback or [`LowRankSolver::force_refactor`]).
+    /// Numeric refactorizations since construction (attempts: by the cost model, `max_rank`, a fallback or [`LowRankSolver::force_refactor`](super::LowRankSolver::force_refactor)).
     pub refactorizations: u64,
     /// Low-rank solves that fell back to a refactorization (C singular or inertia lost, or η above 10⁻¹⁰).
     pub fallbacks: u64,
@@ -29,7 +29,7 @@ pub struct SolveProfile {
     pub new_columns: u64,
     /// Seconds in the cost model's decision (supernodes reached by the new columns).
     pub decide_s: f64,
-    /// Seconds folding updates and refactoring inside [`LowRankSolver::solve`].
+    /// Seconds folding updates and refactoring inside [`LowRankSolver::solve`](super::LowRankSolver::solve).
     pub refactor_s: f64,
     /// Seconds in the new columns' sparse forward solves (W).
     pub columns_s: f64,

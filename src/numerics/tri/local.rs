@@ -61,7 +61,7 @@
 //! min_angle_deg away from the crack and 20° on it, where
 //! `keep_constraint_edges` cannot split a crack edge; the patch cannot split
 //! its loop edges either, so the floor applies to all its elements), after
-//! [`ATTEMPTS`] attempts (an attempt that changed a kept element, or made a
+//! `ATTEMPTS` attempts (an attempt that changed a kept element, or made a
 //! bad element at the loop, grows the patch there and tries again; a bad
 //! element at an old vertex the removal rule kept inside the patch removes
 //! that vertex in the next attempt).
@@ -148,7 +148,7 @@ pub enum RemeshKind {
 }
 
 impl RemeshKind {
-    /// A short name for traces: "global", "local" or "fallback:<reason>".
+    /// A short name for traces: "global", "local" or `"fallback:<reason>"`.
     pub fn label(&self) -> String {
         match self {
             RemeshKind::Global => "global".into(),

@@ -59,7 +59,7 @@ pub enum Insertion {
     /// zone crosses it (the default, the model of docs/validation-kgd.md).
     #[default]
     Intrinsic,
-    /// Secchi & Schrefler's insertion (paper §2, ref. [31]): the intact tip
+    /// Secchi & Schrefler's insertion (paper §2, ref. \[31\]): the intact tip
     /// segment is tied until the Rankine criterion at the tip node is
     /// violated (σ′₁ > f_t, the same measure as the initiation at the
     /// notch); it is then inserted at the peak traction f_t, so that its

@@ -70,7 +70,7 @@ pub fn stiffness(hx: f64, hy: f64, shear: f64, nu: f64) -> [[f64; 18]; 18] {
     k
 }
 
-/// Element coupling Q_e (18×4): Q[2a + d][k] = ∫ ∂N⁹_a/∂x_d N⁴_k dA.
+/// Element coupling Q_e (18×4): Q[2a + d]\[k\] = ∫ ∂N⁹_a/∂x_d N⁴_k dA.
 pub fn coupling(hx: f64, hy: f64) -> [[f64; 4]; 18] {
     let det = 0.25 * hx * hy;
     let mut q = [[0.0; 4]; 18];

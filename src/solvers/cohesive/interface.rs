@@ -1,5 +1,5 @@
 //! The crack line y = 0: mode-I cohesive law and crack-fluid terms (PHYSICS.md
-//! §4; paper §2 and §4, the cohesive model of ref. [31]).
+//! §4; paper §2 and §4, the cohesive model of ref. \[31\]).
 //!
 //! * Cohesive traction (effective: the solid's bond across the crack; the
 //!   fluid pressure acts on the faces in addition), linear softening
@@ -191,7 +191,7 @@ pub fn lumped_weights(h: f64) -> [f64; 3] {
     [h / 6.0, 4.0 * h / 6.0, h / 6.0]
 }
 
-/// Face coupling F[a][k] = ∫ N³_a N²_k ds on an edge of length h (3-point Gauss: exact).
+/// Face coupling F\[a\]\[k\] = ∫ N³_a N²_k ds on an edge of length h (3-point Gauss: exact).
 pub fn face_coupling(h: f64) -> [[f64; 2]; 3] {
     let (x, w) = gauss_legendre(3);
     let mut f = [[0.0; 2]; 3];

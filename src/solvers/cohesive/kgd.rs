@@ -1,7 +1,7 @@
 //! KGD (Khristianovic–Geertsma–de Klerk) plane-strain hydraulic fracture:
 //! closed-form reference solutions used to validate the cohesive-zone FEM.
 //!
-//! # Paper formulas (PHYSICS.md §4, tags K1–K3; paper ref. [38])
+//! # Paper formulas (PHYSICS.md §4, tags K1–K3; paper ref. \[38\])
 //!
 //! Incompressible fluid, impermeable medium, LEFM, no fluid lag. `G` is the
 //! shear modulus, `ν` Poisson's ratio, `μ` the fluid viscosity, `Q` the
@@ -100,7 +100,7 @@ fn check_positive(name: &'static str, value: f64) -> Result<(), KgdError> {
 /// KGD analytical solution of the paper, formulas (K1)–(K3), SI units throughout.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KgdAnalytical {
-    /// Shear modulus `G` [Pa].
+    /// Shear modulus `G` \[Pa\].
     pub shear_modulus: f64,
     /// Poisson's ratio `ν` [-], in `[0, 0.5]`.
     pub poisson: f64,
@@ -108,7 +108,7 @@ pub struct KgdAnalytical {
     pub viscosity: f64,
     /// Injection rate `Q` into one wing, per unit thickness [m²/s].
     pub injection_rate: f64,
-    /// Confining stress `S` [Pa] (magnitude, compression positive, may be 0).
+    /// Confining stress `S` \[Pa\] (magnitude, compression positive, may be 0).
     pub confining_stress: f64,
 }
 
@@ -154,12 +154,12 @@ impl KgdAnalytical {
         Ok(())
     }
 
-    /// Plane-strain modulus `E′ = 2G/(1 − ν)` [Pa].
+    /// Plane-strain modulus `E′ = 2G/(1 − ν)` \[Pa\].
     pub fn plane_strain_modulus(&self) -> f64 {
         2.0 * self.shear_modulus / (1.0 - self.poisson)
     }
 
-    /// Crack (wing) length `L(t)` from (K1) [m]; `t ≥ 0` in seconds.
+    /// Crack (wing) length `L(t)` from (K1) \[m\]; `t ≥ 0` in seconds.
     pub fn length(&self, t: f64) -> f64 {
         let g = self.shear_modulus;
         let q = self.injection_rate;
@@ -167,14 +167,14 @@ impl KgdAnalytical {
         LENGTH_PREFACTOR * base.powf(1.0 / 6.0) * t.powf(2.0 / 3.0)
     }
 
-    /// Crack mouth opening displacement `CMOD(t)` from (K2) [m].
+    /// Crack mouth opening displacement `CMOD(t)` from (K2) \[m\].
     pub fn cmod(&self, t: f64) -> f64 {
         let q = self.injection_rate;
         let base = self.viscosity * (1.0 - self.poisson) * q.powi(3) / self.shear_modulus;
         CMOD_PREFACTOR * base.powf(1.0 / 6.0) * t.powf(1.0 / 3.0)
     }
 
-    /// Net crack mouth pressure `p_cm(t) − S` from (K3) [Pa]; infinite at `t = 0`.
+    /// Net crack mouth pressure `p_cm(t) − S` from (K3) \[Pa\]; infinite at `t = 0`.
     pub fn net_mouth_pressure(&self, t: f64) -> f64 {
         let g = self.shear_modulus;
         let l = self.length(t);
@@ -183,7 +183,7 @@ impl KgdAnalytical {
         PRESSURE_PREFACTOR * base.powf(0.25)
     }
 
-    /// Crack mouth pressure `p_cm(t)` from (K3), including the confining stress [Pa].
+    /// Crack mouth pressure `p_cm(t)` from (K3), including the confining stress \[Pa\].
     pub fn mouth_pressure(&self, t: f64) -> f64 {
         self.net_mouth_pressure(t) + self.confining_stress
     }
@@ -214,7 +214,7 @@ impl KgdAnalytical {
 /// Adachi–Detournay zero-toughness (viscosity-dominated) KGD solution, as stated in GEOS.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AdachiDetournayKgd {
-    /// Plane-strain modulus `E′ = E/(1 − ν²) = 2G/(1 − ν)` [Pa].
+    /// Plane-strain modulus `E′ = E/(1 − ν²) = 2G/(1 − ν)` \[Pa\].
     pub plane_strain_modulus: f64,
     /// Fluid dynamic viscosity `μ` [Pa·s].
     pub viscosity: f64,
@@ -248,20 +248,20 @@ impl AdachiDetournayKgd {
         }
     }
 
-    /// Half-length `ℓ(t) = 0.6152 (E′Q₀³/(12μ))^{1/6} t^{2/3}` [m].
+    /// Half-length `ℓ(t) = 0.6152 (E′Q₀³/(12μ))^{1/6} t^{2/3}` \[m\].
     pub fn length(&self, t: f64) -> f64 {
         let base =
             self.plane_strain_modulus * self.total_injection_rate.powi(3) / (12.0 * self.viscosity);
         AD_LENGTH_PREFACTOR * base.powf(1.0 / 6.0) * t.powf(2.0 / 3.0)
     }
 
-    /// Opening at the injection point `w₀ = (2.1 (12μQ₀/E′)^{1/2} ℓ)^{1/2}` [m].
+    /// Opening at the injection point `w₀ = (2.1 (12μQ₀/E′)^{1/2} ℓ)^{1/2}` \[m\].
     pub fn cmod(&self, t: f64) -> f64 {
         let ratio = 12.0 * self.viscosity * self.total_injection_rate / self.plane_strain_modulus;
         (AD_OPENING_PREFACTOR * ratio.sqrt() * self.length(t)).sqrt()
     }
 
-    /// Net pressure at the injection point `p₀ = 0.62 (12μQ₀E′)^{1/2} / w₀` [Pa].
+    /// Net pressure at the injection point `p₀ = 0.62 (12μQ₀E′)^{1/2} / w₀` \[Pa\].
     pub fn net_pressure(&self, t: f64) -> f64 {
         let prod = 12.0 * self.viscosity * self.total_injection_rate * self.plane_strain_modulus;
         AD_PRESSURE_PREFACTOR * prod.sqrt() / self.cmod(t)
@@ -273,7 +273,7 @@ impl AdachiDetournayKgd {
 /// p = K_IC/√(πℓ), CMOD = 4 K_IC √ℓ/(E′√π).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ToughnessKgd {
-    /// Plane-strain modulus `E′` [Pa].
+    /// Plane-strain modulus `E′` \[Pa\].
     pub plane_strain_modulus: f64,
     /// Fracture toughness `K_IC` [Pa·m^{1/2}].
     pub toughness: f64,
@@ -298,19 +298,19 @@ impl ToughnessKgd {
         })
     }
 
-    /// Half-length ℓ(t) (K5) [m].
+    /// Half-length ℓ(t) (K5) \[m\].
     pub fn length(&self, t: f64) -> f64 {
         let base = self.plane_strain_modulus * self.total_injection_rate * t
             / (2.0 * std::f64::consts::PI.sqrt() * self.toughness);
         base.powf(2.0 / 3.0)
     }
 
-    /// Uniform net pressure K_IC/√(πℓ) [Pa].
+    /// Uniform net pressure K_IC/√(πℓ) \[Pa\].
     pub fn net_pressure(&self, t: f64) -> f64 {
         self.toughness / (std::f64::consts::PI * self.length(t)).sqrt()
     }
 
-    /// Mouth opening 4 K_IC √ℓ/(E′√π) [m].
+    /// Mouth opening 4 K_IC √ℓ/(E′√π) \[m\].
     pub fn cmod(&self, t: f64) -> f64 {
         4.0 * self.toughness * self.length(t).sqrt()
             / (self.plane_strain_modulus * std::f64::consts::PI.sqrt())

@@ -43,7 +43,7 @@
 //! cohesive zone open, the crack then closes everywhere and reopens); after
 //! `KINK_AFTER` (30) full corrections each correction therefore stops just
 //! past the first kink of the law (0, w_floor, w_max, w_c) that a crack-line
-//! node reaches ([`Cohesive::kink_fraction`]), and a limited step never
+//! node reaches (`Cohesive::kink_fraction`), and a limited step never
 //! counts as converged.
 //!
 //! The linear system of each iteration is solved either by refactoring

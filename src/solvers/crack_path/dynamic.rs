@@ -46,7 +46,7 @@
 //!   s f_uᵀu to round-off while the load is constant; β₁ > ½ damps the high
 //!   frequencies (first order), as in the lattice and the cohesive FEM.
 //!
-//! The matrix depends on Δt and the mesh only ([`PoroSystem::step_matrix`]
+//! The matrix depends on Δt and the mesh only (`PoroSystem::step_matrix`
 //! with the inertia): it is factored once per
 //! [`PoroDynamics`] (a remesh builds a new one; the state goes over with
 //! [`DynState::transfer`]).

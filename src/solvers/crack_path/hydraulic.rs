@@ -15,8 +15,8 @@
 //!   like poro's rigid-plate ties; the tip is one node already). The Darcy
 //!   flow of the matrix on both sides (H) then carries the leak-off.
 //! * **Interface** ([`super::interface`]): per crack edge, its three node
-//!   pairs Simpson-lumped, [u] = u⁺ − u⁻ in the edge frame, n the left normal
-//!   of the polyline (plus face: left; opening w = [u]·n > 0), the
+//!   pairs Simpson-lumped, \[u\] = u⁺ − u⁻ in the edge frame, n the left normal
+//!   of the polyline (plus face: left; opening w = \[u\]·n > 0), the
 //!   [`CohesiveLaw`] with w_max per station, the secant shear rule.
 //! * **Face coupling** F = ∫ N_u⁺ n N_p ds − ∫ N_u⁻ n N_p ds enters Q̃ = Q + F;
 //!   the crack volume rate ∫ N_p ẇ ds enters the mass balance through Fᵀ.

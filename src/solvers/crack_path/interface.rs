@@ -9,9 +9,9 @@
 //!
 //! * **Frame.** s = (x_end − x_start)/h along the polyline, n = (−s_y, s_x)
 //!   its left normal, pointing from the minus face into the plus face's
-//!   body. The displacement jump at a node pair is [u] = u⁺ − u⁻; its
-//!   normal part w = [u]·n is the opening (positive when the faces
-//!   separate), its tangential part δ = [u]·s the slip.
+//!   body. The displacement jump at a node pair is \[u\] = u⁺ − u⁻; its
+//!   normal part w = \[u\]·n is the opening (positive when the faces
+//!   separate), its tangential part δ = \[u\]·s the slip.
 //! * **Stations.** The edge's three node pairs, Simpson-lumped with weights
 //!   ℓ_a = (1, 4, 1) h/6 ([`lumped_weights`]): the cohesive FEM's nodal
 //!   integration. Each station carries its own history w_max.
@@ -66,9 +66,9 @@ pub struct EdgeFrame {
 /// The displacement jump at one station in the edge's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Jump {
-    /// Opening w = [u]·n (positive: the faces separate).
+    /// Opening w = \[u\]·n (positive: the faces separate).
     pub opening: f64,
-    /// Slip δ = [u]·s.
+    /// Slip δ = \[u\]·s.
     pub slip: f64,
 }
 
@@ -103,7 +103,7 @@ impl EdgeFrame {
         lumped_weights(self.length)
     }
 
-    /// The local jump of a global displacement jump [u].
+    /// The local jump of a global displacement jump \[u\].
     pub fn local(&self, jump: [f64; 2]) -> Jump {
         let (n, s) = (self.normal, self.tangent);
         Jump {

@@ -7,7 +7,7 @@
 //!   kept after every advance ([`Handler::redraw_threshold`] gives f_t and
 //!   draws nothing).
 //! * `equilibrate` rebuilds the mesh from the current polyline when it
-//!   changed (a global remesh, [`generate_subdivided`]: each segment keeps
+//!   changed (a global remesh, `generate_subdivided`: each segment keeps
 //!   the subdivision [`subdivide_segment`] gave it when it was made, so the
 //!   crack edges of the existing crack are the same on every mesh), solves the elastic problem at
 //!   unit load and evaluates the tip rule ([`tip::evaluate`]) at every tip.
@@ -42,7 +42,7 @@
 //!   rupture event as in the dry model.
 //! * After an advance the next `equilibrate` remeshes (the old crack's
 //!   stations and the previous mesh's boundary vertices kept,
-//!   [`generate_subdivided`]), transfers the START-of-step state to the new
+//!   `generate_subdivided`), transfers the START-of-step state to the new
 //!   mesh ([`transfer_start`]) and re-solves the same step there, so any
 //!   number of advances may happen inside one step (the cohesive solver's
 //!   re-solve after an advance).
@@ -62,8 +62,8 @@
 //! interface segments on every crack edge, cubic-law crack flow, leak-off
 //! by pressure continuity, Q₀ injected at the mouth; the listed sides
 //! clamped, the far field × load the in-situ state of the uncut medium
-//! (no traction load on the sides: [`hydraulic_boundary`]); a symmetry
-//! side (`HydraulicSetup::symmetry`, [`hydraulic_boundary`]) a mirror
+//! (no traction load on the sides: `hydraulic_boundary`); a symmetry
+//! side (`HydraulicSetup::symmetry`, `hydraulic_boundary`) a mirror
 //! plane: normal u = 0 (bottom, top: u_y; right, left: u_x), the tangential
 //! component free and traction-free, impervious. An edge notch with its
 //! mouth on a symmetry side is the half of a centre notch: the two face
@@ -111,7 +111,7 @@
 //!   when the material at the tip reaches f_t, and goes normal to σ₁ there.
 //! * An advance adds the intact segment; the next solve remeshes,
 //!   transfers the start-of-step state ([`transfer_start`]), carries the
-//!   committed history to the new stations ([`carry_history`]: exact for
+//!   committed history to the new stations (`carry_history`: exact for
 //!   the old segments, whose stations are kept) and re-solves the step.
 //! * The crack length L(t) is the COHESIVE FRONT per wing
 //!   ([`HydraulicCrack::crack_lengths`]: the farthest station past the peak
