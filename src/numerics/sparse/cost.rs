@@ -140,3 +140,31 @@ fn capacitance_cost(m: usize, bordered: usize) -> f64 {
 pub(super) fn refactor_cost(f: &LdltFactor) -> f64 {
     FACTOR_FLOP_WEIGHT * f.factor_flops() + (FACTOR_SOLVE_EQUIV + 1.0) * f.solve_flops()
 }
+
+/// Flops of forming the Schur complement S = A_II − Wᵀ D⁻¹ W onto the
+/// unknowns `interface` of the matrix that `f` factors (what
+/// [`InterfaceSchur::new`](super::InterfaceSchur::new) does after
+/// factoring the rest): the sparse forward solves of W, one column per
+/// interface unknown along the elimination-tree path of its own row in `f`
+/// (the paths of its neighbours in the rest, which the columns of A_RI hold,
+/// join it there), and the Gram products, one per supernode reached.
+/// Unweighted flops, comparable with [`LdltFactor::factor_flops`]; an
+/// estimate from the structure of `f`, the factor of the whole matrix, not
+/// of A_RR's own.
+pub fn interface_schur_flops(f: &LdltFactor, interface: &[usize]) -> f64 {
+    let rows: Vec<[usize; 1]> = interface.iter().map(|&i| [i]).collect();
+    let idx: Vec<&[usize]> = rows.iter().map(|r| &r[..]).collect();
+    let pairs = f.reach(&idx);
+    let mut flops = 0.0;
+    let mut g = 0;
+    while g < pairs.len() {
+        let s = pairs[g].0;
+        let start = g;
+        while g < pairs.len() && pairs[g].0 == s {
+            g += 1;
+        }
+        let ps = (g - start) as f64;
+        flops += f.blocks.forward_flops(s) * ps + 2.0 * f.blocks.ncols(s) as f64 * ps * ps;
+    }
+    flops
+}

@@ -36,7 +36,10 @@ mod testing;
 mod vector;
 
 pub use capacitance::CAPACITANCE_RTOL;
-pub use cost::{BLOCK_COLUMN_WEIGHT, DENSE_FLOP_WEIGHT, FACTOR_FLOP_WEIGHT, FACTOR_SOLVE_EQUIV};
+pub use cost::{
+    BLOCK_COLUMN_WEIGHT, DENSE_FLOP_WEIGHT, FACTOR_FLOP_WEIGHT, FACTOR_SOLVE_EQUIV,
+    interface_schur_flops,
+};
 pub use error::FactorError;
 pub use ldlt::{LdltFactor, PIVOT_RTOL};
 pub use lowrank::{ACCEPT_ETA, LowRankOp, LowRankSolver, LowRankState, RefactorPolicy};

@@ -16,7 +16,12 @@
 //! ```
 //!
 //! A_RR is factored once (sparse LDLᵀ, every pivot's sign checked) and S is
-//! formed once from |I| solves; every later solve with a new Δ costs a dense
+//! formed once as S = A_II − Wᵀ D⁻¹ W with W = L⁻¹ Pᵀ A_RI (A_RR = P L D Lᵀ
+//! Pᵀ): the forward halves of the |I| solves A_RR⁻¹ A_RI, each a sparse
+//! forward solve that visits only the elimination-tree paths of its column's
+//! rows, and their Gram products, one per supernode (the lattice's Woodbury
+//! columns, `supernodal`; no backward half, no dense n-vector per column);
+//! every later solve with a new Δ costs a dense
 //! LDLᵀ of the |I| × |I| matrix S + Δ and at most two sparse solves (one when
 //! b_R repeats, as it does inside a nonlinear iteration). A subset of I can
 //! be held at zero (a homogeneous constraint that switches off, e.g. a crack
@@ -41,9 +46,7 @@ use faer::{Auto, Conj, Mat, Par, Spec};
 use super::FactorError;
 use super::ldlt::{LdltFactor, PIVOT_RTOL};
 use super::matrix::{SymMatrix, index};
-
-/// Interface columns solved together when S is formed.
-const BLOCK: usize = 32;
+use super::supernodal::WStore;
 
 /// Where an unknown of A sits in the split.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -158,31 +161,24 @@ impl InterfaceSchur {
             },
             other => other,
         })?;
-        // S = A_II − A_IR Z, Z = A_RR⁻¹ A_RI, BLOCK interface columns at a time.
-        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+        // S = A_II − A_IR A_RR⁻¹ A_RI = A_II − Wᵀ D⁻¹ W with W = L⁻¹ Pᵀ A_RI:
+        // the forward halves of the |I| solves, each visiting only the
+        // elimination-tree paths of its column's rows (A_RI is the coupling
+        // of the interface to its neighbours), and the Gram rows of W.
+        let mut by_column: Vec<(Vec<usize>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); m];
         for &(r, j, v) in &coupling {
-            by_column[j].push((r, v));
+            by_column[j].0.push(r);
+            by_column[j].1.push(v);
         }
         let mut schur = a_ii;
-        let mut sparse_solves = 0;
-        for start in (0..m).step_by(BLOCK) {
-            let cols: Vec<usize> = (start..(start + BLOCK).min(m)).collect();
-            let mut z: Vec<Vec<f64>> = cols
-                .iter()
-                .map(|&j| {
-                    let mut col = vec![0.0; rest.len()];
-                    for &(r, v) in &by_column[j] {
-                        col[r] += v;
-                    }
-                    col
-                })
-                .collect();
-            factor.solve_many_in_place(&mut z);
-            sparse_solves += z.len() as u64;
-            for &(r, i, v) in &coupling {
-                for (zc, &j) in z.iter().zip(&cols) {
-                    schur[(i, j)] -= v * zc[r];
-                }
+        let mut w = WStore::default();
+        let cols: Vec<(&[usize], &[f64])> =
+            by_column.iter().map(|(r, v)| (&r[..], &v[..])).collect();
+        factor.forward_sparse(&cols, &mut w);
+        let sparse_solves = m as u64;
+        for (i, row) in factor.gram_rows(&w, 0).iter().enumerate() {
+            for (j, g) in row.iter().enumerate() {
+                schur[(i, j)] -= g;
             }
         }
         for j in 0..m {
@@ -221,7 +217,7 @@ impl InterfaceSchur {
         &self.factor
     }
 
-    /// Sparse solves with A_RR so far, the |I| that formed S included.
+    /// Sparse solves with A_RR so far, the |I| sparse forward solves that formed S counted as |I|.
     pub fn sparse_solves(&self) -> u64 {
         self.sparse_solves
     }
@@ -454,6 +450,62 @@ mod tests {
         s.solve_in_place(&vec![true; m], &delta, &mut x).unwrap();
         assert_eq!(s.sparse_solves() - before, 1);
         assert_eq!(s.dense_factorizations(), 3);
+    }
+
+    /// S formed from the sparse forward solves and their Gram products is
+    /// the Schur complement of full solves, A_II − A_IR (A_RR⁻¹ A_RI), to
+    /// round-off (10⁻¹² of its largest entry), and the flop estimate the
+    /// crack iteration condenses by (`cost::interface_schur_flops`) is below
+    /// the |I| full solves it replaces.
+    #[test]
+    fn the_schur_complement_is_that_of_full_solves() {
+        let lat = lattice(12, 10, 1, None);
+        let a = &lat.a;
+        let n = a.n();
+        let mut iface: Vec<usize> = (0..n).filter(|&i| lat.signs[i] > 0).step_by(29).collect();
+        iface.extend((0..n).filter(|&i| lat.signs[i] < 0).step_by(17));
+        let s = InterfaceSchur::new(a, &lat.signs, &iface).unwrap();
+        let m = iface.len();
+        let mut z: Vec<Vec<f64>> = vec![vec![0.0; s.rest.len()]; m];
+        for &(r, j, v) in &s.coupling {
+            z[j][r] += v;
+        }
+        s.factor.solve_many_in_place(&mut z);
+        let mut reference = Mat::<f64>::zeros(m, m);
+        for (p, &i) in iface.iter().enumerate() {
+            for (q, &j) in iface.iter().enumerate() {
+                reference[(p, q)] = dense_entry(a, i, j);
+            }
+        }
+        for &(r, i, v) in &s.coupling {
+            for j in 0..m {
+                reference[(i, j)] -= v * z[j][r];
+            }
+        }
+        let scale = (0..m)
+            .flat_map(|i| (0..m).map(move |j| (i, j)))
+            .map(|(i, j)| reference[(i, j)].abs())
+            .fold(0.0, f64::max);
+        let worst = (0..m)
+            .flat_map(|i| (0..m).map(move |j| (i, j)))
+            .map(|(i, j)| (s.schur[(i, j)] - reference[(i, j)]).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= 1e-12 * scale, "{worst:e} against {scale:e}");
+        let f = LdltFactor::new(a, Some(lat.signs.clone())).unwrap();
+        let estimate = crate::numerics::sparse::interface_schur_flops(&f, &iface);
+        let full = m as f64 * f.solve_flops();
+        assert!(
+            estimate > 0.0 && estimate < full,
+            "{estimate:e} against {full:e}"
+        );
+    }
+
+    /// Entry (i, j) of the symmetric matrix whose upper triangle `a` stores.
+    fn dense_entry(a: &SymMatrix, i: usize, j: usize) -> f64 {
+        let (r, c) = if i <= j { (i, j) } else { (j, i) };
+        (a.col_ptr[c] as usize..a.col_ptr[c + 1] as usize)
+            .find(|&k| a.row_idx[k] as usize == r)
+            .map_or(0.0, |k| a.values[k])
     }
 
     /// A spring that makes the interface displacement block indefinite is

@@ -69,7 +69,9 @@
 //!   straight-path cohesive FEM does ([`InterfaceSchur`]): the interface I
 //!   is the free crack pressures and the crack faces' u DOFs (the crack
 //!   terms' pattern), the rest's A_RR is factored once,
-//!   S = A_II − A_IR A_RR⁻¹ A_RI is formed from |I| solves, and every later
+//!   S = A_II − A_IR A_RR⁻¹ A_RI is formed from |I| sparse forward solves
+//!   along the elimination-tree paths of the crack's unknowns and their Gram
+//!   products ([`InterfaceSchur`]), and every later
 //!   iteration is a dense LDLᵀ of S + Δ (its pivots checked, so a softening
 //!   tangent that breaks the inertia is found as the sparse LDLᵀ finds it:
 //!   the θ ladder above) and one sparse solve. The first iterations of each
@@ -77,7 +79,9 @@
 //!   condensed when a dense iteration, |I|³/3 + 2|I|² flops and two sparse
 //!   solves, is cheaper than a sparse factorization and the factorizations
 //!   so far have cost as much (in flops, [`LdltFactor::factor_flops`]) as
-//!   the condensation would (one factorization and |I| solves): a solve
+//!   the condensation would (one factorization and the forward solves and
+//!   Gram products of S, [`interface_schur_flops`] on the current factor's
+//!   elimination tree): a solve
 //!   that converges in a few iterations never pays for S. The assembly,
 //!   factor and condensation go on to the next crack on the same mesh
 //!   ([`LinearCache`]: the crack-path model's next solve before a remesh).
@@ -134,7 +138,9 @@ use super::dynamic::DynState;
 use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
 use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
-use crate::numerics::sparse::{FactorError, InterfaceSchur, LdltFactor, RepeatedAssembly};
+use crate::numerics::sparse::{
+    FactorError, InterfaceSchur, LdltFactor, RepeatedAssembly, interface_schur_flops,
+};
 use crate::numerics::tri::mesh::TriMesh;
 use crate::solvers::cohesive::interface::CohesiveLaw;
 use crate::solvers::cohesive::system::{Entries, mul_add, mul_t_add};
@@ -1063,7 +1069,8 @@ impl<'m> HydraulicCrack<'m> {
         let interface = self.interface(t);
         let m = interface.len() as f64;
         let dense = m * m * m / 3.0 + 2.0 * m * m + 2.0 * solve_flops;
-        let build = factor_flops + m * solve_flops;
+        let f = self.factor.as_ref().expect("factored above");
+        let build = factor_flops + interface_schur_flops(f, &interface);
         if dense < factor_flops && self.refactor_flops >= build {
             let n = self.n;
             let signs = self.pivot_signs();
@@ -2166,8 +2173,8 @@ pub(crate) mod tests {
     /// (3 steps of 0.2 s): the same iterations step by step, L, CMOD and
     /// mouth pressure within 10⁻⁸ relative (the two paths solve the same
     /// systems to round-off; the iteration's 10⁻⁶ tolerance bounds how far
-    /// that can carry), and most iterations are dense (measured: 25 of 47,
-    /// 23 sparse factorizations against 47).
+    /// that can carry), and most iterations are dense (measured: 41 of 47,
+    /// 7 sparse factorizations, A_RR's included, against 47).
     #[test]
     fn condensed_iteration_matches_the_sparse_factorizations() {
         let (dense, it_dense, c_dense) = kgd_fixed_path_with(3, Iteration::default());
