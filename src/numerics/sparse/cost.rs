@@ -92,22 +92,15 @@ pub(super) fn low_rank_costs(
 ) -> (f64, f64) {
     let n = f.n() as f64;
     let idx: Vec<&[usize]> = new.iter().map(|u| &u.idx[..]).collect();
-    let pairs = f.reach(&idx);
     let (mut fwd, mut gram, mut gram_fresh, mut nnz_new) = (0.0, 0.0, 0.0, 0usize);
-    let mut g = 0;
-    while g < pairs.len() {
-        let s = pairs[g].0;
-        let start = g;
-        while g < pairs.len() && pairs[g].0 == s {
-            g += 1;
-        }
-        let ps = (g - start) as f64;
+    for (s, count) in reached(f, &idx) {
+        let ps = count as f64;
         let nc = f.blocks.ncols(s);
         let held = w.cols.get(s).map_or(0, Vec::len) as f64;
         fwd += f.blocks.forward_flops(s) * (1.0 + BLOCK_COLUMN_WEIGHT * (ps - 1.0));
         gram += BLOCK_COLUMN_WEIGHT * 2.0 * nc as f64 * ps * (held + ps);
         gram_fresh += BLOCK_COLUMN_WEIGHT * 2.0 * nc as f64 * ps * ps;
-        nnz_new += nc * (g - start);
+        nnz_new += nc * count;
     }
     let mut common = fwd + 2.0 * f.factor_nnz() as f64 + 4.0 * n;
     // W t over all columns, Wᵀ D⁻¹ f over the new ones (the held ones too for a new r).
@@ -154,17 +147,25 @@ pub(super) fn refactor_cost(f: &LdltFactor) -> f64 {
 pub fn interface_schur_flops(f: &LdltFactor, interface: &[usize]) -> f64 {
     let rows: Vec<[usize; 1]> = interface.iter().map(|&i| [i]).collect();
     let idx: Vec<&[usize]> = rows.iter().map(|r| &r[..]).collect();
-    let pairs = f.reach(&idx);
-    let mut flops = 0.0;
-    let mut g = 0;
-    while g < pairs.len() {
-        let s = pairs[g].0;
-        let start = g;
-        while g < pairs.len() && pairs[g].0 == s {
-            g += 1;
+    reached(f, &idx)
+        .into_iter()
+        .map(|(s, count)| {
+            let ps = count as f64;
+            f.blocks.forward_flops(s) * ps + 2.0 * f.blocks.ncols(s) as f64 * ps * ps
+        })
+        .sum()
+}
+
+/// The supernodes the sparse columns `cols` reach in `f`'s elimination tree,
+/// ascending, each with the number of columns that reach it.
+fn reached(f: &LdltFactor, cols: &[&[usize]]) -> Vec<(usize, usize)> {
+    let pairs = f.reach(cols);
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for &(s, _) in &pairs {
+        match out.last_mut() {
+            Some((last, count)) if *last == s => *count += 1,
+            _ => out.push((s, 1)),
         }
-        let ps = (g - start) as f64;
-        flops += f.blocks.forward_flops(s) * ps + 2.0 * f.blocks.ncols(s) as f64 * ps * ps;
     }
-    flops
+    out
 }
