@@ -37,7 +37,7 @@
 //!   drawn over it in white; the colour scale runs from −f_t to f_t (σ₁ is
 //!   singular at a tip, so the scale is saturated there by design).
 
-use super::model::{CrackPath, PATH_COLUMNS, TIP_COLUMNS, TIP_HYDRAULIC_COLUMNS};
+use super::model::{CrackPath, PATH_COLUMNS, Solved, TIP_COLUMNS, TIP_HYDRAULIC_COLUMNS};
 use crate::output::fields::FieldSnapshot;
 use crate::output::{FieldMap, ModelOutput, SeriesTable};
 use crate::solvers::cohesive::continuum::principal;
@@ -70,15 +70,19 @@ impl CrackPath {
         Some([a, b])
     }
 
+    /// The current mesh and its fields, for the snapshots; `None` with no
+    /// solution yet, or when the last solve on a new mesh failed (its fields
+    /// are empty).
+    fn solved_with_fields(&self) -> Option<&Solved> {
+        self.solved
+            .as_ref()
+            .filter(|s| s.u.len() == s.mesh.nodes.len())
+    }
+
     /// The current mesh with u and the stresses at the current load.
     pub fn snapshot(&self) -> FieldSnapshot {
         let time = self.path().len() as f64;
-        // No solution yet, or the last solve on a new mesh failed (its fields are empty).
-        let Some(sol) = self
-            .solved
-            .as_ref()
-            .filter(|s| s.u.len() == s.mesh.nodes.len())
-        else {
+        let Some(sol) = self.solved_with_fields() else {
             return FieldSnapshot {
                 time,
                 ..FieldSnapshot::default()
@@ -123,12 +127,7 @@ impl CrackPath {
     /// The crack's mesh edges with the opening at the current load.
     pub fn crack_snapshot(&self) -> FieldSnapshot {
         let time = self.path().len() as f64;
-        // No solution yet, or the last solve on a new mesh failed (its fields are empty).
-        let Some(sol) = self
-            .solved
-            .as_ref()
-            .filter(|s| s.u.len() == s.mesh.nodes.len())
-        else {
+        let Some(sol) = self.solved_with_fields() else {
             return FieldSnapshot {
                 time,
                 ..FieldSnapshot::default()
