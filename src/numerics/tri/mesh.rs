@@ -830,6 +830,20 @@ impl TriMesh {
         out
     }
 
+    /// A P1 field on the corner nodes (`corner`, one value per corner
+    /// node) at every node: a corner its own value, a mid-edge node the mean
+    /// of its edge's two corners.
+    pub fn corner_field_at_nodes(&self, corner: &[f64]) -> Vec<f64> {
+        let mut nodal = vec![0.0; self.nodes.len()];
+        nodal[..corner.len()].copy_from_slice(corner);
+        for el in &self.elements {
+            for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
+                nodal[el[3 + m]] = 0.5 * (corner[el[*a]] + corner[el[*b]]);
+            }
+        }
+        nodal
+    }
+
     /// The straight-sided triangle of element `e`.
     pub fn triangle(&self, e: usize) -> Triangle {
         let el = &self.elements[e];
@@ -906,6 +920,27 @@ mod tests {
                 assert!((0.5 * (p[0] + q[0]) - r[0]).abs() < 1e-14);
                 assert!((0.5 * (p[1] + q[1]) - r[1]).abs() < 1e-14);
             }
+        }
+    }
+
+    /// A linear field on the corners is, at every node, the same linear
+    /// field (a mid-edge node sits at its edge's midpoint); the corners keep
+    /// their values.
+    #[test]
+    fn a_linear_corner_field_is_linear_at_every_node() {
+        let m = generate(&centre_crack(30.0), &sizing()).unwrap();
+        let f = |p: [f64; 2]| 1.5 * p[0] - 0.25 * p[1] + 3.0;
+        let corner: Vec<f64> = m.nodes[..m.corner_count].iter().map(|&p| f(p)).collect();
+        let nodal = m.corner_field_at_nodes(&corner);
+        assert_eq!(nodal.len(), m.nodes.len());
+        assert_eq!(nodal[..m.corner_count], corner[..]);
+        for (k, &p) in m.nodes.iter().enumerate() {
+            assert!(
+                (nodal[k] - f(p)).abs() < 1e-12,
+                "node {k}: {} vs {}",
+                nodal[k],
+                f(p)
+            );
         }
     }
 

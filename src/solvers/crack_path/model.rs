@@ -1052,13 +1052,7 @@ impl CrackPath {
         // an undrained, incompressible medium is deviatoric and points
         // nowhere; the ring's hoop maximum is flat inside the process zone).
         let alpha = setup.material.biot_coefficient;
-        let mut nodal_p = vec![0.0; mesh.nodes.len()];
-        nodal_p[..next.p.len()].copy_from_slice(&next.p);
-        for el in &mesh.elements {
-            for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
-                nodal_p[el[3 + m]] = 0.5 * (next.p[el[*a]] + next.p[el[*b]]);
-            }
-        }
+        let nodal_p = mesh.corner_field_at_nodes(&next.p);
         let total: Vec<[f64; 3]> = stress
             .iter()
             .zip(&nodal_p)

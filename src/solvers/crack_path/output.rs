@@ -102,14 +102,7 @@ impl CrackPath {
         ];
         if let Some(p) = &sol.p {
             // P1 on the corners; a mid-side node takes the mean of its edge's corners.
-            let mut nodal = vec![0.0; sol.mesh.nodes.len()];
-            nodal[..p.len()].copy_from_slice(p);
-            for el in &sol.mesh.elements {
-                for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
-                    nodal[el[3 + m]] = 0.5 * (p[el[*a]] + p[el[*b]]);
-                }
-            }
-            point_scalars.push(("p_Pa".into(), nodal));
+            point_scalars.push(("p_Pa".into(), sol.mesh.corner_field_at_nodes(p)));
         }
         FieldSnapshot {
             time,
