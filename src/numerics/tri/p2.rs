@@ -18,6 +18,16 @@
 /// Mid-edge node k + 3 sits between corners `EDGE_CORNERS[k]`.
 pub const EDGE_CORNERS: [[usize; 2]; 3] = [[0, 1], [1, 2], [2, 0]];
 
+/// Area coordinates of the six nodes, in node order (corners, then mid-edges).
+pub const NODE_AREA_COORDINATES: [[f64; 3]; 6] = [
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [0.5, 0.5, 0.0],
+    [0.0, 0.5, 0.5],
+    [0.5, 0.0, 0.5],
+];
+
 /// P2 shape functions at area coordinates `l` and their derivatives ∂N_a/∂L_i.
 pub fn shape(l: [f64; 3]) -> ([f64; 6], [[f64; 3]; 6]) {
     let [a, b, c] = l;
@@ -171,14 +181,7 @@ mod tests {
     fn p2_interpolates_quadratics_and_is_nodal() {
         let t = Triangle::new([[0.3, -0.2], [1.4, 0.1], [0.5, 0.9]]);
         assert!(t.area > 0.0);
-        let nodes_l = [
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.5, 0.5, 0.0],
-            [0.0, 0.5, 0.5],
-            [0.5, 0.0, 0.5],
-        ];
+        let nodes_l = NODE_AREA_COORDINATES;
         for (a, la) in nodes_l.iter().enumerate() {
             let (n, _) = t.p2(*la);
             for (b, nb) in n.iter().enumerate() {

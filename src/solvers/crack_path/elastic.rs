@@ -275,19 +275,11 @@ impl<'m> Elastic<'m> {
 /// [`Elastic::recovered_stress`] gives; for a poro-elastic state, the
 /// effective stress of its skeleton).
 pub fn recover_stress(mesh: &TriMesh, d: &[[f64; 3]; 3], u: &[[f64; 2]]) -> Vec<[f64; 3]> {
-    const NODE_L: [[f64; 3]; 6] = [
-        [1.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [0.5, 0.5, 0.0],
-        [0.0, 0.5, 0.5],
-        [0.5, 0.0, 0.5],
-    ];
     let mut sum = vec![[0.0; 3]; mesh.nodes.len()];
     let mut count = vec![0u32; mesh.nodes.len()];
     for (e, el) in mesh.elements.iter().enumerate() {
         let t = mesh.triangle(e);
-        for (a, l) in NODE_L.iter().enumerate() {
+        for (a, l) in p2::NODE_AREA_COORDINATES.iter().enumerate() {
             let (_, g) = t.p2(*l);
             let mut eps = [0.0; 3];
             for b in 0..6 {
