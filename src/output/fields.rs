@@ -227,36 +227,36 @@ impl FieldSnapshot {
             }
             *k += 1;
         }
-        let mut point_names: Vec<&str> = Vec::new();
-        for (name, values) in &self.point_scalars {
-            check_name("point scalar", name, &point_names)?;
-            point_names.push(name);
-            if values.len() != n_points {
-                return invalid(format!(
-                    "point scalar {name:?} has {} values, expected {n_points} (one per point)",
-                    values.len()
-                ));
-            }
-        }
-        for (name, values) in &self.point_vectors {
-            check_name("point vector", name, &point_names)?;
-            point_names.push(name);
-            if values.len() != n_points {
-                return invalid(format!(
-                    "point vector {name:?} has {} values, expected {n_points} (one per point)",
-                    values.len()
-                ));
-            }
-        }
-        let mut cell_names: Vec<&str> = Vec::new();
-        for (name, values) in &self.cell_scalars {
-            check_name("cell scalar", name, &cell_names)?;
-            cell_names.push(name);
-            if values.len() != n_cells {
-                return invalid(format!(
-                    "cell scalar {name:?} has {} values, expected {n_cells} (one per cell)",
-                    values.len()
-                ));
+        // Each array's name, unique among the point (cell) arrays, and its
+        // length: one value per point (cell).
+        let point_arrays: Vec<(&str, &str, usize)> = self
+            .point_scalars
+            .iter()
+            .map(|(name, v)| ("point scalar", name.as_str(), v.len()))
+            .chain(
+                self.point_vectors
+                    .iter()
+                    .map(|(name, v)| ("point vector", name.as_str(), v.len())),
+            )
+            .collect();
+        let cell_arrays: Vec<(&str, &str, usize)> = self
+            .cell_scalars
+            .iter()
+            .map(|(name, v)| ("cell scalar", name.as_str(), v.len()))
+            .collect();
+        for (arrays, per, expected) in [
+            (point_arrays, "point", n_points),
+            (cell_arrays, "cell", n_cells),
+        ] {
+            let mut names: Vec<&str> = Vec::new();
+            for (kind, name, len) in arrays {
+                check_name(kind, name, &names)?;
+                names.push(name);
+                if len != expected {
+                    return invalid(format!(
+                        "{kind} {name:?} has {len} values, expected {expected} (one per {per})"
+                    ));
+                }
             }
         }
         Ok(())
