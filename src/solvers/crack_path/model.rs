@@ -877,16 +877,7 @@ impl CrackPath {
             .into_iter()
             .map(|s| [s[0] + offset, s[1] + offset, s[2]])
             .collect();
-        let unit = mesh
-            .tips
-            .iter()
-            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| {
-                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
-            })?;
-        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
-        let u = next.u.clone();
+        let unit = self.tips_on_nodal_stress(mesh, &stress)?;
         let sat = self.saturated.as_mut().expect("saturated model");
         let inflow = sat.inflow_committed + inflow_trial;
         let scale = inflow.abs().max(volumetric.abs()).max(storage.abs());
@@ -905,13 +896,7 @@ impl CrackPath {
             imbalance,
         });
         sat.inflow_trial = inflow_trial;
-        sat.trial = Some(next);
-        sat.solved_step = self.step;
-        self.unit = unit;
-        let solved = self.solved.as_mut().expect("meshed above");
-        solved.u = u;
-        solved.stress = stress;
-        solved.p = Some(p_abs);
+        self.keep_trial(next, unit, stress, setup.initial_pressure);
         Ok(remeshed)
     }
 
@@ -1038,14 +1023,7 @@ impl CrackPath {
                 ]
             })
             .collect();
-        let mut unit = mesh
-            .tips
-            .iter()
-            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| {
-                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
-            })?;
+        let mut unit = self.tips_on_nodal_stress(mesh, &stress)?;
         // The advance direction normal to σ₁ of the TOTAL stress
         // σ = D ε(u) − α (p − p₀) m AT the tip, its Gaussian average over
         // the disc of radius r_c (module docs: the effective stress of
@@ -1107,8 +1085,6 @@ impl CrackPath {
             u.sigma1 = u.sigma1.max(penalty * w);
             u.exceeds = u.sigma1 > self.setup.rule.tensile_strength;
         }
-        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
-        let u = next.u.clone();
         let (step, advance) = (self.step, sat.advances_in_step);
         let sat = self.saturated.as_mut().expect("saturated model");
         let boundary_trial = step_balance.boundary_inflow + step_balance.drained_inflow;
@@ -1139,14 +1115,47 @@ impl CrackPath {
         h.dyn_trial = next_dyn;
         h.observed = [cmod, p_mouth, length];
         sat.inflow_trial = boundary_trial;
+        self.keep_trial(next, unit, stress, setup.initial_pressure);
+        Ok(remeshed)
+    }
+
+    /// The tip rule at each tip of `mesh` on the nodal stress `stress`
+    /// (the saturated and hydraulic solves' σ′, [`tip::evaluate_nodal`]).
+    fn tips_on_nodal_stress(
+        &self,
+        mesh: &TriMesh,
+        stress: &[[f64; 3]],
+    ) -> Result<Vec<TipStress>, HandlerError> {
+        mesh.tips
+            .iter()
+            .map(|t| tip::evaluate_nodal(mesh, stress, t, &self.setup.rule))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })
+    }
+
+    /// Keeps a saturated or hydraulic solve of the current step as its
+    /// trial: the step's end state `next`, the tip rule's `unit`, and on the
+    /// mesh u, σ′ (`stress`) and the pore pressure p₀ + p
+    /// (`initial_pressure` p₀).
+    fn keep_trial(
+        &mut self,
+        next: PoroState,
+        unit: Vec<TipStress>,
+        stress: Vec<[f64; 3]>,
+        initial_pressure: f64,
+    ) {
+        let p_abs: Vec<f64> = next.p.iter().map(|p| p + initial_pressure).collect();
+        let u = next.u.clone();
+        let sat = self.saturated.as_mut().expect("saturated model");
         sat.trial = Some(next);
         sat.solved_step = self.step;
         self.unit = unit;
-        let solved = self.solved.as_mut().expect("meshed before");
+        let solved = self.solved.as_mut().expect("meshed before the solve");
         solved.u = u;
         solved.stress = stress;
         solved.p = Some(p_abs);
-        Ok(remeshed)
     }
 
     /// σ₁(θ*) of tip k at the current load (saturated: at the current state).
