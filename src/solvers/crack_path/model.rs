@@ -656,34 +656,28 @@ impl CrackPath {
         if self.solved_for.as_deref() == Some(&self.crack[..]) {
             return Ok(false);
         }
-        let time = self.time;
-        let fail = |hint: &'static str, e: ErrorSource| {
-            HandlerError::Equilibrium(EquilibriumError::Solve {
-                model: MODEL,
-                time,
-                source: e,
-                hint,
-            })
-        };
         let domain = CrackedDomain {
             crack: self.crack.clone(),
             ..self.setup.domain.clone()
         };
-        let mesh = self
-            .remesh(&domain, &[])
-            .map_err(|e| fail("the crack path could not be meshed", ErrorSource::new(e)))?;
+        let mesh = self.remesh(&domain, &[]).map_err(|e| {
+            self.solve_error("the crack path could not be meshed", ErrorSource::new(e))
+        })?;
         let loading = Loading {
             far_field: self.setup.far_field_per_load,
             crack_pressure: 0.0,
         };
-        let sol = Elastic::solve(&mesh, self.setup.material, &loading)
-            .map_err(|e| fail("the elastic problem is singular", ErrorSource::new(e)))?;
+        let sol = Elastic::solve(&mesh, self.setup.material, &loading).map_err(|e| {
+            self.solve_error("the elastic problem is singular", ErrorSource::new(e))
+        })?;
         self.unit = mesh
             .tips
             .iter()
             .map(|t| tip::evaluate(&sol, t, &self.setup.rule))
             .collect::<Result<_, _>>()
-            .map_err(|e| fail("refine h_tip against the ring radius", ErrorSource::new(e)))?;
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })?;
         let (u, stress) = (sol.u.clone(), sol.recovered_stress());
         drop(sol);
         self.linear = LinearCache::default();
