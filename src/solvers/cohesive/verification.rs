@@ -116,6 +116,61 @@ fn terzaghi_consolidation() {
     }
 }
 
+/// The displacement of the quarter model of a crack of half-length `a`
+/// on `mesh` (x ≥ 0, y ≥ 0): u_x = 0 on x = 0, u_y = 0 on the ligament
+/// y = 0, x ≥ a, the right and top edges clamped, the pressures fixed where
+/// `p_fixed`; p₀ on the crack faces as the consistent face load; one
+/// backward-Euler step of Δt = 1 from rest.
+fn quarter_crack_displacement(
+    mesh: &Mesh,
+    sys: &Biot,
+    p_fixed: &[bool],
+    a: f64,
+    p0: f64,
+) -> Vec<f64> {
+    let mut u_fixed = vec![false; mesh.u_dofs()];
+    for node in 0..mesh.nodes() {
+        let (i, j) = (node % mesh.gx, node / mesh.gx);
+        let [x, _] = mesh.node_xy(node);
+        if i == 0 {
+            u_fixed[2 * node] = true;
+        }
+        if j == 0 && x >= a - 1e-9 {
+            u_fixed[2 * node + 1] = true;
+        }
+        if i + 1 == mesh.gx || j + 1 == mesh.gy {
+            u_fixed[2 * node] = true;
+            u_fixed[2 * node + 1] = true;
+        }
+    }
+    let dofs = Dofs::new(&u_fixed, p_fixed);
+    let mut f_u = vec![0.0; mesh.u_dofs()];
+    for ex in 0..mesh.nex {
+        if mesh.xs[ex + 1] <= a + 1e-9 {
+            let wts = super::interface::lumped_weights(mesh.xs[ex + 1] - mesh.xs[ex]);
+            for (k, w) in wts.iter().enumerate() {
+                f_u[2 * mesh.node(2 * ex + k, 0) + 1] += p0 * w;
+            }
+        }
+    }
+    let zu = vec![0.0; mesh.u_dofs()];
+    let zp = vec![0.0; mesh.p_nodes()];
+    let empty = Entries::new();
+    let mut s = StepSolver::new(sys, dofs, 0.0, 1.0);
+    let inp = StepInput {
+        f_u: &f_u,
+        f_p: &zp,
+        z: &zu,
+        w: &zu,
+        u_presc: &zu,
+        p_presc: &zp,
+        springs: &[],
+        crack_flow: &empty,
+    };
+    let (u, _) = s.solve(sys, &inp).unwrap();
+    u
+}
+
 /// Sneddon: a crack of half-length a = 1 m under uniform pressure p₀ in an
 /// infinite elastic medium opens as w(x) = 4p₀(1 − ν²)/E √(a² − x²).
 /// Quarter model (x ≥ 0, y ≥ 0: u_x = 0 on x = 0, u_y = 0 on the ligament
@@ -152,47 +207,8 @@ fn sneddon_pressurised_crack() {
         },
         false,
     );
-    let mut u_fixed = vec![false; mesh.u_dofs()];
-    for node in 0..mesh.nodes() {
-        let (i, j) = (node % mesh.gx, node / mesh.gx);
-        let [x, _] = mesh.node_xy(node);
-        if i == 0 {
-            u_fixed[2 * node] = true;
-        }
-        if j == 0 && x >= a - 1e-9 {
-            u_fixed[2 * node + 1] = true;
-        }
-        if i + 1 == mesh.gx || j + 1 == mesh.gy {
-            u_fixed[2 * node] = true;
-            u_fixed[2 * node + 1] = true;
-        }
-    }
     let p_fixed = vec![true; mesh.p_nodes()];
-    let dofs = Dofs::new(&u_fixed, &p_fixed);
-    let mut f_u = vec![0.0; mesh.u_dofs()];
-    for ex in 0..mesh.nex {
-        if mesh.xs[ex + 1] <= a + 1e-9 {
-            let wts = super::interface::lumped_weights(mesh.xs[ex + 1] - mesh.xs[ex]);
-            for (k, w) in wts.iter().enumerate() {
-                f_u[2 * mesh.node(2 * ex + k, 0) + 1] += p0 * w;
-            }
-        }
-    }
-    let zu = vec![0.0; mesh.u_dofs()];
-    let zp = vec![0.0; mesh.p_nodes()];
-    let empty = Entries::new();
-    let mut s = StepSolver::new(&sys, dofs, 0.0, 1.0);
-    let inp = StepInput {
-        f_u: &f_u,
-        f_p: &zp,
-        z: &zu,
-        w: &zu,
-        u_presc: &zu,
-        p_presc: &zp,
-        springs: &[],
-        crack_flow: &empty,
-    };
-    let (u, _) = s.solve(&sys, &inp).unwrap();
+    let u = quarter_crack_displacement(&mesh, &sys, &p_fixed, a, p0);
     let e = 2.0 * g * (1.0 + nu);
     let ws = |x: f64| 4.0 * p0 * (1.0 - nu * nu) / e * (a * a - x * x).max(0.0).sqrt();
     let w0 = ws(0.0);
@@ -243,51 +259,12 @@ fn sneddon_undrained_cmod_error(domain: f64, h: f64) -> f64 {
         },
         false,
     );
-    let mut u_fixed = vec![false; mesh.u_dofs()];
-    for node in 0..mesh.nodes() {
-        let (i, j) = (node % mesh.gx, node / mesh.gx);
-        let [x, _] = mesh.node_xy(node);
-        if i == 0 {
-            u_fixed[2 * node] = true;
-        }
-        if j == 0 && x >= a - 1e-9 {
-            u_fixed[2 * node + 1] = true;
-        }
-        if i + 1 == mesh.gx || j + 1 == mesh.gy {
-            u_fixed[2 * node] = true;
-            u_fixed[2 * node + 1] = true;
-        }
-    }
     let mut p_fixed = vec![false; mesh.p_nodes()];
     for k in 0..mesh.p_nodes() {
         let (ci, cj) = (k % (mesh.nex + 1), k / (mesh.nex + 1));
         p_fixed[k] = ci == mesh.nex || cj == mesh.ney;
     }
-    let dofs = Dofs::new(&u_fixed, &p_fixed);
-    let mut f_u = vec![0.0; mesh.u_dofs()];
-    for ex in 0..mesh.nex {
-        if mesh.xs[ex + 1] <= a + 1e-9 {
-            let wts = super::interface::lumped_weights(mesh.xs[ex + 1] - mesh.xs[ex]);
-            for (k, w) in wts.iter().enumerate() {
-                f_u[2 * mesh.node(2 * ex + k, 0) + 1] += p0 * w;
-            }
-        }
-    }
-    let zu = vec![0.0; mesh.u_dofs()];
-    let zp = vec![0.0; mesh.p_nodes()];
-    let empty = Entries::new();
-    let mut s = StepSolver::new(&sys, dofs, 0.0, 1.0);
-    let inp = StepInput {
-        f_u: &f_u,
-        f_p: &zp,
-        z: &zu,
-        w: &zu,
-        u_presc: &zu,
-        p_presc: &zp,
-        springs: &[],
-        crack_flow: &empty,
-    };
-    let (u, _) = s.solve(&sys, &inp).unwrap();
+    let u = quarter_crack_displacement(&mesh, &sys, &p_fixed, a, p0);
     let w0 = 4.0 * p0 * a / (4.0 * g);
     2.0 * u[1] / w0 - 1.0
 }
