@@ -1366,19 +1366,11 @@ pub(crate) mod tests {
         }
     }
 
-    /// The undrained first step's pressure oscillation (the inf–sup check)
-    /// on a column of height 1 at element size `h`, incompressible
-    /// constituents, ΔT_v = 10⁻⁸: (max |p/p₀ − 1| below mid-depth,
-    /// max p/p₀ − 1, min p/p₀, the depth of that maximum) over the corner
-    /// nodes off the drained face.
-    fn first_step_oscillation(h: f64) -> (f64, f64, f64, f64) {
-        let set = terzaghi_sets()[0];
-        let mesh = column(h);
-        let mut sys = PoroSystem::new(&mesh, set.material, &column_boundary(set.load)).unwrap();
-        let s = sys.step(&PoroState::zeros(&mesh), 1e-8 / set.c()).unwrap();
+    /// The oscillation measures of [`first_step_oscillation`] from the
+    /// pressure nodes' (height y, p/p₀).
+    fn oscillation(nodes: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64, f64) {
         let mut out = (0.0f64, f64::NEG_INFINITY, f64::INFINITY, 0.0);
-        for k in 0..mesh.corner_count {
-            let (y, r) = (mesh.nodes[k][1], s.p[k] / set.p0());
+        for (y, r) in nodes {
             if y < 0.5 {
                 out.0 = out.0.max((r - 1.0).abs());
             }
@@ -1391,6 +1383,19 @@ pub(crate) mod tests {
             }
         }
         out
+    }
+
+    /// The undrained first step's pressure oscillation (the inf–sup check)
+    /// on a column of height 1 at element size `h`, incompressible
+    /// constituents, ΔT_v = 10⁻⁸: (max |p/p₀ − 1| below mid-depth,
+    /// max p/p₀ − 1, min p/p₀, the depth of that maximum) over the corner
+    /// nodes off the drained face.
+    fn first_step_oscillation(h: f64) -> (f64, f64, f64, f64) {
+        let set = terzaghi_sets()[0];
+        let mesh = column(h);
+        let mut sys = PoroSystem::new(&mesh, set.material, &column_boundary(set.load)).unwrap();
+        let s = sys.step(&PoroState::zeros(&mesh), 1e-8 / set.c()).unwrap();
+        oscillation((0..mesh.corner_count).map(|k| (mesh.nodes[k][1], s.p[k] / set.p0())))
     }
 
     /// The same for the cohesive FEM's Q9/Q4 column (1 × 20 elements of
@@ -1443,22 +1448,10 @@ pub(crate) mod tests {
             crack_flow: &empty,
         };
         let (_, p) = solver.solve(&sys, &inp).unwrap();
-        let mut out = (0.0f64, f64::NEG_INFINITY, f64::INFINITY, 0.0);
-        for k in 0..mesh.p_nodes() {
+        oscillation((0..mesh.p_nodes()).map(|k| {
             let y = mesh.node_xy(mesh.p_node_to_node(k))[1];
-            let r = p[k] / set.p0();
-            if y < 0.5 {
-                out.0 = out.0.max((r - 1.0).abs());
-            }
-            if y < 1.0 - 1e-12 {
-                if r - 1.0 > out.1 {
-                    out.1 = r - 1.0;
-                    out.3 = 1.0 - y;
-                }
-                out.2 = out.2.min(r);
-            }
-        }
-        out
+            (y, p[k] / set.p0())
+        }))
     }
 
     /// No pressure checkerboard at the first, undrained step (the inf–sup
