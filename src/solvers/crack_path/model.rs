@@ -656,34 +656,28 @@ impl CrackPath {
         if self.solved_for.as_deref() == Some(&self.crack[..]) {
             return Ok(false);
         }
-        let time = self.time;
-        let fail = |hint: &'static str, e: ErrorSource| {
-            HandlerError::Equilibrium(EquilibriumError::Solve {
-                model: MODEL,
-                time,
-                source: e,
-                hint,
-            })
-        };
         let domain = CrackedDomain {
             crack: self.crack.clone(),
             ..self.setup.domain.clone()
         };
-        let mesh = self
-            .remesh(&domain, &[])
-            .map_err(|e| fail("the crack path could not be meshed", ErrorSource::new(e)))?;
+        let mesh = self.remesh(&domain, &[]).map_err(|e| {
+            self.solve_error("the crack path could not be meshed", ErrorSource::new(e))
+        })?;
         let loading = Loading {
             far_field: self.setup.far_field_per_load,
             crack_pressure: 0.0,
         };
-        let sol = Elastic::solve(&mesh, self.setup.material, &loading)
-            .map_err(|e| fail("the elastic problem is singular", ErrorSource::new(e)))?;
+        let sol = Elastic::solve(&mesh, self.setup.material, &loading).map_err(|e| {
+            self.solve_error("the elastic problem is singular", ErrorSource::new(e))
+        })?;
         self.unit = mesh
             .tips
             .iter()
             .map(|t| tip::evaluate(&sol, t, &self.setup.rule))
             .collect::<Result<_, _>>()
-            .map_err(|e| fail("refine h_tip against the ring radius", ErrorSource::new(e)))?;
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })?;
         let (u, stress) = (sol.u.clone(), sol.recovered_stress());
         drop(sol);
         self.linear = LinearCache::default();
@@ -877,16 +871,7 @@ impl CrackPath {
             .into_iter()
             .map(|s| [s[0] + offset, s[1] + offset, s[2]])
             .collect();
-        let unit = mesh
-            .tips
-            .iter()
-            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| {
-                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
-            })?;
-        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
-        let u = next.u.clone();
+        let unit = self.tips_on_nodal_stress(mesh, &stress)?;
         let sat = self.saturated.as_mut().expect("saturated model");
         let inflow = sat.inflow_committed + inflow_trial;
         let scale = inflow.abs().max(volumetric.abs()).max(storage.abs());
@@ -905,13 +890,7 @@ impl CrackPath {
             imbalance,
         });
         sat.inflow_trial = inflow_trial;
-        sat.trial = Some(next);
-        sat.solved_step = self.step;
-        self.unit = unit;
-        let solved = self.solved.as_mut().expect("meshed above");
-        solved.u = u;
-        solved.stress = stress;
-        solved.p = Some(p_abs);
+        self.keep_trial(next, unit, stress, setup.initial_pressure);
         Ok(remeshed)
     }
 
@@ -1038,27 +1017,14 @@ impl CrackPath {
                 ]
             })
             .collect();
-        let mut unit = mesh
-            .tips
-            .iter()
-            .map(|t| tip::evaluate_nodal(mesh, &stress, t, &self.setup.rule))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| {
-                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
-            })?;
+        let mut unit = self.tips_on_nodal_stress(mesh, &stress)?;
         // The advance direction normal to σ₁ of the TOTAL stress
         // σ = D ε(u) − α (p − p₀) m AT the tip, its Gaussian average over
         // the disc of radius r_c (module docs: the effective stress of
         // an undrained, incompressible medium is deviatoric and points
         // nowhere; the ring's hoop maximum is flat inside the process zone).
         let alpha = setup.material.biot_coefficient;
-        let mut nodal_p = vec![0.0; mesh.nodes.len()];
-        nodal_p[..next.p.len()].copy_from_slice(&next.p);
-        for el in &mesh.elements {
-            for (m, [a, b]) in crate::numerics::tri::p2::EDGE_CORNERS.iter().enumerate() {
-                nodal_p[el[3 + m]] = 0.5 * (next.p[el[*a]] + next.p[el[*b]]);
-            }
-        }
+        let nodal_p = mesh.corner_field_at_nodes(&next.p);
         let total: Vec<[f64; 3]> = stress
             .iter()
             .zip(&nodal_p)
@@ -1113,8 +1079,6 @@ impl CrackPath {
             u.sigma1 = u.sigma1.max(penalty * w);
             u.exceeds = u.sigma1 > self.setup.rule.tensile_strength;
         }
-        let p_abs: Vec<f64> = next.p.iter().map(|p| p + setup.initial_pressure).collect();
-        let u = next.u.clone();
         let (step, advance) = (self.step, sat.advances_in_step);
         let sat = self.saturated.as_mut().expect("saturated model");
         let boundary_trial = step_balance.boundary_inflow + step_balance.drained_inflow;
@@ -1145,14 +1109,47 @@ impl CrackPath {
         h.dyn_trial = next_dyn;
         h.observed = [cmod, p_mouth, length];
         sat.inflow_trial = boundary_trial;
+        self.keep_trial(next, unit, stress, setup.initial_pressure);
+        Ok(remeshed)
+    }
+
+    /// The tip rule at each tip of `mesh` on the nodal stress `stress`
+    /// (the saturated and hydraulic solves' σ′, [`tip::evaluate_nodal`]).
+    fn tips_on_nodal_stress(
+        &self,
+        mesh: &TriMesh,
+        stress: &[[f64; 3]],
+    ) -> Result<Vec<TipStress>, HandlerError> {
+        mesh.tips
+            .iter()
+            .map(|t| tip::evaluate_nodal(mesh, stress, t, &self.setup.rule))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| {
+                self.solve_error("refine h_tip against the ring radius", ErrorSource::new(e))
+            })
+    }
+
+    /// Keeps a saturated or hydraulic solve of the current step as its
+    /// trial: the step's end state `next`, the tip rule's `unit`, and on the
+    /// mesh u, σ′ (`stress`) and the pore pressure p₀ + p
+    /// (`initial_pressure` p₀).
+    fn keep_trial(
+        &mut self,
+        next: PoroState,
+        unit: Vec<TipStress>,
+        stress: Vec<[f64; 3]>,
+        initial_pressure: f64,
+    ) {
+        let p_abs: Vec<f64> = next.p.iter().map(|p| p + initial_pressure).collect();
+        let u = next.u.clone();
+        let sat = self.saturated.as_mut().expect("saturated model");
         sat.trial = Some(next);
         sat.solved_step = self.step;
         self.unit = unit;
-        let solved = self.solved.as_mut().expect("meshed before");
+        let solved = self.solved.as_mut().expect("meshed before the solve");
         solved.u = u;
         solved.stress = stress;
         solved.p = Some(p_abs);
-        Ok(remeshed)
     }
 
     /// σ₁(θ*) of tip k at the current load (saturated: at the current state).
