@@ -364,7 +364,6 @@ impl Lattice {
         (self.stiffness[e] > 0.0).then(|| (self.measure(e), self.thresholds[e]))
     }
 
-    /// The vector b of truss e on the free displacement unknowns.
     /// The damage law of one rupture (PHYSICS.md §2): the truss's damage
     /// count rises by one, its modulus falls by the factor (1 − D) or to zero
     /// at `max_damages`, and a surviving truss takes the new threshold. Only
@@ -421,6 +420,7 @@ impl Lattice {
         })
     }
 
+    /// The vector b of truss e on the free displacement unknowns.
     fn truss_vector(&self, e: usize) -> Vec<(usize, f64)> {
         let t = &self.mesh.trusses[e];
         let raw = [
