@@ -188,6 +188,15 @@ impl SymMatrix {
         n: usize,
         emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
     ) -> SymMatrix {
+        Self::from_repeatable_triplets_given(n, emit).0
+    }
+
+    /// [`SymMatrix::from_repeatable_triplets`] with, per stored entry, the
+    /// triangles its triplets were given in (bit 0 upper i ≤ j, bit 1 lower).
+    fn from_repeatable_triplets_given(
+        n: usize,
+        emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
+    ) -> (SymMatrix, Vec<u8>) {
         // Entry (i, j) is stored at row r = min(i, j) of column c = max(i, j).
         // Pass 1: entries per column, each column's diagonal included.
         let mut next = vec![1usize; n];
@@ -236,6 +245,7 @@ impl SymMatrix {
         // Pass 3: the sums of the upper (i ≤ j) and the lower triangle's
         // triplets of each entry, in the order given.
         let (mut up, mut lo) = (vec![0.0f64; w], vec![0.0f64; w]);
+        let mut given = vec![0u8; w];
         emit(&mut |i, j, v| {
             if i < n && j < n {
                 let (r, c) = (i.min(j), i.max(j));
@@ -247,8 +257,10 @@ impl SymMatrix {
                     });
                 if i > j {
                     lo[p] += v;
+                    given[p] |= 2;
                 } else {
                     up[p] += v;
+                    given[p] |= 1;
                 }
             }
         });
@@ -260,12 +272,33 @@ impl SymMatrix {
             }
         }
         index(n);
-        SymMatrix {
+        let matrix = SymMatrix {
             n,
             col_ptr: col_ptr.into_iter().map(index).collect(),
             row_idx,
             values: up,
+        };
+        (matrix, given)
+    }
+
+    /// The first off-diagonal entry whose triplets were given in one
+    /// triangle only (`given` per stored entry as
+    /// [`SymMatrix::from_repeatable_triplets_given`] reports it), as the
+    /// builder's asymmetry error.
+    fn one_triangle_only(&self, given: &[u8]) -> Result<(), FactorError> {
+        for c in 0..self.n {
+            let (s, e) = (self.col_ptr[c] as usize, self.col_ptr[c + 1] as usize);
+            for (&r, &g) in self.row_idx[s..e].iter().zip(&given[s..e]) {
+                let r = r as usize;
+                if r != c && g != 3 {
+                    return Err(FactorError::Pattern(format!(
+                        "asymmetric input at ({r}, {c}): one triangle given only \
+                         (add both (i, j) and (j, i))"
+                    )));
+                }
+            }
         }
+        Ok(())
     }
 }
 
@@ -343,18 +376,7 @@ impl RepeatedAssembly {
             given[p as usize] |= 1 << t;
             slots.push((p, t));
         });
-        for c in 0..n {
-            let (s, e) = (matrix.col_ptr[c] as usize, matrix.col_ptr[c + 1] as usize);
-            for (&r, &g) in matrix.row_idx[s..e].iter().zip(&given[s..e]) {
-                let r = r as usize;
-                if r != c && g != 3 {
-                    return Err(FactorError::Pattern(format!(
-                        "asymmetric input at ({r}, {c}): one triangle given only \
-                         (add both (i, j) and (j, i))"
-                    )));
-                }
-            }
-        }
+        matrix.one_triangle_only(&given)?;
         matrix.values.iter_mut().for_each(|v| *v = 0.0);
         Ok(RepeatedAssembly {
             matrix,
@@ -594,7 +616,7 @@ impl TripletBuilder {
 
     /// [`TripletBuilder::try_build`] for many triplets: the same matrix,
     /// bit for bit, placed by column counts instead of a sort of the
-    /// triplets ([`RepeatedAssembly`]); out-of-range and non-finite
+    /// triplets ([`SymMatrix::from_repeatable_triplets`]); out-of-range and non-finite
     /// triplets are errors as there, but the two triangles are checked for
     /// presence only, not for equal sums.
     pub fn try_build_counted(self) -> Result<SymMatrix, FactorError> {
@@ -604,14 +626,18 @@ impl TripletBuilder {
                 self.n
             )));
         }
+        if let Some(&(i, j, v)) = self.entries.iter().find(|t| !t.2.is_finite()) {
+            return Err(FactorError::NonFinite(format!("triplet ({i}, {j}) is {v}")));
+        }
         let e = self.entries;
-        let mut a = RepeatedAssembly::new(
-            self.n,
-            |add| e.iter().for_each(|&(i, j, v)| add(i, j, v)),
-            |_| {},
-        )?;
-        a.assemble(&[])?;
-        Ok(a.matrix)
+        // The pass that sums the values also marks the triangles given (the
+        // sums and their average are RepeatedAssembly's with no varying
+        // triplets, bit for bit).
+        let (matrix, given) = SymMatrix::from_repeatable_triplets_given(self.n, |add| {
+            e.iter().for_each(|&(i, j, v)| add(i, j, v))
+        });
+        matrix.one_triangle_only(&given)?;
+        Ok(matrix)
     }
 
     fn assemble(self) -> (SymMatrix, Option<FactorError>) {
@@ -811,6 +837,20 @@ mod tests {
             b.try_build_counted(),
             Err(FactorError::Pattern(_))
         ));
+        let mut b = TripletBuilder::new(n);
+        b.add_sym(0, 1, 1.0);
+        b.add(2, 2, f64::INFINITY);
+        assert!(matches!(
+            b.try_build_counted(),
+            Err(FactorError::NonFinite(_))
+        ));
+        let mut b = TripletBuilder::new(n);
+        b.add(0, 1, 1.0);
+        let one_sided = b.try_build_counted();
+        assert!(
+            matches!(&one_sided, Err(FactorError::Pattern(m)) if m.contains("one triangle given only")),
+            "{one_sided:?}"
+        );
     }
 
     /// The three-pass assembly gives the builder's matrix bit for bit:
