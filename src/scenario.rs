@@ -581,12 +581,24 @@ impl Scenario {
         origin: &str,
         sets: &[String],
     ) -> Result<Self, ScenarioError> {
-        // First pass on the text itself, so errors carry the file's line numbers.
+        // The tables first: one of another solver, or the other kind of time
+        // stepping, is named as such before its keys are parsed (they would
+        // otherwise fail as that table's missing or unknown keys).
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| ScenarioError::new(origin, toml_error(&e, text)))?;
+        let solver = table
+            .get("scenario")
+            .and_then(|m| m.get("solver"))
+            .and_then(toml::Value::as_str)
+            .unwrap_or("")
+            .to_string();
+        if let Some(message) = table.keys().find_map(|t| foreign_table(&solver, t)) {
+            return Err(ScenarioError::new(origin, message));
+        }
+        // The typed pass on the text itself, so errors carry the file's line numbers.
         let mut file: ScenarioFile =
             toml::from_str(text).map_err(|e| ScenarioError::new(origin, toml_error(&e, text)))?;
         if !sets.is_empty() {
-            let mut table: toml::Table = toml::from_str(text)
-                .map_err(|e| ScenarioError::new(origin, toml_error(&e, text)))?;
             let solver = file.scenario.solver.0;
             for set in sets {
                 let top = set
@@ -705,10 +717,12 @@ impl Scenario {
             (Some(_), Some((_, section))) => {
                 return Err(ConfigError::rule(
                     "drive",
-                    format!(
-                        "a {} scenario is driven by {section}, not [drive] (remove [drive])",
-                        solver.name()
-                    ),
+                    foreign_table(solver.name(), "drive").unwrap_or_else(|| {
+                        format!(
+                            "a {} scenario is driven by {section}, not [drive]",
+                            solver.name()
+                        )
+                    }),
                 ));
             }
             (None, Some(_)) => {}
@@ -893,7 +907,13 @@ fn toml_error(e: &toml::de::Error, text: &str) -> String {
 /// Why a `--set` that creates the top-level table `table` cannot apply to a
 /// scenario of `solver` (a table of another solver, or the other kind of
 /// time stepping); `None` when the table may be created.
-fn foreign_table(solver: &str, table: &str) -> Option<String> {
+/// (also behind [`SolverConfig::from_sections`]' and [`Scenario::validate`]'s
+/// checks of the same mismatches, so every path says it in these words; a
+/// `solver` that is not a solver's name is left to the typed parse).
+pub(crate) fn foreign_table(solver: &str, table: &str) -> Option<String> {
+    if !SOLVER_NAMES.contains(&solver) {
+        return None;
+    }
     if SOLVER_NAMES.contains(&table) && table != solver {
         return Some(format!(
             "this is a {solver} scenario, it has no [{table}] table ([{table}] configures scenarios with scenario.solver = \"{table}\"; set keys under [{solver}])"
@@ -901,10 +921,10 @@ fn foreign_table(solver: &str, table: &str) -> Option<String> {
     }
     match (table, solver == "beam") {
         ("time", false) => Some(format!(
-            "[time] is the time stepping of beam scenarios; a {solver} scenario is driven by [drive] (e.g. --set drive.dt=...)"
+            "[time] is the time stepping of beam scenarios; a {solver} scenario is driven by [drive] (e.g. drive.dt)"
         )),
         ("drive", true) => Some(
-            "a beam scenario is driven by [time] (keys mode, dt, end; e.g. --set time.dt=1e-5), not [drive]"
+            "a beam scenario is driven by [time] (keys mode, dt, end), not [drive] (remove [drive])"
                 .to_string(),
         ),
         _ => None,
@@ -991,6 +1011,18 @@ mod tests {
         let e = err("beam_debond_dynamic", "drive.dt=1e-5");
         assert!(
             e.contains("--set drive.dt=1e-5") && e.contains("driven by [time]"),
+            "{e}"
+        );
+        // The same in a file: its [drive] is named before its keys are read.
+        let text = format!(
+            "{}\n[drive]\ndt = 1.0\n",
+            builtin("beam_debond_dynamic").unwrap()
+        );
+        let e = Scenario::from_toml(&text, "b.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("b.toml: a beam scenario is driven by [time]"),
             "{e}"
         );
         let e = err("fbm_global", "time.dt=1");

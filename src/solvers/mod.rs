@@ -164,10 +164,12 @@ impl SolverConfig {
         if let Some(other) = present.iter().find(|c| c.name() != name) {
             return Err(ConfigError::rule(
                 other.name(),
-                format!(
-                    "a [{}] section, but scenario.solver = \"{name}\" (remove it or change the solver)",
-                    other.name()
-                ),
+                crate::scenario::foreign_table(name, other.name()).unwrap_or_else(|| {
+                    format!(
+                        "a [{}] section, but scenario.solver = \"{name}\" (remove it or change the solver)",
+                        other.name()
+                    )
+                }),
             ));
         }
         present.into_iter().next().ok_or_else(|| {
