@@ -241,10 +241,27 @@ impl InterfaceSchur {
         delta: &[(usize, usize, f64)],
         b: &mut [f64],
     ) -> Result<(), FactorError> {
+        self.solve_interface_in_place(active, delta, b)?;
+        self.rest_from_interface(b)
+    }
+
+    /// The interface part of [`Self::solve_in_place`] alone: x_I written
+    /// over b_I (0 at the inactive unknowns), b_R left as it was for
+    /// [`Self::rest_from_interface`]. One dense LDLᵀ, and one sparse solve
+    /// when b_R differs from the last call's.
+    ///
+    /// # Panics
+    /// As [`Self::solve_in_place`].
+    pub fn solve_interface_in_place(
+        &mut self,
+        active: &[bool],
+        delta: &[(usize, usize, f64)],
+        b: &mut [f64],
+    ) -> Result<(), FactorError> {
         assert_eq!(
             b.len(),
             self.n,
-            "InterfaceSchur::solve_in_place: wrong length"
+            "InterfaceSchur::solve_interface_in_place: wrong length"
         );
         assert_eq!(active.len(), self.interface.len(), "active: wrong length");
         // y_R = A_RR⁻¹ b_R (reused while b_R repeats bit for bit).
@@ -295,18 +312,6 @@ impl InterfaceSchur {
                 MemStack::new(&mut mem),
             );
         }
-        // x_R = A_RR⁻¹ (b_R − A_RI x_F).
-        let mut x_r = b_r;
-        for &(r, k, v) in &self.coupling {
-            if pos[k] != usize::MAX {
-                x_r[r] -= v * x_f[(pos[k], 0)];
-            }
-        }
-        self.factor.solve_in_place(&mut x_r);
-        self.sparse_solves += 1;
-        for (k, &i) in self.rest.iter().enumerate() {
-            b[i] = x_r[k];
-        }
         for (k, &i) in self.interface.iter().enumerate() {
             b[i] = if pos[k] == usize::MAX {
                 0.0
@@ -314,7 +319,38 @@ impl InterfaceSchur {
                 x_f[(pos[k], 0)]
             };
         }
-        if let Some(i) = b.iter().position(|v| !v.is_finite()) {
+        if let Some(k) = (0..self.interface.len()).find(|&k| !b[self.interface[k]].is_finite()) {
+            return Err(FactorError::NonFinite(format!(
+                "unknown {} of the solution",
+                self.interface[k]
+            )));
+        }
+        Ok(())
+    }
+
+    /// The rest of a solution from its interface part:
+    /// x_R = A_RR⁻¹ (b_R − A_RI x_I), with b_R read from `x`'s rest entries
+    /// (as [`Self::solve_interface_in_place`] leaves them) and x_I from its
+    /// interface entries; x_R is written over b_R. One sparse solve.
+    ///
+    /// # Panics
+    /// If `x` does not have length n (a caller indexing bug).
+    pub fn rest_from_interface(&mut self, x: &mut [f64]) -> Result<(), FactorError> {
+        assert_eq!(
+            x.len(),
+            self.n,
+            "InterfaceSchur::rest_from_interface: wrong length"
+        );
+        let mut x_r: Vec<f64> = self.rest.iter().map(|&i| x[i]).collect();
+        for &(r, k, v) in &self.coupling {
+            x_r[r] -= v * x[self.interface[k]];
+        }
+        self.factor.solve_in_place(&mut x_r);
+        self.sparse_solves += 1;
+        for (k, &i) in self.rest.iter().enumerate() {
+            x[i] = x_r[k];
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FactorError::NonFinite(format!(
                 "unknown {i} of the solution"
             )));
@@ -450,6 +486,52 @@ mod tests {
         s.solve_in_place(&vec![true; m], &delta, &mut x).unwrap();
         assert_eq!(s.sparse_solves() - before, 1);
         assert_eq!(s.dense_factorizations(), 3);
+    }
+
+    /// The interface part alone leaves b_R in place and solves no more than
+    /// the y_R of a new b_R; the rest formed from it afterwards is
+    /// `solve_in_place`'s bit for bit, with part of the interface held.
+    #[test]
+    fn the_interface_part_and_the_rest_make_the_whole_solve() {
+        let lat = lattice(10, 8, 1, None);
+        let a = &lat.a;
+        let n = a.n();
+        let mut iface: Vec<usize> = (0..n).filter(|&i| lat.signs[i] > 0).step_by(29).collect();
+        iface.extend((0..n).filter(|&i| lat.signs[i] < 0).step_by(19));
+        let m = iface.len();
+        let delta: Vec<(usize, usize, f64)> = (0..m)
+            .filter(|&k| lat.signs[iface[k]] > 0)
+            .map(|k| (k, k, 0.3))
+            .collect();
+        let active: Vec<bool> = (0..m).map(|k| k % 4 != 2).collect();
+        let mut rng = Pcg64::seed_from_u64(11);
+        let r = random_vec(&mut rng, n);
+        let mut whole = InterfaceSchur::new(a, &lat.signs, &iface).unwrap();
+        let mut x_whole = r.clone();
+        whole.solve_in_place(&active, &delta, &mut x_whole).unwrap();
+        let mut split = InterfaceSchur::new(a, &lat.signs, &iface).unwrap();
+        let before = split.sparse_solves();
+        let mut x = r.clone();
+        split
+            .solve_interface_in_place(&active, &delta, &mut x)
+            .unwrap();
+        assert_eq!(split.sparse_solves() - before, 1, "y_R only");
+        for i in (0..n).filter(|i| !iface.contains(i)) {
+            assert_eq!(x[i].to_bits(), r[i].to_bits(), "b_R kept at {i}");
+        }
+        for (k, &i) in iface.iter().enumerate() {
+            assert_eq!(x[i].to_bits(), x_whole[i].to_bits(), "x_I at {i}");
+            if !active[k] {
+                assert_eq!(x[i], 0.0);
+            }
+        }
+        split.rest_from_interface(&mut x).unwrap();
+        assert_eq!(split.sparse_solves() - before, 2);
+        assert!(
+            x.iter()
+                .zip(&x_whole)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
     }
 
     /// S formed from the sparse forward solves and their Gram products is

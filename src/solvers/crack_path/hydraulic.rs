@@ -74,7 +74,16 @@
 //!   products ([`InterfaceSchur`]), and every later
 //!   iteration is a dense LDLᵀ of S + Δ (its pivots checked, so a softening
 //!   tangent that breaks the inertia is found as the sparse LDLᵀ finds it:
-//!   the θ ladder above) and one sparse solve. The first iterations of each
+//!   the θ ladder above), for the interface part x_I of G(x) alone: the
+//!   crack terms and the branches of the law read only x_I, and the right-
+//!   hand side's rest b_R is the same at every iterate of a step, so the
+//!   rest x_R = A_RR⁻¹ (b_R − A_RI x_I) is an affine function of x_I. Such
+//!   an iterate's corrections and scales (the convergence test above) and
+//!   its secant step are taken over the interface's u and p and the
+//!   prescribed values; where they meet the tolerance, the rest of G(x_k)
+//!   and of x_k is formed (two sparse solves) and the test is made again
+//!   over all u and p, so a converged solve meets exactly the criterion
+//!   above. The first iterations of each
 //!   (mesh, Δt, c_M) are sparse factorizations of the whole matrix; it is
 //!   condensed when a dense iteration, |I|³/3 + 2|I|² flops and two sparse
 //!   solves, is cheaper than a sparse factorization and the factorizations
@@ -82,7 +91,11 @@
 //!   the condensation would (one factorization and the forward solves and
 //!   Gram products of S, [`interface_schur_flops`] on the current factor's
 //!   elimination tree): a solve
-//!   that converges in a few iterations never pays for S. The assembly,
+//!   that converges in a few iterations never pays for S. A crack whose
+//!   predecessor on an earlier mesh condensed (the crack-path model's
+//!   solve after a remesh, [`HydraulicCrack::with_condensed_start`])
+//!   condenses at its first iteration instead: the last solve's iterations
+//!   predict this one's. The assembly,
 //!   factor and condensation go on to the next crack on the same mesh
 //!   ([`LinearCache`]: the crack-path model's next solve before a remesh).
 //!   (I holds the
@@ -410,6 +423,8 @@ pub struct HydraulicCrack<'m> {
     /// Flops of the sparse numeric factorizations since the assembly or the
     /// condensation last changed (the condensation rule's account).
     refactor_flops: f64,
+    /// Condense at the first iteration ([`Self::with_condensed_start`]).
+    condense_at_once: bool,
     iterations: usize,
     /// The crack flow H_c of the last converged solve's matrix (what its
     /// fluid rows hold exactly; [`Self::balance`]).
@@ -517,10 +532,6 @@ fn pairs(x: &[f64]) -> Vec<[f64; 2]> {
     x.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
 
-fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
-}
-
 /// Anderson acceleration of depth one (a secant step) of the crack
 /// iteration's fixed-point map x → G(x), G the linear solve with the crack
 /// terms at x (module docs, "One step"): with f = G(x) − x and the previous
@@ -535,6 +546,9 @@ struct Secant {
 impl Secant {
     /// The next iterate from x_k = (`u`, `p`) and G(x_k) = (`gu`, `gp`): the
     /// secant step when `accelerate` (and a previous pair exists), else G(x_k).
+    /// `mask` (raw u, corner p): γ from those components only (the
+    /// interface part of an iterate solved on the condensation).
+    #[allow(clippy::too_many_arguments)]
     fn next(
         &mut self,
         u: &[f64],
@@ -543,6 +557,7 @@ impl Secant {
         gp: Vec<f64>,
         scale: [f64; 2],
         accelerate: bool,
+        mask: Option<&(Vec<bool>, Vec<bool>)>,
     ) -> (Vec<f64>, Vec<f64>) {
         let nu = u.len();
         let x: Vec<f64> = u.iter().chain(p).copied().collect();
@@ -556,8 +571,10 @@ impl Secant {
                     1.0 / scale[1]
                 }
             };
+            let counted =
+                |i: usize| mask.is_none_or(|(mu, mp)| if i < nu { mu[i] } else { mp[i - nu] });
             let (mut num, mut den) = (0.0, 0.0);
-            for i in 0..x.len() {
+            for i in (0..x.len()).filter(|&i| counted(i)) {
                 let f1 = (g[i] - x[i]) * w(i);
                 let df = f1 - (g0[i] - x0[i]) * w(i);
                 num += df * f1;
@@ -573,6 +590,52 @@ impl Secant {
         self.last = Some((x, g));
         let p_out = out.split_off(nu);
         (out, p_out)
+    }
+}
+
+/// The largest corrections |G(x) − x| of an iterate and the scales they
+/// are measured against (module docs, "One step"), over all components or
+/// over a mask's (raw u, corner p).
+#[derive(Debug, Clone, Copy)]
+struct Corrections {
+    du: f64,
+    dp: f64,
+    /// max |u|.
+    umax: f64,
+    /// max(max |p|, 1 Pa).
+    pmax: f64,
+}
+
+impl Corrections {
+    /// Of G(x) = (`u`, `p`) against x = (`xu`, `xp`).
+    fn of(
+        u: &[f64],
+        p: &[f64],
+        xu: &[f64],
+        xp: &[f64],
+        mask: Option<&(Vec<bool>, Vec<bool>)>,
+    ) -> Self {
+        let on = |m: Option<&Vec<bool>>, i: usize| m.is_none_or(|m| m[i]);
+        let (mut du, mut dp, mut umax, mut pmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for i in (0..u.len()).filter(|&i| on(mask.map(|m| &m.0), i)) {
+            du = du.max((u[i] - xu[i]).abs());
+            umax = umax.max(u[i].abs());
+        }
+        for k in (0..p.len()).filter(|&k| on(mask.map(|m| &m.1), k)) {
+            dp = dp.max((p[k] - xp[k]).abs());
+            pmax = pmax.max(p[k].abs());
+        }
+        Corrections {
+            du,
+            dp,
+            umax: umax.max(1e-300),
+            pmax: pmax.max(1.0),
+        }
+    }
+
+    /// Converged at the relative tolerance `tol`.
+    fn within(&self, tol: f64) -> bool {
+        self.du <= tol * self.umax && self.dp <= tol * self.pmax
     }
 }
 
@@ -708,6 +771,7 @@ impl<'m> HydraulicCrack<'m> {
             factor: None,
             condensed: None,
             refactor_flops: 0.0,
+            condense_at_once: false,
             iterations: 0,
             solved_flow: None,
             counts: SolveCounts::default(),
@@ -820,6 +884,16 @@ impl<'m> HydraulicCrack<'m> {
     /// step (for [`Self::with_driven`]; ignored where nothing is driven).
     pub fn set_drive(&mut self, displacement: f64, mouth_pressure: f64) {
         self.drive = [displacement, mouth_pressure];
+    }
+
+    /// Condense at the first iteration of each (Δt, c_M) instead of after
+    /// the sparse factorizations have paid for it (module docs, "Linear
+    /// algebra"): for a crack whose predecessor on an earlier mesh of the
+    /// same problem condensed (its solves needed more iterations than the
+    /// condensation's break-even, and so, by prediction, will this one's).
+    pub fn with_condensed_start(mut self, at_once: bool) -> Self {
+        self.condense_at_once = at_once;
+        self
     }
 
     /// Replace the iteration settings.
@@ -1039,23 +1113,37 @@ impl<'m> HydraulicCrack<'m> {
     /// condensation when one holds for this (Δt, c_M), else by a sparse
     /// factorization, after which the step matrix is condensed once the
     /// factorizations of this (Δt, c_M) have cost as much as a condensation.
+    ///
+    /// On the condensation only the interface part x_I is solved for
+    /// (`Ok(true)`: the rest of `x` keeps the right-hand side b_R, which
+    /// [`Self::complete`] turns into x_R); a sparse factorization solves for
+    /// all of x (`Ok(false)`).
     fn linear_solve(
         &mut self,
         t: &CrackTerms,
         dt: f64,
         mass_coef: f64,
         x: &mut [f64],
-    ) -> Result<(), FactorError> {
+    ) -> Result<bool, FactorError> {
         let key = [dt, mass_coef];
         if self.assembly.as_ref().is_some_and(|a| a.0 != key) {
             self.condensed = None;
         }
+        // A crack whose predecessor on an earlier mesh condensed condenses
+        // before its first factorization here ([`Self::with_condensed_start`]).
+        if self.condensed.is_none()
+            && self.condense_at_once
+            && self.iteration.condense
+            && self.refactor_flops == 0.0
+        {
+            self.condense(t, dt, mass_coef)?;
+        }
         if let Some(mut c) = self.condensed.take() {
             let delta = c.delta(self, t, dt)?;
-            let r = c.schur.solve_in_place(&c.active, &delta, x);
+            let r = c.schur.solve_interface_in_place(&c.active, &delta, x);
             self.condensed = Some(c);
             self.counts.condensed += 1;
-            return r;
+            return r.map(|()| true);
         }
         self.factor(t, dt, mass_coef)?;
         let f = self.factor.as_ref().expect("factored above");
@@ -1064,7 +1152,7 @@ impl<'m> HydraulicCrack<'m> {
         // The condensation costs at least one factorization: until the
         // account holds that, the interface need not be gathered.
         if !(self.iteration.condense && self.refactor_flops >= factor_flops) {
-            return Ok(());
+            return Ok(false);
         }
         let interface = self.interface(t);
         let m = interface.len() as f64;
@@ -1072,31 +1160,64 @@ impl<'m> HydraulicCrack<'m> {
         let f = self.factor.as_ref().expect("factored above");
         let build = factor_flops + interface_schur_flops(f, &interface);
         if dense < factor_flops && self.refactor_flops >= build {
-            let n = self.n;
-            let signs = self.pivot_signs();
-            self.assemble(t, true, dt, mass_coef)?;
-            match InterfaceSchur::new(self.assembled(), &signs, &interface) {
-                Ok(schur) => {
-                    let mut pos = vec![usize::MAX; n];
-                    for (k, &i) in interface.iter().enumerate() {
-                        pos[i] = k;
-                    }
-                    self.counts.condensations += 1;
-                    self.counts.symbolic += 1;
-                    self.counts.numeric += 1;
-                    self.condensed = Some(Condensed {
-                        pos,
-                        active: vec![true; interface.len()],
-                        schur,
-                    });
+            self.condense(t, dt, mass_coef)?;
+        }
+        Ok(false)
+    }
+
+    /// The rest x_R of a solution of which [`Self::linear_solve`] solved the
+    /// interface part only (`x`: x_I on the interface, b_R elsewhere).
+    fn complete(&mut self, x: &mut [f64]) -> Result<(), FactorError> {
+        self.condensed
+            .as_mut()
+            .expect("an interface-only solve is a condensed one")
+            .schur
+            .rest_from_interface(x)
+    }
+
+    /// Raw u DOFs and corner pressures known from the interface part of a
+    /// solution alone: the condensation's interface unknowns and the
+    /// prescribed values (all `true` without a condensation).
+    fn interface_mask(&self) -> (Vec<bool>, Vec<bool>) {
+        let on = |f: &Option<usize>| match (f, &self.condensed) {
+            (Some(f), Some(c)) => c.pos[*f] != usize::MAX,
+            _ => true,
+        };
+        (
+            self.u_free.iter().map(on).collect(),
+            self.p_free.iter().map(on).collect(),
+        )
+    }
+
+    /// Condense the step matrix's constant part onto the interface of the
+    /// crack terms `t` ([`InterfaceSchur`]); where that part alone is not
+    /// quasi-definite, stay direct for this (Δt, c_M).
+    fn condense(&mut self, t: &CrackTerms, dt: f64, mass_coef: f64) -> Result<(), FactorError> {
+        let interface = self.interface(t);
+        let n = self.n;
+        let signs = self.pivot_signs();
+        self.assemble(t, true, dt, mass_coef)?;
+        match InterfaceSchur::new(self.assembled(), &signs, &interface) {
+            Ok(schur) => {
+                let mut pos = vec![usize::MAX; n];
+                for (k, &i) in interface.iter().enumerate() {
+                    pos[i] = k;
                 }
-                // The constant part alone need not be quasi-definite (a
-                // released path's openings are held by the springs only):
-                // stay direct for this (Δt, c_M).
-                Err(e) => {
-                    tracing::debug!(error = %e, "hydraulic crack: not condensed");
-                    self.refactor_flops = f64::NEG_INFINITY;
-                }
+                self.counts.condensations += 1;
+                self.counts.symbolic += 1;
+                self.counts.numeric += 1;
+                self.condensed = Some(Condensed {
+                    pos,
+                    active: vec![true; interface.len()],
+                    schur,
+                });
+            }
+            // The constant part alone need not be quasi-definite (a
+            // released path's openings are held by the springs only):
+            // stay direct for this (Δt, c_M).
+            Err(e) => {
+                tracing::debug!(error = %e, "hydraulic crack: not condensed");
+                self.refactor_flops = f64::NEG_INFINITY;
             }
         }
         Ok(())
@@ -1278,6 +1399,7 @@ impl<'m> HydraulicCrack<'m> {
             rp0[k] += sp[k] + dt * hp[k];
         }
         let (tol, max_it) = (self.iteration.tolerance, self.iteration.max_iterations);
+        let (u_free, p_free) = (self.u_free.clone(), self.p_free.clone());
         let mut guess = un;
         let mut p_guess = pn.to_vec();
         let mut theta = 1.0;
@@ -1314,8 +1436,8 @@ impl<'m> HydraulicCrack<'m> {
                     x[*f] += sigma * rp[k];
                 }
             }
-            match self.linear_solve(&terms, dt, mass_coef, &mut x) {
-                Ok(()) => {}
+            let interface_only = match self.linear_solve(&terms, dt, mass_coef, &mut x) {
+                Ok(only) => only,
                 Err(FactorError::WrongInertia { .. } | FactorError::Singular { .. })
                     if theta > 0.0 && terms.stiffness.iter().any(|s| s.2 != 0.0) =>
                 {
@@ -1335,33 +1457,57 @@ impl<'m> HydraulicCrack<'m> {
                     self.condensed = None;
                     return Err(e.into());
                 }
-            }
+            };
             self.counts.iterations += 1;
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(FactorError::NonFinite(format!("unknown {i} of the solution")).into());
             }
-            let u: Vec<f64> = (0..nu_raw)
-                .map(|i| self.u_free[i].map_or(ubar[i], |f| x[f]))
-                .collect();
-            let p: Vec<f64> = (0..np_raw)
-                .map(|k| self.p_free[k].map_or(pbar[k], |f| sigma * x[f]))
-                .collect();
-            // The full correction x_k → G(x_k) (the linear solve's result):
-            // the convergence test and the secant's residual f_k = G(x_k) − x_k.
-            let du = u
-                .iter()
-                .zip(&guess)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            let dpm = p
-                .iter()
-                .zip(&p_guess)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            let umax = max_abs(&u).max(1e-300);
-            let pmax = max_abs(&p).max(1.0);
+            let unpack = |x: &[f64]| -> (Vec<f64>, Vec<f64>) {
+                (
+                    (0..nu_raw)
+                        .map(|i| u_free[i].map_or(ubar[i], |f| x[f]))
+                        .collect(),
+                    (0..np_raw)
+                        .map(|k| p_free[k].map_or(pbar[k], |f| sigma * x[f]))
+                        .collect(),
+                )
+            };
+            // On the condensation only the interface part of G(x_k) is
+            // solved (module docs, "Linear algebra"): the corrections are
+            // measured there, and the whole of G(x_k) and of x_k is formed
+            // (two sparse solves) where that part has converged.
+            let mask = interface_only.then(|| self.interface_mask());
+            let (mut u, mut p) = unpack(&x);
+            let mut m = Corrections::of(&u, &p, &guess, &p_guess, mask.as_ref());
+            let mut converged = it > 0 && m.within(tol);
+            if converged && interface_only {
+                // x_k's interface part beside the same b_R.
+                let (mu, mp) = mask.as_ref().expect("an interface-only solve");
+                let mut xk = x.clone();
+                for (i, f) in u_free.iter().enumerate() {
+                    if let (Some(f), true) = (f, mu[i]) {
+                        xk[*f] = guess[i];
+                    }
+                }
+                for (k, f) in p_free.iter().enumerate() {
+                    if let (Some(f), true) = (f, mp[k]) {
+                        xk[*f] = p_guess[k] / sigma;
+                    }
+                }
+                self.complete(&mut x)?;
+                self.complete(&mut xk)?;
+                (u, p) = unpack(&x);
+                let (gu, gp) = unpack(&xk);
+                m = Corrections::of(&u, &p, &gu, &gp, None);
+                converged = m.within(tol);
+            }
+            let Corrections {
+                du,
+                dp: dpm,
+                umax,
+                pmax,
+            } = m;
             (du_rel, dp_rel) = (du / umax, dpm / pmax);
-            let converged = it > 0 && du <= tol * umax && dpm <= tol * pmax;
             // Accelerate on the smooth tail (no station changed branch in
             // this correction nor the last) and where a station reverses
             // its last change of branch; a plain step while stations open
@@ -1384,7 +1530,15 @@ impl<'m> HydraulicCrack<'m> {
                 self.solved_flow = Some(terms.flow);
                 return Ok((u, p));
             }
-            (guess, p_guess) = secant.next(&guess, &p_guess, u, p, [umax, pmax], accelerate);
+            (guess, p_guess) = secant.next(
+                &guess,
+                &p_guess,
+                u,
+                p,
+                [umax, pmax],
+                accelerate,
+                mask.as_ref(),
+            );
             last_change = change;
             it += 1;
         }
@@ -2170,11 +2324,13 @@ pub(crate) mod tests {
 
     /// The condensed crack iteration (module docs, "Linear algebra") against
     /// a sparse factorization at every iteration, on the fixed-path KGD
-    /// (3 steps of 0.2 s): the same iterations step by step, L, CMOD and
-    /// mouth pressure within 10⁻⁸ relative (the two paths solve the same
-    /// systems to round-off; the iteration's 10⁻⁶ tolerance bounds how far
-    /// that can carry), and most iterations are dense (measured: 41 of 47,
-    /// 7 sparse factorizations, A_RR's included, against 47).
+    /// (3 steps of 0.2 s): the iterations step by step within two (the
+    /// condensed ones take their secant step over the interface's
+    /// components: measured 15, 17, 13 against 15, 16, 13), L, CMOD and
+    /// mouth pressure within 10⁻⁷ relative (measured ≤ 2.7·10⁻⁹; the
+    /// iteration's 10⁻⁶ tolerance bounds how far two converged iterates may
+    /// differ), and most iterations are dense (measured: 42 of 48, 7 sparse
+    /// factorizations, A_RR's included, against 47).
     #[test]
     fn condensed_iteration_matches_the_sparse_factorizations() {
         let (dense, it_dense, c_dense) = kgd_fixed_path_with(3, Iteration::default());
@@ -2184,11 +2340,14 @@ pub(crate) mod tests {
         };
         let (sparse, it_sparse, c_sparse) = kgd_fixed_path_with(3, direct);
         eprintln!("condensed: {it_dense:?} {c_dense:?}\nsparse: {it_sparse:?} {c_sparse:?}");
-        assert_eq!(it_dense, it_sparse);
+        for (a, b) in it_dense.iter().zip(&it_sparse) {
+            assert!(a.abs_diff(*b) <= 2, "{it_dense:?} against {it_sparse:?}");
+        }
         for (a, b) in dense.iter().zip(&sparse) {
             for k in 1..4 {
                 let rel = (a[k] - b[k]).abs() / b[k].abs();
-                assert!(rel < 1e-8, "column {k}: {} against {}", a[k], b[k]);
+                eprintln!("t {}: column {k} relative difference {rel:e}", a[0]);
+                assert!(rel < 1e-7, "column {k}: {} against {}", a[k], b[k]);
             }
         }
         assert_eq!(c_sparse.condensations, 0);
@@ -2688,6 +2847,7 @@ pub(crate) mod tests {
                     "{bq:?} {bd:?}"
                 );
                 assert!(bd.crack_imbalance() < 1e-6, "{bd:?}");
+                let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 let umax = max_abs(&qn.u_flat());
                 let pmax = max_abs(&qn.p);
                 let du = qn

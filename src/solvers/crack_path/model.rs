@@ -443,6 +443,9 @@ pub struct CrackPath {
     /// The hydraulic crack's linear algebra on `solved`'s mesh (emptied
     /// with every new mesh).
     linear: LinearCache,
+    /// The last hydraulic solve condensed its crack iteration: the next
+    /// one, on a new mesh, condenses at once ([`HydraulicCrack::with_condensed_start`]).
+    condensed_before: bool,
     advances: Vec<u32>,
     path: Vec<Advance>,
     collapsed: bool,
@@ -500,6 +503,7 @@ impl CrackPath {
             solved_for: None,
             solved: None,
             linear: LinearCache::default(),
+            condensed_before: false,
             path: Vec::new(),
             collapsed: false,
             keep_tick_snapshots: false,
@@ -948,7 +952,9 @@ impl CrackPath {
         }
         // The assembly, factor and condensation of the last solve on this
         // mesh (the next tick's solve after a re-solve; emptied by a remesh).
-        crack = crack.with_linear(std::mem::take(&mut self.linear));
+        crack = crack
+            .with_linear(std::mem::take(&mut self.linear))
+            .with_condensed_start(self.condensed_before);
         let (next, next_dyn) = match (&start_dyn, self.setup.dynamic) {
             (Some(d), Some(dynamic)) => {
                 let stepped = Gn22::new(dynamic.beta1, dynamic.beta2, dt)
@@ -1002,6 +1008,7 @@ impl CrackPath {
         let length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
         let trial_history = crack.history().to_vec();
         self.counts += crack.counts();
+        self.condensed_before = crack.counts().condensed > 0;
         self.linear = crack.take_linear();
         drop(crack);
         // σ′ = σ₀ + D ε(u) + α p₀ m (module docs).

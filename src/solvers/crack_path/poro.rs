@@ -285,7 +285,7 @@ pub struct PoroSystem<'m> {
     material: PoroMaterial,
     /// Stiffness K (raw u × u).
     pub stiffness: SymMatrix,
-    /// Consistent mass M (raw u × u), for GN22.
+    /// Consistent mass M (raw u × u), for GN22; without entries when ρ = 0.
     pub mass: SymMatrix,
     /// Coupling Q (raw u × p; duplicates summed by the products).
     pub coupling: Entries,
@@ -354,7 +354,8 @@ impl<'m> PoroSystem<'m> {
         let d = elasticity(material.shear, material.nu);
         let ne = mesh.elements.len();
         let mut k = TripletBuilder::with_capacity(2 * nn, 144 * ne);
-        let mut m = TripletBuilder::with_capacity(2 * nn, 72 * ne);
+        let mass_entries = if material.density > 0.0 { 72 * ne } else { 0 };
+        let mut m = TripletBuilder::with_capacity(2 * nn, mass_entries);
         let mut s = TripletBuilder::with_capacity(nc, 9 * ne);
         let mut h = TripletBuilder::with_capacity(nc, 9 * ne);
         let mut q = Entries::with_capacity(36 * ne);
@@ -368,11 +369,14 @@ impl<'m> PoroSystem<'m> {
                     k.add_sym(dof(i), dof(j), 0.5 * (ke[i][j] + ke[j][i]));
                 }
             }
-            let me = element_mass(&t, material.density);
-            for a in 0..6 {
-                for b in a..6 {
-                    for c in 0..2 {
-                        m.add_sym(2 * el[a] + c, 2 * el[b] + c, me[a][b]);
+            // ρ = 0: M = 0, left empty (every product with it is zero).
+            if material.density > 0.0 {
+                let me = element_mass(&t, material.density);
+                for a in 0..6 {
+                    for b in a..6 {
+                        for c in 0..2 {
+                            m.add_sym(2 * el[a] + c, 2 * el[b] + c, me[a][b]);
+                        }
                     }
                 }
             }
