@@ -281,6 +281,134 @@ impl SymMatrix {
         (matrix, given)
     }
 
+    /// The pattern of the triplets `emit` gives (as
+    /// [`SymMatrix::from_repeatable_triplets`]: sorted distinct rows per
+    /// column, the diagonal always present; the values zero) and the stored
+    /// entry of every triplet in the order given (`u32::MAX` for one out of
+    /// range), so that a later pass sums each triplet straight into its
+    /// entry. `emit` is called twice. It holds one row and one triplet
+    /// index per triplet while it sorts, and then the slots, 12 bytes per
+    /// triplet: for the crack path's meshes, not the lattice at L = 256.
+    ///
+    /// # Panics
+    /// If a later pass gives an entry the earlier ones did not, beyond
+    /// [`MAX_INDEX`], or with 2³² − 1 triplets or more.
+    fn pattern_and_slots(
+        n: usize,
+        emit: &impl Fn(&mut dyn FnMut(usize, usize, f64)),
+    ) -> (SymMatrix, Vec<u32>) {
+        // Pass 1: entries per column, each column's diagonal included.
+        let mut next = vec![1usize; n];
+        let mut count = 0usize;
+        emit(&mut |i, j, _| {
+            if i < n && j < n {
+                next[i.max(j)] += 1;
+            }
+            count += 1;
+        });
+        assert!(
+            count < u32::MAX as usize,
+            "pattern_and_slots: {count} triplets, at most 2³² − 2"
+        );
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0);
+        for (c, &k) in next.iter().enumerate() {
+            col_ptr.push(col_ptr[c] + k);
+        }
+        // Pass 2: (row, triplet) of every entry, by column; the diagonal's
+        // seed has no triplet (u32::MAX).
+        let mut placed = vec![0u64; col_ptr[n]];
+        for (c, slot) in next.iter_mut().enumerate() {
+            placed[col_ptr[c]] = ((c as u64) << 32) | u64::from(u32::MAX);
+            *slot = col_ptr[c] + 1;
+        }
+        let mut k = 0u64;
+        emit(&mut |i, j, _| {
+            if i < n && j < n {
+                let c = i.max(j);
+                placed[next[c]] = ((i.min(j) as u64) << 32) | k;
+                next[c] += 1;
+            }
+            k += 1;
+        });
+        drop(next);
+        // Each column sorted by row (then triplet) and made distinct.
+        let mut slots = vec![u32::MAX; count];
+        let mut row_idx: Vec<u32> = Vec::with_capacity(placed.len());
+        let mut ptr = Vec::with_capacity(n + 1);
+        ptr.push(0u32);
+        for c in 0..n {
+            let column = &mut placed[col_ptr[c]..col_ptr[c + 1]];
+            column.sort_unstable();
+            for &e in column.iter() {
+                let row = (e >> 32) as usize;
+                if row_idx.len() == ptr[c] as usize
+                    || *row_idx.last().expect("non-empty") as usize != row
+                {
+                    row_idx.push(index(row));
+                }
+                let t = (e & u64::from(u32::MAX)) as u32;
+                if t != u32::MAX {
+                    slots[t as usize] = index(row_idx.len() - 1);
+                }
+            }
+            ptr.push(index(row_idx.len()));
+        }
+        let nnz = row_idx.len();
+        let matrix = SymMatrix {
+            n,
+            col_ptr: ptr,
+            row_idx,
+            values: vec![0.0; nnz],
+        };
+        (matrix, slots)
+    }
+
+    /// [`SymMatrix::from_repeatable_triplets_given`] through
+    /// [`SymMatrix::pattern_and_slots`] (three calls of `emit`, no search
+    /// per triplet): the same matrix and marks, bit for bit.
+    fn from_repeatable_triplets_slotted(
+        n: usize,
+        emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
+    ) -> (SymMatrix, Vec<u8>) {
+        let (mut matrix, slots) = Self::pattern_and_slots(n, &emit);
+        let w = matrix.values.len();
+        // Pass 3: the sums of the upper (i ≤ j) and the lower triangle's
+        // triplets of each entry, in the order given.
+        let (mut up, mut lo) = (vec![0.0f64; w], vec![0.0f64; w]);
+        let mut given = vec![0u8; w];
+        let mut k = 0;
+        emit(&mut |i, j, v| {
+            let p = slots[k];
+            k += 1;
+            if p == u32::MAX {
+                return;
+            }
+            let p = p as usize;
+            if i > j {
+                lo[p] += v;
+                given[p] |= 2;
+            } else {
+                up[p] += v;
+                given[p] |= 1;
+            }
+        });
+        assert_eq!(
+            k,
+            slots.len(),
+            "from_repeatable_triplets: emit is not repeatable"
+        );
+        for c in 0..n {
+            for p in matrix.col_ptr[c] as usize..matrix.col_ptr[c + 1] as usize {
+                if matrix.row_idx[p] as usize != c {
+                    up[p] = 0.5 * up[p] + 0.5 * lo[p];
+                }
+            }
+        }
+        matrix.values = up;
+        (matrix, given)
+    }
+
     /// The first off-diagonal entry whose triplets were given in one
     /// triangle only (`given` per stored entry as
     /// [`SymMatrix::from_repeatable_triplets_given`] reports it), as the
@@ -351,33 +479,29 @@ impl RepeatedAssembly {
         if let Some(e) = bad {
             return Err(e);
         }
-        let mut matrix = SymMatrix::from_repeatable_triplets(n, |add| {
+        let (matrix, slot_of) = SymMatrix::pattern_and_slots(n, &|add| {
             constant(&mut *add);
             varying(&mut |i, j, _| add(i, j, 0.0));
         });
         let nnz = matrix.values.len();
-        let slot = |m: &SymMatrix, i: usize, j: usize| {
-            let p = m
-                .index_of(i, j)
-                .expect("from_repeatable_triplets stored it");
-            (index(p), u8::from(i > j))
-        };
         let mut base = [vec![0.0; nnz], vec![0.0; nnz]];
         // Entries given in one triangle only (the builder's asymmetry check).
         let mut given = vec![0u8; nnz];
+        let mut k = 0;
         constant(&mut |i, j, v| {
-            let (p, t) = slot(&matrix, i, j);
-            base[t as usize][p as usize] += v;
-            given[p as usize] |= 1 << t;
+            let (p, t) = (slot_of[k] as usize, usize::from(i > j));
+            k += 1;
+            base[t][p] += v;
+            given[p] |= 1 << t;
         });
-        let mut slots = Vec::new();
+        let mut slots = Vec::with_capacity(slot_of.len() - k);
         varying(&mut |i, j, _| {
-            let (p, t) = slot(&matrix, i, j);
+            let (p, t) = (slot_of[k], u8::from(i > j));
+            k += 1;
             given[p as usize] |= 1 << t;
             slots.push((p, t));
         });
         matrix.one_triangle_only(&given)?;
-        matrix.values.iter_mut().for_each(|v| *v = 0.0);
         Ok(RepeatedAssembly {
             matrix,
             base,
@@ -633,7 +757,7 @@ impl TripletBuilder {
         // The pass that sums the values also marks the triangles given (the
         // sums and their average are RepeatedAssembly's with no varying
         // triplets, bit for bit).
-        let (matrix, given) = SymMatrix::from_repeatable_triplets_given(self.n, |add| {
+        let (matrix, given) = SymMatrix::from_repeatable_triplets_slotted(self.n, |add| {
             e.iter().for_each(|&(i, j, v)| add(i, j, v))
         });
         matrix.one_triangle_only(&given)?;
