@@ -34,7 +34,12 @@
 //! * Each drive tick is one backward-Euler step of Δt = tₙ₊₁ − tₙ from the
 //!   state committed at the start of the step ([`Handler::apply_drive`]
 //!   commits the last solve of the previous tick; the extremal drive is
-//!   refused: the response depends on the history).
+//!   refused: the response depends on the history). Where that Δt differs
+//!   from the last step's by no more than the rounding of the times
+//!   (4 ε tₙ₊₁: a uniform schedule's times n·dt give 0.2, then
+//!   0.20000000000000007), the step takes the last Δt, so that a uniform
+//!   schedule has one Δt and the hydraulic crack's assembly, factor and
+//!   condensation for it hold from tick to tick on one mesh.
 //! * The tip rule reads the EFFECTIVE stress σ′ = σ + α p m = D ε(u) + α p₀ m
 //!   ([`tip::evaluate_nodal`] on the recovered D ε(u), u measured from the
 //!   initial state at rest under the pore pressure p₀; the fields solved
@@ -1211,7 +1216,13 @@ impl Handler for CrackPath {
                     h.injected_trial = 0.0;
                 }
             }
-            let dt = time - self.time;
+            let mut dt = time - self.time;
+            // A uniform schedule's times n·dt round differently from step
+            // to step: where this Δt differs from the last by no more than
+            // that rounding, it is the last (module docs).
+            if sat.dt > 0.0 && (dt - sat.dt).abs() <= 4.0 * f64::EPSILON * time.abs() {
+                dt = sat.dt;
+            }
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(HandlerError::Config(crate::kernel::ConfigError::rule(
                     "drive.dt",
