@@ -149,7 +149,7 @@
 
 use super::dynamic::DynState;
 use super::interface::{EdgeFrame, Jump, station_force, station_law, station_stiffness};
-use super::poro::{Boundary, PoroError, PoroMaterial, PoroState, PoroSystem};
+use super::poro::{Boundary, PoroError, PoroMaterial, PoroParts, PoroState, PoroSystem};
 use crate::numerics::gn22::{Gn22, Gn22Error};
 use crate::numerics::sparse::{
     FactorError, InterfaceSchur, LdltFactor, RepeatedAssembly, interface_schur_flops,
@@ -509,6 +509,21 @@ pub struct LinearCache {
     factor: Option<LdltFactor>,
     condensed: Option<Condensed>,
     refactor_flops: f64,
+    /// The Biot system's assembly ([`LinearCache::take_poro`]).
+    poro: Option<PoroParts>,
+}
+
+impl LinearCache {
+    /// The Biot system this cache kept ([`HydraulicCrack::into_linear`]),
+    /// on `mesh` again, which the caller guarantees is the mesh it was
+    /// assembled on, with the same material and boundary (for
+    /// [`HydraulicCrack::on_system`]); `None` when none was kept or the mesh's
+    /// sizes differ.
+    pub fn take_poro<'m>(&mut self, mesh: &'m TriMesh) -> Option<PoroSystem<'m>> {
+        self.poro
+            .take()
+            .and_then(|p| PoroSystem::from_parts(mesh, p))
+    }
 }
 
 impl Clone for LinearCache {
@@ -639,6 +654,39 @@ impl Corrections {
     }
 }
 
+/// The inputs of [`HydraulicCrack::new`] in range: a crack, μ > 0, a finite
+/// Q₀, 3 history stations per crack edge.
+fn check_inputs(
+    mesh: &TriMesh,
+    viscosity: f64,
+    injection: f64,
+    w_max: &[f64],
+) -> Result<(), HydraulicError> {
+    if mesh.crack_edges.is_empty() {
+        return Err(HydraulicError::NoCrack);
+    }
+    if !(viscosity.is_finite() && viscosity > 0.0) {
+        return Err(HydraulicError::Parameter {
+            what: "viscosity",
+            value: viscosity,
+        });
+    }
+    if !injection.is_finite() {
+        return Err(HydraulicError::Parameter {
+            what: "injection",
+            value: injection,
+        });
+    }
+    let want = 3 * mesh.crack_edges.len();
+    if w_max.len() != want {
+        return Err(HydraulicError::History {
+            got: w_max.len(),
+            want,
+        });
+    }
+    Ok(())
+}
+
 impl<'m> HydraulicCrack<'m> {
     /// Build on `mesh` (its crack edges the interface) with the cohesive
     /// history `w_max` (3 per crack edge; module docs), the fluid viscosity μ
@@ -652,29 +700,23 @@ impl<'m> HydraulicCrack<'m> {
         injection: f64,
         w_max: Vec<f64>,
     ) -> Result<Self, HydraulicError> {
-        if mesh.crack_edges.is_empty() {
-            return Err(HydraulicError::NoCrack);
-        }
-        if !(viscosity.is_finite() && viscosity > 0.0) {
-            return Err(HydraulicError::Parameter {
-                what: "viscosity",
-                value: viscosity,
-            });
-        }
-        if !injection.is_finite() {
-            return Err(HydraulicError::Parameter {
-                what: "injection",
-                value: injection,
-            });
-        }
-        let want = 3 * mesh.crack_edges.len();
-        if w_max.len() != want {
-            return Err(HydraulicError::History {
-                got: w_max.len(),
-                want,
-            });
-        }
+        check_inputs(mesh, viscosity, injection, &w_max)?;
         let poro = PoroSystem::new(mesh, material, boundary)?;
+        Self::on_system(poro, law, viscosity, injection, w_max)
+    }
+
+    /// [`Self::new`] on an assembled Biot system, its mesh's crack edges the
+    /// interface: the one a [`LinearCache`] of the last crack on the same
+    /// mesh kept ([`LinearCache::take_poro`]).
+    pub fn on_system(
+        poro: PoroSystem<'m>,
+        law: CohesiveLaw,
+        viscosity: f64,
+        injection: f64,
+        w_max: Vec<f64>,
+    ) -> Result<Self, HydraulicError> {
+        let mesh = poro.mesh();
+        check_inputs(mesh, viscosity, injection, &w_max)?;
         let frames: Vec<EdgeFrame> = mesh
             .crack_edges
             .iter()
@@ -859,7 +901,16 @@ impl<'m> HydraulicCrack<'m> {
             factor: self.factor.take(),
             condensed: self.condensed.take(),
             refactor_flops: std::mem::take(&mut self.refactor_flops),
+            poro: None,
         }
+    }
+
+    /// [`Self::take_linear`] with the Biot system's assembly too, for the
+    /// next crack on the same mesh ([`LinearCache::take_poro`]).
+    pub fn into_linear(mut self) -> LinearCache {
+        let mut cache = self.take_linear();
+        cache.poro = Some(self.poro.into_parts());
+        cache
     }
 
     /// Start from the linear algebra of an earlier crack ([`Self::take_linear`]),

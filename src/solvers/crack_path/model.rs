@@ -921,22 +921,30 @@ impl CrackPath {
         let in_situ = self.setup.far_field_per_load.map(|s| s * self.load);
         let sat = self.saturated.as_ref().expect("saturated model");
         let dt = sat.dt;
-        let mut crack = HydraulicCrack::new(
-            mesh,
-            setup.material,
-            &boundary,
-            hs.law,
-            hs.viscosity,
-            hs.injection,
-            history,
-        )
-        .map_err(|e| {
-            self.solve_error(
-                "the hydraulic crack could not be built",
-                ErrorSource::new(e),
-            )
-        })?
-        .with_in_situ(in_situ, setup.initial_pressure);
+        // The Biot system of the last solve on this mesh (emptied by a
+        // remesh), else assembled here.
+        let built = match self.linear.take_poro(mesh) {
+            Some(poro) => {
+                HydraulicCrack::on_system(poro, hs.law, hs.viscosity, hs.injection, history)
+            }
+            None => HydraulicCrack::new(
+                mesh,
+                setup.material,
+                &boundary,
+                hs.law,
+                hs.viscosity,
+                hs.injection,
+                history,
+            ),
+        };
+        let mut crack = built
+            .map_err(|e| {
+                self.solve_error(
+                    "the hydraulic crack could not be built",
+                    ErrorSource::new(e),
+                )
+            })?
+            .with_in_situ(in_situ, setup.initial_pressure);
         if hs.mouth_pressure.is_some() || hs.edge_velocity.is_some() {
             let dofs = hs.edge_velocity.map_or_else(Vec::new, |v| {
                 edge_velocity_dofs(mesh, &self.setup.domain, &v)
@@ -1014,8 +1022,7 @@ impl CrackPath {
         let trial_history = crack.history().to_vec();
         self.counts += crack.counts();
         self.condensed_before = crack.counts().condensed > 0;
-        self.linear = crack.take_linear();
-        drop(crack);
+        self.linear = crack.into_linear();
         // σ′ = σ₀ + D ε(u) + α p₀ m (module docs).
         let d = elasticity(setup.material.shear, setup.material.nu);
         let offset = setup.material.biot_coefficient * setup.initial_pressure;

@@ -279,6 +279,28 @@ struct StepFactor {
     factor: LdltFactor,
 }
 
+/// A mesh's node, corner and element counts (what [`PoroSystem::from_parts`] checks).
+fn mesh_sizes(mesh: &TriMesh) -> [usize; 3] {
+    [mesh.nodes.len(), mesh.corner_count, mesh.elements.len()]
+}
+
+/// A [`PoroSystem`] without its mesh ([`PoroSystem::into_parts`]).
+pub struct PoroParts {
+    sizes: [usize; 3],
+    material: PoroMaterial,
+    stiffness: SymMatrix,
+    mass: SymMatrix,
+    coupling: Entries,
+    storage: SymMatrix,
+    flow: SymMatrix,
+    dofs: Dofs,
+    u_presc: Vec<f64>,
+    p_presc: Vec<f64>,
+    f_u: Vec<f64>,
+    traction_scale: f64,
+    f_p: Vec<f64>,
+}
+
 /// The assembled Biot u–p system on a mesh, with its boundary conditions.
 pub struct PoroSystem<'m> {
     mesh: &'m TriMesh,
@@ -481,6 +503,49 @@ impl<'m> PoroSystem<'m> {
     /// The mesh.
     pub fn mesh(&self) -> &'m TriMesh {
         self.mesh
+    }
+
+    /// The assembly without the mesh borrow (the step factor dropped), to
+    /// keep across solves on the same mesh ([`PoroSystem::from_parts`]).
+    pub fn into_parts(self) -> PoroParts {
+        PoroParts {
+            sizes: mesh_sizes(self.mesh),
+            material: self.material,
+            stiffness: self.stiffness,
+            mass: self.mass,
+            coupling: self.coupling,
+            storage: self.storage,
+            flow: self.flow,
+            dofs: self.dofs,
+            u_presc: self.u_presc,
+            p_presc: self.p_presc,
+            f_u: self.f_u,
+            traction_scale: self.traction_scale,
+            f_p: self.f_p,
+        }
+    }
+
+    /// The system of [`PoroSystem::into_parts`] on `mesh` again, which the
+    /// caller guarantees is the mesh it was assembled on (with the same
+    /// material and boundary); `None` when the mesh's node, corner or
+    /// element count differs from that mesh's.
+    pub fn from_parts(mesh: &'m TriMesh, parts: PoroParts) -> Option<Self> {
+        (mesh_sizes(mesh) == parts.sizes).then(|| PoroSystem {
+            mesh,
+            material: parts.material,
+            stiffness: parts.stiffness,
+            mass: parts.mass,
+            coupling: parts.coupling,
+            storage: parts.storage,
+            flow: parts.flow,
+            dofs: parts.dofs,
+            u_presc: parts.u_presc,
+            p_presc: parts.p_presc,
+            f_u: parts.f_u,
+            traction_scale: parts.traction_scale,
+            f_p: parts.f_p,
+            factor: None,
+        })
     }
 
     /// The material.
