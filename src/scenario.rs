@@ -600,6 +600,12 @@ impl Scenario {
             toml::from_str(text).map_err(|e| ScenarioError::new(origin, toml_error(&e, text)))?;
         if !sets.is_empty() {
             let solver = file.scenario.solver.0;
+            // The file's scenario with every default filled in, for a table a
+            // `--set` creates (below); `None` if the file alone is not one.
+            let resolved: Option<toml::Table> = Scenario::try_from(file.clone())
+                .ok()
+                .and_then(|s| toml::from_str(&s.resolved_toml()).ok());
+            let mut seeded = table.clone();
             for set in sets {
                 let top = set
                     .split_once('=')
@@ -612,8 +618,23 @@ impl Scenario {
                         format!("--set {}: {message}", cut_to(set, SET_CHARS)),
                     ));
                 }
+                if let Some(r) = &resolved {
+                    seed_created_table(&mut seeded, r, set);
+                }
+                apply_set(&mut seeded, set)?;
             }
-            file = toml::Value::Table(table).try_into().map_err(|e| {
+            // A `--set` inside a table the file leaves at its defaults (e.g.
+            // `lattice.threshold.max` with no `[lattice.threshold]`) creates
+            // the table with that one key, which may not be a whole table
+            // (`distribution` missing). Where the plain table does not parse,
+            // the one whose created tables start from the resolved defaults
+            // is taken if it does; a table that parses as given is kept so.
+            let plain: Result<ScenarioFile, _> = toml::Value::Table(table).try_into();
+            file = match plain {
+                Ok(f) => Ok(f),
+                Err(e) => toml::Value::Table(seeded).try_into().map_err(|_| e),
+            }
+            .map_err(|e| {
                 let sets: Vec<String> = sets.iter().map(|s| cut_to(s, SET_CHARS)).collect();
                 ScenarioError::new(
                     origin,
@@ -931,6 +952,37 @@ pub(crate) fn foreign_table(solver: &str, table: &str) -> Option<String> {
     }
 }
 
+/// Before `set` is applied to `table`: the first table of its key path
+/// that `table` lacks and `resolved` has is copied from `resolved` (the
+/// scenario's defaults), so that the set changes one key of it.
+fn seed_created_table(table: &mut toml::Table, resolved: &toml::Table, set: &str) {
+    let Some((path, _)) = set.split_once('=') else {
+        return;
+    };
+    let keys: Vec<&str> = path.trim().split('.').map(str::trim).collect();
+    let Some((_, parents)) = keys.split_last() else {
+        return;
+    };
+    let (mut cursor, mut source) = (table, resolved);
+    for k in parents {
+        let Some(toml::Value::Table(default)) = source.get(*k) else {
+            return;
+        };
+        match cursor.get(*k) {
+            None => {
+                cursor.insert(k.to_string(), toml::Value::Table(default.clone()));
+                return;
+            }
+            Some(toml::Value::Table(_)) => {}
+            Some(_) => return,
+        }
+        let Some(toml::Value::Table(next)) = cursor.get_mut(*k) else {
+            return;
+        };
+        (cursor, source) = (next, default);
+    }
+}
+
 /// Apply one `key.path=value` override to a TOML table.
 fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
     let origin = format!("--set {}", cut_to(set, SET_CHARS));
@@ -996,6 +1048,60 @@ mod tests {
             let again = Scenario::from_toml(&s.resolved_toml(), "resolved").unwrap();
             assert_eq!(s, again, "{name}: resolved TOML reads back identically");
         }
+    }
+
+    /// Every key of every built-in's resolved scenario can be `--set` to
+    /// its own value, and the scenario stays the same: also a key of a
+    /// table the file leaves at its defaults (`lattice.threshold.max` on a
+    /// lattice file without `[lattice.threshold]`, which created a table
+    /// without its `distribution`).
+    #[test]
+    fn every_resolved_key_can_be_set_to_its_own_value() {
+        fn leaves(t: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+            for (k, v) in t {
+                let path = format!("{prefix}{k}");
+                match v {
+                    toml::Value::Table(sub) => leaves(sub, &format!("{path}."), out),
+                    _ => out.push((path, v.clone())),
+                }
+            }
+        }
+        let mut checked = 0;
+        for (name, text) in BUILTINS {
+            let s = Scenario::from_toml(text, name).unwrap();
+            let resolved: toml::Table = toml::from_str(&s.resolved_toml()).unwrap();
+            let mut keys = Vec::new();
+            leaves(&resolved, "", &mut keys);
+            for (path, value) in keys {
+                let set = format!("{path}={value}");
+                let again = Scenario::from_toml_with(text, name, std::slice::from_ref(&set))
+                    .unwrap_or_else(|e| panic!("{name}: --set {set}: {e}"));
+                assert_eq!(again, s, "{name}: --set {set} changed the scenario");
+                checked += 1;
+            }
+        }
+        assert!(checked > 500, "{checked} keys checked");
+        // One key of a defaulted table, and a switch of its kind.
+        let lattice = builtin("lattice_flux_smoke").unwrap();
+        assert!(!lattice.contains("[lattice.threshold]"));
+        let max =
+            Scenario::from_toml_with(lattice, "l", &["lattice.threshold.max=2".into()]).unwrap();
+        assert!(
+            max.resolved_toml()
+                .contains("distribution = \"uniform\"\nmin = 0.0\nmax = 2.0")
+        );
+        let weibull = [
+            "lattice.threshold.distribution=weibull".to_string(),
+            "lattice.threshold.shape=2".into(),
+            "lattice.threshold.scale=1".into(),
+        ];
+        let w = Scenario::from_toml_with(lattice, "l", &weibull).unwrap();
+        assert!(
+            w.resolved_toml()
+                .contains("distribution = \"weibull\"\nshape = 2.0\nscale = 1.0")
+        );
+        let half = Scenario::from_toml_with(lattice, "l", &weibull[..1]).unwrap_err();
+        assert!(half.to_string().contains("shape"), "{half}");
     }
 
     /// A `--set` that creates another solver's table, or the other kind of
