@@ -458,14 +458,14 @@ mod tests {
                 &["lattice.nx=2048", "lattice.ny=2048"],
             ),
             (
-                // Uniform 0.125 m elements on the 240 m domain: 1920 per
-                // axis (within the mesh's 2000), 3.7 million elements.
+                // Uniform 0.2 m elements on the 240 m × 160 m domain (the notch,
+                // 0.4 m, on a corner): 1200 × 800, a million elements.
                 "kgd_cohesive",
                 &[
                     "cohesive.mesh.x.growth=1.0",
                     "cohesive.mesh.y.growth=1.0",
-                    "cohesive.mesh.x.fine_size=0.125",
-                    "cohesive.mesh.y.fine_size=0.125",
+                    "cohesive.mesh.x.fine_size=0.2",
+                    "cohesive.mesh.y.fine_size=0.2",
                 ],
             ),
             (

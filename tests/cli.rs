@@ -922,8 +922,8 @@ fn scenarios_too_large_or_too_long_are_refused_up_front() {
         let o = rupture(&["validate", name, "--set", set, "--allow-long"]);
         assert!(o.status.success(), "{}", text(&o));
     }
-    // Uniform 0.125 m elements turn the 240 m KGD mesh into 3 million
-    // elements (within the 2000 per axis): refused under 4 GB.
+    // Uniform 0.2 m elements turn the 240 m × 160 m KGD mesh into a million
+    // elements (1200×800; the notch, 0.4 m, on a corner): refused under 4 GB.
     let o = rupture_limited(
         "4G",
         &[
@@ -934,13 +934,13 @@ fn scenarios_too_large_or_too_long_are_refused_up_front() {
             "--set",
             "cohesive.mesh.y.growth=1.0",
             "--set",
-            "cohesive.mesh.x.fine_size=0.125",
+            "cohesive.mesh.x.fine_size=0.2",
             "--set",
-            "cohesive.mesh.y.fine_size=0.125",
+            "cohesive.mesh.y.fine_size=0.2",
         ],
     );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("1920×1600 elements"), "{}", text(&o));
+    assert!(text(&o).contains("1200×800 elements"), "{}", text(&o));
     // validate prints the plan.
     let o = rupture(&["validate", "lattice_flux_smoke"]);
     assert!(

@@ -390,6 +390,21 @@ fn bad_input_names_the_key() {
         ("cohesive.mobility=0.0", "cohesive.mobility"),
         ("cohesive.poisson=0.5", "cohesive.poisson"),
         ("cohesive.notch=100.0", "cohesive.notch"),
+        // The path runs from element corner to corner (0.2 m here): a notch
+        // between two, or a mesh coarser than the notch, is refused rather
+        // than moved to the nearer corner.
+        (
+            "cohesive.notch=0.5",
+            "cohesive.notch = 0.5 m lies between the element corners 0.4 and 0.6 m",
+        ),
+        (
+            "cohesive.mesh.x.fine_size=1.0",
+            "cohesive.notch = 0.4 m lies between the element corners 0 and 1 m",
+        ),
+        (
+            "cohesive.path_end=5.9",
+            "cohesive.path_end = 5.9 m lies between the element corners 5.8 and 6 m",
+        ),
         ("cohesive.mesh.x.growth=5.0", "cohesive.mesh.x.growth"),
         (
             "cohesive.law.tensile_strength=-1.0",
@@ -398,6 +413,14 @@ fn bad_input_names_the_key() {
     ] {
         let e = Scenario::from_toml_with(text, "bad", &[set.to_string()]).unwrap_err();
         assert!(e.message.contains(key), "{set}: {}", e.message);
+    }
+    for set in [
+        "cohesive.notch=0.6",
+        "cohesive.notch=0.0",
+        "cohesive.path_end=5.8",
+    ] {
+        Scenario::from_toml_with(text, "corner", &[set.to_string()])
+            .unwrap_or_else(|e| panic!("{set}: {e}"));
     }
     let e = Scenario::from_toml_with(text, "bad", &["cohesive.law.law=\"bilinear\"".to_string()])
         .unwrap_err();

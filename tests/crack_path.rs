@@ -539,6 +539,106 @@ fn bad_symmetry_sides_are_refused_naming_the_key() {
         &half_variant("length = 0.4", "length = 0.25"),
         &["crack_path.notch", "ring_radius"],
     );
+    // A mirror plane carries no shear: a far field rotated by 30° puts
+    // σ_xy on it; the half of a centre notch runs normal to the plane.
+    refused(
+        "sym-shear",
+        &half_variant(
+            "sigma_H = 0.0                # no confining stress\nsigma_h = 0.0",
+            "sigma_H = -5.0e6\nsigma_h = -2.0e6\nsigma_H_angle_deg = 30.0",
+        ),
+        &["crack_path.sigma_H_angle_deg", "\"left\"", "shear stress"],
+    );
+    refused(
+        "sym-inclined",
+        &half_variant("angle_deg = 0.0 }", "angle_deg = 30.0 }"),
+        &[
+            "crack_path.notch.angle_deg",
+            "symmetry side \"left\"",
+            "(give 0)",
+        ],
+    );
+    // σ_H along the mirror's normal (90°: no shear) is a mirror problem.
+    let rotated = half_variant(
+        "sigma_H = 0.0                # no confining stress\nsigma_h = 0.0",
+        "sigma_H = -5.0e6\nsigma_h = -2.0e6\nsigma_H_angle_deg = 90.0",
+    );
+    rupture::scenario::Scenario::from_toml(&rotated, "rotated").unwrap();
+}
+
+/// States the model cannot start from: a dry notch whose faces the far field
+/// presses together (no face contact), and a saturated medium whose
+/// effective stress at rest, σ_far·load + α p₀, already reaches f_t
+/// everywhere.
+#[test]
+fn states_that_would_break_or_interpenetrate_at_rest_are_refused() {
+    refused(
+        "dry-closing",
+        &variant(
+            "sigma_h = 0.0                # uniaxial",
+            "sigma_h = -3.0e6",
+        ),
+        &["crack_path.sigma_h", "presses the faces", "no contact"],
+    );
+    refused(
+        "pore-pressure-at-rest",
+        &half_variant(
+            "initial_pressure = 0.0       # Pa",
+            "initial_pressure = 2.0e6",
+        ),
+        &[
+            "crack_path.saturated.initial_pressure",
+            "already breaks",
+            "σ′₁ = 2.000000e6 Pa",
+        ],
+    );
+    // The same p₀ held by a compressive in-situ stress is a valid state.
+    let held = half_variant(
+        "initial_pressure = 0.0       # Pa",
+        "initial_pressure = 2.0e6",
+    )
+    .replace(
+        "sigma_H = 0.0                # no confining stress\nsigma_h = 0.0",
+        "sigma_H = -3.0e6\nsigma_h = -3.0e6",
+    );
+    rupture::scenario::Scenario::from_toml(&held, "held").unwrap();
+}
+
+/// A dry edge crack from a corner at 45° under σ_yy: past the first kink
+/// (≈ −52°, towards the horizontal) a positive T-stress makes the radial
+/// stress at the hoop maximum θ* exceed the hoop stress on the third
+/// advance; "normal to σ₁" read literally then turned the crack by +78°
+/// and back by −68° (where θ* was −9°). The advance is normal to the
+/// principal axis nearer the hoop direction (tip module docs): every later
+/// kink stays within 20° of straight on, and the path gets no zigzag.
+#[test]
+fn a_corner_crack_does_not_zigzag_where_the_radial_stress_wins() {
+    let dir = Scratch::new("crack-path", "corner");
+    let out = dir.join("out");
+    let o = rupture(&[
+        "run",
+        "crack_path_kink",
+        "--set",
+        "crack_path.notch={ at = \"mouth\", x = 0.0, y = 0.0, length = 2.0, angle_deg = 45.0 }",
+        "--set",
+        "crack_path.max_advances=6",
+        "--set",
+        "crack_path.fields=\"end\"",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = path_rows(&std::fs::read_to_string(out.join("crack_path.csv")).unwrap());
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    assert!(
+        (-60.0..-45.0).contains(&rows[0][7]),
+        "first kink {}",
+        rows[0][7]
+    );
+    for r in &rows[1..] {
+        assert!(r[7].abs() < 20.0, "advance {}: kink {}°", r[0], r[7]);
+    }
 }
 
 /// The hydraulic crack-path model as a user runs it, small: the built-in

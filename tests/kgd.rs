@@ -134,10 +134,15 @@ growth = 1.25
 /// never reaches it inside the window. Returns (h, Δt, path end).
 fn resolution(set: &Set, vertex: fn(&Set, f64) -> [f64; 3]) -> (f64, f64, f64) {
     let t_w = 0.5 * set.end;
-    let h = vertex(set, t_w)[0] / 90.0;
+    // At most ℓ(t_w)/90, with the 0.2 m notch and the path's end on element
+    // corners (the cohesive FEM refuses a notch between two).
+    let h = NOTCH / (NOTCH / (vertex(set, t_w)[0] / 90.0)).ceil();
     let dt = t_w / 120.0;
-    (h, dt, 1.3 * vertex(set, set.end)[0])
+    (h, dt, h * (1.3 * vertex(set, set.end)[0] / h).ceil())
 }
+
+/// The notch of [`Set::scenario`] (m).
+const NOTCH: f64 = 0.2;
 
 /// Run `set` at [`resolution`] and compare ℓ, CMOD and the mouth pressure
 /// with `vertex` over the window [end/2, end], the same rule for every set:

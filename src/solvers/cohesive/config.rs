@@ -131,7 +131,7 @@ pub struct CohesiveConfig {
     pub viscosity: f64,
     /// The mesh.
     pub mesh: MeshConfig,
-    /// Initial crack (notch) length from the mouth (m), snapped to the nearest element corner.
+    /// Initial crack (notch) length from the mouth (m), on an element corner of `mesh.x` (else an error).
     #[serde(deserialize_with = "units::scalar::<_, units::si::Length>")]
     pub notch: f64,
     /// End of the potential crack path (m); default: the end of the fine zone along x.
@@ -245,6 +245,12 @@ impl CohesiveConfig {
                 ),
             ));
         }
+        // The path runs between element corners: a notch or a path end
+        // between two would be moved to the nearer one without a word.
+        let mesh = super::mesh::Mesh::new(&self.mesh.x, &self.mesh.y);
+        for (key, x) in [("cohesive.notch", self.notch), ("cohesive.path_end", end)] {
+            on_a_corner(key, x, &mesh.xs)?;
+        }
         if !self.injection.is_finite()
             || self.injection < 0.0
             || self.injection > crate::checks::MAX_MAGNITUDE
@@ -299,4 +305,39 @@ impl CohesiveConfig {
         let b = mesh.nearest_corner_column(self.path_end());
         b.saturating_sub(a) / 2
     }
+}
+
+/// `x` rounded to 10⁻⁹ (m), for a message.
+fn round9(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// `x` (the value of `key`) on one of the element corners `xs` along the
+/// crack line, to within 10⁻⁶ of the elements beside it; else an error
+/// naming the corners on either side.
+fn on_a_corner(key: &str, x: f64, xs: &[f64]) -> Result<(), ConfigError> {
+    let above = xs
+        .partition_point(|&c| c < x)
+        .min(xs.len().saturating_sub(1));
+    let below = above.saturating_sub(1);
+    let size = |k: usize| {
+        let k = k.min(xs.len().saturating_sub(2));
+        xs.get(k + 1).zip(xs.get(k)).map_or(0.0, |(b, a)| b - a)
+    };
+    let near = [below, above]
+        .into_iter()
+        .any(|k| (xs[k] - x).abs() <= 1e-6 * size(k).min(size(k.saturating_sub(1))));
+    if near {
+        return Ok(());
+    }
+    Err(ConfigError::rule(
+        key,
+        format!(
+            "{key} = {x} m lies between the element corners {} and {} m of the crack line \
+             (cohesive.mesh.x); the crack path runs from corner to corner: give one of them, \
+             or a mesh whose corners include {x}",
+            round9(xs[below]),
+            round9(xs[above])
+        ),
+    ))
 }

@@ -76,6 +76,18 @@ pub enum SideName {
     Left,
 }
 
+impl std::fmt::Display for SideName {
+    /// The side's name in a scenario file (`"left"`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SideName::Bottom => "\"bottom\"",
+            SideName::Right => "\"right\"",
+            SideName::Top => "\"top\"",
+            SideName::Left => "\"left\"",
+        })
+    }
+}
+
 /// `[crack_path.saturated]`: the skeleton is a saturated Biot medium
 /// (PHYSICS.md §2, `crack_path::poro`); each drive tick is one
 /// backward-Euler step. The crack faces stay traction-free and impervious.
@@ -192,7 +204,7 @@ impl HydraulicConfig {
             if self.clamped[..i].contains(s) {
                 return Err(ConfigError::rule(
                     key("clamped"),
-                    format!("crack_path.hydraulic.clamped lists {s:?} twice"),
+                    format!("crack_path.hydraulic.clamped lists {s} twice"),
                 ));
             }
         }
@@ -200,14 +212,14 @@ impl HydraulicConfig {
             if self.symmetry[..i].contains(s) {
                 return Err(ConfigError::rule(
                     key("symmetry"),
-                    format!("crack_path.hydraulic.symmetry lists {s:?} twice"),
+                    format!("crack_path.hydraulic.symmetry lists {s} twice"),
                 ));
             }
             if self.clamped.contains(s) {
                 return Err(ConfigError::rule(
                     key("symmetry"),
                     format!(
-                        "crack_path.hydraulic.symmetry lists {s:?}, which crack_path.hydraulic.clamped lists too: a side is either clamped (u = 0) or a symmetry side (normal u = 0, tangential free)"
+                        "crack_path.hydraulic.symmetry lists {s}, which crack_path.hydraulic.clamped lists too: a side is either clamped (u = 0) or a symmetry side (normal u = 0, tangential free)"
                     ),
                 ));
             }
@@ -441,7 +453,7 @@ impl CrackPathConfig {
                 return Err(ConfigError::rule(
                     "crack_path.hydraulic.symmetry",
                     format!(
-                        "crack_path.hydraulic.symmetry lists {s:?}, which crack_path.saturated.drained lists too: a symmetry side is impervious (no flux across the mirror plane)"
+                        "crack_path.hydraulic.symmetry lists {s}, which crack_path.saturated.drained lists too: a symmetry side is impervious (no flux across the mirror plane)"
                     ),
                 ));
             }
@@ -486,7 +498,127 @@ impl CrackPathConfig {
             ));
         }
         self.validate_mesh()?;
-        self.validate_notch()
+        self.validate_notch()?;
+        self.validate_far_field_on_the_notch()?;
+        self.validate_symmetry()
+    }
+
+    /// Without a fluid in the crack (`[crack_path.hydraulic]`), nothing
+    /// keeps the notch's faces apart (the model has no face contact): a far
+    /// field that presses them together (σ_n = n·σ·n < 0 per unit load on
+    /// the notch's line) would make them pass through each other.
+    fn validate_far_field_on_the_notch(&self) -> Result<(), ConfigError> {
+        if self.hydraulic.is_some() {
+            return Ok(());
+        }
+        let [sxx, syy, sxy] = self.far_field();
+        let (s, c) = self.notch.angle_deg.to_radians().sin_cos();
+        // n = (−sin φ, cos φ), normal to the notch at angle φ.
+        let normal = sxx * s * s + syy * c * c - 2.0 * sxy * s * c;
+        let scale = self.sigma_major.abs().max(self.sigma_minor.abs());
+        if normal < -1e-12 * scale {
+            return Err(ConfigError::rule(
+                "crack_path.sigma_h",
+                format!(
+                    "the far field (crack_path.sigma_H = {}, crack_path.sigma_h = {}, crack_path.sigma_H_angle_deg = {}) presses the faces of the notch at crack_path.notch.angle_deg = {} together (normal stress {normal:.6e} Pa per unit load, tension positive); without [crack_path.hydraulic] the crack's faces have no contact and would pass through each other: give a far field with a tensile normal stress on the notch, or another notch angle",
+                    self.sigma_major,
+                    self.sigma_minor,
+                    self.sigma_major_angle_deg,
+                    self.notch.angle_deg
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A symmetry side is a mirror plane of the whole problem: no shear of
+    /// the far field on it (σ_xy = 0), and an edge notch whose mouth lies
+    /// on it runs normal to it (the half of a centre notch).
+    fn validate_symmetry(&self) -> Result<(), ConfigError> {
+        let Some(h) = &self.hydraulic else {
+            return Ok(());
+        };
+        if h.symmetry.is_empty() {
+            return Ok(());
+        }
+        let [_, _, sxy] = self.far_field();
+        let scale = self.sigma_major.abs().max(self.sigma_minor.abs());
+        if sxy.abs() > 1e-9 * scale {
+            return Err(ConfigError::rule(
+                "crack_path.sigma_H_angle_deg",
+                format!(
+                    "crack_path.hydraulic.symmetry lists {}, but the far field (crack_path.sigma_H = {}, crack_path.sigma_h = {}, crack_path.sigma_H_angle_deg = {}) has the shear stress σ_xy = {sxy:.6e} Pa per unit load on it, which a mirror plane cannot carry: give sigma_H_angle_deg = 0 or 90 (or sigma_H = sigma_h), or model the whole domain without symmetry",
+                    h.symmetry
+                        .iter()
+                        .map(ToString::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    self.sigma_major,
+                    self.sigma_minor,
+                    self.sigma_major_angle_deg
+                ),
+            ));
+        }
+        let n = &self.notch;
+        if n.at == NotchAnchor::Mouth {
+            let (w, ht) = (self.width, self.height);
+            let tol = 1e-9 * w.max(ht);
+            let (s, c) = n.angle_deg.to_radians().sin_cos();
+            for side in &h.symmetry {
+                let (on, along) = match side {
+                    SideName::Bottom => (n.y.abs() <= tol, c),
+                    SideName::Top => ((n.y - ht).abs() <= tol, c),
+                    SideName::Left => (n.x.abs() <= tol, s),
+                    SideName::Right => ((n.x - w).abs() <= tol, s),
+                };
+                if on && along.abs() > 1e-9 {
+                    return Err(ConfigError::rule(
+                        "crack_path.notch.angle_deg",
+                        format!(
+                            "the notch's mouth ({}, {}) lies on the symmetry side {side}, so the notch is the half of a centre notch and must run normal to that side; its crack_path.notch.angle_deg = {} is not (give {})",
+                            n.x,
+                            n.y,
+                            n.angle_deg,
+                            match side {
+                                SideName::Bottom => "90",
+                                SideName::Top => "-90",
+                                SideName::Left => "0",
+                                SideName::Right => "180",
+                            }
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The uncut medium at the first tick's load, σ′ = σ_far·load + α p₀ m
+    /// (tension positive), must hold: a σ′₁ at or beyond f_t everywhere
+    /// would break the medium at rest, not from the notch.
+    pub fn check_state_at_rest(&self, load: f64) -> Result<(), ConfigError> {
+        let Some(sat) = &self.saturated else {
+            return Ok(());
+        };
+        let [sxx, syy, sxy] = self.far_field().map(|v| v * load);
+        let ap = sat.biot_coefficient * sat.initial_pressure;
+        let (a, b) = (sxx + ap, syy + ap);
+        let s1 = 0.5 * (a + b) + (0.25 * (a - b) * (a - b) + sxy * sxy).sqrt();
+        if s1 >= self.tensile_strength {
+            return Err(ConfigError::rule(
+                "crack_path.saturated.initial_pressure",
+                format!(
+                    "the medium at rest already breaks: its effective stress σ′ = σ_far × load + α p₀ (load {load}, crack_path.sigma_H = {}, crack_path.sigma_h = {}, crack_path.saturated.initial_pressure = {}, crack_path.saturated.biot_coefficient = {}) has σ′₁ = {s1:.6e} Pa ≥ crack_path.tensile_strength = {} Pa everywhere, not only at the notch; a pore pressure p₀ is held in situ by a compressive total stress (tension positive: sigma_H, sigma_h below {} Pa)",
+                    self.sigma_major,
+                    self.sigma_minor,
+                    sat.initial_pressure,
+                    sat.biot_coefficient,
+                    self.tensile_strength,
+                    self.tensile_strength - ap
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// `analysis`, `density`, `beta1`, `beta2`.
@@ -885,7 +1017,7 @@ impl SaturatedConfig {
             if self.drained[..i].contains(s) {
                 return Err(ConfigError::rule(
                     key("drained"),
-                    format!("crack_path.saturated.drained lists {s:?} twice"),
+                    format!("crack_path.saturated.drained lists {s} twice"),
                 ));
             }
         }

@@ -68,6 +68,9 @@ impl Solver for CrackPathConfig {
     /// The saturated model needs the schedule (its ticks are the time steps).
     fn check(&self, drive: &DriveMode) -> Result<(), ConfigError> {
         self.validate()?;
+        if let DriveMode::Schedule { initial, .. } = drive {
+            self.check_state_at_rest(*initial)?;
+        }
         if self.saturated.is_some() && matches!(drive, DriveMode::QuasistaticExtremal { .. }) {
             return Err(ConfigError::rule(
                 "drive.mode",

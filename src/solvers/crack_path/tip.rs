@@ -20,12 +20,22 @@
 //!    take the maximum θ* of the fitted hoop stress
 //!    σ_θθ(θ) = e_θᵀ σ e_θ (a 0.1° scan and a parabola);
 //! 2. at θ* the shear σ_rθ vanishes (for the near-tip field
-//!    ∂σ_θθ/∂θ = −(3/2) σ_rθ), so σ_θθ is the principal stress σ₁ there and
-//!    the radial direction is normal to σ₁: advancing normal to σ₁ *at the
+//!    ∂σ_θθ/∂θ = −(3/2) σ_rθ), so e_θ is a principal direction there and
+//!    the radial direction is normal to it: advancing normal to σ₁ *at the
 //!    point of the ring where σ₁ is hoop and largest* is the maximum
 //!    tangential stress criterion of Erdogan & Sih. The advance direction is
 //!    computed as the paper states it: normal to σ₁ at θ* (the sign pointing
-//!    away from the tip);
+//!    away from the tip). σ_θθ(θ*) is σ₁ unless the radial stress there is
+//!    larger: a positive T-stress (the stress along the crack: a long edge
+//!    crack, a bending ligament) makes σ_rr > σ_θθ at θ* on a nearly mode-I
+//!    tip, where the two differ by the T-stress and (K_II/K_I)² terms only.
+//!    σ₁ is then radial, and "normal to σ₁" would turn the crack by ±90°,
+//!    the sign set by rounding (a dry edge crack from a corner at 45° did:
+//!    kinks +78°, −68° where θ* was −9°). So the advance is normal to the
+//!    principal axis nearer e_θ(θ*), σ₁'s where σ₁ is hoop (every validated
+//!    case: the same numbers), else σ₂'s. Near σ_rr = σ_θθ the principal
+//!    axes at θ* are ill-conditioned, so the kink there can differ from θ*
+//!    by more than elsewhere (by ½ atan(2σ_rθ/(σ_θθ − σ_rr)));
 //! 3. Rankine: the tip advances when σ₁(θ*) > f_t.
 //!
 //! A disc average of the stress tensor, the other reading of "the stress
@@ -268,7 +278,16 @@ pub fn evaluate_nodal(
     let (s, hoop_max) = smoothed(theta_star);
     let (sigma1, _, angle1) = principal(s);
     let psi = phi0 + theta_star;
-    let (advance, kink) = normal_to_sigma1(angle1, [psi.cos(), psi.sin()], phi0);
+    // The principal axis nearer the hoop direction e_θ(θ*): σ₁'s, unless
+    // the radial stress there exceeds the hoop stress (module docs, step 2).
+    let e_theta = [-psi.sin(), psi.cos()];
+    let along = angle1.cos() * e_theta[0] + angle1.sin() * e_theta[1];
+    let hoop_axis = if along.abs() >= std::f64::consts::FRAC_1_SQRT_2 {
+        angle1
+    } else {
+        angle1 + 0.5 * PI
+    };
+    let (advance, kink) = normal_to_sigma1(hoop_axis, [psi.cos(), psi.sin()], phi0);
     Ok(TipStress {
         hoop_max,
         hoop_angle: theta_star,
