@@ -1339,6 +1339,14 @@ impl Handler for CrackPath {
             sat.advances_in_step += 1;
         }
         if !inside {
+            if !self.collapsed {
+                tracing::info!(
+                    tip = k,
+                    x = q[0],
+                    y = q[1],
+                    "crack_path ends: the advance would bring the tip within its margin of the boundary (2 ring_radius, ring_radius from a symmetry side); it is not made"
+                );
+            }
             self.collapsed = true;
         } else {
             let sizing = &self.setup.sizing;
@@ -1377,7 +1385,11 @@ impl Handler for CrackPath {
                 step: self.step,
                 time: self.time,
             });
-            if self.path.len() >= self.setup.max_advances as usize {
+            if self.path.len() >= self.setup.max_advances as usize && !self.collapsed {
+                tracing::info!(
+                    advances = self.path.len(),
+                    "crack_path ends: crack_path.max_advances reached"
+                );
                 self.collapsed = true;
             }
         }
