@@ -1147,6 +1147,12 @@ fn drive_times_take_units_and_errors_name_the_drive_key() {
             "drive.max_ticks=3",
             "drive.max_ticks is not a key of drive.mode = \"schedule\"",
         ),
+        // A compressive load on the bundle, refused before anything is written
+        // (it stopped the run at its first tick).
+        (
+            "drive.increment=-1",
+            "the schedule's tick 1 applies drive.initial + 1·drive.increment = 0 + 1·-1 = -1",
+        ),
     ] {
         let o = rupture(&["validate", "fbm_schedule", "--set", set]);
         assert_eq!(o.status.code(), Some(2), "{set}: {}", text(&o));

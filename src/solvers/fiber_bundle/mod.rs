@@ -703,8 +703,30 @@ impl crate::solvers::Solver for FiberBundleConfig {
         "fiber_bundle"
     }
 
-    fn check(&self, _drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
-        self.validate()
+    fn check(&self, drive: &crate::kernel::DriveMode) -> Result<(), crate::kernel::ConfigError> {
+        self.validate()?;
+        // A schedule's load is linear in the tick: ≥ 0 at its first and
+        // last tick is ≥ 0 at every tick (the bundle takes tension only).
+        if let crate::kernel::DriveMode::Schedule {
+            initial, increment, ..
+        } = *drive
+        {
+            let last = drive.planned_ticks().unwrap_or(1).max(1) as f64;
+            for (n, load) in [
+                (1.0, initial + increment),
+                (last, initial + last * increment),
+            ] {
+                if load < 0.0 {
+                    return Err(crate::kernel::ConfigError::rule(
+                        "drive.increment",
+                        format!(
+                            "the fiber bundle takes a tensile load ≥ 0 per fiber, but the schedule's tick {n} applies drive.initial + {n}·drive.increment = {initial} + {n}·{increment} = {load}: give drive.initial and drive.increment with initial + n·increment ≥ 0 over the run"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn draw_disorder(&self, rng: &mut Pcg64) -> Vec<f64> {
