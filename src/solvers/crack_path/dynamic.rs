@@ -190,22 +190,22 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
         let mut ru: Vec<f64> = f_u.iter().map(|f| load * f).collect();
         let z: Vec<f64> = a_hat.iter().zip(&ubar).map(|(a, b)| a + c_m * b).collect();
         let mut mz = vec![0.0; nu_raw];
-        sys.mass.mul_vec(&z, &mut mz);
+        sys.mass().mul_vec(&z, &mut mz);
         let mut ku = vec![0.0; nu_raw];
-        sys.stiffness.mul_vec(&ubar, &mut ku);
-        mul_add(&sys.coupling, &pbar, &mut ru);
+        sys.stiffness().mul_vec(&ubar, &mut ku);
+        mul_add(sys.coupling(), &pbar, &mut ru);
         for i in 0..nu_raw {
             ru[i] -= mz[i] + ku[i];
         }
         // r_p = −Δt s f_p − Qᵀ uₙ − S pₙ + Qᵀ ū + (S + Δt H) p̄.
         let mut rp: Vec<f64> = f_p.iter().map(|f| -dt * load * f).collect();
         let w: Vec<f64> = ubar.iter().zip(&un).map(|(b, n)| b - n).collect();
-        mul_t_add(&sys.coupling, &w, &mut rp);
+        mul_t_add(sys.coupling(), &w, &mut rp);
         let dp: Vec<f64> = pbar.iter().zip(&prev.p).map(|(b, n)| b - n).collect();
         let mut sp = vec![0.0; np_raw];
-        sys.storage.mul_vec(&dp, &mut sp);
+        sys.storage().mul_vec(&dp, &mut sp);
         let mut hp = vec![0.0; np_raw];
-        sys.flow.mul_vec(&pbar, &mut hp);
+        sys.flow().mul_vec(&pbar, &mut hp);
         for k in 0..np_raw {
             rp[k] += sp[k] + dt * hp[k];
         }
@@ -227,7 +227,7 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
     pub fn kinetic_energy(&self, s: &DynState) -> f64 {
         let v = flat(&s.v);
         let mut mv = vec![0.0; v.len()];
-        self.sys.mass.mul_vec(&v, &mut mv);
+        self.sys.mass().mul_vec(&v, &mut mv);
         0.5 * dot(&v, &mv)
     }
 
@@ -243,9 +243,9 @@ impl<'s, 'm> PoroDynamics<'s, 'm> {
     pub fn fluid_content(&self, s: &DynState) -> Vec<f64> {
         let sys = self.sys;
         let mut c = vec![0.0; s.p.len()];
-        mul_t_add(&sys.coupling, &flat(&s.u), &mut c);
+        mul_t_add(sys.coupling(), &flat(&s.u), &mut c);
         let mut sp = vec![0.0; s.p.len()];
-        sys.storage.mul_vec(&s.p, &mut sp);
+        sys.storage().mul_vec(&s.p, &mut sp);
         for (c, s) in c.iter_mut().zip(&sp) {
             *c += s;
         }
@@ -411,7 +411,7 @@ mod tests {
                 scale = scale.max(dynamics.kinetic_energy(&s));
                 let content = dynamics.fluid_content(&s);
                 let mut qu = vec![0.0; s.p.len()];
-                mul_t_add(&sys.coupling, &flat(&s.u), &mut qu);
+                mul_t_add(sys.coupling(), &flat(&s.u), &mut qu);
                 let qmax = qu.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 let cmax = content.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 worst = worst.max(cmax / qmax);

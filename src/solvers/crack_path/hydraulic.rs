@@ -1414,11 +1414,11 @@ impl<'m> HydraulicCrack<'m> {
         let (nu_raw, np_raw) = (ubar.len(), pbar.len());
         let sys = &self.poro;
         // Q̃ = Q + F as one entry list.
-        let coupling: Entries = sys.coupling.iter().chain(&self.face).copied().collect();
+        let coupling: Entries = sys.coupling().iter().chain(&self.face).copied().collect();
         // r_u⁰ = f_u − K ū + Q̃ p̄.
         let mut ru0 = sys.forces().to_vec();
         let mut ku = vec![0.0; nu_raw];
-        sys.stiffness.mul_vec(&ubar, &mut ku);
+        sys.stiffness().mul_vec(&ubar, &mut ku);
         mul_add(&coupling, &pbar, &mut ru0);
         for (r, k) in ru0.iter_mut().zip(&ku) {
             *r -= k;
@@ -1428,7 +1428,7 @@ impl<'m> HydraulicCrack<'m> {
             Some((c_m, a_hat)) => {
                 let z: Vec<f64> = a_hat.iter().zip(&ubar).map(|(a, b)| a + c_m * b).collect();
                 let mut mz = vec![0.0; nu_raw];
-                sys.mass.mul_vec(&z, &mut mz);
+                sys.mass().mul_vec(&z, &mut mz);
                 for (r, m) in ru0.iter_mut().zip(&mz) {
                     *r -= m;
                 }
@@ -1443,9 +1443,9 @@ impl<'m> HydraulicCrack<'m> {
         mul_t_add(&coupling, &w, &mut rp0);
         let dp: Vec<f64> = pbar.iter().zip(pn).map(|(b, n)| b - n).collect();
         let mut sp = vec![0.0; np_raw];
-        sys.storage.mul_vec(&dp, &mut sp);
+        sys.storage().mul_vec(&dp, &mut sp);
         let mut hp = vec![0.0; np_raw];
-        sys.flow.mul_vec(&pbar, &mut hp);
+        sys.flow().mul_vec(&pbar, &mut hp);
         for k in 0..np_raw {
             rp0[k] += sp[k] + dt * hp[k];
         }
@@ -1716,13 +1716,13 @@ impl<'m> HydraulicCrack<'m> {
             .collect();
         let dp: Vec<f64> = next.p.iter().zip(&prev.p).map(|(a, b)| a - b).collect();
         let mut qdu = vec![0.0; np];
-        mul_t_add(&sys.coupling, &du, &mut qdu);
+        mul_t_add(sys.coupling(), &du, &mut qdu);
         let mut fdu = vec![0.0; np];
         mul_t_add(&self.face, &du, &mut fdu);
         let mut sdp = vec![0.0; np];
-        sys.storage.mul_vec(&dp, &mut sdp);
+        sys.storage().mul_vec(&dp, &mut sdp);
         let mut hp = vec![0.0; np];
-        sys.flow.mul_vec(&next.p, &mut hp);
+        sys.flow().mul_vec(&next.p, &mut hp);
         // H_c as the last solve's matrix held it (from the iterate before
         // the converged one): the fluid rows at the free pressures hold
         // with it exactly, so the residual at a prescribed crack pressure

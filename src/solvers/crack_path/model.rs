@@ -1579,9 +1579,9 @@ fn point_supports(mesh: &TriMesh, width: f64) -> Vec<usize> {
 pub fn fluid_content(sys: &PoroSystem, state: &PoroState) -> (f64, f64) {
     let u: Vec<f64> = state.u.iter().flatten().copied().collect();
     let mut qu = vec![0.0; state.p.len()];
-    mul_t_add(&sys.coupling, &u, &mut qu);
+    mul_t_add(sys.coupling(), &u, &mut qu);
     let mut sp = vec![0.0; state.p.len()];
-    sys.storage.mul_vec(&state.p, &mut sp);
+    sys.storage().mul_vec(&state.p, &mut sp);
     (qu.iter().sum(), sp.iter().sum())
 }
 

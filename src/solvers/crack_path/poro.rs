@@ -284,37 +284,22 @@ fn mesh_sizes(mesh: &TriMesh) -> [usize; 3] {
     [mesh.nodes.len(), mesh.corner_count, mesh.elements.len()]
 }
 
-/// A [`PoroSystem`] without its mesh ([`PoroSystem::into_parts`]).
+/// A [`PoroSystem`] without its mesh ([`PoroSystem::into_parts`]): the
+/// assembled matrices, loads and boundary values.
 pub struct PoroParts {
+    /// The node, corner and element counts of the mesh it was assembled on.
     sizes: [usize; 3],
     material: PoroMaterial,
-    stiffness: SymMatrix,
-    mass: SymMatrix,
-    coupling: Entries,
-    storage: SymMatrix,
-    flow: SymMatrix,
-    dofs: Dofs,
-    u_presc: Vec<f64>,
-    p_presc: Vec<f64>,
-    f_u: Vec<f64>,
-    traction_scale: f64,
-    f_p: Vec<f64>,
-}
-
-/// The assembled Biot u–p system on a mesh, with its boundary conditions.
-pub struct PoroSystem<'m> {
-    mesh: &'m TriMesh,
-    material: PoroMaterial,
     /// Stiffness K (raw u × u).
-    pub stiffness: SymMatrix,
+    stiffness: SymMatrix,
     /// Consistent mass M (raw u × u), for GN22; without entries when ρ = 0.
-    pub mass: SymMatrix,
+    mass: SymMatrix,
     /// Coupling Q (raw u × p; duplicates summed by the products).
-    pub coupling: Entries,
+    coupling: Entries,
     /// Storage S (p × p).
-    pub storage: SymMatrix,
+    storage: SymMatrix,
     /// Darcy flow H (p × p).
-    pub flow: SymMatrix,
+    flow: SymMatrix,
     dofs: Dofs,
     u_presc: Vec<f64>,
     p_presc: Vec<f64>,
@@ -322,6 +307,12 @@ pub struct PoroSystem<'m> {
     /// The factor on the side tractions (1 unless [`PoroSystem::set_traction_scale`]).
     traction_scale: f64,
     f_p: Vec<f64>,
+}
+
+/// The assembled Biot u–p system on a mesh, with its boundary conditions.
+pub struct PoroSystem<'m> {
+    mesh: &'m TriMesh,
+    parts: PoroParts,
     factor: Option<StepFactor>,
 }
 
@@ -484,18 +475,21 @@ impl<'m> PoroSystem<'m> {
         }
         Ok(PoroSystem {
             mesh,
-            material,
-            stiffness: k.try_build_counted()?,
-            mass: m.try_build_counted()?,
-            coupling: q,
-            storage: s.try_build_counted()?,
-            flow: h.try_build_counted()?,
-            dofs,
-            u_presc,
-            p_presc,
-            f_u,
-            traction_scale: 1.0,
-            f_p,
+            parts: PoroParts {
+                sizes: mesh_sizes(mesh),
+                material,
+                stiffness: k.try_build_counted()?,
+                mass: m.try_build_counted()?,
+                coupling: q,
+                storage: s.try_build_counted()?,
+                flow: h.try_build_counted()?,
+                dofs,
+                u_presc,
+                p_presc,
+                f_u,
+                traction_scale: 1.0,
+                f_p,
+            },
             factor: None,
         })
     }
@@ -508,21 +502,7 @@ impl<'m> PoroSystem<'m> {
     /// The assembly without the mesh borrow (the step factor dropped), to
     /// keep across solves on the same mesh ([`PoroSystem::from_parts`]).
     pub fn into_parts(self) -> PoroParts {
-        PoroParts {
-            sizes: mesh_sizes(self.mesh),
-            material: self.material,
-            stiffness: self.stiffness,
-            mass: self.mass,
-            coupling: self.coupling,
-            storage: self.storage,
-            flow: self.flow,
-            dofs: self.dofs,
-            u_presc: self.u_presc,
-            p_presc: self.p_presc,
-            f_u: self.f_u,
-            traction_scale: self.traction_scale,
-            f_p: self.f_p,
-        }
+        self.parts
     }
 
     /// The system of [`PoroSystem::into_parts`] on `mesh` again, which the
@@ -530,38 +510,52 @@ impl<'m> PoroSystem<'m> {
     /// material and boundary); `None` when the mesh's node, corner or
     /// element count differs from that mesh's.
     pub fn from_parts(mesh: &'m TriMesh, parts: PoroParts) -> Option<Self> {
-        (mesh_sizes(mesh) == parts.sizes).then(|| PoroSystem {
+        (mesh_sizes(mesh) == parts.sizes).then_some(PoroSystem {
             mesh,
-            material: parts.material,
-            stiffness: parts.stiffness,
-            mass: parts.mass,
-            coupling: parts.coupling,
-            storage: parts.storage,
-            flow: parts.flow,
-            dofs: parts.dofs,
-            u_presc: parts.u_presc,
-            p_presc: parts.p_presc,
-            f_u: parts.f_u,
-            traction_scale: parts.traction_scale,
-            f_p: parts.f_p,
+            parts,
             factor: None,
         })
     }
 
+    /// Stiffness K (raw u × u).
+    pub fn stiffness(&self) -> &SymMatrix {
+        &self.parts.stiffness
+    }
+
+    /// Consistent mass M (raw u × u), for GN22; without entries when ρ = 0.
+    pub fn mass(&self) -> &SymMatrix {
+        &self.parts.mass
+    }
+
+    /// Coupling Q (raw u × p; duplicates summed by the products).
+    pub fn coupling(&self) -> &Entries {
+        &self.parts.coupling
+    }
+
+    /// Storage S (p × p).
+    pub fn storage(&self) -> &SymMatrix {
+        &self.parts.storage
+    }
+
+    /// Darcy flow H (p × p).
+    pub fn flow(&self) -> &SymMatrix {
+        &self.parts.flow
+    }
+
     /// The material.
     pub fn material(&self) -> PoroMaterial {
-        self.material
+        self.parts.material
     }
 
     /// Scale the sides' tractions by `scale` in the following steps (a load
     /// ramp: the boundary's tractions are per unit drive load).
     pub fn set_traction_scale(&mut self, scale: f64) {
-        self.traction_scale = scale;
+        self.parts.traction_scale = scale;
     }
 
     /// True when the pressure of corner node `k` is prescribed.
     pub fn pressure_prescribed(&self, k: usize) -> bool {
-        self.dofs.p[k].is_none()
+        self.parts.dofs.p[k].is_none()
     }
 
     /// The step matrix of the module docs for Δt, factored.
@@ -592,13 +586,13 @@ impl<'m> PoroSystem<'m> {
         mass_coefficient: f64,
         dt: f64,
     ) -> Result<SymMatrix, FactorError> {
-        let d = &self.dofs;
+        let d = &self.parts.dofs;
         let inertia = mass_coefficient != 0.0;
         let mut a = TripletBuilder::with_capacity(
             d.n,
-            2 * self.stiffness.nnz() * (1 + usize::from(inertia))
-                + 2 * self.coupling.len()
-                + 4 * self.flow.nnz(),
+            2 * self.parts.stiffness.nnz() * (1 + usize::from(inertia))
+                + 2 * self.parts.coupling.len()
+                + 4 * self.parts.flow.nnz(),
         );
         self.step_triplets(&d.u, &d.p, &[], mass_coefficient, dt, &mut |i, j, v| {
             a.add(i, j, v)
@@ -622,9 +616,9 @@ impl<'m> PoroSystem<'m> {
         dt: f64,
         add: &mut dyn FnMut(usize, usize, f64),
     ) {
-        let sigma = self.material.shear;
+        let sigma = self.parts.material.shear;
         // u × p: the two indices never coincide.
-        for &(i, k, v) in self.coupling.iter().chain(extra_coupling) {
+        for &(i, k, v) in self.parts.coupling.iter().chain(extra_coupling) {
             if let (Some(r), Some(c)) = (u_free[i], p_free[k]) {
                 add(r, c, -sigma * v);
                 if r != c {
@@ -640,19 +634,19 @@ impl<'m> PoroSystem<'m> {
                 add(c, r, v);
             }
         };
-        for_each_upper(&self.stiffness, |i, j, v| {
+        for_each_upper(&self.parts.stiffness, |i, j, v| {
             if let (Some(r), Some(c)) = (u_free[i], u_free[j]) {
                 both(i, j, r, c, v);
             }
         });
         if mass_coefficient != 0.0 {
-            for_each_upper(&self.mass, |i, j, v| {
+            for_each_upper(&self.parts.mass, |i, j, v| {
                 if let (Some(r), Some(c)) = (u_free[i], u_free[j]) {
                     both(i, j, r, c, mass_coefficient * v);
                 }
             });
         }
-        for (mat, coef) in [(&self.storage, 1.0), (&self.flow, dt)] {
+        for (mat, coef) in [(&self.parts.storage, 1.0), (&self.parts.flow, dt)] {
             for_each_upper(mat, |k, l, v| {
                 if let (Some(r), Some(c)) = (p_free[k], p_free[l]) {
                     both(k, l, r, c, -sigma * sigma * coef * v);
@@ -664,7 +658,7 @@ impl<'m> PoroSystem<'m> {
     /// The pivot signs of the quasi-definite step matrix: + for the
     /// displacements, − for the pressures.
     pub(crate) fn pivot_signs(&self) -> Vec<i8> {
-        let d = &self.dofs;
+        let d = &self.parts.dofs;
         let mut signs = vec![1i8; d.n];
         signs[d.n_u..].iter_mut().for_each(|x| *x = -1);
         signs
@@ -688,26 +682,31 @@ impl<'m> PoroSystem<'m> {
             return Err(PoroError::TimeStep(dt));
         }
         self.check_state(prev)?;
-        let (nu_raw, np_raw) = (self.dofs.u.len(), self.dofs.p.len());
+        let (nu_raw, np_raw) = (self.parts.dofs.u.len(), self.parts.dofs.p.len());
         let (ubar, pbar) = self.prescribed_values(1.0);
         // r_u = f_u − K ū + Q p̄.
-        let mut ru: Vec<f64> = self.f_u.iter().map(|f| self.traction_scale * f).collect();
+        let mut ru: Vec<f64> = self
+            .parts
+            .f_u
+            .iter()
+            .map(|f| self.parts.traction_scale * f)
+            .collect();
         let mut ku = vec![0.0; nu_raw];
-        self.stiffness.mul_vec(&ubar, &mut ku);
-        mul_add(&self.coupling, &pbar, &mut ru);
+        self.parts.stiffness.mul_vec(&ubar, &mut ku);
+        mul_add(&self.parts.coupling, &pbar, &mut ru);
         for (r, k) in ru.iter_mut().zip(&ku) {
             *r -= k;
         }
         // r_p = −Δt f_p − Qᵀ uₙ − S pₙ + Qᵀ ū + (S + Δt H) p̄.
         let un = prev.u_flat();
         let w: Vec<f64> = ubar.iter().zip(&un).map(|(b, n)| b - n).collect();
-        let mut rp: Vec<f64> = self.f_p.iter().map(|f| -dt * f).collect();
-        mul_t_add(&self.coupling, &w, &mut rp);
+        let mut rp: Vec<f64> = self.parts.f_p.iter().map(|f| -dt * f).collect();
+        mul_t_add(&self.parts.coupling, &w, &mut rp);
         let dp: Vec<f64> = pbar.iter().zip(&prev.p).map(|(b, n)| b - n).collect();
         let mut sp = vec![0.0; np_raw];
-        self.storage.mul_vec(&dp, &mut sp);
+        self.parts.storage.mul_vec(&dp, &mut sp);
         let mut hp = vec![0.0; np_raw];
-        self.flow.mul_vec(&pbar, &mut hp);
+        self.parts.flow.mul_vec(&pbar, &mut hp);
         for k in 0..np_raw {
             rp[k] += sp[k] + dt * hp[k];
         }
@@ -719,11 +718,11 @@ impl<'m> PoroSystem<'m> {
     /// The prescribed values ū (raw u) and p̄ (corner nodes) at `load` times
     /// their unit-load values, zero at free DOFs.
     pub(crate) fn prescribed_values(&self, load: f64) -> (Vec<f64>, Vec<f64>) {
-        let d = &self.dofs;
+        let d = &self.parts.dofs;
         let ubar = (0..d.u.len())
             .map(|i| {
                 if d.u[i].is_none() {
-                    load * self.u_presc[i]
+                    load * self.parts.u_presc[i]
                 } else {
                     0.0
                 }
@@ -732,7 +731,7 @@ impl<'m> PoroSystem<'m> {
         let pbar = (0..d.p.len())
             .map(|k| {
                 if d.p[k].is_none() {
-                    load * self.p_presc[k]
+                    load * self.parts.p_presc[k]
                 } else {
                     0.0
                 }
@@ -745,14 +744,14 @@ impl<'m> PoroSystem<'m> {
     /// a rigid plate's rows summed into its one unknown, the pressure rows
     /// scaled by σ.
     pub(crate) fn gather(&self, ru: &[f64], rp: &[f64]) -> Vec<f64> {
-        let sigma = self.material.shear;
-        let mut x = vec![0.0; self.dofs.n];
-        for (i, f) in self.dofs.u.iter().enumerate() {
+        let sigma = self.parts.material.shear;
+        let mut x = vec![0.0; self.parts.dofs.n];
+        for (i, f) in self.parts.dofs.u.iter().enumerate() {
             if let Some(f) = f {
                 x[*f] += ru[i];
             }
         }
-        for (k, f) in self.dofs.p.iter().enumerate() {
+        for (k, f) in self.parts.dofs.p.iter().enumerate() {
             if let Some(f) = f {
                 x[*f] = sigma * rp[k];
             }
@@ -773,8 +772,8 @@ impl<'m> PoroSystem<'m> {
                 "unknown {i} of the solution"
             )));
         }
-        let d = &self.dofs;
-        let sigma = self.material.shear;
+        let d = &self.parts.dofs;
+        let sigma = self.parts.material.shear;
         let u = (0..d.u.len() / 2)
             .map(|n| [0, 1].map(|c| d.u[2 * n + c].map_or(ubar[2 * n + c], |f| x[f])))
             .collect();
@@ -788,11 +787,11 @@ impl<'m> PoroSystem<'m> {
     pub fn force_residual(&self, s: &PoroState) -> Vec<f64> {
         let u = s.u_flat();
         let mut r = vec![0.0; u.len()];
-        self.stiffness.mul_vec(&u, &mut r);
+        self.parts.stiffness.mul_vec(&u, &mut r);
         let mut qp = vec![0.0; u.len()];
-        mul_add(&self.coupling, &s.p, &mut qp);
+        mul_add(&self.parts.coupling, &s.p, &mut qp);
         for i in 0..u.len() {
-            r[i] -= qp[i] + self.traction_scale * self.f_u[i];
+            r[i] -= qp[i] + self.parts.traction_scale * self.parts.f_u[i];
         }
         r
     }
@@ -811,41 +810,41 @@ impl<'m> PoroSystem<'m> {
             .map(|(a, b)| a - b)
             .collect();
         let mut r = vec![0.0; np];
-        mul_t_add(&self.coupling, &du, &mut r);
+        mul_t_add(&self.parts.coupling, &du, &mut r);
         let dp: Vec<f64> = next.p.iter().zip(&prev.p).map(|(a, b)| a - b).collect();
         let mut sp = vec![0.0; np];
-        self.storage.mul_vec(&dp, &mut sp);
+        self.parts.storage.mul_vec(&dp, &mut sp);
         let mut hp = vec![0.0; np];
-        self.flow.mul_vec(&next.p, &mut hp);
+        self.parts.flow.mul_vec(&next.p, &mut hp);
         for k in 0..np {
-            r[k] += sp[k] + dt * (hp[k] - self.f_p[k]);
+            r[k] += sp[k] + dt * (hp[k] - self.parts.f_p[k]);
         }
         r
     }
 
     /// The nodal inflow vector f_p (the side inflows' consistent shares).
     pub fn inflow(&self) -> &[f64] {
-        &self.f_p
+        &self.parts.f_p
     }
 
     /// The free numbering of the boundary conditions (plates tied, prescribed DOFs `None`).
     pub fn dofs(&self) -> &Dofs {
-        &self.dofs
+        &self.parts.dofs
     }
 
     /// The nodal forces f_u of the side tractions (raw).
     pub fn forces(&self) -> &[f64] {
-        &self.f_u
+        &self.parts.f_u
     }
 
     /// The prescribed displacement values (raw; meaningful where [`Self::dofs`] has `None`).
     pub fn prescribed_displacements(&self) -> &[f64] {
-        &self.u_presc
+        &self.parts.u_presc
     }
 
     /// The prescribed pressure values (per corner node; meaningful where prescribed).
     pub fn prescribed_pressures(&self) -> &[f64] {
-        &self.p_presc
+        &self.parts.p_presc
     }
 
     /// Biot's free energy of a state: ½ uᵀ K u + ½ pᵀ S p (the drained strain
@@ -853,9 +852,9 @@ impl<'m> PoroSystem<'m> {
     pub fn energy(&self, s: &PoroState) -> f64 {
         let u = s.u_flat();
         let mut ku = vec![0.0; u.len()];
-        self.stiffness.mul_vec(&u, &mut ku);
+        self.parts.stiffness.mul_vec(&u, &mut ku);
         let mut sp = vec![0.0; s.p.len()];
-        self.storage.mul_vec(&s.p, &mut sp);
+        self.parts.storage.mul_vec(&s.p, &mut sp);
         0.5 * (dot(&u, &ku) + dot(&s.p, &sp))
     }
 }
