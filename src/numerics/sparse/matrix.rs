@@ -170,6 +170,30 @@ impl SymMatrix {
     }
 }
 
+/// Pass 1 of a build from repeatable triplets (entry (i, j) stored in
+/// column max(i, j)): the entries per column, each column's diagonal
+/// included (`next`, for the caller's filling pass), the column starts, and
+/// the number of triplets `emit` gives (in range or not).
+fn column_starts(
+    n: usize,
+    emit: &impl Fn(&mut dyn FnMut(usize, usize, f64)),
+) -> (Vec<usize>, Vec<usize>, usize) {
+    let mut next = vec![1usize; n];
+    let mut count = 0usize;
+    emit(&mut |i, j, _| {
+        if i < n && j < n {
+            next[i.max(j)] += 1;
+        }
+        count += 1;
+    });
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    for (c, &k) in next.iter().enumerate() {
+        col_ptr.push(col_ptr[c] + k);
+    }
+    (next, col_ptr, count)
+}
+
 impl SymMatrix {
     /// The matrix [`TripletBuilder::build`] makes of the triplets `emit`
     /// gives (full-matrix convention, duplicates summed in the order given,
@@ -198,18 +222,7 @@ impl SymMatrix {
         emit: impl Fn(&mut dyn FnMut(usize, usize, f64)),
     ) -> (SymMatrix, Vec<u8>) {
         // Entry (i, j) is stored at row r = min(i, j) of column c = max(i, j).
-        // Pass 1: entries per column, each column's diagonal included.
-        let mut next = vec![1usize; n];
-        emit(&mut |i, j, _| {
-            if i < n && j < n {
-                next[i.max(j)] += 1;
-            }
-        });
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        col_ptr.push(0);
-        for (c, &k) in next.iter().enumerate() {
-            col_ptr.push(col_ptr[c] + k);
-        }
+        let (mut next, mut col_ptr, _) = column_starts(n, &emit);
         // Pass 2: every entry's row, by column (duplicates included).
         let mut rows = vec![0usize; col_ptr[n]];
         for (c, slot) in next.iter_mut().enumerate() {
@@ -297,24 +310,11 @@ impl SymMatrix {
         n: usize,
         emit: &impl Fn(&mut dyn FnMut(usize, usize, f64)),
     ) -> (SymMatrix, Vec<u32>) {
-        // Pass 1: entries per column, each column's diagonal included.
-        let mut next = vec![1usize; n];
-        let mut count = 0usize;
-        emit(&mut |i, j, _| {
-            if i < n && j < n {
-                next[i.max(j)] += 1;
-            }
-            count += 1;
-        });
+        let (mut next, col_ptr, count) = column_starts(n, emit);
         assert!(
             count < u32::MAX as usize,
             "pattern_and_slots: {count} triplets, at most 2³² − 2"
         );
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        col_ptr.push(0);
-        for (c, &k) in next.iter().enumerate() {
-            col_ptr.push(col_ptr[c] + k);
-        }
         // Pass 2: (row, triplet) of every entry, by column; the diagonal's
         // seed has no triplet (u32::MAX).
         let mut placed = vec![0u64; col_ptr[n]];

@@ -602,8 +602,7 @@ impl CrackPathConfig {
         };
         let [sxx, syy, sxy] = self.far_field().map(|v| v * load);
         let ap = sat.biot_coefficient * sat.initial_pressure;
-        let (a, b) = (sxx + ap, syy + ap);
-        let s1 = 0.5 * (a + b) + (0.25 * (a - b) * (a - b) + sxy * sxy).sqrt();
+        let (s1, _, _) = crate::solvers::cohesive::continuum::principal([sxx + ap, syy + ap, sxy]);
         if s1 >= self.tensile_strength {
             return Err(ConfigError::rule(
                 "crack_path.saturated.initial_pressure",
