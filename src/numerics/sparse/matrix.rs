@@ -170,6 +170,19 @@ impl SymMatrix {
     }
 }
 
+/// `v` summed into stored entry `p` of the upper (`lower` false) or the
+/// lower triangle's sums, and the triangle marked given (bit 0, bit 1).
+fn add_to_triangle(sums: [&mut [f64]; 2], given: &mut [u8], p: usize, lower: bool, v: f64) {
+    let t = usize::from(lower);
+    let [up, lo] = sums;
+    if lower {
+        lo[p] += v
+    } else {
+        up[p] += v
+    }
+    given[p] |= 1 << t;
+}
+
 /// Pass 1 of a build from repeatable triplets (entry (i, j) stored in
 /// column max(i, j)): the entries per column, each column's diagonal
 /// included (`next`, for the caller's filling pass), the column starts, and
@@ -268,30 +281,32 @@ impl SymMatrix {
                     .unwrap_or_else(|_| {
                         panic!("from_repeatable_triplets: ({i}, {j}) was not given before")
                     });
-                if i > j {
-                    lo[p] += v;
-                    given[p] |= 2;
-                } else {
-                    up[p] += v;
-                    given[p] |= 1;
-                }
+                add_to_triangle([&mut up, &mut lo], &mut given, p, i > j, v);
             }
         });
-        for c in 0..n {
-            for p in col_ptr[c]..col_ptr[c + 1] {
-                if row_idx[p] as usize != c {
-                    up[p] = 0.5 * up[p] + 0.5 * lo[p];
-                }
-            }
-        }
         index(n);
-        let matrix = SymMatrix {
+        let mut matrix = SymMatrix {
             n,
             col_ptr: col_ptr.into_iter().map(index).collect(),
             row_idx,
             values: up,
         };
+        matrix.average_triangles(&lo);
         (matrix, given)
+    }
+
+    /// The mean of the two triangles' sums in every off-diagonal entry: the
+    /// upper's are the values, `lo` the lower's.
+    fn average_triangles(&mut self, lo: &[f64]) {
+        for c in 0..self.n {
+            let (s, e) = (self.col_ptr[c] as usize, self.col_ptr[c + 1] as usize);
+            let entries = self.row_idx[s..e].iter().zip(&mut self.values[s..e]);
+            for ((&r, v), &l) in entries.zip(&lo[s..e]) {
+                if r as usize != c {
+                    *v = 0.5 * *v + 0.5 * l;
+                }
+            }
+        }
     }
 
     /// The pattern of the triplets `emit` gives (as
@@ -384,28 +399,15 @@ impl SymMatrix {
             if p == u32::MAX {
                 return;
             }
-            let p = p as usize;
-            if i > j {
-                lo[p] += v;
-                given[p] |= 2;
-            } else {
-                up[p] += v;
-                given[p] |= 1;
-            }
+            add_to_triangle([&mut up, &mut lo], &mut given, p as usize, i > j, v);
         });
         assert_eq!(
             k,
             slots.len(),
             "from_repeatable_triplets: emit is not repeatable"
         );
-        for c in 0..n {
-            for p in matrix.col_ptr[c] as usize..matrix.col_ptr[c + 1] as usize {
-                if matrix.row_idx[p] as usize != c {
-                    up[p] = 0.5 * up[p] + 0.5 * lo[p];
-                }
-            }
-        }
         matrix.values = up;
+        matrix.average_triangles(&lo);
         (matrix, given)
     }
 
